@@ -1,0 +1,6 @@
+"""CLI sub-commands of labrig.tui (registered by labrig.cli)."""
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    """Add this area's sub-commands to the labrig parser."""
