@@ -1,0 +1,136 @@
+"""Per-superpixel statistics and the 8 features of the paper's Eq. 3, vectorised.
+
+Everything here is pure numpy on one sub-image: channel images (green, hue,
+red after the median filter), a label image from labrig.track.superpixels and
+the crop's offset in the frame. Per-superpixel means come from np.bincount
+(no Python loop over labels). Hue is an angle (OpenCV 0..180): its mean is the
+circular mean and its differences are circular, so a pink paw whose hue
+straddles 0/180 is not split in two (the original code used linear means).
+
+A superpixel's point is (mean column, max row): the paw tip is the lowest
+point of the paw and the image y axis points down.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+from labrig.errors import TrackingError
+
+HUE_PERIOD = 180.0
+
+
+def crop_window(center, half, size):
+    """(x0, y0, x1, y1), end exclusive, of a (2*hx+1) x (2*hy+1) window clipped to the frame.
+
+    center (u, v) in pixels; half (hx, hy); size (W, H). Returns None when the
+    centre is not finite or the window lies entirely outside the frame.
+    """
+    u, v = float(center[0]), float(center[1])
+    if not (np.isfinite(u) and np.isfinite(v)):
+        return None
+    W, H = size
+    hx, hy = half
+    x0, x1 = max(0, int(round(u)) - hx), min(W, int(round(u)) + hx + 1)
+    y0, y1 = max(0, int(round(v)) - hy), min(H, int(round(v)) + hy + 1)
+    if x1 - x0 < 4 or y1 - y0 < 4:
+        return None
+    return x0, y0, x1, y1
+
+
+def channels(rgb: np.ndarray, median_ksize: int = 3):
+    """(green, hue, red) float32 images of an RGB u8 crop after a median filter (ksize 1 = none)."""
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise TrackingError(f"expected an (H, W, 3) uint8 RGB crop, got {rgb.dtype} {rgb.shape}")
+    if median_ksize > 1:
+        rgb = cv2.medianBlur(np.ascontiguousarray(rgb), int(median_ksize))
+    hue = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)[..., 0]
+    return rgb[..., 1].astype(np.float32), hue.astype(np.float32), rgb[..., 0].astype(np.float32)
+
+
+@dataclasses.dataclass
+class SuperpixelStats:
+    """Per-superpixel means; arrays of shape (K,). u, v in frame pixels."""
+    count: np.ndarray
+    g: np.ndarray
+    h: np.ndarray
+    r: np.ndarray
+    u: np.ndarray        # mean column
+    v: np.ndarray        # mean row
+    vmax: np.ndarray     # lowest row (max v): the tip of a paw's bottom superpixel
+
+    @property
+    def n(self) -> int:
+        return self.count.shape[0]
+
+    def point(self, k: int):
+        return float(self.u[k]), float(self.vmax[k])
+
+
+def superpixel_stats(labels, green, hue, red, x0: int = 0, y0: int = 0) -> SuperpixelStats:
+    """Means of the channels and coordinates per label (labels dense 0..K-1)."""
+    lab = labels.ravel()
+    K = int(lab.max()) + 1
+    cnt = np.bincount(lab, minlength=K).astype(np.float64)
+    safe = np.maximum(cnt, 1)
+    H, W = labels.shape
+    rows = np.repeat(np.arange(H, dtype=np.float64), W)
+    cols = np.tile(np.arange(W, dtype=np.float64), H)
+    ang = hue.ravel().astype(np.float64) * (2 * np.pi / HUE_PERIOD)
+    cs = np.bincount(lab, np.cos(ang), K)
+    sn = np.bincount(lab, np.sin(ang), K)
+    hmean = (np.arctan2(sn, cs) * (HUE_PERIOD / (2 * np.pi))) % HUE_PERIOD
+    vmax = np.full(K, -1.0)
+    np.maximum.at(vmax, lab, rows)
+    return SuperpixelStats(count=cnt,
+                           g=np.bincount(lab, green.ravel(), K) / safe,
+                           h=hmean,
+                           r=np.bincount(lab, red.ravel(), K) / safe,
+                           u=np.bincount(lab, cols, K) / safe + x0,
+                           v=np.bincount(lab, rows, K) / safe + y0,
+                           vmax=vmax + y0)
+
+
+def hue_diff(a, b):
+    """Circular absolute difference of OpenCV hues (0..180)."""
+    d = np.abs(np.asarray(a, dtype=np.float64) - b) % HUE_PERIOD
+    return np.minimum(d, HUE_PERIOD - d)
+
+
+def eq3_features(st: SuperpixelStats, ref0, prev, corner, predicted) -> np.ndarray:
+    """(K, 8) features F1..F8 of Eq. 3.
+
+    ref0, prev: (g, h, r) of the paw at initialisation and in the previous frame
+    (raw colour values, never normalised ones); corner: (u, v) of the sub-image's
+    bottom corner B; predicted: (u, v) of the prediction P. F7/F8 use the
+    superpixel's point (mean column, max row).
+    """
+    F = np.empty((st.n, 8))
+    F[:, 0] = np.abs(st.g - ref0[0]); F[:, 1] = np.abs(st.g - prev[0])
+    F[:, 2] = hue_diff(st.h, ref0[1]); F[:, 3] = hue_diff(st.h, prev[1])
+    F[:, 4] = np.abs(st.r - ref0[2]); F[:, 5] = np.abs(st.r - prev[2])
+    F[:, 6] = np.hypot(st.u - corner[0], st.vmax - corner[1])
+    F[:, 7] = np.hypot(st.u - predicted[0], st.vmax - predicted[1])
+    return F
+
+
+def paw_tip(labels, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
+            radius: float = 14.0):
+    """Tip (u, v) of the paw blob around superpixel k.
+
+    The blob is superpixel k plus superpixels of similar hue whose centres lie
+    within ``radius`` px of k's centre; the tip is its lowest row and the mean
+    column of the blob's pixels in its two lowest rows.
+    """
+    near = np.hypot(st.u - st.u[k], st.v - st.v[k]) <= radius
+    member = near & (hue_diff(st.h, st.h[k]) <= hue_tol)
+    member[k] = True
+    mask = member[labels]
+    ys, xs = np.nonzero(mask)
+    if ys.size == 0:
+        return st.point(k)
+    vmax = ys.max()
+    low = ys >= vmax - 1
+    return float(xs[low].mean() + x0), float(vmax + y0)
