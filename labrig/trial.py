@@ -158,7 +158,7 @@ class TrialWriter:
                  offsets: dict, rgb_tiles: dict):
         self.path, self.partial, self.cameras, self.n_frames = path, partial, cameras, n_frames
         self._offsets = offsets          # (cam, dataset) -> byte offset of a contiguous dataset
-        self._rgb_tiles = rgb_tiles      # cam -> (frame_base_offsets (F,), tile table)
+        self._rgb_tiles = rgb_tiles      # cam -> (chunk offsets (F, T), tile origins, tile shape)
         self._fd = os.open(partial, os.O_RDWR)
         self._attrs: dict[str, Any] = {}
         self._groups: dict[str, dict] = {}
@@ -278,15 +278,14 @@ class TrialWriter:
             rgb = np.asarray(rgb, dtype=np.uint8)
             if rgb.shape != (c.height, c.width, 3):
                 raise TrialFileError(f"RGB frame shape {rgb.shape} != {(c.height, c.width, 3)} for {c.name}")
-            base, table = self._rgb_tiles[cam]
-            _, th, tw, _ = RGB_CHUNK
-            for off, y, x in table:
+            offsets, origins, (th, tw) = self._rgb_tiles[cam]
+            for off, (y, x) in zip(offsets[frame], origins):
                 tile = rgb[y:y + th, x:x + tw]
                 if tile.shape[:2] != (th, tw):   # edge tile: HDF5 stores full chunks
                     pad = np.zeros((th, tw, 3), np.uint8)
                     pad[:tile.shape[0], :tile.shape[1]] = tile
                     tile = pad
-                self._pwrite(np.ascontiguousarray(tile), int(base[frame]) + off)
+                self._pwrite(np.ascontiguousarray(tile), int(off))
         if raw is None and rgb is None:
             raise TrialFileError("write_frame needs rgb and/or raw")
         self._meta(cam, frame, 0, -1 if pulse is None else pulse, counter, cam_timestamp, host_time)
@@ -381,33 +380,26 @@ def _chunked(g, name, shape, chunk):
 
 
 def _tile_table(d, n_frames, h, w):
-    """File offsets of every RGB chunk: (frame base offsets (F,), [(rel_offset, y, x)])."""
+    """File offsets of every RGB chunk: (offsets (F, T) int64, [(y, x)] tile origins, (th, tw)).
+
+    HDF5 allocates early chunks in index order, so offsets are normally linear in
+    the frame; that is verified on a sample and exact lookups are used otherwise.
+    """
     _, th, tw, _ = d.chunks
     ids = d.id
-    per_frame = []
-    for y in range(0, h, th):
-        for x in range(0, w, tw):
-            per_frame.append((y, x))
-    first = {}
-    for y, x in per_frame:
-        first[(y, x)] = ids.get_chunk_info_by_coord((0, y, x, 0)).byte_offset
-    base0 = min(first.values())
-    table = [(first[(y, x)] - base0, y, x) for y, x in per_frame]
-    stride = None
-    if n_frames > 1:
-        stride = ids.get_chunk_info_by_coord((1, 0, 0, 0)).byte_offset - first[(0, 0)]
-    bases = np.array([base0 + (stride or 0) * k for k in range(n_frames)], dtype=np.int64)
-    # Verify the linear layout on a sample of frames; fall back to exact lookups.
+    origins = [(y, x) for y in range(0, h, th) for x in range(0, w, tw)]
+
+    def lookup(k):
+        return np.array([ids.get_chunk_info_by_coord((k, y, x, 0)).byte_offset for y, x in origins],
+                        dtype=np.int64)
+
+    first = lookup(0)
+    stride = (lookup(1)[0] - first[0]) if n_frames > 1 else 0
+    offsets = first[None, :] + stride * np.arange(n_frames, dtype=np.int64)[:, None]
     probe = sorted(set(np.linspace(0, n_frames - 1, min(n_frames, 16)).astype(int)))
-    for k in probe:
-        for (rel, y, x) in (table[0], table[-1]):
-            if ids.get_chunk_info_by_coord((k, y, x, 0)).byte_offset != bases[k] + rel:
-                return _exact_tiles(ids, n_frames, per_frame)
-    return bases, table
-
-
-def _exact_tiles(ids, n_frames, per_frame):
-    raise TrialFileError("HDF5 allocated RGB chunks in an unexpected order; cannot write directly")
+    if any(not np.array_equal(lookup(k), offsets[k]) for k in probe):
+        offsets = np.stack([lookup(k) for k in range(n_frames)])
+    return offsets, origins, (th, tw)
 
 
 # ---------------------------------------------------------------- calibration & tracking groups
