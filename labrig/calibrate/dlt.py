@@ -118,3 +118,37 @@ def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2):
     with np.errstate(invalid="ignore", divide="ignore"):
         residual = np.where(ok & np.isfinite(xyz[:, 0]), np.sqrt(sse / np.maximum(dof, 1)), np.nan)
     return xyz.reshape(*lead, 3), residual.reshape(lead), reproj.reshape(*lead, C)
+
+
+def decompose_dlt(L: np.ndarray):
+    """Split one camera's (11,) DLT into intrinsics and pose: P ~ K [R | t].
+
+    Returns (K (3,3) with K[2,2] = 1 and positive focal lengths, R (3,3) a
+    rotation (det +1), t (3,)), so that a world point X maps to camera
+    coordinates R X + t (z > 0 in front of the camera) and to pixels by K.
+    K may carry a small skew K[0,1]: the 11-parameter DLT has one more degree
+    of freedom than a pinhole camera with square-axis pixels.
+    RQ decomposition of the left 3x3 block (scipy.linalg.rq).
+    """
+    from scipy.linalg import rq
+
+    P = camera_matrix_from_dlt(L)
+    M = P[:, :3]
+    if abs(np.linalg.det(M)) < 1e-12 * np.abs(M).max() ** 3:
+        raise CalibrationError("DLT coefficients are degenerate (singular 3x3 block): cannot decompose")
+    K, R = rq(M)
+    S = np.diag(np.sign(np.diag(K)))          # make the focal lengths positive
+    K, R = K @ S, S @ R
+    t = np.linalg.solve(K, P[:, 3])
+    # P is known up to a factor s: M = s K' R'. With K's diagonal forced positive,
+    # det(R) = sign(s); flipping R and t when it is negative gives the pose that
+    # puts the points in front of the camera (z = R X + t > 0).
+    if np.linalg.det(R) < 0:
+        R, t = -R, -t
+    return K / K[2, 2], R, t
+
+
+def camera_center(L: np.ndarray) -> np.ndarray:
+    """(3,) world position of the camera's centre of projection."""
+    P = camera_matrix_from_dlt(L)
+    return -np.linalg.solve(P[:, :3], P[:, 3])

@@ -1,0 +1,109 @@
+"""Calibrating a whole rig: images -> named markers -> per-camera DLT -> RigCalibration.
+
+This is the core the ``labrig calibrate`` command and the terminal-UI screen
+call; it does no file I/O (images arrive as arrays). Steps per camera:
+debayer (when a Bayer pattern is given) and check the image size, detect the
+balls, name them from the marked markers (labrig.calibrate.markers), fit the
+DLT (normalised linear + optional reprojection refinement), then residuals
+and the leave-one-out analysis.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from labrig.calibrate._debayer import debayer
+from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual, validate_object_points
+from labrig.calibrate.markers import detect_balls, match_markers
+from labrig.calibrate.model import RigCalibration
+from labrig.errors import CalibrationError
+
+
+@dataclasses.dataclass
+class CameraFit:
+    """One camera's calibration result and its diagnostics (pixels)."""
+    name: str
+    coefs: np.ndarray            # (11,) labrig convention
+    uv: np.ndarray               # (M, 2) marker positions used, NaN = not seen
+    errors: np.ndarray           # (M, 2) reprojected - observed
+    rms: float                   # RMS over all u and v (DLTcal's residual)
+    sigma: float                 # sqrt(SSE / (2M - 11)): the noise estimate
+    loo: dict                    # labrig.calibrate.fit.leave_one_out output
+    status: list[str]            # per marker: marked / marked+snapped / found / not found / given
+
+    @property
+    def n_markers(self) -> int:
+        return int(np.all(np.isfinite(self.uv), axis=1).sum())
+
+    @property
+    def flagged(self) -> list[int]:
+        """1-based ids of markers the leave-one-out analysis flags."""
+        return [int(i) + 1 for i in np.flatnonzero(self.loo["flagged"])]
+
+
+def prepare_image(image: np.ndarray, bayer: str | None, image_size: tuple[int, int] | None,
+                  name: str = "image") -> np.ndarray:
+    """RGB (or grey) calibration image, debayered if ``bayer``; checks its size (W, H)."""
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        raise CalibrationError(f"{name}: calibration images must be 8-bit, got {img.dtype}")
+    if image_size is not None and (img.shape[1], img.shape[0]) != tuple(image_size):
+        raise CalibrationError(
+            f"{name}: image is {img.shape[1]}x{img.shape[0]}, expected {image_size[0]}x{image_size[1]}")
+    if img.ndim == 2 and bayer:
+        return debayer(img, bayer)
+    return img
+
+
+def fit_camera(name: str, object_points: np.ndarray, uv: np.ndarray, refine: bool = True,
+               status: list[str] | None = None) -> CameraFit:
+    """Fit one camera's DLT to (M, 2) marker positions (NaN = not seen) with diagnostics."""
+    try:
+        L = fit_dlt(object_points, uv, refine=refine)
+        loo = leave_one_out(object_points, uv, refine=False)
+    except CalibrationError as exc:
+        raise CalibrationError(f"camera {name}: {exc}") from exc
+    err = marker_errors(L, object_points, uv)
+    seen = np.all(np.isfinite(uv), axis=1)
+    status = status or ["given" if s else "not found" for s in seen]
+    return CameraFit(name, L, np.asarray(uv, float), err, rms_residual(err), rms_residual(err, 11), loo, status)
+
+
+def find_markers(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
+                 detect: bool = True, snap_px: float = 10.0, **detect_kw):
+    """(uv (M, 2), status) for one prepared image from marked seeds (M, 2) (NaN = unmarked).
+
+    With ``detect=False`` the marked positions are used as they are (manual marking).
+    """
+    seeds = np.asarray(seeds, dtype=float)
+    if not detect:
+        return seeds.copy(), ["marked" if np.isfinite(s[0]) else "not found" for s in seeds]
+    dets = detect_balls(image, **detect_kw)
+    H, W = image.shape[:2]
+    return match_markers(object_points, seeds, dets, (W, H), snap_px=snap_px)
+
+
+def calibrate_rig(object_points: np.ndarray, uv: np.ndarray, camera_names: list[str],
+                  image_size: tuple[int, int], refine: bool = True, source: str = "",
+                  status: list[list[str]] | None = None):
+    """(RigCalibration, [CameraFit]) from (C, M, 2) marker positions, NaN = not seen."""
+    obj = validate_object_points(object_points, "calibration object")
+    uv = np.asarray(uv, dtype=float)
+    if uv.ndim != 3 or uv.shape[0] != len(camera_names) or uv.shape[1:] != (len(obj), 2):
+        raise CalibrationError(
+            f"marker positions must be ({len(camera_names)} cameras, {len(obj)} markers, 2), got {uv.shape}")
+    if len(set(camera_names)) != len(camera_names):
+        raise CalibrationError(f"camera names must be unique, got {camera_names}")
+    W, H = image_size
+    for c, name in enumerate(camera_names):
+        p = uv[c][np.all(np.isfinite(uv[c]), axis=1)]
+        if len(p) and ((p < -0.5).any() or (p[:, 0] > W - 0.5).any() or (p[:, 1] > H - 0.5).any()):
+            raise CalibrationError(f"camera {name}: marker positions lie outside the {W}x{H} image")
+    fits = [fit_camera(n, obj, uv[c], refine, None if status is None else status[c])
+            for c, n in enumerate(camera_names)]
+    res = np.array([np.linalg.norm(f.errors, axis=1) for f in fits])
+    cal = RigCalibration(coefs=np.array([f.coefs for f in fits]), camera_names=list(camera_names),
+                         image_size=(W, H), object_points=obj, rms=np.array([f.rms for f in fits]),
+                         marker_residuals=res, source=source)
+    return cal, fits
