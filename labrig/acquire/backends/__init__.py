@@ -1,0 +1,1 @@
+"""Camera backends: ``sim`` (the simulated rig, always available) and ``ximea`` (needs xiapipy)."""
