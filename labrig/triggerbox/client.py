@@ -1,0 +1,376 @@
+"""TriggerBox: the host driver. It *has* a port (real serial, pty, or the in-process emulator).
+
+Every request/response is one transaction under one lock (thread-safe: the
+clock thread's ``P`` queries interleave with user commands). Replies are
+framed per packet with resynchronisation (:class:`protocol.PacketFramer`);
+stale or foreign packets are skipped by header and key. Idempotent queries
+are retried after a timeout, so a truncated or garbled reply costs one retry.
+
+Hardware surprises handled here:
+- opening the port resets an Uno (DTR): wait ``boot_wait`` then poll ``V?``
+  every ``poll_interval`` until a version reply or ``handshake_timeout``
+  (the Straw Lab firmware spends ~5 s in its 9600-baud name handshake first);
+- the Straw Lab firmware lacks the labrig additions: ``I?`` times out, so
+  exactly-N is refused with a clear error and the first electrical pulse is
+  assumed to be count phase 1 (override with ``first_pulse_count=``);
+- a SerialException/OSError means the device went away:
+  DeviceDisconnectedError, then ``reconnect()`` reopens and restores the rate.
+"""
+from __future__ import annotations
+
+import itertools
+import threading
+import time
+from typing import Callable
+
+import serial
+
+from labrig.errors import DeviceDisconnectedError, DeviceError, DeviceTimeoutError, ProtocolError
+from labrig.triggerbox import protocol as p
+from labrig.triggerbox.clock import ClockModel
+
+STRAWLAB_FIRST_PULSE = 1    # phase of the first electrical pulse on the Straw Lab firmware (see README)
+
+
+class TriggerBox:
+    """Driver for a protocol-14 triggerbox (labrig or Straw Lab firmware)."""
+
+    def __init__(self, port, *, port_factory: Callable[[], object] | None = None, emulator=None,
+                 clock: Callable[[], float] = time.monotonic, timeout: float = 0.5, retries: int = 2,
+                 boot_wait: float = 0.0, poll_interval: float = 1.0, handshake_timeout: float = 20.0,
+                 clock_interval: float | None = 1.0, rtt_limit: float = 0.010,
+                 first_pulse_count: float | None = None, byte_time: float = p.BYTE_TIME_S,
+                 on_close: Callable[[], None] | None = None) -> None:
+        self._port, self._factory, self.emulator = port, port_factory, emulator
+        self._now, self.timeout, self.retries = clock, float(timeout), int(retries)
+        self.boot_wait, self.poll_interval = float(boot_wait), float(poll_interval)
+        self.handshake_timeout = float(handshake_timeout)
+        self._lock = threading.RLock()
+        self._framer = p.PacketFramer()
+        self._pending_packets: list[p.Packet] = []
+        self._keys = itertools.cycle(range(256))
+        self._on_close = on_close
+        self._closed = False
+        self.connected = False
+        self.version: int | None = None
+        self.extensions = 0
+        self.prescaler, self.icr1 = p.BOOT_PRESCALER, p.BOOT_ICR1
+        self.running = True            # both firmwares boot running at 25 Hz
+        self.stale_packets = 0
+        self.last_error: BaseException | None = None
+        self._first_override = first_pulse_count
+        self.clock = ClockModel(icr1=self.icr1, rtt_limit=rtt_limit, byte_time=byte_time)
+        self._handshake()
+        self._clock_interval = clock_interval
+        self._clock_stop = threading.Event()
+        self._clock_thread: threading.Thread | None = None
+        if clock_interval:
+            self._clock_thread = threading.Thread(target=self._clock_loop, name="triggerbox-clock", daemon=True)
+            self._clock_thread.start()
+
+    # ---- opening -------------------------------------------------------------
+    @classmethod
+    def open(cls, port: str | None = None, **kw) -> "TriggerBox":
+        """Open ``"sim"`` (the Python emulator in real time), a port path, or None (find the box)."""
+        from labrig.triggerbox import discovery, ports
+        from labrig.triggerbox.emulator import FirmwareEmulator
+        if port == "sim":
+            clock = kw.get("clock", time.monotonic)
+            emu = FirmwareEmulator(t0=clock(), flavor=kw.pop("flavor", "labrig"))
+            runner = ports.RealTimeRunner(emu, clock)
+
+            def reopen():                     # like a Uno: opening the port resets the firmware
+                runner.reset()
+                return ports.EmulatorPort(runner, timeout=kw.get("timeout", 0.5))
+            return cls(ports.EmulatorPort(runner, timeout=kw.get("timeout", 0.5)), emulator=emu,
+                       port_factory=reopen, on_close=runner.close, **kw)
+        path = port or discovery.find_port()
+        timeout = kw.get("timeout", 0.5)
+        kw.setdefault("boot_wait", 2.0)           # Uno resets on open: bootloader ~1-2 s
+        return cls(ports.open_serial(path, timeout), port_factory=lambda: ports.open_serial(path, timeout), **kw)
+
+    def __enter__(self) -> "TriggerBox":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def port(self):
+        return self._port
+
+    @property
+    def first_pulse_count(self) -> float:
+        """Count phase (protocol.pulse_phase) of labrig pulse 0, the first electrical pulse after S0."""
+        return self.clock.first_pulse_phase
+
+    def pulse_count_to_index(self, count: int, tcnt: int | None = None) -> float:
+        """labrig pulse index from a firmware (count, TCNT1); without tcnt: the pulse whose fall made ``count``."""
+        phase = count - 1 if tcnt is None else p.pulse_phase(count, tcnt, self.icr1)
+        return phase - self.first_pulse_count
+
+    def _handshake(self) -> None:
+        if self.boot_wait > 0:
+            time.sleep(self.boot_wait)
+        deadline = time.monotonic() + self.handshake_timeout
+        last: Exception | None = None
+        while True:
+            try:
+                pkt = self._transact(p.CMD_VERSION, "V", None, timeout=min(self.poll_interval, self.timeout * 2),
+                                     retries=0, connecting=True)
+                break
+            except DeviceTimeoutError as exc:
+                last = exc
+                if time.monotonic() >= deadline:
+                    raise DeviceTimeoutError(f"no version reply within {self.handshake_timeout:.1f} s: is this "
+                                             "a triggerbox at 115200 baud?") from last
+                time.sleep(max(0.0, self.poll_interval - self.timeout * 2))
+        if pkt.value != p.PROTOCOL_VERSION:
+            raise ProtocolError(f"triggerbox firmware speaks protocol {pkt.value}, labrig needs {p.PROTOCOL_VERSION}")
+        self.version = pkt.value
+        self.connected = True
+        try:
+            info = self._transact(p.CMD_INFO, "I", None, timeout=min(self.timeout, 0.3), retries=0)
+            self.extensions, self.icr1, self.prescaler = info.value, info.count, info.tcnt
+        except DeviceTimeoutError:
+            self.extensions = 0                       # Straw Lab firmware: ignores I?
+        default_first = 0 if self.extensions else STRAWLAB_FIRST_PULSE
+        self.clock.first_pulse_phase = float(default_first if self._first_override is None else self._first_override)
+        self.clock.reset(self.icr1)
+
+    # ---- low level -------------------------------------------------------------
+    def _io(self, fn, *args):
+        try:
+            return fn(*args)
+        except (serial.SerialException, OSError) as exc:
+            self.connected = False
+            raise DeviceDisconnectedError(f"triggerbox disconnected: {exc}") from exc
+
+    def _write(self, data: bytes) -> None:
+        if self._closed:
+            raise DeviceError("triggerbox is closed")
+        if not self.connected and self.version is not None:
+            raise DeviceDisconnectedError("triggerbox is disconnected; call reconnect()")
+        self._io(self._port.write, data)
+
+    def send(self, data: bytes) -> None:
+        """Send a command that has no reply."""
+        with self._lock:
+            self._write(data)
+
+    def _transact(self, cmd: bytes, header: str, value: int | None, *, timeout: float | None = None,
+                  retries: int | None = None, connecting: bool = False, resend=None) -> p.Packet:
+        timeout = self.timeout if timeout is None else timeout
+        retries = self.retries if retries is None else retries
+        with self._lock:
+            for attempt in range(retries + 1):
+                if attempt and resend is not None:
+                    cmd, value = resend()
+                if connecting:
+                    self._io(self._port.write, cmd)
+                else:
+                    self._write(cmd)
+                pkt = self._await(header, value, timeout)
+                if pkt is not None:
+                    return pkt
+            raise DeviceTimeoutError(f"no {header!r} reply to {cmd[:2]!r} within {timeout:.3f} s "
+                                     f"({retries + 1} attempt(s))")
+
+    def _await(self, header: str, value: int | None, timeout: float) -> p.Packet | None:
+        deadline = time.monotonic() + timeout
+        while True:
+            while self._pending_packets:
+                pkt = self._pending_packets.pop(0)
+                if pkt.header == header and (value is None or pkt.value == value):
+                    return pkt
+                self.stale_packets += 1
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return None
+            self._port.timeout = min(remaining, 0.05)
+            n = max(1, self._io(lambda: self._port.in_waiting))
+            data = self._io(self._port.read, n)
+            if data:
+                self._pending_packets.extend(self._framer.feed(data))
+
+    # ---- commands ----------------------------------------------------------------
+    def query(self) -> tuple[float, int, int, float]:
+        """One ``P`` query: (send_t, count, tcnt, recv_t) in host time."""
+        with self._lock:
+            box = {}
+
+            def fresh():
+                box["qi"] = next(self._keys)
+                box["send"] = self._now()
+                return p.cmd_query(box["qi"]), box["qi"]
+            cmd, qi = fresh()
+            pkt = self._transact(cmd, "P", qi, resend=fresh)
+            return box["send"], pkt.count, pkt.tcnt, self._now()
+
+    def sample_clock(self) -> bool:
+        """Take one clock sample now and feed the model; True when it passed the rtt filter."""
+        with self._lock:
+            send, count, tcnt, recv = self.query()
+            return self.clock.add_sample(send, count, tcnt, recv)
+
+    def _clock_loop(self) -> None:
+        while not self._clock_stop.wait(self._clock_interval):
+            if not self.connected:
+                continue
+            try:
+                self.sample_clock()
+            except DeviceDisconnectedError as exc:
+                self.last_error = exc
+            except DeviceError as exc:         # a lost sample is not fatal; keep the reason
+                self.last_error = exc
+
+    def set_clock_interval(self, seconds: float) -> None:
+        """Change how often the clock thread samples (the thread must have been started)."""
+        if seconds <= 0:
+            raise ValueError(f"clock interval must be > 0 s, got {seconds!r}")
+        self._clock_interval = float(seconds)
+
+    def wait_for_clock(self, n: int = 5, timeout: float = 30.0) -> ClockModel:
+        deadline = time.monotonic() + timeout
+        while not (self.clock.valid and self.clock.n_samples >= n):
+            if time.monotonic() > deadline:
+                raise DeviceTimeoutError(f"clock model has {self.clock.n_samples} samples after {timeout} s (wanted {n})")
+            time.sleep(0.01)
+        return self.clock
+
+    def set_rate(self, hz: float) -> float:
+        """Set the pulse rate; returns the rate actually produced, 16e6 / (prescaler * (ICR1 + 1))."""
+        prescaler, icr1, actual = p.choose_timer(hz)
+        with self._lock:
+            restart = self.running and prescaler != self.prescaler
+            if restart:                      # the prescaler only takes effect at the next S1
+                self._write(p.CMD_PAUSE)
+            self._write(p.cmd_timer(icr1, prescaler))
+            if restart:
+                self._write(p.CMD_START)
+            self.prescaler, self.icr1 = prescaler, icr1
+            self.clock.reset(icr1)
+        return actual
+
+    @property
+    def rate_hz(self) -> float:
+        return p.rate_of(self.prescaler, self.icr1)
+
+    def start(self) -> None:
+        with self._lock:
+            self._write(p.CMD_START)
+            self.running = True
+
+    def stop(self) -> None:
+        """Pause the pulses (S2): count and TCNT1 are kept."""
+        with self._lock:
+            self._write(p.CMD_PAUSE)
+            self.running = False
+
+    def reset(self) -> None:
+        """Stop and zero (S0): the next pulse is labrig pulse 0."""
+        with self._lock:
+            self._write(p.CMD_STOP_RESET)
+            self.running = False
+            self.clock.reset(self.icr1)
+
+    def synchronize(self, pause: float = 0.0) -> None:
+        """Stop and reset, wait ``pause`` s, start: pulse 0 follows this call."""
+        self.reset()
+        if pause > 0:
+            time.sleep(pause)
+        self.start()
+
+    def pulses(self, n: int, *, wait: bool = False, timeout: float | None = None) -> None:
+        """Emit exactly n pulses (labrig pulses 0..n-1) and stop. Needs the labrig firmware."""
+        if not isinstance(n, int) or not 0 < n <= 0xFFFFFFFF:
+            raise ValueError(f"pulse count must be a positive int, got {n!r}")
+        if not self.extensions:
+            raise DeviceError("this triggerbox firmware (Straw Lab v14) cannot emit exactly N pulses; "
+                              "flash firmware/triggerbox from labrig")
+        with self._lock:
+            self.reset()
+            target = int(n + self.first_pulse_count)
+            key = next(self._keys)
+            self._transact(p.cmd_stop_after(target, key), "X", key, retries=0)
+            self.start()
+        if wait:
+            self.wait_done(n, timeout=timeout if timeout is not None else n / self.rate_hz + 2.0)
+
+    def wait_done(self, n: int, timeout: float) -> int:
+        """Block until n pulses are out (poll P); returns the firmware count."""
+        deadline = time.monotonic() + timeout
+        target = int(n + self.first_pulse_count)
+        while True:
+            _, count, _, _ = self.query()
+            if count >= target:
+                self.running = False
+                return count
+            if time.monotonic() > deadline:
+                raise DeviceTimeoutError(f"only {count} of {target} pulses after {timeout:.1f} s")
+            time.sleep(min(0.02, max(0.001, (target - count) / self.rate_hz / 2)))
+
+    def analog_out(self, a0: int, a1: int) -> None:
+        """Set the two 12-bit MCP4822 channels; waits for the 'O' acknowledgement."""
+        seq = next(self._keys)
+        self._transact(p.cmd_analog(a0, a1, seq), "O", seq)
+
+    def get_name(self) -> str:
+        """Read the 8-byte EEPROM name (N?): 8 raw bytes then the CRC-8 as hex text (1 or 2 digits)."""
+        with self._lock:
+            self._write(p.CMD_NAME_QUERY)
+            raw = self._read_exact(p.NAME_LEN + 1)
+            tail = self._read_exact(1, timeout=0.05, allow_short=True)
+            crc_text = raw[-1:] + (tail if tail and tail in b"0123456789ABCDEFabcdef" else b"")
+            if tail and crc_text[-1:] != tail:
+                self._framer.feed(tail)
+            return p.decode_name(raw[:p.NAME_LEN], crc_text)
+
+    def set_name(self, name: str) -> None:
+        self.send(p.cmd_set_name(name))
+
+    def _read_exact(self, n: int, timeout: float | None = None, allow_short: bool = False) -> bytes:
+        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+        buf = bytearray()
+        while len(buf) < n and time.monotonic() < deadline:
+            self._port.timeout = max(0.001, min(deadline - time.monotonic(), 0.05))
+            buf += self._io(self._port.read, n - len(buf))
+        if len(buf) < n and not allow_short:
+            raise DeviceTimeoutError(f"expected {n} bytes from the triggerbox, got {len(buf)}")
+        return bytes(buf)
+
+    # ---- reconnect / close ---------------------------------------------------------
+    def reconnect(self) -> None:
+        """Reopen the port (after an unplug), redo the handshake, restore the rate (and running state)."""
+        if self._factory is None:
+            raise DeviceError("this triggerbox port cannot be reopened (no port factory)")
+        with self._lock:
+            was_running, prescaler, icr1 = self.running, self.prescaler, self.icr1
+            try:
+                self._port.close()
+            except Exception:                  # the old port is already gone; closing is best effort
+                pass
+            self._port = self._io(self._factory)
+            self._framer.clear()
+            self._pending_packets = []
+            self._handshake()
+            self._write(p.CMD_STOP_RESET)
+            self._write(p.cmd_timer(icr1, prescaler))
+            self.prescaler, self.icr1, self.running = prescaler, icr1, False
+            self.clock.reset(icr1)
+            if was_running:
+                self.start()
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._clock_stop.set()
+        if self._clock_thread is not None and self._clock_thread is not threading.current_thread():
+            self._clock_thread.join(timeout=2.0)
+        with self._lock:
+            self._closed = True
+            try:
+                self._port.close()
+            finally:
+                if self._on_close:
+                    self._on_close()
