@@ -1,7 +1,7 @@
 import subprocess
 import sys
 
-from labrig.cli import COMMAND_MODULES, build_parser
+from labrig.cli import build_parser
 from labrig.trial import CameraSpec, TrialMeta, TrialWriter
 from tests.conftest import need_tools
 
@@ -9,10 +9,9 @@ from tests.conftest import need_tools
 def test_help_lists_every_command():
     p = subprocess.run([sys.executable, "-m", "labrig.cli", "--help"], capture_output=True, text=True)
     assert p.returncode == 0
-    for cmd in ("config", "info", "ls", "import", "demo"):
-        assert cmd in p.stdout
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert len(sub.choices) >= len(COMMAND_MODULES)
+    for cmd in ("config", "info", "ls", "import", "demo"):
+        assert cmd in p.stdout and cmd in sub.choices
 
 
 def test_config_init_and_check(tmp_path):
