@@ -160,27 +160,49 @@ def rms_residual(err: np.ndarray, n_params: int = 0) -> float:
     return float(np.sqrt(np.sum(e ** 2) / dof))
 
 
+def dlt_jacobian(L: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+    """(M, 2, 11) derivative of the projected (u, v) of each point with respect to L1..L11."""
+    X = np.asarray(xyz, dtype=float)
+    uv = project(L, X)
+    d = X @ L[8:11] + 1.0
+    h = np.c_[X, np.ones(len(X))] / d[:, None]              # (M, 4)
+    J = np.zeros((len(X), 2, 11))
+    J[:, 0, 0:4] = h
+    J[:, 1, 4:8] = h
+    J[:, 0, 8:11] = -uv[:, :1] * X / d[:, None]
+    J[:, 1, 8:11] = -uv[:, 1:] * X / d[:, None]
+    return J
+
+
 def leave_one_out(xyz: np.ndarray, uv: np.ndarray, refine: bool = False,
-                  threshold: float = 3.5, min_px: float = 1.0) -> dict:
+                  alpha: float = 0.01, min_px: float = 1.0) -> dict:
     """Leave-one-out analysis of one camera's markers.
 
-    For each seen marker m: fit without m, then record the error of m's
-    prediction (px) and the RMS of the others (its drop against the full fit
-    is DLTcal8's statistic). A marker is flagged when its prediction error is
-    more than ``threshold`` robust standard deviations (1.4826 MAD) above the
-    median of all markers and above ``min_px``.
+    For each seen marker m: fit without m, then record the error e_m of m's
+    prediction (px), the RMS of the others and its drop against the full fit
+    (DLTcal8's statistic). The flag is a proper outlier test: e_m is compared
+    with the spread the fit of the others predicts for it,
+    t^2 = e^T [s^2 (I + J_m (J^T J)^-1 J_m^T)]^-1 e, with s the noise
+    estimate of the fit without m (so an outlier cannot hide by inflating
+    it) and J the DLT Jacobian; t^2 / 2 follows F(2, 2(n-1) - 11). A marker is
+    flagged when its p-value is below alpha / n (Bonferroni over the n
+    markers) and its prediction error exceeds ``min_px`` pixels (which keeps
+    numerically perfect data from flagging 1e-9 px differences).
 
-    Returns dict(pred_error (M,), rms_without (M,), rms_drop (M,), flagged (M,) bool).
-    Markers that cannot be left out (not seen, or too few left) give NaN / False.
+    Returns dict(pred_error (M,), rms_without (M,), rms_drop (M,), t2 (M,),
+    flagged (M,) bool, rms float). Markers that cannot be left out (not
+    seen, or too few or degenerate left) give NaN / False.
     """
+    from scipy.stats import f as f_dist
+
     xyz = np.asarray(xyz, dtype=float)
     uv = np.asarray(uv, dtype=float)
     _, _, seen = _pairs(xyz, uv, "leave-one-out")
-    M = len(uv)
+    M, n = len(uv), int(seen.sum())
     full = rms_residual(marker_errors(fit_dlt(xyz, uv, refine), xyz, uv))
-    pred = np.full(M, np.nan)
-    rms_wo = np.full(M, np.nan)
-    if seen.sum() > MIN_MARKERS:
+    pred, rms_wo, t2 = np.full(M, np.nan), np.full(M, np.nan), np.full(M, np.nan)
+    dof = 2 * (n - 1) - 11
+    if dof > 0:
         for m in np.flatnonzero(seen):
             uv_m = uv.copy()
             uv_m[m] = np.nan
@@ -189,18 +211,24 @@ def leave_one_out(xyz: np.ndarray, uv: np.ndarray, refine: bool = False,
             except CalibrationError:
                 continue          # leaving m out makes the rest degenerate (e.g. coplanar)
             err = marker_errors(L, xyz, uv)
-            pred[m] = float(np.linalg.norm(err[m]))
+            e = err[m].copy()
+            pred[m] = float(np.linalg.norm(e))
             err[m] = np.nan
             rms_wo[m] = rms_residual(err)
+            s2 = rms_residual(err, 11) ** 2
+            J = dlt_jacobian(L, xyz)
+            others = seen.copy()
+            others[m] = False
+            Jo = J[others].reshape(-1, 11)
+            cov = np.eye(2) + J[m] @ np.linalg.solve(Jo.T @ Jo, J[m].T)
+            t2[m] = float(e @ np.linalg.solve(cov, e)) / max(s2, 1e-300)
     flagged = np.zeros(M, dtype=bool)
-    ok = np.isfinite(pred)
-    if ok.sum() >= 3:
-        med = np.median(pred[ok])
-        mad = 1.4826 * np.median(np.abs(pred[ok] - med))
-        spread = max(mad, 1e-9)
-        flagged[ok] = ((pred[ok] - med) / spread > threshold) & (pred[ok] > min_px)
+    if dof > 0:
+        crit = 2.0 * f_dist.ppf(1.0 - alpha / n, 2, dof)
+        ok = np.isfinite(t2)
+        flagged[ok] = (t2[ok] > crit) & (pred[ok] > min_px)
     return {"pred_error": pred, "rms_without": rms_wo, "rms_drop": full - rms_wo,
-            "flagged": flagged, "rms": full}
+            "t2": t2, "flagged": flagged, "rms": full}
 
 
 def fit_pinhole_dlt(xyz: np.ndarray, uv: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
