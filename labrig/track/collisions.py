@@ -1,0 +1,110 @@
+"""Collision logic: type II detection, type III resolution, hidden-paw remapping, swaps.
+
+Pure functions and small state objects; the pipeline calls them per frame.
+
+* Type II (front and hind paw of one side close in one camera): detected on
+  the 2D distance of the two paws' predicted positions in that camera, with
+  hysteresis (enter below ``threshold``, leave above ``threshold + hysteresis``)
+  and only from ``start_frame`` on (the spline fit needs a history). The
+  original used horizontal distance only and no hysteresis on leaving.
+* Type III (a paw's detection jumped to the other side's paw): a candidate
+  pair whose 3D point is close to the other side's paw, or that moves against
+  the paw's expected direction, is penalised; the pair with the smallest
+  combined fusion score + reconstruction error wins (``choose_pair``).
+* Hidden paw: when only one camera of a pair has a credible detection, the 3D
+  point is the point on that camera's ray nearest the Kalman prediction and is
+  projected back into the other camera (``ray_point``): status remapped.
+* Swap: front paw behind the hind paw along the running direction (world X)
+  by more than ``margin`` mm.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from labrig.calibrate.dlt import reconstruct
+
+
+@dataclasses.dataclass
+class TypeIIDetector:
+    threshold: float = 60.0
+    hysteresis: float = 50.0
+    start_frame: int = 20
+    active: bool = False
+
+    def update(self, frame: int, front_uv, hind_uv) -> bool:
+        d = float(np.hypot(front_uv[0] - hind_uv[0], front_uv[1] - hind_uv[1]))
+        if not np.isfinite(d) or frame < self.start_frame:
+            self.active = False
+        elif self.active:
+            self.active = d < self.threshold + self.hysteresis
+        else:
+            self.active = d < self.threshold
+        return self.active
+
+
+@dataclasses.dataclass
+class PairChoice:
+    i: int | None           # candidate index in camera a (None = not seen)
+    j: int | None
+    xyz: np.ndarray
+    residual: float
+    cost: float
+    type3: bool = False
+
+
+def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, other_xyz=None,
+                expected_dir=None, res_tol: float = 3.0, res_max: float = 8.0,
+                other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5) -> PairChoice | None:
+    """Best (i, j) among the top candidates of the two cameras of one side.
+
+    L2: (2, 11) DLT of the pair; cand_a/b: (n, 2) candidate points; score_a/b:
+    (n,) fusion scores (lower better). Returns None when no pair reconstructs
+    with a residual below ``res_max`` px (one camera does not see the paw).
+    """
+    na, nb = len(cand_a), len(cand_b)
+    if na == 0 or nb == 0:
+        return None
+    uv = np.empty((na, nb, 2, 2))
+    uv[:, :, 0] = np.asarray(cand_a)[:, None]
+    uv[:, :, 1] = np.asarray(cand_b)[None, :]
+    xyz, res, _ = reconstruct(L2, uv)
+    cost = np.asarray(score_a)[:, None] + np.asarray(score_b)[None, :] \
+        + w_res * np.minimum(res / res_tol, 4.0)
+    type3 = np.zeros((na, nb), bool)
+    if other_xyz is not None and np.all(np.isfinite(other_xyz)):
+        near = np.linalg.norm(xyz - other_xyz, axis=-1) < other_min_mm
+        type3 |= near
+        cost = cost + 2.0 * near
+    if expected_dir is not None and pred_xyz is not None and np.all(np.isfinite(pred_xyz)):
+        step = xyz[..., 0] - pred_xyz[0]
+        against = np.sign(step) == -np.sign(expected_dir)
+        cost = cost + w_dir * (against & (np.abs(step) > 5.0))
+    cost = np.where(np.isfinite(res), cost, np.inf)
+    k = int(np.argmin(cost))
+    i, j = divmod(k, nb)
+    if not np.isfinite(res[i, j]) or res[i, j] > res_max:
+        return None
+    return PairChoice(i, j, xyz[i, j], float(res[i, j]), float(cost[i, j]), bool(type3.any()))
+
+
+def ray_point(L: np.ndarray, uv, prior_xyz) -> np.ndarray:
+    """Point on camera L's back-projected ray through uv nearest to prior_xyz (mm)."""
+    L = np.asarray(L, float)
+    u, v = float(uv[0]), float(uv[1])
+    A = np.array([[u * L[8] - L[0], u * L[9] - L[1], u * L[10] - L[2]],
+                  [v * L[8] - L[4], v * L[9] - L[5], v * L[10] - L[6]]])
+    b = np.array([L[3] - u, L[7] - v])
+    d = np.cross(A[0], A[1])                      # ray direction
+    x0 = np.linalg.lstsq(A, b, rcond=None)[0]      # a point on the ray
+    d = d / np.linalg.norm(d)
+    p = np.asarray(prior_xyz, float)
+    return x0 + d * float(np.dot(p - x0, d))
+
+
+def is_swapped(front_xyz, hind_xyz, margin: float = 15.0, forward: float = 1.0) -> bool:
+    """True when the front paw is behind the hind paw along world X by more than margin mm."""
+    if not (np.all(np.isfinite(front_xyz)) and np.all(np.isfinite(hind_xyz))):
+        return False
+    return bool(forward * (hind_xyz[0] - front_xyz[0]) > margin)

@@ -1,0 +1,91 @@
+"""One detection: sub-image around a prediction -> median filter -> superpixels -> Eq. 3 -> fusion -> best candidates.
+
+This is the per-camera, per-paw, per-frame step of Algorithm 3 (lines 12-20).
+Candidates are also gated by labrig: their hue must be within ``hue_tol`` of
+the paw's initial hue (so the background never wins just by being the least
+bad superpixel), and they must lie within ``gate_px`` of the prediction.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from labrig.track import features as ft
+from labrig.track.fusion import best_candidates, fuse
+
+
+@dataclasses.dataclass
+class Candidates:
+    uv: np.ndarray       # (n, 2) paw-tip points in frame pixels, best first
+    score: np.ndarray    # (n,) fusion scores (lower = better)
+    colour: np.ndarray   # (n, 3) (g, h, r) means of the candidate superpixels
+
+    @property
+    def n(self) -> int:
+        return self.uv.shape[0]
+
+
+EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
+
+
+def detect(crop_fn, center, ref0, prev, weights, *, params, superpixels, size, forward: float,
+           n_segments: int):
+    """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
+
+    crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
+    forward: +1 when the animal runs towards +u in this camera, -1 otherwise
+    (the F7 corner B is the sub-image's bottom corner at the animal's rear).
+    """
+    win = ft.crop_window(center, (params.window_x, params.window_y), size)
+    if win is None:
+        return EMPTY
+    x0, y0, x1, y1 = win
+    rgb = crop_fn(x0, y0, x1, y1)
+    if rgb is None:
+        return None
+    g, h, r = ft.channels(rgb, params.median_ksize)
+    labels = superpixels.segment(rgb, n_segments, params.compactness, params.sigma)
+    st = ft.superpixel_stats(labels, g, h, r, x0, y0)
+    corner = (x0 if forward > 0 else x1 - 1, y1 - 1)
+    F = ft.eq3_features(st, ref0, prev, corner, center)
+    score = fuse(F, weights)
+    ok = (ft.hue_diff(st.h, ref0[1]) <= params.hue_tol) & \
+         (np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px)
+    if not ok.any():
+        return EMPTY
+    idx = np.flatnonzero(ok)
+    best = idx[best_candidates(score[idx], params.n_best)]
+    uv = np.array([ft.paw_tip(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol,
+                              radius=params.tip_radius) for k in best])
+    colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
+    return Candidates(uv, score[best], colour)
+
+
+def reference_colour(crop_fn, xy, *, params, superpixels, size, snap: bool):
+    """(g, h, r) of the superpixel under a clicked point, and the point (snapped to its tip if asked)."""
+    win = ft.crop_window(xy, (params.window_x, params.window_y), size)
+    if win is None:
+        return None, xy
+    x0, y0, x1, y1 = win
+    rgb = crop_fn(x0, y0, x1, y1)
+    if rgb is None:
+        return None, xy
+    g, h, r = ft.channels(rgb, params.median_ksize)
+    n = params.n_segments(x1 - x0, y1 - y0, size[0], size[1])
+    labels = superpixels.segment(rgb, n, params.compactness, params.sigma)
+    st = ft.superpixel_stats(labels, g, h, r, x0, y0)
+    # The click marks the paw tip, which lies on the paw's edge: of the superpixels
+    # touching a small disc around it, take the one whose colour stands out most
+    # from the sub-image's median (the background fills most of the window).
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    near = np.hypot(xx - xy[0], yy - xy[1]) <= params.snap_radius
+    ks = np.unique(labels[near]) if near.any() else np.array([labels[(y1 - y0) // 2, (x1 - x0) // 2]])
+    med = np.array([np.median(g), np.median(r)])
+    hmed = float(np.median(h))
+    salience = (np.abs(st.g[ks] - med[0]) + np.abs(st.r[ks] - med[1]) + 2 * ft.hue_diff(st.h[ks], hmed))
+    k = int(ks[int(np.argmax(salience))])
+    colour = (float(st.g[k]), float(st.h[k]), float(st.r[k]))
+    if snap:
+        xy = ft.paw_tip(labels, st, k, x0, y0, hue_tol=params.tip_hue_tol, radius=params.tip_radius)
+    return colour, (float(xy[0]), float(xy[1]))

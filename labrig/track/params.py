@@ -1,0 +1,83 @@
+"""Tracking parameters (the paper's Section 3.2 plus labrig's additions), as one frozen dataclass.
+
+Stored with every tracking run (``TrackingRun.params``) so a run says how it
+was made. Units: pixels unless named _mm.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from labrig.errors import TrackingError
+from labrig.track.fusion import WEIGHTS_F, WEIGHTS_H
+
+METHODS = ("full", "slic3d", "slic2d")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackParams:
+    window_x: int = 70                 # PawXWindowSize: sub-image half width
+    window_y: int = 40                 # PawYWindowSize: sub-image half height
+    median_ksize: int = 3              # the original's 1 meant no filtering
+    superpixels: str = "numba"         # "numba" | "skimage"
+    num_slic: int = 15000              # NumSLIC for a full frame; scaled to the sub-image
+    collision_segments: float = 1.5    # more segments for front paws during a collision
+    compactness: float = 8.0
+    sigma: float = 1.0
+    weights_front: tuple = WEIGHTS_F
+    weights_hind: tuple = WEIGHTS_H
+    adjust_weights: bool = True        # Algorithm 4 during type II collisions
+    n_best: int = 3
+    collision_threshold: float = 60.0
+    collision_hysteresis: float = 50.0
+    start_frame_collision: int = 20
+    spline_history: int = 50
+    spline_tau: float = 12.0
+    kf_process_mm: float = 3.0
+    kf_measurement_mm: float = 1.0
+    kf2d_process_px: float = 6.0
+    kf2d_measurement_px: float = 2.0
+    res_tol: float = 3.0               # px: DLT residual scale in the pair cost
+    res_max: float = 10.0              # px: above this, the two cameras disagree
+    hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
+    tip_hue_tol: float = 12.0
+    tip_radius: float = 14.0
+    gate_px: float = 45.0              # a detection farther than this from the prediction is not credible
+    max_coast: int = 25                # frames without any detection before a paw is 'lost'
+    type3_other_mm: float = 8.0
+    swap_margin_mm: float = 15.0
+    snap: bool = True                  # snap init/corrections to the clicked superpixel's tip
+    snap_radius: float = 5.0           # px around a click searched for the paw's superpixel
+
+    def __post_init__(self):
+        for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
+            if getattr(self, name) < 1:
+                raise TrackingError(f"tracking parameter {name} must be >= 1")
+        if self.median_ksize < 1 or self.median_ksize % 2 == 0:
+            raise TrackingError("median_ksize must be odd and >= 1")
+        for name in ("weights_front", "weights_hind"):
+            w = tuple(float(x) for x in getattr(self, name))
+            if len(w) != 8 or min(w) < 0 or sum(w) <= 0:
+                raise TrackingError(f"{name} must be 8 non-negative numbers with a positive sum")
+            object.__setattr__(self, name, w)
+
+    def n_segments(self, sub_w: int, sub_h: int, frame_w: int, frame_h: int) -> int:
+        """The original's round(1.2 N / (frame_area / sub_area - 3)), at least 8."""
+        ratio = (frame_w * frame_h) / max(1, sub_w * sub_h)
+        return max(8, int(round(1.2 * self.num_slic / max(1.0, ratio - 3))))
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["weights_front"] = list(d["weights_front"]); d["weights_hind"] = list(d["weights_hind"])
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "TrackParams":
+        d = dict(d or {})
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise TrackingError(f"unknown tracking parameters: {', '.join(sorted(unknown))}")
+        for k in ("weights_front", "weights_hind"):
+            if k in d:
+                d[k] = tuple(d[k])
+        return cls(**d)
