@@ -45,6 +45,8 @@ class FirmwareEmulator:
         self._eeprom_name = p.encode_name(name)
         self._listeners: list[PulseListener] = []
         self.edges: deque[tuple[float, int]] = deque(maxlen=record_edges)   # (t, level) of D9
+        self.rx_log: deque[tuple[float, bytes]] = deque(maxlen=record_edges)  # (t, command executed)
+        self.tx_log: deque[tuple[float, bytes]] = deque(maxlen=record_edges)  # (t, reply sent)
         self.auto_notify = True
         self._pending: list[tuple[int, float]] = []
         self.analog = (0, 0)
@@ -199,7 +201,11 @@ class FirmwareEmulator:
                 break
             cmd = bytes(self._inbuf[:need])
             del self._inbuf[:need]
-            out += self._execute(cmd, t)
+            reply = self._execute(cmd, t)
+            self.rx_log.append((t, cmd))
+            if reply:
+                self.tx_log.append((t, reply))
+            out += reply
         if len(self._inbuf) < 2 or self._needed(self._inbuf[0], self._inbuf[1]) <= len(self._inbuf):
             self._partial_since = None
         return bytes(out)
