@@ -1,0 +1,336 @@
+"""The recorder: one synchronized trial of N pulses, every pulse and every frame accounted for.
+
+Order of a trial (each step is where other recorders' users lost frames):
+1. check cameras, triggerbox, RAM and free disk before touching anything;
+2. set every camera to hardware trigger and arm it (counters restart), and only
+   then start exactly N pulses (``box.pulses(n)``, which resets the box so
+   pulse 0 is the first edge after arming);
+3. one capture thread per camera copies frames into its preallocated,
+   pre-touched buffer row given by :class:`PulseMapper` (camera counter +
+   hardware timestamp), so a lost frame is a missing row, never a shift;
+4. a saver debayers rows into the trial file during the trial (when the data
+   rate is low enough) or right after it;
+5. the box's own pulse count, its clock model and raw clock samples, the
+   cameras' skipped-frame counters and a :class:`TrialSummary` go in the file.
+Faults (a camera stalls or disconnects, the box goes away, the disk fills,
+cancel / Ctrl-C) end the trial: pulses stop, frames so far are saved, and the
+file is closed as incomplete with the reason.
+
+The API is blocking and thread-agnostic: the TUI calls ``record`` in a worker
+thread with a ``cancel`` Event and a ``progress`` callback.
+"""
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from labrig.acquire.buffers import BufferPool
+from labrig.acquire.camera import Camera
+from labrig.acquire.mapping import PulseMapper
+from labrig.acquire.saving import Saver
+from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
+from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
+                           RecordingError)
+from labrig.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
+
+
+@dataclasses.dataclass
+class Progress:
+    phase: str      # "capture" or "save"
+    done: int
+    total: int
+    message: str = ""
+
+
+class _TrialState:
+    """Shared by the capture threads and the main thread: the first fault ends the trial."""
+
+    def __init__(self):
+        self.stop = threading.Event()
+        self.lock = threading.Lock()
+        self.reason = ""
+        self.camera_errors: dict[int, str] = {}
+        self.pulses_started: float | None = None
+        self.deadline = float("inf")
+
+    def fault(self, reason: str, cam: int | None = None) -> None:
+        with self.lock:
+            if cam is not None:
+                self.camera_errors.setdefault(cam, reason)
+            if not self.reason:
+                self.reason = reason
+        self.stop.set()
+
+
+class Recorder:
+    """Records trials from *cameras* (opened, configured) triggered by *box* (a TriggerBox)."""
+
+    def __init__(self, config, box, cameras: list[Camera], *, preview=None, save_mode: str = "auto",
+                 stream_limit_mb_s: float = 150.0, stall_timeout_s: float | None = None,
+                 writer_factory: Callable = TrialWriter.create, clock: Callable[[], float] = time.time):
+        if save_mode not in ("auto", "stream", "after"):
+            raise ValueError(f"save_mode must be 'auto', 'stream' or 'after', got {save_mode!r}")
+        if not cameras:
+            raise RecordingError("no cameras to record from")
+        self.config, self.box, self.cameras = config, box, list(cameras)
+        self.preview, self.save_mode, self.stream_limit_mb_s = preview, save_mode, stream_limit_mb_s
+        self.stall_timeout_s, self.writer_factory, self.clock = stall_timeout_s, writer_factory, clock
+        self.pool = BufferPool()
+
+    # ---------------------------------------------------------------- checks
+    def specs(self) -> list[CameraSpec]:
+        return [CameraSpec(c.name, c.width, c.height, c.bayer, c.side, c.serial) for c in self.cameras]
+
+    def check(self, n_frames: int, rate_hz: float, path: Path, store_rgb: bool, store_raw: bool) -> None:
+        """Raise RecordingError / DiskSpaceError unless a trial can start now."""
+        if not isinstance(n_frames, int) or n_frames <= 0:
+            raise RecordingError(f"number of frames must be a positive integer, got {n_frames!r}")
+        if not rate_hz > 0:
+            raise RecordingError(f"pulse rate must be positive, got {rate_hz!r}")
+        for c in self.cameras:
+            if c.state != "open":
+                raise RecordingError(f"camera {c.name} is {c.state}; it must be open and not acquiring")
+            if not c.capabilities.hardware_trigger:
+                raise RecordingError(f"camera {c.name} cannot be hardware triggered")
+            if c.settings.exposure_us * 1e-6 >= 1.0 / rate_hz:
+                raise RecordingError(f"camera {c.name}: exposure {c.settings.exposure_us:.0f} us is not shorter "
+                                     f"than the pulse period {1e6 / rate_hz:.0f} us at {rate_hz} Hz")
+        if not getattr(self.box, "connected", False):
+            raise RecordingError("the triggerbox is not connected")
+        try:
+            self.box.query()
+        except DeviceError as exc:
+            raise RecordingError(f"the triggerbox does not answer: {exc}") from exc
+        if path.exists():
+            raise RecordingError(f"{path} already exists: choose another trial name")
+        check_free_space(path.parent, estimate_trial_bytes(self.specs(), n_frames, store_rgb, store_raw))
+
+    # ---------------------------------------------------------------- trial
+    def record(self, meta: TrialMeta, n_frames: int, *, rate_hz: float | None = None, path: str | Path | None = None,
+               progress: Callable[[Progress], None] | None = None, cancel: threading.Event | None = None,
+               store_rgb: bool = True, store_raw: bool | None = None) -> TrialSummary:
+        cfg = self.config
+        rate_hz = float(rate_hz if rate_hz is not None else cfg.triggerbox.rate_hz)
+        store_raw = bool(cfg.store_raw if store_raw is None else store_raw)
+        path = Path(path) if path is not None else trial_path(cfg.data_dir, meta)
+        cancel = cancel or threading.Event()
+        progress = progress or (lambda p: None)
+        self.check(n_frames, rate_hz, path, store_rgb, store_raw)
+        buffers = self.pool.get([(n_frames, c.height, c.width) for c in self.cameras])
+        actual = float(self.box.set_rate(rate_hz))
+        writer = self.writer_factory(path, cameras=self.specs(), n_frames=n_frames, rate_hz=actual, meta=meta,
+                                     store_rgb=store_rgb, store_raw=store_raw,
+                                     rig_config=_config_dict(cfg), check_disk=False)
+        state = _TrialState()
+        mb_s = sum(c.width * c.height for c in self.cameras) * actual / 1e6
+        mode = self.save_mode if self.save_mode != "auto" else (
+            "stream" if mb_s <= self.stream_limit_mb_s else "after")
+        saver = Saver(writer, buffers, [c.bayer for c in self.cameras], store_rgb=store_rgb, store_raw=store_raw,
+                      progress=lambda d, t: progress(Progress("save", d, t)),
+                      on_error=lambda e: state.fault(f"saving failed, trial stopped: {e}"))
+        mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter,
+                               use_timestamps=c.capabilities.hardware_timestamps) for c in self.cameras]
+        stall = self.stall_timeout_s or max(0.5, 25.0 / actual)
+        threads = [threading.Thread(target=self._capture, name=f"capture-{c.name}",
+                                    args=(i, c, buffers[i], mappers[i], state, saver, stall), daemon=True)
+                   for i, c in enumerate(self.cameras)]
+        save_thread = None
+        t_capture = time.perf_counter()
+        try:
+            try:
+                for c in self.cameras:
+                    c.set_trigger("hardware")
+                for c in self.cameras:
+                    c.arm()
+                for t in threads:
+                    t.start()
+                if mode == "stream":
+                    save_thread = threading.Thread(target=saver.run, name="trial-saver", daemon=True)
+                    save_thread.start()
+                self.box.pulses(n_frames)
+                state.pulses_started = time.monotonic()
+                state.deadline = state.pulses_started + n_frames / actual + max(1.0, stall)
+                self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
+            except KeyboardInterrupt:
+                state.fault("interrupted (Ctrl-C)")
+                self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
+            except LabrigError as exc:
+                state.fault(f"could not run the trial: {exc}")
+                self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
+            finally:
+                self._stop_devices(state)
+            capture_s = time.perf_counter() - t_capture
+            for ev in saver.finished:
+                ev.set()
+            try:
+                if save_thread is not None:
+                    while save_thread.is_alive():
+                        save_thread.join(0.1)
+                else:
+                    saver.run()
+            except KeyboardInterrupt:
+                saver.cancel.set()
+                if save_thread is not None:
+                    save_thread.join()
+                state.fault("interrupted (Ctrl-C) while saving")
+            return self._finish(writer, meta, n_frames, actual, buffers, mappers, state, saver, mode,
+                                capture_s, store_rgb, store_raw)
+        except BaseException:
+            if not writer.closed:
+                writer.close(complete=False, reason=state.reason or "recorder failed")
+            raise
+
+    def _capture(self, ci: int, cam: Camera, buf, mapper: PulseMapper, state: _TrialState, saver: Saver,
+                 stall: float) -> None:
+        n = buf.shape[0]
+        last_frame = None
+        try:
+            while not state.stop.is_set():
+                k_exp = mapper.expected_next()
+                if k_exp >= n:
+                    return
+                slot = buf.raw[k_exp]
+                try:
+                    _, meta = cam.get_frame(out=slot, timeout_s=min(0.1, stall))
+                except DeviceTimeoutError:
+                    now = time.monotonic()
+                    if state.pulses_started is None:
+                        continue
+                    if now > state.deadline:
+                        return          # trial over: whatever did not come is missing
+                    if now - (last_frame or state.pulses_started) > stall:
+                        state.fault(self._diagnose_stall(cam, mapper.last_index, stall), ci)
+                        return
+                    continue
+                except DeviceDisconnectedError as exc:
+                    state.fault(f"camera {cam.name} disconnected after pulse {mapper.last_index}: {exc}", ci)
+                    return
+                except DeviceError as exc:
+                    state.fault(f"camera {cam.name} failed after pulse {mapper.last_index}: {exc}", ci)
+                    return
+                last_frame = time.monotonic()
+                k = mapper.add(meta.counter, meta.cam_timestamp)
+                if k is None:
+                    continue
+                if k != k_exp:
+                    buf.raw[k][...] = slot
+                buf.store(k, meta.counter, meta.cam_timestamp, meta.host_time)
+                saver.last_index[ci] = k
+                if self.preview is not None:
+                    self.preview.offer(ci, buf.raw[k], meta, k)
+                if k == n - 1:
+                    return
+        except Exception as exc:     # a bug must end the trial visibly, not hang it
+            state.fault(f"capture thread of camera {cam.name} crashed: {exc!r}", ci)
+        finally:
+            saver.finished[ci].set()
+
+    def _diagnose_stall(self, cam: Camera, last: int, stall: float) -> str:
+        """Tell a silent camera from a silent triggerbox by asking the box for its count."""
+        try:
+            _, count, _, _ = self.box.query()
+        except DeviceError as exc:
+            return (f"the triggerbox stopped responding (unplugged?) after pulse {last}; "
+                    f"no frames for {stall:.1f} s: {exc}")
+        emitted = int(count - getattr(self.box, "first_pulse_count", 0))
+        if emitted <= last + 1:
+            return f"the triggerbox stopped sending pulses after pulse {emitted - 1}"
+        return (f"camera {cam.name} stopped delivering frames: none for {stall:.1f} s after pulse {last} "
+                f"while the triggerbox has sent {emitted} pulses")
+
+    def _wait(self, threads, buffers, n, state, cancel, progress, saver) -> None:
+        last = -1
+        while any(t.is_alive() for t in threads if t.ident is not None):
+            for t in threads:
+                if t.ident is not None:
+                    t.join(0.05)
+            if cancel.is_set():
+                state.fault("cancelled by the user")
+            done = min(b.n_received for b in buffers)
+            if done != last:
+                progress(Progress("capture", done, n))
+                last = done
+
+    def _stop_devices(self, state: _TrialState) -> None:
+        try:
+            self.box.stop()
+        except DeviceError as exc:
+            if not state.reason:
+                state.fault(f"the triggerbox failed at the end of the trial: {exc}")
+        for i, c in enumerate(self.cameras):
+            try:
+                c.stop()
+            except DeviceError as exc:
+                state.camera_errors.setdefault(i, f"stop failed: {exc}")
+
+    def _box_report(self, n_frames: int) -> tuple[int | None, dict]:
+        box = self.box
+        emitted = None
+        try:
+            _, count, _, _ = box.query()
+            emitted = max(0, min(n_frames, int(count - getattr(box, "first_pulse_count", 0))))
+            for _ in range(3):
+                box.sample_clock()
+        except DeviceError:
+            pass
+        settings = {"port": str(self.config.triggerbox.port),
+                    "version": getattr(box, "version", None), "extensions": getattr(box, "extensions", None),
+                    "rate_hz": float(box.rate_hz), "prescaler": getattr(box, "prescaler", None),
+                    "icr1": getattr(box, "icr1", None), "first_pulse_count": getattr(box, "first_pulse_count", None),
+                    "n_pulses": n_frames, "pulses_emitted": emitted,
+                    "emulated": getattr(box, "emulator", None) is not None}
+        return emitted, settings
+
+    def _finish(self, writer, meta, n_frames, rate, buffers, mappers, state, saver, mode, capture_s,
+                store_rgb, store_raw) -> TrialSummary:
+        emitted, settings = self._box_report(n_frames)
+        cams, warnings = [], []
+        for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
+            try:
+                counters = c.read_counters()
+            except DeviceError as exc:
+                counters = {"error": str(exc)}
+            got = np.flatnonzero(b.received)
+            cams.append(CameraSummary(c.name, n_frames, int(b.received.sum()), [int(k) for k in b.missing()],
+                                      counters, [e.to_dict() for e in m.events],
+                                      achieved_rate(got, b.cam_ts[got]), state.camera_errors.get(i, "")))
+            for key in ("transport_skipped", "api_skipped", "missed_triggers"):
+                if isinstance(counters.get(key), int) and counters[key]:
+                    warnings.append(f"{c.name}: camera reports {counters[key]} {key.replace('_', ' ')}")
+        rates = [c.achieved_rate_hz for c in cams if np.isfinite(c.achieved_rate_hz)]
+        ach = float(np.median(rates)) if rates else float("nan")
+        ts = [(b.cam_ts[b.received], np.flatnonzero(b.received)) for b in buffers if b.received.any()]
+        dur = float(np.median([(t[-1] - t[0]) + 1.0 / rate for t, _ in ts])) if ts else float("nan")
+        reason = state.reason
+        if saver.error is not None:
+            reason = reason or f"saving failed: {saver.error}"
+            warnings.append(f"saving stopped at pulse {saver.next_row}: {saver.error}")
+        elif saver.next_row < n_frames:
+            reason = reason or "saving was interrupted"
+        complete = not reason
+        if emitted is not None and emitted < n_frames and complete:
+            complete, reason = False, f"the triggerbox emitted only {emitted} of {n_frames} pulses"
+        summary = TrialSummary(writer.path, complete, reason, n_frames, rate, emitted, cams, ach, dur, capture_s,
+                               saver.seconds, mode, int(writer.bytes_written), saver.rgb_bytes, saver.raw_bytes,
+                               warnings)
+        try:
+            writer.set_triggerbox(settings)
+            clock = getattr(self.box, "clock", None)
+            if clock is not None:
+                writer.set_clock(clock.samples, dict(clock.fit))
+            writer.set_summary(summary.to_dict())
+        finally:
+            summary.path = writer.close(complete=complete, reason=reason)
+        return summary
+
+
+def _config_dict(cfg) -> dict:
+    try:
+        return cfg.model_dump(mode="json")
+    except AttributeError:
+        return {}
