@@ -9,8 +9,9 @@ Other tools disagree, so every conversion happens here and is explicit:
   pixels, x, y labrig's 0-based pixels), which is what the paper's code did
   with H = 700. Converting coefficients is an involution:
   L5..L7 -> H*L9..L11 - L5..L7, L8 -> H - L8.
-* ``pixel_base``: MATLAB tools (DLTdv, easyWand) number pixels from 1, so a
-  point at labrig (x, y) is at (x + 1, y + 1) there (before any origin flip).
+* ``pixel_base``: MATLAB tools (DLTdv, easyWand) number pixels from 1.
+  ``pixel_base=b`` adds b to both coordinates *after* the origin choice:
+  upper-left (x + b, y + b), lower-left (x + b, H - y + b).
   Pass ``pixel_base=1`` for such files when you know the tool wrote 1-based
   pixels; labrig itself always writes 0.
 
@@ -62,16 +63,17 @@ def shift_pixels(coefs: np.ndarray, du: float, dv: float) -> np.ndarray:
 
 def to_labrig(coefs: np.ndarray, origin: str, height: float | None, pixel_base: int = 0) -> np.ndarray:
     """Coefficients in a foreign convention -> labrig's (upper-left, 0-based)."""
-    L = np.array(coefs, dtype=float)
-    if _check_origin(origin) == "lower-left":
-        L = flip_origin(L, height)
-    return shift_pixels(L, -pixel_base, -pixel_base) if pixel_base else L
+    _check_origin(origin)
+    L = shift_pixels(coefs, -pixel_base, -pixel_base) if pixel_base else np.array(coefs, dtype=float)
+    return flip_origin(L, height) if origin == "lower-left" else L
 
 
 def from_labrig(coefs: np.ndarray, origin: str, height: float | None, pixel_base: int = 0) -> np.ndarray:
     """labrig coefficients -> a foreign convention (inverse of :func:`to_labrig`)."""
-    L = shift_pixels(coefs, pixel_base, pixel_base) if pixel_base else np.array(coefs, dtype=float)
-    return flip_origin(L, height) if _check_origin(origin) == "lower-left" else L
+    L = np.array(coefs, dtype=float)
+    if _check_origin(origin) == "lower-left":
+        L = flip_origin(L, height)
+    return shift_pixels(L, pixel_base, pixel_base) if pixel_base else L
 
 
 def _sidecar(path: Path) -> Path:
@@ -90,8 +92,8 @@ def write_dlt_csv(path, coefs: np.ndarray, origin: str, height: float | None = N
             w.writerow([repr(float(v)) for v in row])
     side = {"format": "DLT coefficients, 11 rows (L1..L11) x cameras, no header",
             "origin": origin, "pixel_base": pixel_base, "image_height": height,
-            "definition": "upper-left: u = x, v = y; lower-left: u = x, v = H - y "
-                          "(x, y 0-based labrig pixels, H = image_height), then + pixel_base",
+            "definition": "upper-left: u = x + b, v = y + b; lower-left: u = x + b, v = H - y + b "
+                          "(x, y 0-based labrig pixels, H = image_height, b = pixel_base)",
             "camera_names": camera_names}
     _sidecar(path).write_text(json.dumps(side, indent=1))
     return path

@@ -120,3 +120,11 @@ def test_anipose_toml_projects_like_the_dlt():
                                   np.array(cam["matrix"]), np.array(cam["distortions"]))
         np.testing.assert_allclose(uv.reshape(-1, 2), project(L[c], X), atol=1e-6)
     assert anipose_export_error(cal).max() < 1e-6          # synthetic cameras have no skew
+
+
+def test_one_based_lower_left_definition(tmp_path):
+    p = write_dlt_csv(tmp_path / "m.csv", L, "lower-left", H, pixel_base=1)
+    raw = np.loadtxt(p, delimiter=",").T
+    a, b = project(L, X), project(raw, X)
+    np.testing.assert_allclose(b[..., 0], a[..., 0] + 1, atol=1e-8)
+    np.testing.assert_allclose(b[..., 1], H - a[..., 1] + 1, atol=1e-8)
