@@ -102,7 +102,7 @@ def read_image(path: Path) -> np.ndarray:
 
 def _cmd_calibrate(args) -> int:
     from labrig.calibrate.report import save_caldir
-    from labrig.calibrate.rig import calibrate_rig, find_markers, prepare_image
+    from labrig.calibrate.rig import calibrate_images
 
     if args.object is None or args.output is None or not args.image:
         raise ConfigError("labrig calibrate needs --object, at least one --image CAM=IMG and -o CALDIR")
@@ -115,25 +115,16 @@ def _cmd_calibrate(args) -> int:
             raise ConfigError(f"camera {name} given twice in --image")
         names.append(name)
         paths.append(Path(path))
-    obj = read_object_csv(args.object)
-    raw = [read_image(p) for p in paths]
-    size = parse_size(args.size) if args.size else (raw[0].shape[1], raw[0].shape[0])
-    bayer = None if args.bayer == "none" else args.bayer
-    images = {n: prepare_image(r, bayer, size, name=f"camera {n} ({p})") for n, r, p in zip(names, raw, paths)}
     if args.points is None:
         raise ConfigError("give --points with at least 6 marked markers per camera (camera,marker,x,y)")
+    obj = read_object_csv(args.object)
     seeds = read_points_csv(args.points, names, len(obj))
-    uv, status = [], []
-    for c, n in enumerate(names):
-        try:
-            u, s = find_markers(images[n], obj, seeds[c], detect=not args.no_detect, snap_px=args.snap_px)
-        except CalibrationError as exc:
-            raise CalibrationError(f"camera {n}: {exc}") from exc
-        uv.append(u)
-        status.append(s)
+    raw = {n: read_image(p) for n, p in zip(names, paths)}
     src = f"labrig calibrate: object {args.object}; images " + ", ".join(map(str, paths))
-    cal, fits = calibrate_rig(obj, np.array(uv), names, size, refine=not args.no_refine, source=src,
-                              status=status)
+    cal, fits, images = calibrate_images(
+        raw, obj, seeds, bayer=None if args.bayer == "none" else args.bayer,
+        image_size=parse_size(args.size) if args.size else None, detect=not args.no_detect,
+        refine=not args.no_refine, snap_px=args.snap_px, source=src)
     save_caldir(args.output, cal, fits, images)
     for f in fits:
         flagged = f", flagged markers {f.flagged}" if f.flagged else ""

@@ -113,8 +113,9 @@ def save_caldir(caldir, cal: RigCalibration, fits, images: dict | None = None) -
 
 
 def load_caldir(caldir) -> RigCalibration:
-    """The RigCalibration stored in CALDIR/calibration.json."""
-    p = Path(caldir) / "calibration.json"
+    """The RigCalibration stored in CALDIR/calibration.json (or given that file itself)."""
+    p = Path(caldir)
+    p = p if p.is_file() else p / "calibration.json"
     if not p.exists():
         raise CalibrationError(f"{caldir} is not a calibration directory (no calibration.json)")
     return RigCalibration.from_json(p.read_text())

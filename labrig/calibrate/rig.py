@@ -107,3 +107,37 @@ def calibrate_rig(object_points: np.ndarray, uv: np.ndarray, camera_names: list[
                          image_size=(W, H), object_points=obj, rms=np.array([f.rms for f in fits]),
                          marker_residuals=res, source=source)
     return cal, fits
+
+
+def calibrate_images(images: dict, object_points: np.ndarray, seeds: np.ndarray,
+                     bayer: str | None = "RGGB", image_size: tuple[int, int] | None = None,
+                     detect: bool = True, refine: bool = True, snap_px: float = 10.0, source: str = ""):
+    """The whole calibration from images: what the CLI and the terminal UI call.
+
+    images: {camera name: (H, W) Bayer/grey or (H, W, 3) RGB u8}, in camera
+    order; seeds: (C, M, 2) marked markers (NaN = unmarked; >= 6 per camera
+    unless detect=False, then all positions used as given). image_size (W, H)
+    defaults to the first image's; every image must have it.
+    Returns (RigCalibration, [CameraFit], {name: prepared RGB/grey image}).
+    """
+    names = list(images)
+    if not names:
+        raise CalibrationError("no calibration images given")
+    obj = validate_object_points(object_points, "calibration object")
+    seeds = np.asarray(seeds, dtype=float)
+    if seeds.shape != (len(names), len(obj), 2):
+        raise CalibrationError(
+            f"marked points must be ({len(names)} cameras, {len(obj)} markers, 2), got {seeds.shape}")
+    first = np.asarray(images[names[0]])
+    size = tuple(image_size) if image_size is not None else (first.shape[1], first.shape[0])
+    prepared = {n: prepare_image(images[n], bayer, size, name=f"camera {n}") for n in names}
+    uv, status = [], []
+    for c, n in enumerate(names):
+        try:
+            u, s = find_markers(prepared[n], obj, seeds[c], detect=detect, snap_px=snap_px)
+        except CalibrationError as exc:
+            raise CalibrationError(f"camera {n}: {exc}") from exc
+        uv.append(u)
+        status.append(s)
+    cal, fits = calibrate_rig(obj, np.array(uv), names, size, refine=refine, source=source, status=status)
+    return cal, fits, prepared
