@@ -56,11 +56,13 @@ class PairChoice:
 
 def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, other_xyz=None,
                 expected_dir=None, res_tol: float = 3.0, res_max: float = 8.0,
-                other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5) -> PairChoice | None:
+                other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5,
+                pred_tol_mm: float = 10.0, w_pred: float = 1.0) -> PairChoice | None:
     """Best (i, j) among the top candidates of the two cameras of one side.
 
     L2: (2, 11) DLT of the pair; cand_a/b: (n, 2) candidate points; score_a/b:
-    (n,) fusion scores (lower better). Returns None when no pair reconstructs
+    (n,) fusion scores (lower better). The cost adds the DLT residual, the 3D
+    distance to the Kalman prediction, and type III / direction penalties. Returns None when no pair reconstructs
     with a residual below ``res_max`` px (one camera does not see the paw).
     """
     na, nb = len(cand_a), len(cand_b)
@@ -72,6 +74,10 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
     xyz, res, _ = reconstruct(L2, uv)
     cost = np.asarray(score_a)[:, None] + np.asarray(score_b)[None, :] \
         + w_res * np.minimum(res / res_tol, 4.0)
+    if pred_xyz is not None and np.all(np.isfinite(pred_xyz)):
+        # Two cameras with a short baseline accept a wrong match along the epipolar
+        # line (a ghost at the wrong depth): keep the 3D point near the prediction.
+        cost = cost + w_pred * np.minimum(np.linalg.norm(xyz - pred_xyz, axis=-1) / pred_tol_mm, 4.0)
     type3 = np.zeros((na, nb), bool)
     if other_xyz is not None and np.all(np.isfinite(other_xyz)):
         near = np.linalg.norm(xyz - other_xyz, axis=-1) < other_min_mm

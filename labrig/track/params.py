@@ -32,6 +32,8 @@ class TrackParams:
     start_frame_collision: int = 20
     spline_history: int = 50
     spline_tau: float = 12.0
+    spline_max_rms: float = 4.0        # px: a worse template fit is not used
+    pred_tol_mm: float = 10.0          # 3D distance to the prediction, scale in the pair cost
     kf_process_mm: float = 3.0
     kf_measurement_mm: float = 1.0
     kf2d_process_px: float = 6.0

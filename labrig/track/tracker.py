@@ -209,8 +209,12 @@ class _Tracker:
                 hist = hist[k:]
                 if self.templates is not None and len(hist) >= 16:
                     tpl = self.templates["front" if paw_is_front(PAWS[p]) else "hind"]
-                    self.spline[c, p] = (spline_fit(tpl, hist[:, 0], hist[:, 1], tau=self.p.spline_tau), n - 1)
-                    fitted.append(PAWS[p])
+                    sf = spline_fit(tpl, hist[:, 0], hist[:, 1], tau=self.p.spline_tau)
+                    # Use the spline only when it explains the history: enough of a
+                    # cycle seen and a small residual (else the Kalman filter leads).
+                    if len(hist) >= 0.8 * tpl.K / sf.f and sf.rms_u <= self.p.spline_max_rms:
+                        self.spline[c, p] = (sf, n - 1)
+                        fitted.append(PAWS[p])
             self.run.events.append(dict(frame=n, camera=self.src.camera_names[c], kind="collision_II_start",
                                         paws=[PAWS[pf], PAWS[ph]], detail={"spline": fitted}))
         elif was and not now:
@@ -253,7 +257,7 @@ class _Tracker:
                                      other_xyz=other_pred,
                                      expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
                                      res_tol=self.p.res_tol, res_max=self.p.res_max,
-                                     other_min_mm=self.p.type3_other_mm)
+                                     other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm)
             if choice is not None:
                 self._accept(n, a, p, ca, choice.i); self._accept(n, b, p, cb, choice.j)
                 xyz = choice.xyz
