@@ -93,6 +93,7 @@ class SimCamera(Camera):
         self._bank: np.ndarray | None = None
         self._bank_key = None
         self._free_thread: threading.Thread | None = None
+        self._free_running = False
         self._reset_counts()
         self._listening = False
         self.unplugged = False
@@ -125,6 +126,7 @@ class SimCamera(Camera):
             self._queue.clear()
             self._reset_counts()
         if self.trigger_mode == "free_run":
+            self._free_running = True
             self._free_thread = threading.Thread(target=self._free_run, name=f"sim-freerun-{self.name}",
                                                  daemon=True)
             self._free_thread.start()
@@ -152,6 +154,8 @@ class SimCamera(Camera):
         self._accept_trigger(t)
 
     def _accept_trigger(self, t: float) -> None:
+        if self.state == "closed":
+            return
         with self._cv:
             n = self._seen
             self._seen += 1
@@ -208,12 +212,13 @@ class SimCamera(Camera):
     def _free_run(self) -> None:
         period = 1.0 / self.free_run_hz
         nxt = time.monotonic()
-        while self.state == "armed" and self.trigger_mode == "free_run" and not self.unplugged:
+        while self._free_running and not self.unplugged:
             self._accept_trigger(time.monotonic())
             nxt += period
             time.sleep(max(0.0, nxt - time.monotonic()))
 
     def _stop(self) -> None:
+        self._free_running = False
         t = self._free_thread
         if t is not None:
             t.join(timeout=1.0)
