@@ -1,0 +1,1 @@
+"""One screen per area of the terminal UI: rig, record, calibrate, track, review (and help)."""

@@ -1,0 +1,8 @@
+"""Calibrate screen (being written)."""
+from __future__ import annotations
+
+from labrig.tui.screens.base import AreaScreen
+
+
+class CalibrateScreen(AreaScreen):
+    AREA = "Calibrate"

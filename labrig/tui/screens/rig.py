@@ -1,0 +1,119 @@
+"""Rig screen: triggerbox status (firmware, rate, clock residual), cameras, a decimated live preview.
+
+Devices are opened by the core (labrig.acquire's ``open_rig``; the
+triggerbox alone through ``TriggerBox.open`` when that is all there is) in a
+thread worker; the screen only polls the open handle's state at display
+rate. A device that cannot be opened or goes away shows as such, with the
+error in a dialog.
+"""
+from __future__ import annotations
+
+from textual import work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Grid
+from textual.widgets import DataTable, Static
+
+from labrig.tui.rigstate import RigHandle
+from labrig.tui.screens.base import AreaScreen
+from labrig.tui.widgets.image import ImageView
+
+def box_status(box) -> str:
+    """One line describing the triggerbox (attributes of labrig.triggerbox.TriggerBox)."""
+    if box is None:
+        return "triggerbox: [b red]not connected[/]"
+    if not getattr(box, "connected", False):
+        return "triggerbox: [b red]DISCONNECTED[/] " + (f"({box.last_error})" if box.last_error else "")
+    fit = getattr(box.clock, "fit", {}) or {}
+    res = (f"{fit['residual_rms'] * 1e6:.0f} µs rms ({fit.get('n_used', 0)} samples)" if fit.get("valid")
+           else "no fit yet")
+    rate = box.rate_hz() if callable(box.rate_hz) else box.rate_hz
+    port = "emulator" if box.emulator is not None else getattr(box, "port", "")
+    return (f"triggerbox: [b green]connected[/] {port} · firmware protocol {box.version} · "
+            f"rate {rate:.2f} Hz · {'running' if box.running else 'stopped'} · clock residual {res}")
+
+
+class RigScreen(AreaScreen):
+    AREA = "Rig"
+    BINDINGS = [Binding("c", "connect", "Connect"), Binding("x", "disconnect", "Disconnect"),
+                Binding("l", "live", "Live view")]
+    DEFAULT_CSS = """
+    RigScreen #box { height: 2; padding: 0 1; }
+    RigScreen #cams { height: 6; }
+    RigScreen #previews { grid-size: 2 2; grid-gutter: 0 1; height: 1fr; }
+    """
+
+    def body(self) -> ComposeResult:
+        yield Static(box_status(None), id="box")
+        yield DataTable(id="cams", cursor_type="row", zebra_stripes=True)
+        yield Static("", id="cam-missing", classes="missing")
+        with Grid(id="previews"):
+            for c in self.app.config.cameras:
+                yield ImageView(id=f"preview-{c.name}")
+
+    def on_mount(self) -> None:
+        table = self.query_one("#cams", DataTable)
+        for col in ("camera", "side", "backend", "serial", "state", "size", "preview",):
+            table.add_column(col, key=col)
+        for c in self.app.config.cameras:
+            table.add_row(c.name, c.side, c.backend, c.serial or "-", "closed", "", "", key=c.name)
+            self.query_one(f"#preview-{c.name}", ImageView).caption = f"{c.name}: no preview"
+        self._preview_version: dict[str, int] = {}
+        self.set_interval(0.5, self.refresh_status)
+        if self.app.autoconnect and self.app.rig is None:
+            self.action_connect()
+
+    # ---- connecting ------------------------------------------------------------
+    def action_connect(self) -> None:
+        self.query_one("#box", Static).update("triggerbox: connecting ...")
+        self.connect_worker()
+
+    @work(thread=True, exclusive=True, group="rig", exit_on_error=False)
+    def connect_worker(self) -> None:
+        app = self.app
+        app.call_from_thread(app.close_rig)
+        try:
+            handle = RigHandle.open(app.config, app.rig_factory)
+        except Exception as exc:        # device errors and anything else: a dialog, never a traceback
+            self.fail(exc, "connecting to the rig")
+            app.call_from_thread(self.refresh_status)
+            return
+        app.call_from_thread(setattr, app, "rig", handle)
+        app.call_from_thread(self.refresh_status)
+        if app.live_preview:
+            app.call_from_thread(app.toggle_live, True)
+
+    def action_live(self) -> None:
+        """Start or stop the idle live preview (software triggers at display rate)."""
+        self.app.toggle_live()
+
+    def action_disconnect(self) -> None:
+        self.app.close_rig()
+        self.refresh_status()
+
+    # ---- display -------------------------------------------------------------------
+    def refresh_status(self) -> None:
+        rig = self.app.rig
+        self.query_one("#box", Static).update(box_status(getattr(rig, "box", None)))
+        table = self.query_one("#cams", DataTable)
+        cams = {c.name: c for c in getattr(rig, "cameras", []) or []}
+        preview = getattr(rig, "preview", None)
+        for i, cfg in enumerate(self.app.config.cameras):
+            cam = cams.get(cfg.name)
+            state = "closed" if cam is None else getattr(cam, "state", "open")
+            size = "" if cam is None else f"{cam.width}x{cam.height}"
+            table.update_cell(cfg.name, "state", state)
+            table.update_cell(cfg.name, "size", size)
+            view = self.query_one(f"#preview-{cfg.name}", ImageView)
+            version = preview.version[i] if preview is not None else 0
+            if version and self._preview_version.get(cfg.name) != version:
+                self._preview_version[cfg.name] = version
+                latest = preview.latest_rgb(i, max_width=256)
+                if latest is not None:
+                    img, pulse = latest
+                    view.caption = f"{cfg.name} " + (f"pulse {pulse}" if pulse >= 0 else "live")
+                    view.set_image(img)
+                    table.update_cell(cfg.name, "preview", f"{preview.taken[i]} frames")
+            elif not version:
+                view.caption = f"{cfg.name}: {'no preview yet' if cam is not None else state}"
+                view.refresh()

@@ -1,0 +1,1 @@
+"""Widgets of the labrig terminal UI (image view, error dialog)."""
