@@ -83,12 +83,27 @@ def _tile(frame_rgb, uv, kind, missing, size, scale, label, radius) -> np.ndarra
     return img
 
 
+def draw_legend(img: np.ndarray) -> np.ndarray:
+    """Paw colours and 'filled = own camera, hollow = remapped' along the bottom edge (in place)."""
+    h = img.shape[0]
+    x = 8
+    for p, label in enumerate(LABELS):
+        cv2.circle(img, (x + 5, h - 12), 5, PAW_BGR[p], -1, cv2.LINE_AA)
+        cv2.putText(img, label, (x + 14, h - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+        x += 48
+    cv2.putText(img, "filled: own cameras  hollow: remapped", (x + 6, h - 7), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                (255, 255, 255), 1, cv2.LINE_AA)
+    return img
+
+
 def render_frame(frames_rgb, uv_f, kind_f, missing_f, cams: list[int], names: list[str], size_wh,
-                 scale: float, frame: int, radius: int = 7) -> np.ndarray:
+                 scale: float, frame: int, radius: int = 7, legend: bool = True) -> np.ndarray:
     """One output frame (BGR): a single camera, or a 2x2 montage of up to four cameras."""
     w, h = int(round(size_wh[0] * scale)), int(round(size_wh[1] * scale))
     tiles = [_tile(frames_rgb[i], uv_f[c], kind_f[c], missing_f[i], (w, h), scale,
                    f"{names[c]}  frame {frame}", radius) for i, c in enumerate(cams)]
+    if legend:
+        draw_legend(tiles[-1])
     if len(tiles) == 1:
         return tiles[0]
     while len(tiles) < 4:
