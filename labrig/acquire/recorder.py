@@ -143,6 +143,10 @@ class Recorder:
         t_capture = time.perf_counter()
         try:
             try:
+                # The box free-runs after boot: stop and zero it, and make sure (a round trip) that
+                # it has stopped before arming, or cameras count stray pulses as the trial's first.
+                self.box.reset()
+                self.box.query()
                 for c in self.cameras:
                     c.set_trigger("hardware")
                 for c in self.cameras:

@@ -56,6 +56,11 @@ class FakeBox:
                 fn(t)
             self.count = k + 1
 
+    def reset(self):
+        self._check()
+        self._stop.set()
+        self.count = 0
+
     def stop(self):
         self._check()
         self._stop.set()
