@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+
+from labrig.calibrate.dlt import project
+from labrig.errors import TrackingError
+from labrig.track import collisions as col
+from labrig.track.kalman import KalmanCV
+from labrig.track.splines import Template, fit
+from labrig.track.templates import build_template, load_templates, save_templates
+
+from .synth import SynthRig
+
+
+def test_kalman_follows_constant_velocity():
+    kf = KalmanCV(3, 0.1, 0.5)
+    kf.seed([0, 0, 0])
+    rng = np.random.default_rng(0)
+    for n in range(1, 40):
+        kf.predict()
+        kf.update(np.array([2.0 * n, -1.0 * n, 0.5]) + rng.normal(0, 0.3, 3))
+    assert kf.velocity == pytest.approx([2, -1, 0], abs=0.2)
+    assert kf.predict() == pytest.approx([80, -40, 0.5], abs=1.0)
+    kf.update([np.nan, 0, 0])             # NaN measurement: ignored, not propagated
+    assert np.all(np.isfinite(kf.x))
+    with pytest.raises(TrackingError):
+        KalmanCV(4, 1, 1)
+    with pytest.raises(TrackingError):
+        KalmanCV(3, 1, 1).seed([np.nan, 0, 0])
+
+
+def _template():
+    K = 50
+    ph = np.arange(K) / K
+    u = np.where(ph < 0.6, -ph / 0.6, -1 + (ph - 0.6) / 0.4) * 40
+    v = np.where(ph < 0.6, 0, -np.sin((ph - 0.6) / 0.4 * np.pi) * 15)
+    return Template(u, v)
+
+
+def test_template_spline_is_periodic():
+    su, sv = _template().splines()
+    for s in (su, sv):
+        for d in (0, 1, 2):
+            assert s(0.0, d) == pytest.approx(s(1.0, d), abs=1e-9)
+
+
+@pytest.mark.parametrize("f,phi,au,av", [(1.3, 0.2, 1.5, 0.8), (0.8, 0.7, -1.0, 1.2)])
+def test_fit_recovers_frequency_shift_and_both_amplitudes(f, phi, au, av):
+    T = _template(); su, sv = T.splines()
+    t = np.arange(60)
+    ph = (phi + f * t / T.K) % 1
+    rng = np.random.default_rng(3)
+    hu = 300 + au * su(ph) + rng.normal(0, 0.5, t.size)
+    hv = 400 + av * sv(ph) + rng.normal(0, 0.5, t.size)
+    s = fit(T, hu, hv)
+    assert s.f == pytest.approx(f, rel=0.03)
+    assert s.a_u == pytest.approx(au, rel=0.05) and s.a_v == pytest.approx(av, rel=0.1)
+    # prediction continues the true curve and starts exactly at the last point (no jump)
+    assert s.predict(0)[0] == pytest.approx([hu[-1], hv[-1]], abs=1e-6)
+    ahead = np.arange(1, 11)
+    tp = (phi + f * (59 + ahead) / T.K) % 1
+    true = np.column_stack([300 + au * su(tp), 400 + av * sv(tp)])
+    assert np.abs(s.predict(ahead) - true).max() < 6.0
+    steps = np.diff(s.predict(np.arange(0, 11)), axis=0)
+    assert np.abs(steps).max() < 10.0
+
+
+def test_fit_rejects_bad_history():
+    with pytest.raises(TrackingError):
+        fit(_template(), np.zeros(5), np.zeros(5))
+    with pytest.raises(TrackingError):
+        fit(_template(), np.r_[np.zeros(19), np.nan], np.zeros(20))
+
+
+def test_build_save_load_templates(tmp_path):
+    rig = SynthRig(n_frames=200)
+    front = build_template(rig.uv[:, 0, 0, 0], rig.uv[:, 0, 0, 1], name="synthetic front")
+    hind = build_template(rig.uv[:, 0, 1, 0], rig.uv[:, 0, 1, 1])
+    assert front.K == 50 and np.ptp(front.u) > 20 and np.ptp(front.v) > 3
+    save_templates(tmp_path / "t.npz", front, hind)
+    got = load_templates(tmp_path / "t.npz")
+    assert np.allclose(got["front"].u, front.u) and got["front"].name == "synthetic front"
+    with pytest.raises(TrackingError):
+        build_template(np.zeros(30), np.zeros(30))
+    with pytest.raises(TrackingError):
+        load_templates(tmp_path / "missing.npz")
+
+
+def test_type2_detector_hysteresis():
+    d = col.TypeIIDetector(threshold=60, hysteresis=50, start_frame=20)
+    assert not d.update(10, (0, 0), (10, 0))          # too early
+    assert d.update(20, (0, 0), (50, 0))              # enters below 60
+    assert d.update(21, (0, 0), (100, 0))             # stays below 110
+    assert not d.update(22, (0, 0), (120, 0))         # leaves above 110
+    assert not d.update(23, (0, 0), (70, 0))          # re-enters only below 60
+
+
+def test_choose_pair_and_ray_point():
+    rig = SynthRig(n_frames=2)
+    L = rig.calibration.coefs[:2]
+    X = np.array([10.0, -12.0, 0.0])
+    good = project(L, X)                               # (2, 2)
+    wrong_a = good[0] + [40, 25]
+    ca = np.array([wrong_a, good[0]]); cb = np.array([good[1], good[1] + [30, -20]])
+    ch = col.choose_pair(L, ca, cb, np.array([0.0, 0.1]), np.array([0.0, 0.05]), pred_xyz=X + 1)
+    assert (ch.i, ch.j) == (1, 0) and ch.residual < 0.5
+    assert ch.xyz == pytest.approx(X, abs=0.2)
+    assert col.choose_pair(L, ca[:1], cb[1:], [0], [0], pred_xyz=X, res_max=5) is None
+    p = col.ray_point(L[0], good[0], X + [0, 30, 0])
+    assert project(L[0], p) == pytest.approx(good[0], abs=1e-6)
+    assert col.is_swapped([0, 0, 0], [20, 0, 0]) and not col.is_swapped([20, 0, 0], [0, 0, 0])
