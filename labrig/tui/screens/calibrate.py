@@ -1,8 +1,281 @@
-"""Calibrate screen (being written)."""
+"""Calibrate screen: each camera's Lego-object image, detected balls, naming 6, snap, fit, residuals, save.
+
+The work is labrig.calibrate's: ``prepare_image``/``detect_balls`` to find
+the balls, ``find_markers`` to name the rest from the six (or more) the
+user named, ``calibrate_images`` to fit every camera, ``save_caldir`` to
+write the calibration directory. The screen only keeps the user's marks
+(seeds, (C, M, 2) pixels, NaN = unnamed) and shows results.
+Images come from the simulated rig when it is the open rig, else from a
+folder of ``<camera>.png`` files (``labrig sim -o DIR`` writes such files).
+"""
 from __future__ import annotations
 
+import datetime as _dt
+from pathlib import Path
+
+import numpy as np
+from rich.text import Text
+from textual import work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal
+from textual.widgets import Button, DataTable, Input, Static
+
+from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
+from labrig.tui.widgets.image import ImageView, Marker
+
+SNAP_CELLS = 3.0      # a click names the detected ball within this many cells of it
+NEED = 6
 
 
 class CalibrateScreen(AreaScreen):
     AREA = "Calibrate"
+    AUTO_FOCUS = "#calimg"
+    BINDINGS = [Binding("left_square_bracket", "camera(-1)", "Cam", key_display="[ ]"),
+                Binding("right_square_bracket", "camera(1)", show=False),
+                Binding("n", "marker(1)", "Id", key_display="n/b"), Binding("b", "marker(-1)", show=False),
+                Binding("enter", "name", "Name"), Binding("delete,backspace", "unname", "Unname", show=False),
+                Binding("s", "snap", "Snap"), Binding("f", "fit", "Fit"), Binding("a", "accept", "Save"),
+                Binding("o", "load", "Load", show=False)]
+    DEFAULT_CSS = """
+    CalibrateScreen #calstatus { height: 1; padding: 0 1; }
+    CalibrateScreen #calsource { height: 1; }
+    CalibrateScreen #calsource Input { width: 1fr; height: 1; border: none; padding: 0 1; }
+    CalibrateScreen #calsource Button { height: 1; border: none; min-width: 8; }
+    CalibrateScreen #residuals { height: 6; }
+    """
+
+    def body(self) -> ComposeResult:
+        with Horizontal(id="calsource"):
+            yield Input(placeholder="folder with <camera>.png images (blank: the simulated rig)", id="caldir")
+            yield Button("Load o", id="load")
+        yield Static("", id="calstatus")
+        yield ImageView(id="calimg")
+        yield DataTable(id="residuals", cursor_type="row")
+
+    def on_mount(self) -> None:
+        self.names = list(self.app.config.camera_names)
+        self.cam = 0
+        self.marker = 0
+        self.images: dict[str, np.ndarray] = {}     # prepared RGB per camera
+        self.dets: dict[str, np.ndarray] = {}       # (K, 2) detected ball centres per camera
+        self.obj: np.ndarray | None = None          # (M, 3) mm
+        self.seeds: np.ndarray | None = None        # (C, M, 2) named by the user, NaN = not named
+        self.snapped: dict[str, tuple[np.ndarray, list[str]]] = {}
+        self.result = None                          # (RigCalibration, [CameraFit], images)
+        table = self.query_one("#residuals", DataTable)
+        for col in ("camera", "markers", "rms px", "sigma px", "worst markers (px)", "flagged"):
+            table.add_column(col, key=col)
+        self.show()
+
+    # ---- loading ---------------------------------------------------------------
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        if event.button.id == "load":
+            self.action_load()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        self.action_load()
+
+    def action_load(self) -> None:
+        folder = self.query_one("#caldir", Input).value.strip()
+        self.set_status("loading calibration images ...")
+        self.load_worker(folder)
+
+    @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
+    def load_worker(self, folder: str) -> None:
+        app = self.app
+        try:
+            prepare_image = core("labrig.calibrate.rig", "prepare_image", "calibration")
+            detect_balls = core("labrig.calibrate.markers", "detect_balls", "ball detection")
+            if folder:
+                read_image = core("labrig.calibrate.commands", "read_image", "reading calibration images")
+                raws = {n: read_image(Path(folder) / f"{n}.png") for n in self.names}
+                obj_path = app.config.calibration_object
+                if obj_path is None and not (Path(folder) / "lego_object.csv").exists():
+                    raise FileNotFoundError(f"no calibration object: set calibration_object in rig.toml "
+                                            f"or put lego_object.csv in {folder}")
+                read_object_csv = core("labrig.calibrate.io", "read_object_csv", "the calibration object")
+                obj = read_object_csv(obj_path or Path(folder) / "lego_object.csv")
+            else:
+                sim = getattr(app.rig, "sim", None)
+                if sim is None:
+                    raise LookupError("no simulated rig is open: connect it on the Rig screen (1, c) or give "
+                                      "a folder of calibration images")
+                raws = {n: sim.render_calibration(i) for i, n in enumerate(self.names)}
+                obj = sim.lego_points
+            bayers = {c.name: c.bayer for c in app.config.cameras}
+            images = {n: prepare_image(raw, bayers[n] if raw.ndim == 2 else None, None, name=n)
+                      for n, raw in raws.items()}
+            dets = {n: detect_balls(img).centers for n, img in images.items()}
+        except Exception as exc:
+            self.fail(exc, "loading calibration images")
+            app.call_from_thread(self.set_status, "no calibration images")
+            return
+        app.call_from_thread(self._loaded, images, dets, np.asarray(obj, float))
+
+    def _loaded(self, images, dets, obj) -> None:
+        self.images, self.dets, self.obj = images, dets, obj
+        self.seeds = np.full((len(self.names), len(obj), 2), np.nan)
+        self.snapped, self.result = {}, None
+        self.marker = 0
+        self.query_one("#calimg", ImageView).set_image(images[self.names[self.cam]], keep_view=False)
+        self.query_one("#calimg", ImageView).focus()
+        self.show()
+
+    # ---- naming ------------------------------------------------------------------
+    def action_camera(self, step: int) -> None:
+        self.cam = (self.cam + step) % len(self.names)
+        if self.images:
+            self.query_one("#calimg", ImageView).set_image(self.images[self.names[self.cam]], keep_view=False)
+        self.show()
+
+    def action_marker(self, step: int) -> None:
+        if self.obj is not None:
+            self.marker = (self.marker + step) % len(self.obj)
+            self.show()
+
+    def on_image_view_clicked(self, event: ImageView.Clicked) -> None:
+        self.action_name()
+
+    def action_name(self) -> None:
+        """Name the detected ball nearest the cursor (or the cursor itself) as the current marker id."""
+        view = self.query_one("#calimg", ImageView)
+        if self.seeds is None or view.cursor is None:
+            return
+        x, y = view.cursor
+        dets = self.dets.get(self.names[self.cam], np.zeros((0, 2)))
+        if len(dets):
+            d = np.hypot(dets[:, 0] - x, dets[:, 1] - y)
+            k = int(np.argmin(d))
+            if d[k] <= SNAP_CELLS * max(1.0, 1.0 / view.viewport.scale):
+                x, y = dets[k]
+        self.seeds[self.cam, self.marker] = (x, y)
+        self.snapped.pop(self.names[self.cam], None)
+        self.result = None
+        free = [i for i in range(len(self.obj)) if not np.isfinite(self.seeds[self.cam, i, 0])]
+        self.marker = next((i for i in free if i > self.marker), free[0] if free else self.marker)
+        self.show()
+
+    def action_unname(self) -> None:
+        if self.seeds is not None:
+            self.seeds[self.cam, self.marker] = np.nan
+            self.snapped.pop(self.names[self.cam], None)
+            self.show()
+
+    def named(self, cam: int) -> int:
+        return 0 if self.seeds is None else int(np.isfinite(self.seeds[cam, :, 0]).sum())
+
+    # ---- snap, fit, save ------------------------------------------------------------
+    def action_snap(self) -> None:
+        name = self.names[self.cam]
+        if self.seeds is None or self.named(self.cam) < NEED:
+            self.set_status(f"{name}: name at least {NEED} markers first ({self.named(self.cam)} named)")
+            return
+        self.snap_worker(self.cam)
+
+    @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
+    def snap_worker(self, cam: int) -> None:
+        name = self.names[cam]
+        try:
+            find_markers = core("labrig.calibrate.rig", "find_markers", "snapping markers")
+            uv, status = find_markers(self.images[name], self.obj, self.seeds[cam])
+        except Exception as exc:
+            self.fail(exc, f"snapping the markers of {name}")
+            return
+        self.app.call_from_thread(self._snapped, name, np.asarray(uv, float), list(status))
+
+    def _snapped(self, name, uv, status) -> None:
+        self.snapped[name] = (uv, status)
+        self.show()
+
+    def action_fit(self) -> None:
+        if self.seeds is None:
+            self.set_status("load the calibration images first (o)")
+            return
+        short = [n for c, n in enumerate(self.names) if self.named(c) < NEED]
+        if short:
+            self.set_status(f"name at least {NEED} markers in: {', '.join(short)}")
+            return
+        self.set_status("fitting ...")
+        self.fit_worker(self.seeds.copy())
+
+    @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
+    def fit_worker(self, seeds) -> None:
+        try:
+            calibrate_images = core("labrig.calibrate.rig", "calibrate_images", "fitting the calibration")
+            images = {n: self.images[n] for n in self.names}
+            result = calibrate_images(images, self.obj, seeds, bayer=None, source="labrig tui")
+        except Exception as exc:
+            self.fail(exc, "fitting the calibration")
+            self.app.call_from_thread(self.set_status, "fit failed")
+            return
+        self.app.call_from_thread(self._fitted, result)
+
+    def _fitted(self, result) -> None:
+        self.result = result
+        cal, fits, _ = result
+        for f in fits:
+            self.snapped[f.name] = (np.asarray(f.uv, float), list(f.status))
+        table = self.query_one("#residuals", DataTable)
+        table.clear()
+        for f in fits:
+            res = np.linalg.norm(np.asarray(f.errors, float), axis=1)
+            order = [int(i) for i in np.argsort(-np.nan_to_num(res, nan=-1.0))[:3] if np.isfinite(res[i])]
+            worst = ", ".join(f"{i + 1}:{res[i]:.2f}" for i in order)
+            bad = bool(f.flagged)
+            style = "bold red" if bad else ""
+            table.add_row(f.name, str(f.n_markers), Text(f"{f.rms:.3f}", style), f"{f.sigma:.3f}",
+                          Text(worst, "red" if bad else "yellow"),
+                          Text(", ".join(map(str, f.flagged)) or "none", style), key=f.name)
+        self.show("fitted: a saves the calibration")
+
+    def action_accept(self) -> None:
+        if self.result is None:
+            self.set_status("fit first (f)")
+            return
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        self.save_worker(self.app.data_dir / "calibration" / stamp)
+
+    @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
+    def save_worker(self, caldir: Path) -> None:
+        try:
+            save_caldir = core("labrig.calibrate.report", "save_caldir", "saving the calibration")
+            cal, fits, images = self.result
+            path = save_caldir(caldir, cal, fits, images)
+        except Exception as exc:
+            self.fail(exc, "saving the calibration")
+            return
+        self.app.saved_calibration = Path(path)
+        self.app.call_from_thread(self.show, f"saved {path} (set calibration = \"{path}\" in rig.toml)")
+
+    # ---- display -------------------------------------------------------------------
+    def set_status(self, text: str) -> None:
+        self.query_one("#calstatus", Static).update(Text(text))
+
+    def show(self, note: str = "") -> None:
+        view = self.query_one("#calimg", ImageView)
+        if not self.images:
+            view.caption = "no calibration images: press o to load (simulated rig or a folder)"
+            view.set_image(None)
+            self.set_status(note or "o: load images")
+            return
+        name = self.names[self.cam]
+        marks = [Marker(x, y, (150, 150, 150), filled=False) for x, y in self.dets.get(name, [])]
+        uv_status = self.snapped.get(name)
+        flagged = set()
+        if self.result is not None:
+            flagged = {i - 1 for f in self.result[1] if f.name == name for i in f.flagged}
+        if uv_status is not None:
+            uv, _ = uv_status
+            for i, (x, y) in enumerate(uv):
+                if np.isfinite(x):
+                    marks.append(Marker(x, y, (255, 60, 60) if i in flagged else (60, 220, 60), True, str(i + 1)))
+        for i, (x, y) in enumerate(self.seeds[self.cam]):
+            if np.isfinite(x):
+                marks.append(Marker(x, y, (255, 220, 0), True, str(i + 1)))
+        view.set_markers(marks)
+        view.caption = f"{name} ({self.cam + 1}/{len(self.names)})"
+        n_snap = 0 if uv_status is None else int(np.isfinite(uv_status[0][:, 0]).sum())
+        self.set_status(note or f"{name}: naming marker {self.marker + 1}/{len(self.obj)} · named "
+                                f"{self.named(self.cam)}/{NEED}+ · snapped {n_snap} · balls {len(self.dets.get(name, []))}")

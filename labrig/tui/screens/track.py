@@ -1,8 +1,180 @@
-"""Track screen (being written)."""
+"""Track screen: the session's trials and their tracking status; start, cancel, progress, summary.
+
+Tracking is labrig.track.pipeline.track_trial in a thread worker (progress
+callback -> messages, cancel through a threading.Event); the run is stored
+with labrig.trial.write_tracking_run, never overwriting an older run. The
+initial paw positions are the trial's init file, ``<trial>.init.csv`` next
+to the trial (written from clicks on the Review screen).
+"""
 from __future__ import annotations
 
+import threading
+from pathlib import Path
+
+import numpy as np
+from textual import work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.message import Message
+from textual.widgets import DataTable, ProgressBar, Static
+
+from labrig.tracks import STATUS
+from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
+
+
+def init_path(trial: str | Path) -> Path:
+    """Where the TUI keeps a trial's initial paw positions: ``<trial>.init.csv``."""
+    p = Path(trial)
+    return p.with_name(p.name.split(".h5")[0] + ".init.csv")
+
+
+def run_summary(run) -> str:
+    """One line: collisions resolved, frames with a predicted / lost paw, corrections."""
+    kinds = [e.get("kind", "") for e in run.events]
+    collisions = sum(k in ("collision_II_end", "collision_III", "swap") for k in kinds)
+    predicted = int((run.status == STATUS["predicted"]).any(axis=(1, 2)).sum())
+    lost = int((run.status == STATUS["lost"]).any(axis=(1, 2)).sum())
+    remapped = int((run.status == STATUS["remapped"]).any(axis=(1, 2)).sum())
+    text = (f"{run.n_frames} frames · collisions resolved {collisions} · frames with a paw predicted "
+            f"{predicted}, remapped {remapped}, lost {lost} · {run.runtime_s:.1f} s")
+    return text + (f" · {run.note}" if run.note else "")
 
 
 class TrackScreen(AreaScreen):
     AREA = "Track"
+    AUTO_FOCUS = "#trials"
+    BINDINGS = [Binding("t", "track", "Track"), Binding("c", "cancel", "Cancel"),
+                Binding("r", "reload", "Reload"), Binding("v", "review", "Review it")]
+    DEFAULT_CSS = """
+    TrackScreen #trials { height: 1fr; }
+    TrackScreen #trackphase { height: 1; padding: 0 1; }
+    TrackScreen ProgressBar { padding: 0 1; }
+    TrackScreen #tracksummary { height: 3; padding: 0 1; }
+    """
+
+    class Progressed(Message):
+        def __init__(self, done: int, total: int) -> None:
+            super().__init__()
+            self.done, self.total = done, total
+
+    def body(self) -> ComposeResult:
+        yield DataTable(id="trials", cursor_type="row", zebra_stripes=True)
+        yield Static("select a trial, t tracks it", id="trackphase")
+        yield ProgressBar(id="trackbar", total=100, show_eta=False)
+        yield Static("", id="tracksummary")
+
+    def on_mount(self) -> None:
+        self._cancel: threading.Event | None = None
+        self.paths: list[str] = []
+        table = self.query_one("#trials", DataTable)
+        for col in ("trial", "subject", "session", "frames", "calibration", "init", "tracking", "problems"):
+            table.add_column(col, key=col)
+        self.action_reload()
+
+    def on_screen_resume(self) -> None:
+        if self._cancel is None:
+            self.action_reload()
+
+    def action_reload(self) -> None:
+        self.list_worker()
+
+    @work(thread=True, exclusive=True, group="track-list", exit_on_error=False)
+    def list_worker(self) -> None:
+        app = self.app
+        try:
+            catalogue = core("labrig.catalogue", "catalogue", "listing trials")
+            df = catalogue(app.data_dir) if Path(app.data_dir).exists() else None
+        except Exception as exc:
+            self.fail(exc, "listing the trials")
+            return
+        app.call_from_thread(self._listed, df)
+
+    def _listed(self, df) -> None:
+        table = self.query_one("#trials", DataTable)
+        keep = table.cursor_row
+        table.clear()
+        self.paths = []
+        if df is None or len(df) == 0:
+            self.query_one("#trackphase", Static).update(f"no trials in {self.app.data_dir}: record one (2)")
+            return
+        for row in df.itertuples():
+            self.paths.append(row.path)
+            init = "yes" if init_path(row.path).exists() else "no (Review: place paws)"
+            table.add_row(str(row.trial), str(row.subject), str(row.session), str(row.frames), str(row.calibration),
+                          init, str(row.tracking), str(row.problems)[:30], key=row.path)
+        if keep is not None and 0 <= keep < len(self.paths):
+            table.move_cursor(row=keep)
+
+    def selected(self) -> str | None:
+        table = self.query_one("#trials", DataTable)
+        if not self.paths or table.cursor_row is None or not 0 <= table.cursor_row < len(self.paths):
+            return None
+        return self.paths[table.cursor_row]
+
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        self.action_track()
+
+    def action_review(self) -> None:
+        path = self.selected()
+        if path:
+            self.app.review_trial = Path(path)
+            self.app.action_area("review")
+
+    # ---- tracking ----------------------------------------------------------------
+    def action_track(self) -> None:
+        path = self.selected()
+        phase = self.query_one("#trackphase", Static)
+        if path is None or self._cancel is not None:
+            return
+        if not init_path(path).exists():
+            phase.update(f"{Path(path).name}: no initial paw positions yet; place them on the Review screen "
+                         "(v, then p/enter, w)")
+            return
+        self._cancel = threading.Event()
+        phase.update(f"tracking {Path(path).name} ...")
+        self.track_worker(path, self._cancel)
+
+    def action_cancel(self) -> None:
+        if self._cancel is not None:
+            self._cancel.set()
+            self.query_one("#trackphase", Static).update("cancelling ...")
+
+    @work(thread=True, exclusive=True, group="track", exit_on_error=False)
+    def track_worker(self, path: str, cancel: threading.Event) -> None:
+        app = self.app
+        result = None
+        try:
+            track_trial = core("labrig.track.pipeline", "track_trial", "tracking")
+            write_tracking_run = core("labrig.trial", "write_tracking_run", "storing the tracking run")
+            params = app.config.tracking.model_dump()
+            run = track_trial(path, str(init_path(path)), params=_known_params(params),
+                              progress=lambda d, t: self.post_message(self.Progressed(d, t)),
+                              cancel=cancel.is_set)
+            name = write_tracking_run(path, run)
+            result = (name, run)
+        except Exception as exc:
+            self.fail(exc, f"tracking {Path(path).name}")
+        app.call_from_thread(self._tracked, path, result)
+
+    def on_track_screen_progressed(self, msg: Progressed) -> None:
+        self.query_one("#trackbar", ProgressBar).update(total=max(msg.total, 1), progress=msg.done)
+        self.query_one("#trackphase", Static).update(f"tracking: frame {msg.done}/{msg.total}")
+
+    def _tracked(self, path: str, result) -> None:
+        self._cancel = None
+        if result is None:
+            self.query_one("#trackphase", Static).update("tracking failed (see the error)")
+        else:
+            name, run = result
+            self.query_one("#trackphase", Static).update(f"{Path(path).name}: saved {name}")
+            self.query_one("#tracksummary", Static).update(run_summary(run))
+            self.app.review_trial = Path(path)
+        self.action_reload()
+
+
+def _known_params(cfg_params: dict) -> dict:
+    """The config's tracking parameters that labrig.track.params.TrackParams knows."""
+    TrackParams = core("labrig.track.params", "TrackParams", "tracking parameters")
+    known = set(TrackParams().to_dict())
+    return {k: v for k, v in cfg_params.items() if k in known}
