@@ -1,0 +1,339 @@
+"""Batch tracking: every untracked trial under a session directory, in parallel, resumable.
+
+Why: a session holds tens of 1000-frame trials and tracking one takes a
+while, so ``labrig track SESSION_DIR`` runs them in worker processes
+(concurrent.futures) or, for more trials than one PC can take, on a Dask
+cluster (``pip install 'labrig[dask]'``; a LocalCluster by default, a
+scheduler address to scale out - the workers must see the same paths).
+
+Resumable: a trial that already has a readable tracking run is skipped; a
+trial is tracked completely in memory and stored at the end by
+labrig.trial.write_tracking_run, so an interrupted batch leaves no
+half-tracked run (a group cut short while being written is not readable,
+hence not counted, and the trial is tracked again into a new run). A lock
+file ``<trial>.tracking.lock`` keeps two batches from writing one trial.
+
+The tracker is ``labrig.track.pipeline.track_trial(reader, init, **options)
+-> TrackingRun``; ``track_fn`` replaces it (any picklable callable with that
+signature), which is how the tests run batches without the real tracker.
+"""
+from __future__ import annotations
+
+import dataclasses
+import errno
+import os
+import socket
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+from labrig.errors import ConfigError, LabrigError, TrackingError
+from labrig.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+
+LOCK_SUFFIX = ".tracking.lock"
+DEFAULT_INIT_PATTERN = "{stem}.init.csv"
+
+
+@dataclasses.dataclass
+class TrialResult:
+    path: str
+    outcome: str              # "tracked" | "skipped" | "failed"
+    run: str = ""             # run name written (tracked) or found (skipped)
+    message: str = ""
+    seconds: float = 0.0
+
+
+@dataclasses.dataclass
+class BatchReport:
+    results: list[TrialResult]
+    seconds: float
+
+    def count(self, outcome: str) -> int:
+        return sum(r.outcome == outcome for r in self.results)
+
+    @property
+    def failed(self) -> list[TrialResult]:
+        return [r for r in self.results if r.outcome == "failed"]
+
+    def trials_per_hour(self) -> float:
+        n = self.count("tracked")
+        return 3600.0 * n / self.seconds if self.seconds > 0 and n else 0.0
+
+
+# ---------------------------------------------------------------- discovery
+def find_trials(session_dir: str | Path) -> list[Path]:
+    """Trial files (*.h5, not *.partial still being recorded) under *session_dir*, sorted."""
+    root = Path(session_dir)
+    if not root.is_dir():
+        raise ConfigError(f"session directory {root} does not exist or is not a directory")
+    return sorted(p for p in root.rglob("*.h5") if p.is_file())
+
+
+def tracked_run(path: str | Path) -> str | None:
+    """Name of the latest readable tracking run of a trial, None when it has none."""
+    for name in reversed(list_tracking_runs(path)):
+        try:
+            read_tracking_run(path, name)
+        except (LabrigError, OSError, KeyError, ValueError, TypeError):
+            continue                      # a run cut short while being written: not a run
+        return name
+    return None
+
+
+def init_finder(init_for=None, pattern: str = DEFAULT_INIT_PATTERN) -> Callable[[Path], Path | None]:
+    """A function trial -> init CSV (or None).
+
+    ``init_for``: a callable (returned as is), one CSV path used for every
+    trial, or None: ``pattern`` (``{stem}`` = trial file name without .h5)
+    beside the trial, else ``init.csv`` in the trial's directory.
+    """
+    if callable(init_for):
+        return init_for
+    if init_for is not None:
+        one = Path(init_for)
+        if not one.is_file():
+            raise ConfigError(f"init file {one} does not exist")
+        return lambda trial: one
+    if "{stem}" not in pattern:
+        raise ConfigError(f"init pattern {pattern!r} must contain {{stem}}")
+
+    def find(trial: Path) -> Path | None:
+        for cand in (trial.with_name(pattern.format(stem=trial.stem)), trial.with_name("init.csv")):
+            if cand.is_file():
+                return cand
+        return None
+    return find
+
+
+def _busy(exc: BaseException) -> bool:
+    """The trial file is locked by another process that has it open for writing (HDF5 file lock)."""
+    return getattr(exc.__cause__, "errno", None) in (errno.EAGAIN, errno.EWOULDBLOCK)
+
+
+# ---------------------------------------------------------------- locking
+def _lock(path: Path) -> Path | None:
+    """Create the trial's lock file; None when another live batch holds it."""
+    lock = path.with_name(path.name + LOCK_SUFFIX)
+    me = f"{socket.gethostname()} {os.getpid()}\n"
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if _stale(lock):
+                lock.unlink(missing_ok=True)
+                continue
+            return None
+        with os.fdopen(fd, "w") as fh:
+            fh.write(me)
+        return lock
+    return None
+
+
+def _stale(lock: Path) -> bool:
+    """A lock left by a dead process of this host (another host's lock is never taken over)."""
+    try:
+        host, pid = lock.read_text().split()
+        pid = int(pid)
+    except (OSError, ValueError):
+        return False
+    if host != socket.gethostname():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+# ---------------------------------------------------------------- one trial (runs in a worker)
+def _resolve(track_fn):
+    if track_fn is not None:
+        return track_fn
+    try:
+        from labrig.track.pipeline import track_trial
+    except ImportError as exc:
+        raise TrackingError(f"the tracker (labrig.track.pipeline) cannot be imported: {exc}") from exc
+    return track_trial
+
+
+def track_one(path: str | Path, init: str | Path | None, track_fn=None, options: dict | None = None,
+              clock=time.perf_counter) -> TrialResult:
+    """Track one trial unless it already has a run; never raises for a bad trial (outcome 'failed')."""
+    path = Path(path)
+    t0 = clock()
+    try:
+        done = tracked_run(path)
+        if done:
+            return TrialResult(str(path), "skipped", done, "already tracked")
+        lock = _lock(path)
+        if lock is None:
+            return TrialResult(str(path), "skipped", "", f"locked by another batch ({path.name}{LOCK_SUFFIX})")
+        try:
+            done = tracked_run(path)          # tracked meanwhile by a batch that just finished
+            if done:
+                return TrialResult(str(path), "skipped", done, "already tracked")
+            fn = _resolve(track_fn)
+            with open_trial(path) as reader:
+                run = fn(reader, None if init is None else str(init), **(options or {}))
+            if not hasattr(run, "xy") or not hasattr(run, "status"):
+                raise TrackingError(f"the tracker returned {type(run).__name__}, not a TrackingRun")
+            name = write_tracking_run(path, run)
+        finally:
+            lock.unlink(missing_ok=True)
+        return TrialResult(str(path), "tracked", name, "", clock() - t0)
+    except LabrigError as exc:
+        if _busy(exc):
+            return TrialResult(str(path), "skipped", "", "busy: open for writing in another process")
+        hint = "" if init is not None else " (no init file found for it)"
+        return TrialResult(str(path), "failed", "", f"{exc}{hint}", clock() - t0)
+    except Exception as exc:  # noqa: BLE001 - one broken trial must not stop the batch; reported per trial
+        return TrialResult(str(path), "failed", "", f"{type(exc).__name__}: {exc}", clock() - t0)
+
+
+# ---------------------------------------------------------------- the batch
+def track_session(session_dir: str | Path, init_for=None, workers: int | None = None,
+                  scheduler: str | None = None, progress: Callable | None = None, *, dask: bool = False,
+                  track_fn=None, options: dict | None = None, init_pattern: str = DEFAULT_INIT_PATTERN,
+                  clock=time.perf_counter) -> BatchReport:
+    """Track every untracked trial under *session_dir*; returns a BatchReport.
+
+    workers: worker processes (default: CPU count; 1 = in this process).
+    dask / scheduler: run on Dask - a LocalCluster of ``workers`` processes,
+    or the cluster at ``scheduler`` (e.g. ``tcp://10.0.0.5:8786``).
+    progress(done, total, TrialResult) is called after each trial.
+    options: keyword arguments for the tracker (method=..., params=...).
+    """
+    t0 = clock()
+    trials = find_trials(session_dir)
+    find = init_finder(init_for, init_pattern)
+    workers = max(1, int(workers or os.cpu_count() or 1))
+    results: list[TrialResult] = []
+    total = len(trials)
+
+    def report(r: TrialResult) -> None:
+        results.append(r)
+        if progress is not None:
+            progress(len(results), total, r)
+
+    todo = []
+    for p in trials:                                   # cheap skip in the parent: no worker needed
+        try:
+            done = tracked_run(p)
+        except LabrigError as exc:
+            report(TrialResult(str(p), "skipped", "", "busy: open for writing in another process")
+                   if _busy(exc) else TrialResult(str(p), "failed", "", str(exc)))
+            continue
+        if done:
+            report(TrialResult(str(p), "skipped", done, "already tracked"))
+        else:
+            todo.append((p, find(p)))
+    if dask or scheduler:
+        _run_dask(todo, workers, scheduler, track_fn, options, report)
+    elif workers == 1 or len(todo) <= 1:
+        for p, init in todo:
+            report(track_one(p, init, track_fn, options))
+    else:
+        _run_pool(todo, workers, track_fn, options, report)
+    order = {str(p): i for i, p in enumerate(trials)}
+    results.sort(key=lambda r: order.get(r.path, len(order)))
+    return BatchReport(results, clock() - t0)
+
+
+def _run_pool(todo, workers, track_fn, options, report) -> None:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    ex = ProcessPoolExecutor(max_workers=min(workers, len(todo)))
+    try:
+        futures = {ex.submit(track_one, p, init, track_fn, options): p for p, init in todo}
+        for fut in as_completed(futures):
+            try:
+                report(fut.result())
+            except Exception as exc:  # noqa: BLE001 - a worker died (killed, out of memory)
+                report(TrialResult(str(futures[fut]), "failed", "", f"worker died: {type(exc).__name__}: {exc}"))
+    except BaseException:
+        ex.shutdown(wait=False, cancel_futures=True)
+        raise
+    ex.shutdown(wait=True)
+
+
+def _dask():
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:
+        raise ConfigError("running the batch on Dask needs dask.distributed: pip install 'labrig[dask]'") from exc
+    return Client, LocalCluster, as_completed
+
+
+def _run_dask(todo, workers, scheduler, track_fn, options, report) -> None:
+    Client, LocalCluster, as_completed = _dask()
+    cluster = None
+    try:
+        if scheduler and scheduler != "local":
+            client = Client(scheduler, timeout="20s")
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from exc
+    try:
+        futures = [client.submit(track_one, str(p), None if i is None else str(i), track_fn, options,
+                                 pure=False, key=f"labrig-track-{p.name}-{os.getpid()}-{k}")
+                   for k, (p, i) in enumerate(todo)]
+        paths = {f.key: str(p) for f, (p, _) in zip(futures, todo)}
+        for fut in as_completed(futures):
+            try:
+                report(fut.result())
+            except Exception as exc:  # noqa: BLE001 - a Dask worker died or lost the task
+                report(TrialResult(paths[fut.key], "failed", "", f"dask task failed: {type(exc).__name__}: {exc}"))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# ---------------------------------------------------------------- CLI glue (used by `labrig track DIR`)
+def progress_bar(stream=None, width: int = 30, clock=time.monotonic) -> Callable:
+    """A progress(done, total, result) callback drawing a one-line bar with an ETA on stderr."""
+    stream = stream or sys.stderr
+    t0 = clock()
+
+    def cb(done: int, total: int, r: TrialResult) -> None:
+        k = int(width * done / max(total, 1))
+        el = clock() - t0
+        eta = el / done * (total - done) if done else 0.0
+        stream.write(f"\r[{'#' * k}{'.' * (width - k)}] {done}/{total}  {Path(r.path).name}: {r.outcome}"
+                     f"  eta {eta:5.0f} s   ")
+        if done == total:
+            stream.write("\n")
+        stream.flush()
+    return cb
+
+
+def add_batch_arguments(parser) -> None:
+    """Options of a batch over a session directory (added to the parser of ``labrig track``)."""
+    g = parser.add_argument_group("batch (when the argument is a session directory)")
+    g.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    g.add_argument("--dask", action="store_true", help="run on a Dask LocalCluster (pip install 'labrig[dask]')")
+    g.add_argument("--scheduler", default=None, metavar="ADDR", help="run on the Dask cluster at ADDR")
+    g.add_argument("--init-pattern", default=DEFAULT_INIT_PATTERN,
+                   help="init CSV beside each trial, {stem} = trial name without .h5 "
+                        f"(default {DEFAULT_INIT_PATTERN}; then init.csv in the trial's directory)")
+
+
+def run_batch(args, options: dict | None = None, track_fn=None) -> int:
+    """Run ``labrig track SESSION_DIR``; 0 when every trial is tracked or skipped, 1 when some failed."""
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be at least 1, got {args.workers}")
+    init = getattr(args, "init", None)
+    rep = track_session(getattr(args, "session_dir", None) or args.trial, init_for=init, workers=args.workers,
+                        scheduler=args.scheduler, dask=args.dask, progress=progress_bar(), track_fn=track_fn,
+                        options=options, init_pattern=args.init_pattern)
+    print(f"{len(rep.results)} trials: {rep.count('tracked')} tracked, {rep.count('skipped')} skipped "
+          f"(already tracked or locked), {rep.count('failed')} failed in {rep.seconds:.1f} s"
+          + (f" ({rep.trials_per_hour():.0f} trials/h)" if rep.count("tracked") else ""))
+    for r in rep.failed:
+        print(f"  FAILED {r.path}: {r.message}")
+    return 1 if rep.failed else 0
