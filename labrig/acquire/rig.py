@@ -41,7 +41,7 @@ class Rig:
 
 
 def _sim_source(config, sim_cams, seed: int, scene_frames: int):
-    from labrig.sim import SimRig          # imported here: heavy, and only for simulated cameras
+    from labrig.sim.rig import SimRig      # imported here: heavy, and only for simulated cameras
     bayers = {c.bayer for c in sim_cams}
     if len(bayers) > 1:
         raise ConfigError(f"simulated cameras must share one Bayer pattern, got {sorted(bayers)}")
@@ -52,12 +52,16 @@ def _sim_source(config, sim_cams, seed: int, scene_frames: int):
 
 
 def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, prerender: int | None = None,
-             seed: int = 0, scene_frames: int = 1000) -> Rig:
+             queue_frames: int | None | str = "auto", seed: int = 0, scene_frames: int = 1000) -> Rig:
     """Open the triggerbox (unless *box* is given) and every camera of *config*, configured from it.
 
     *faults* maps a camera name to a :class:`SimFaults` (sim cameras only);
-    *prerender* makes sim cameras render that many frames at arm() and replay them.
+    *prerender* makes sim cameras render that many frames at arm() and replay them;
+    *queue_frames* is the sim driver queue ("auto": 64 frames when pre-rendered,
+    unbounded when rendering live, which is slower than real time).
     """
+    if queue_frames == "auto":
+        queue_frames = 64 if prerender else None
     from labrig.triggerbox.client import TriggerBox
     faults = faults or {}
     own_box = box is None
@@ -77,7 +81,8 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
             if cc.backend == "sim":
                 from labrig.acquire.backends.sim import SimCamera
                 cam = SimCamera(cc.name, i, rig.sim, box.emulator, bayer=cc.bayer, side=cc.side,
-                                serial=cc.serial, faults=faults.get(cc.name), prerender=prerender)
+                                serial=cc.serial, faults=faults.get(cc.name), prerender=prerender,
+                                queue_frames=queue_frames)
             else:
                 from labrig.acquire.backends.ximea import XimeaCamera
                 cam = XimeaCamera(cc.name, serial=cc.serial, index=cc.index, bayer=cc.bayer, side=cc.side)

@@ -15,7 +15,10 @@ The pulse listener runs in the emulator's thread, so it only queues
 (counter, pulse, time); pixels are produced in ``get_frame`` in the capture
 thread. With ``prerender=K`` the first K frames are rendered at ``arm()`` and
 replayed cyclically (frame of pulse p = bank[p % K]), so rendering cost does
-not count in benchmarks.
+not count in benchmarks. Rendering live (~10 ms a 2048x700 frame) cannot keep
+up with 250 Hz x 4 cameras; since render time is not a property of a camera,
+``queue_frames=None`` (unbounded) lets such a trial lag instead of lose frames.
+A bounded queue models the driver's buffer (``api_skipped`` when it overflows).
 """
 from __future__ import annotations
 
@@ -76,14 +79,14 @@ class SimCamera(Camera):
 
     def __init__(self, name: str, index: int, source: FrameSource, pulses: PulseSource | None = None, *,
                  bayer: str = "RGGB", side: str = "right", serial: str = "", faults: SimFaults | None = None,
-                 prerender: int | None = None, queue_frames: int = 64, free_run_hz: float = 30.0,
+                 prerender: int | None = None, queue_frames: int | None = 64, free_run_hz: float = 30.0,
                  cam_clock_offset: float = 0.0, clock: Callable[[], float] = time.time):
         self.CAPS = dataclasses.replace(SimCamera.CAPS, sensor_size=(int(source.width), int(source.height)))
         super().__init__(name, bayer=bayer, side=side, serial=serial or f"SIM{index:04d}", clock=clock)
         if prerender is not None and prerender < 1:
             raise ValueError(f"prerender must be >= 1 frames or None, got {prerender}")
-        if queue_frames < 1:
-            raise ValueError(f"queue_frames must be >= 1, got {queue_frames}")
+        if queue_frames is not None and queue_frames < 1:
+            raise ValueError(f"queue_frames must be >= 1 or None (unbounded), got {queue_frames}")
         self.index, self.source, self.pulses = index, source, pulses
         self.faults = faults or SimFaults()
         self.prerender, self.queue_frames, self.free_run_hz = prerender, queue_frames, free_run_hz
@@ -173,7 +176,7 @@ class SimCamera(Camera):
                 return
             if f.stop_after is not None and n >= f.stop_after:
                 return
-            if len(self._queue) >= self.queue_frames:
+            if self.queue_frames is not None and len(self._queue) >= self.queue_frames:
                 self.counts["api_skipped"] += 1   # driver queue full: the host did not keep up
                 return
             self.counts["transport_transferred"] += 1
