@@ -12,7 +12,10 @@ bright in every channel, the green belt and coloured bricks are not. A
 white top-hat (image minus its morphological opening with a disc larger
 than a ball) removes the slowly varying background; Otsu's threshold on it
 gives blobs, kept when their size and roundness fit a ball; the centre is
-the top-hat-weighted centroid of the blob.
+the intensity-weighted centroid of the ball's region grown to a low,
+noise-based threshold. Known limit: strongly directional light (one lit
+side, the other near background level) pulls the centre towards the light
+by up to ~1 px on 5 px balls; light the object diffusely.
 """
 from __future__ import annotations
 
@@ -39,28 +42,67 @@ class Detections:
     contrast: np.ndarray
 
 
-def ball_channel(image: np.ndarray) -> np.ndarray:
-    """(H, W) float32 'whiteness': min over RGB for colour images, the image itself if grey."""
+def ball_channel(image: np.ndarray, colour=None, off_colour_weight: float = 16.0) -> np.ndarray:
+    """(H, W) float32 'ball-ness' in grey levels.
+
+    colour=None: min over RGB (white balls are bright in every channel; a
+    green belt or coloured bricks are not), or the image itself if grey.
+    colour=(r, g, b): brightness along that colour minus ``off_colour_weight``
+    times the distance from it, scaled so the colour itself scores 255, so
+    shaded balls of that colour stay bright while white or coloured bricks
+    drop out.
+    """
     img = np.asarray(image)
-    if img.ndim == 3 and img.shape[2] == 3:
-        return img.min(axis=2).astype(np.float32)
     if img.ndim == 2:
         return img.astype(np.float32)
-    raise CalibrationError(f"calibration image must be (H, W) or (H, W, 3), got shape {img.shape}")
+    if not (img.ndim == 3 and img.shape[2] == 3):
+        raise CalibrationError(f"calibration image must be (H, W) or (H, W, 3), got shape {img.shape}")
+    if colour is None:
+        return img.min(axis=2).astype(np.float32)
+    c = np.asarray(colour, dtype=np.float32)
+    norm = float(np.linalg.norm(c))
+    if c.shape != (3,) or not np.isfinite(norm) or norm < 1.0:
+        raise CalibrationError(f"ball colour must be (r, g, b) and not black, got {colour!r}")
+    f = img.astype(np.float32)
+    a = f @ (c / norm)                                  # brightness along the ball colour
+    off = np.linalg.norm(f - a[..., None] * (c / norm), axis=2)
+    return np.clip((a - off_colour_weight * off) * (255.0 / norm), 0.0, 255.0)
+
+
+def estimate_ball_colour(image: np.ndarray, seeds: np.ndarray, search_px: int = 3):
+    """(r, g, b) median colour of the marked balls: at each marked point the brightest
+    pixel within ``search_px`` (clicks are imprecise), averaged over its 3x3 block."""
+    img = np.asarray(image)
+    if img.ndim != 3:
+        return None
+    H, W = img.shape[:2]
+    cols = []
+    for x, y in np.asarray(seeds, float):
+        if not np.isfinite(x):
+            continue
+        xi, yi = int(round(x)), int(round(y))
+        xa, xb, ya, yb = max(0, xi - search_px), min(W, xi + search_px + 1), max(0, yi - search_px), min(H, yi + search_px + 1)
+        if xa >= xb or ya >= yb:
+            continue
+        win = img[ya:yb, xa:xb].astype(float)
+        j, i = np.unravel_index(np.argmax(win.sum(axis=2)), win.shape[:2])
+        j, i = j + ya, i + xa
+        cols.append(img[max(0, j - 1):j + 2, max(0, i - 1):i + 2].reshape(-1, 3).mean(axis=0))
+    return tuple(float(v) for v in np.median(cols, axis=0)) if cols else None
 
 
 def detect_balls(image: np.ndarray, min_radius: float = 2.0, max_radius: float = 25.0,
-                 min_contrast: float = 20.0, min_roundness: float = 0.6) -> Detections:
+                 min_contrast: float = 20.0, min_roundness: float = 0.6, colour=None) -> Detections:
     """Bright round blobs (calibration balls) with sub-pixel centres.
 
     image: (H, W, 3) RGB or (H, W) grey, u8. Radii in pixels bound the blob
     size; ``min_contrast`` is the least top-hat peak (grey levels) a ball
     must reach; ``min_roundness`` is area / (pi r^2) with r half the larger
-    bounding-box side.
+    bounding-box side; ``colour`` selects the ball colour (see :func:`ball_channel`).
     """
     if not 0 < min_radius < max_radius:
         raise CalibrationError(f"need 0 < min_radius < max_radius, got {min_radius}, {max_radius}")
-    g = np.clip(ball_channel(image), 0, 255).astype(np.uint8)
+    g = np.clip(ball_channel(image, colour), 0, 255).astype(np.uint8)
     g = cv2.GaussianBlur(g, (3, 3), 0)
     k = 2 * int(np.ceil(max_radius)) + 3
     # a square opening removes every blob that a k x k square cannot fit in (u8: fast)
@@ -68,26 +110,46 @@ def detect_balls(image: np.ndarray, min_radius: float = 2.0, max_radius: float =
     top = top8.astype(np.float32)
     otsu, _ = cv2.threshold(top8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
     thr = max(float(otsu), min_contrast / 2.0)
-    mask = (top > thr).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    if n <= 1:
+    n, labels, stats, _ = cv2.connectedComponentsWithStats((top > thr).astype(np.uint8), connectivity=8)
+    sample = top8[::4, ::4]
+    noise = 1.4826 * float(np.median(np.abs(sample - np.median(sample))))
+    centers, radii, contrast = [], [], []
+    H, W = g.shape
+    for i in range(1, n):
+        x0, y0, w, h, area = stats[i]
+        r_seed = max(w, h) / 2.0
+        if not (min_radius * 0.5 <= r_seed <= max_radius) or min(w, h) < 0.6 * max(w, h):
+            continue
+        if area / (np.pi * max(r_seed, 0.5) ** 2) < min_roundness:
+            continue
+        pad = int(np.ceil(r_seed)) + 3
+        xa, xb, ya, yb = max(0, x0 - pad), min(W, x0 + w + pad), max(0, y0 - pad), min(H, y0 + h + pad)
+        win = top[ya:yb, xa:xb]
+        own = labels[ya:yb, xa:xb]
+        peak = float(win[own == i].max())
+        if peak < min_contrast:
+            continue
+        # intensity-weighted centroid over the ball's region at a low (noise-based)
+        # threshold: exact for anti-aliased uniform or radially shaded balls
+        t_low = max(4.0 * noise, 0.08 * peak, 3.0)
+        wgt = np.clip(win - t_low, 0.0, None)
+        wgt[(own != 0) & (own != i)] = 0.0                 # another blob's pixels
+        # keep the low-threshold component that contains this blob (not a circle around
+        # the lit part, which would cut off the dark side), widened by 1 px for the soft edge
+        _, low = cv2.connectedComponents((wgt > 0).astype(np.uint8), connectivity=8)
+        mine = np.unique(low[(own == i) & (low > 0)])
+        region = cv2.dilate(np.isin(low, mine).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+        wgt[~region] = 0.0
+        yy, xx = np.mgrid[ya:yb, xa:xb]
+        sw = float(wgt.sum())
+        if sw <= 0:
+            continue
+        centers.append(((wgt * xx).sum() / sw, (wgt * yy).sum() / sw))
+        radii.append(np.sqrt(np.count_nonzero(wgt) / np.pi))
+        contrast.append(peak)
+    if not centers:
         return Detections(np.zeros((0, 2)), np.zeros(0), np.zeros(0))
-    lab = labels.ravel()
-    wgt = np.maximum(top.ravel() - thr, 0.0).astype(np.float64)
-    ys, xs = np.divmod(np.arange(lab.size), g.shape[1])
-    sw = np.bincount(lab, wgt, minlength=n)
-    cx = np.bincount(lab, wgt * xs, minlength=n) / np.maximum(sw, 1e-12)
-    cy = np.bincount(lab, wgt * ys, minlength=n) / np.maximum(sw, 1e-12)
-    peak = np.zeros(n)
-    np.maximum.at(peak, lab, top.ravel())
-    area = stats[:, cv2.CC_STAT_AREA].astype(float)
-    w, h = stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]
-    r = np.maximum(w, h) / 2.0
-    round_ = area / (np.pi * np.maximum(r, 0.5) ** 2)
-    keep = ((r >= min_radius * 0.5) & (r <= max_radius) & (round_ >= min_roundness)
-            & (np.minimum(w, h) >= 0.6 * np.maximum(w, h)) & (peak >= min_contrast))
-    keep[0] = False
-    return Detections(np.c_[cx, cy][keep], np.sqrt(area[keep] / np.pi), peak[keep])
+    return Detections(np.array(centers, float), np.array(radii), np.array(contrast))
 
 
 def _check_in_image(uv: np.ndarray, image_size, what: str) -> None:

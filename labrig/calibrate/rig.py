@@ -15,7 +15,7 @@ import numpy as np
 
 from labrig.calibrate._debayer import debayer
 from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual, validate_object_points
-from labrig.calibrate.markers import detect_balls, match_markers
+from labrig.calibrate.markers import detect_balls, estimate_ball_colour, match_markers
 from labrig.calibrate.model import RigCalibration
 from labrig.errors import CalibrationError
 
@@ -71,15 +71,19 @@ def fit_camera(name: str, object_points: np.ndarray, uv: np.ndarray, refine: boo
 
 
 def find_markers(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
-                 detect: bool = True, snap_px: float = 10.0, **detect_kw):
+                 detect: bool = True, snap_px: float = 10.0, colour="auto", **detect_kw):
     """(uv (M, 2), status) for one prepared image from marked seeds (M, 2) (NaN = unmarked).
 
+    colour: "auto" = the median colour of the marked balls (colour images),
+    None = white balls (min over RGB), or (r, g, b).
     With ``detect=False`` the marked positions are used as they are (manual marking).
     """
     seeds = np.asarray(seeds, dtype=float)
     if not detect:
         return seeds.copy(), ["marked" if np.isfinite(s[0]) else "not found" for s in seeds]
-    dets = detect_balls(image, **detect_kw)
+    if isinstance(colour, str) and colour == "auto":
+        colour = estimate_ball_colour(image, seeds)
+    dets = detect_balls(image, colour=colour, **detect_kw)
     H, W = image.shape[:2]
     return match_markers(object_points, seeds, dets, (W, H), snap_px=snap_px)
 

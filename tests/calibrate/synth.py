@@ -73,3 +73,4 @@ def mosaic_rggb(rgb):
     raw[1::2, 0::2] = rgb[1::2, 0::2, 1]
     raw[1::2, 1::2] = rgb[1::2, 1::2, 2]
     return raw
+

@@ -64,3 +64,4 @@ def test_marking_errors(image0):
         match_markers(X, seeds, detect_balls(img), (W, H))
     with pytest.raises(CalibrationError, match=r"must be \(25, 2\)"):
         match_markers(X, seeds[:20], detect_balls(img), (W, H))
+
