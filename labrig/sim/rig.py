@@ -1,0 +1,215 @@
+"""SimRig: the simulated treadmill rig - cameras, scene, sensor, ground truth, calibration object.
+
+Why this module exists: it is the one object the ``sim`` camera backend, the
+calibration and tracking tests, the benchmarks and ``labrig sim`` use
+(contract in docs/architecture.md, "Simulated rig").
+
+Speed, by design (no pre-render-and-replay needed): everything static is
+ray-cast once per camera (labrig.sim.treadmill); the mouse's poses and its
+projections into every camera are computed once for the whole trial
+(labrig.sim.scene); a frame is then a background copy, one remap of the belt
+band, ~25 small rasterised primitives, a Bayer mosaic and two saturating
+noise adds - about 8-15 ms for 2048x700 on one core (``benchmarks/bench_sim.py``).
+Motion blur (3 sub-frame renders averaged) and lens distortion (one remap)
+cost extra and are off by default.
+
+Every image is deterministic in (seed, camera, frame): the scene comes from
+the seed alone, and the per-frame sensor noise offset from (seed, camera, frame).
+"""
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+from labrig.calibrate.model import RigCalibration
+from labrig.errors import ConfigError
+from labrig.sim import lego
+from labrig.sim.gait import GaitConfig, simulate_motion
+from labrig.sim.geometry import default_cameras, ellipsoid_conics, undistort_maps
+from labrig.sim.mouse import pose_mouse
+from labrig.sim.scene import darken_conic, draw_frame, paw_visibility, project_scene
+from labrig.sim.sensor import NoiseBank, check_pattern, mosaic
+from labrig.sim.treadmill import TreadmillView, belt_texture
+from labrig.sim.truth import GroundTruth, find_events
+
+SHADOW_AXES = (40.0, 15.0, 0.05)
+
+
+class SimRig:
+    """A simulated four-camera treadmill rig with a running mouse (see module docstring)."""
+
+    def __init__(self, seed: int = 0, n_frames: int = 1000, rate_hz: float = 250.0, bayer: str = "RGGB",
+                 width: int = 2048, height: int = 700, noise: float = 2.0, motion_blur: bool = False,
+                 distortion: bool = False, gait: GaitConfig | None = None):
+        try:
+            check_pattern(bayer)
+            if int(n_frames) != n_frames or n_frames < 1:
+                raise ValueError(f"n_frames must be a positive integer, got {n_frames!r}")
+            if not rate_hz > 0:
+                raise ValueError(f"rate_hz must be > 0, got {rate_hz!r}")
+            if width % 2 or height % 2:
+                raise ValueError(f"image size must be even for a Bayer mosaic, got {width}x{height}")
+            if noise < 0:
+                raise ValueError(f"noise must be >= 0, got {noise!r}")
+            self.cameras = default_cameras(int(width), int(height), distortion)
+        except ValueError as exc:
+            raise ConfigError(f"simulated rig: {exc}") from exc
+        self.seed = int(seed)
+        self.n_frames = int(n_frames)
+        self.rate_hz = float(rate_hz)
+        self.bayer = bayer
+        self.width, self.height = int(width), int(height)
+        self.noise = float(noise)
+        self.motion_blur = bool(motion_blur)
+        self.distortion = bool(distortion)
+        streams = np.random.SeedSequence(self.seed).spawn(4)
+        self._rng_motion, self._rng_texture, self._rng_bg, self._rng_noise = (np.random.default_rng(s) for s in streams)
+        self.motion = simulate_motion(self._rng_motion, self.n_frames, self.rate_hz, gait)
+        self.primitives = pose_mouse(self.motion)
+        self._proj = [project_scene(cam, self.primitives) for cam in self.cameras]
+        self._views: dict[int, TreadmillView] = {}
+        self._maps: dict[int, tuple] = {}
+
+    # ---- description -------------------------------------------------------------------------
+    @property
+    def camera_names(self) -> list[str]:
+        return [c.name for c in self.cameras]
+
+    @property
+    def sides(self) -> list[str]:
+        return [c.side for c in self.cameras]
+
+    @property
+    def calibration(self) -> RigCalibration:
+        """The exact DLT of every camera (pinhole; approximate when distortion is on)."""
+        return RigCalibration(coefs=np.stack([c.dlt for c in self.cameras]), camera_names=self.camera_names,
+                              image_size=(self.width, self.height), object_points=self.lego_points,
+                              source=f"labrig.sim exact camera matrices (seed={self.seed}"
+                                     f"{', lens distortion: DLT approximate' if self.distortion else ''})")
+
+    # ---- ground truth ------------------------------------------------------------------------
+    @functools.cached_property
+    def truth(self) -> GroundTruth:
+        xyz = self.motion.paws
+        uv = np.stack([cam.project(xyz) for cam in self.cameras], axis=1)                # (F, C, 4, 2)
+        uv_pin = np.stack([cam.project(xyz, distort=False) for cam in self.cameras], axis=1)
+        vis = np.stack([paw_visibility(cam, pr, self.primitives, uv_pin[:, c])
+                        for c, (cam, pr) in enumerate(zip(self.cameras, self._proj))], axis=1)
+        events = find_events(uv, vis, self.sides, self.camera_names, self.width, self.height)
+        return GroundTruth(xyz=xyz.copy(), uv=uv, visible=vis, events=events, camera_names=self.camera_names,
+                           stance=self.motion.stance.copy(), belt_speed=self.motion.belt_speed.copy())
+
+    # ---- rendering ---------------------------------------------------------------------------
+    def _cam(self, c) -> int:
+        if isinstance(c, str) and c in self.camera_names:
+            return self.camera_names.index(c)
+        if isinstance(c, (int, np.integer)) and 0 <= c < len(self.cameras):
+            return int(c)
+        raise ConfigError(f"simulated rig has no camera {c!r} (0..{len(self.cameras) - 1} or {self.camera_names})")
+
+    def _frame(self, f) -> int:
+        if not isinstance(f, (int, np.integer)) or not 0 <= f < self.n_frames:
+            raise ConfigError(f"frame {f!r} is outside the simulated trial (0..{self.n_frames - 1})")
+        return int(f)
+
+    def view(self, c) -> TreadmillView:
+        c = self._cam(c)
+        if c not in self._views:
+            tex = self._texture
+            bg_rng = np.random.default_rng([self.seed, 17, c])
+            self._views[c] = TreadmillView(self.cameras[c], tex, bg_rng)
+        return self._views[c]
+
+    @functools.cached_property
+    def _texture(self) -> np.ndarray:
+        return belt_texture(self._rng_texture)
+
+    @functools.cached_property
+    def _noise(self) -> NoiseBank:
+        return NoiseBank(self._rng_noise, self.width * self.height, self.noise)
+
+    def _distort(self, c: int, img: np.ndarray) -> np.ndarray:
+        if not self.distortion:
+            return img
+        if c not in self._maps:
+            self._maps[c] = undistort_maps(self.cameras[c])
+        mx, my = self._maps[c]
+        return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+    def _render_at(self, c: int, f: int, labels=None) -> np.ndarray:
+        cam, m = self.cameras[c], self.motion
+        img = self.view(c).render(m.belt_offset[f])
+        yaw = m.yaw[f]
+        R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+        centre = np.array([m.body_xy[f, 0], m.body_xy[f, 1], 0.05])
+        darken_conic(img, ellipsoid_conics(cam.P, centre, R @ np.diag(SHADOW_AXES)), 0.35)
+        draw_frame(img, self._proj[c], self.primitives, f, labels=labels)
+        return img
+
+    def _render_blurred(self, c: int, f: int) -> np.ndarray:
+        acc = np.zeros((self.height, self.width, 3), np.float32)
+        subs = (-0.25, 0.0, 0.25)
+        cam = self.cameras[c]
+        for d in subs:
+            m = self.motion.at(f + d)
+            prims = pose_mouse(m)
+            proj = project_scene(cam, prims)
+            img = self.view(c).render(float(m.belt_offset[0]))
+            draw_frame(img, proj, prims, 0)
+            acc += img
+        return (acc / len(subs) + 0.5).astype(np.uint8)
+
+    def render_rgb(self, c, f) -> np.ndarray:
+        """(H, W, 3) u8: camera c's frame f before the colour filter (no sensor noise)."""
+        c, f = self._cam(c), self._frame(f)
+        img = self._render_blurred(c, f) if self.motion_blur else self._render_at(c, f)
+        return self._distort(c, img)
+
+    def render_labels(self, c, f) -> np.ndarray:
+        """(H, W) u8: 0 for the treadmill, else 1 + index into ``primitives.names`` of what is seen."""
+        c, f = self._cam(c), self._frame(f)
+        labels = np.zeros((self.height, self.width), np.uint8)
+        self._render_at(c, f, labels=labels)
+        return labels
+
+    def noise_offset(self, c: int, f: int) -> int:
+        return int(np.random.default_rng([self.seed, 101 + c, f + 1]).integers(NoiseBank.PAD))
+
+    def render_bayer(self, c, f) -> np.ndarray:
+        """(H, W) u8 Bayer mosaic (pattern ``self.bayer``) with sensor noise; deterministic in (seed, c, f)."""
+        c, f = self._cam(c), self._frame(f)
+        raw = mosaic(self.render_rgb(c, f), self.bayer)
+        return self._noise.apply(raw, self.noise_offset(c, f))
+
+    # ---- calibration object ------------------------------------------------------------------
+    @property
+    def lego_points(self) -> np.ndarray:
+        return lego.marker_points()
+
+    @functools.cached_property
+    def _lego(self) -> lego.LegoObject:
+        return lego.LegoObject()
+
+    def render_calibration_rgb(self, c) -> np.ndarray:
+        c = self._cam(c)
+        img = self.view(c).render(0.0)
+        self._lego.draw(img, self.cameras[c])
+        return self._distort(c, img)
+
+    def render_calibration(self, c) -> np.ndarray:
+        """(H, W) u8 Bayer calibration image of camera c: the Lego object on the belt, no mouse."""
+        c = self._cam(c)
+        raw = mosaic(self.render_calibration_rgb(c), self.bayer)
+        return self._noise.apply(raw, self.noise_offset(c, -1))
+
+    @functools.cached_property
+    def marker_uv(self) -> np.ndarray:
+        """(C, 25, 2) true pixel centres of the markers (with lens distortion if on)."""
+        return np.stack([cam.project(self.lego_points) for cam in self.cameras])
+
+    @functools.cached_property
+    def marker_visible(self) -> np.ndarray:
+        """(C, 25) bool: the marker's centre ray reaches the camera unobstructed and lies in the image."""
+        return np.stack([self._lego.visible(cam) for cam in self.cameras])

@@ -1,0 +1,175 @@
+"""Projection, painter's order, rasterisation and occlusion of the mouse primitives.
+
+Why this module exists: the ground-truth visibility of a paw must be the
+renderer's own occlusion, not a separate guess. Both use :func:`project_scene`
+(image conics of the ellipsoids, image segments of the capsules, and one
+painter's order per frame), and a paw counts as visible in a camera exactly
+when the pixel holding its centre is drawn by the paw itself, i.e. no
+primitive painted later covers that pixel (:func:`paw_visibility`). The
+rasteriser (:func:`draw_frame`) fills the pixels whose centres satisfy the same
+inside-tests, so the two agree pixel for pixel.
+
+Painter's order: primitives are painted far to near by the depth of their
+nearest point along the optical axis (ellipsoid: centre depth minus its extent
+along the axis; capsule: nearest end minus radius). A leg is painted just
+before its own paw. This is what makes a front paw tucked under the chest in
+early swing disappear behind the body ("hidden paw") in the camera on its side.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from labrig.sim.geometry import Camera, conic_bbox, conic_value, ellipsoid_conics, segment_distance
+from labrig.sim.mouse import Primitives
+
+
+@dataclasses.dataclass
+class ProjectedScene:
+    conics: np.ndarray        # (F, E, 3, 3), inside <=> h^T C h <= 0, -1 at the centre
+    seg_a: np.ndarray         # (F, S, 2) pixels
+    seg_b: np.ndarray         # (F, S, 2)
+    seg_r: np.ndarray         # (F, S) radius in pixels
+    rank: np.ndarray          # (F, E + S) position in the painting order (0 = painted first)
+    in_front: np.ndarray      # (F,) every primitive lies in front of the camera
+
+
+def project_scene(cam: Camera, prims: Primitives) -> ProjectedScene:
+    P = cam.P
+    r3 = cam.R[2]
+    depth_c = cam.depth(prims.e_centre)                                   # (F, E)
+    extent = np.linalg.norm(np.einsum("feij,i->fej", prims.e_axes, r3), axis=-1)
+    e_key = depth_c - extent
+    da, db = cam.depth(prims.c_a), cam.depth(prims.c_b)                   # (F, S)
+    c_key = np.minimum(da, db) - prims.c_radius
+    legs = prims.leg_of >= 0
+    paw_keys = e_key[:, prims.paw_index]                                  # (F, 4)
+    c_key[:, legs] = paw_keys[:, prims.leg_of[legs]] + 1e-6
+    key = np.concatenate([e_key, c_key], axis=1)
+    order = np.argsort(-key, axis=1, kind="stable")
+    rank = np.argsort(order, axis=1)
+    conics = ellipsoid_conics(P, prims.e_centre, prims.e_axes)
+    seg_a = cam.project(prims.c_a, distort=False)
+    seg_b = cam.project(prims.c_b, distort=False)
+    f = cam.K[0, 0]
+    seg_r = f * prims.c_radius / np.maximum(0.5 * (da + db), 1e-6)
+    in_front = np.all(depth_c - extent > 1.0, axis=1) & np.all(np.minimum(da, db) > 1.0, axis=1)
+    return ProjectedScene(conics, seg_a, seg_b, seg_r, rank, in_front)
+
+
+def covers(proj: ProjectedScene, n_ellipsoids: int, pix: np.ndarray) -> np.ndarray:
+    """(F, K, N) bool: does primitive k cover integer pixel pix[f, n] (pix (F, N, 2))?"""
+    pix = np.asarray(pix, float)
+    q = conic_value(proj.conics[:, :, None], pix[:, None])                # (F, E, N)
+    d = segment_distance(pix[:, None], proj.seg_a[:, :, None], proj.seg_b[:, :, None])
+    return np.concatenate([q <= 0.0, d <= proj.seg_r[:, :, None]], axis=1)
+
+
+def paw_visibility(cam: Camera, proj: ProjectedScene, prims: Primitives, uv: np.ndarray) -> np.ndarray:
+    """(F, 4) bool: paw centre pixel round(uv) is inside the image and painted by the paw itself.
+
+    uv: (F, 4, 2) undistorted (pinhole) pixel positions of the paw centres.
+    """
+    pix = np.rint(uv)
+    inside = ((pix[..., 0] >= 0) & (pix[..., 0] < cam.width) & (pix[..., 1] >= 0) & (pix[..., 1] < cam.height))
+    cov = covers(proj, prims.n_ellipsoids, pix)                           # (F, K, 4)
+    own = cov[:, prims.paw_index, np.arange(4)]                           # (F, 4)
+    paw_rank = proj.rank[:, prims.paw_index]                              # (F, 4)
+    later = proj.rank[:, :, None] > paw_rank[:, None, :]                  # (F, K, 4)
+    hidden = np.any(cov & later, axis=1)
+    return inside & own & ~hidden & proj.in_front[:, None]
+
+
+def _grid(u0, u1, v0, v1, width, height):
+    x0, x1 = max(int(np.ceil(u0)), 0), min(int(np.floor(u1)) + 1, width)
+    y0, y1 = max(int(np.ceil(v0)), 0), min(int(np.floor(v1)) + 1, height)
+    if x0 >= x1 or y0 >= y1:
+        return None
+    return x0, x1, y0, y1
+
+
+def _conic_grid(C: np.ndarray, box) -> np.ndarray:
+    """h^T C h over the pixel centres of box, separably (float64 for exact inside tests)."""
+    x0, x1, y0, y1 = box
+    u = np.arange(x0, x1, dtype=np.float64)
+    v = np.arange(y0, y1, dtype=np.float64)
+    q = np.multiply.outer(v, (2.0 * C[0, 1]) * u)
+    q += (C[0, 0] * u + 2.0 * C[0, 2]) * u
+    q += ((C[1, 1] * v + 2.0 * C[1, 2]) * v + C[2, 2])[:, None]
+    return q
+
+
+def _paint(img, labels, label, box, m, shade, colour) -> None:
+    x0, x1, y0, y1 = box
+    col = np.asarray(colour, np.float32)
+    val = (shade.astype(np.float32)[..., None] * col).astype(np.uint8)
+    np.copyto(img[y0:y1, x0:x1], val, where=m[..., None])
+    if labels is not None:
+        labels[y0:y1, x0:x1][m] = label
+
+
+def fill_conic(img: np.ndarray, C: np.ndarray, colour, shade=(0.6, 0.4), labels=None, label=0) -> None:
+    """Fill the pixels whose centres lie inside the conic, shaded brighter towards its centre."""
+    box = _grid(*conic_bbox(C), img.shape[1], img.shape[0])
+    if box is None:
+        return
+    q = _conic_grid(C, box)
+    m = q <= 0.0
+    np.negative(q, out=q)
+    np.clip(q, 0.0, 1.0, out=q)
+    s = shade[0] + shade[1] * np.sqrt(q)
+    _paint(img, labels, label, box, m, s, colour)
+
+
+def fill_capsule(img, a, b, r, colour, labels=None, label=0) -> None:
+    """Fill the pixels whose centres lie within r of the segment a-b (a limb or tail segment)."""
+    box = _grid(min(a[0], b[0]) - r, max(a[0], b[0]) + r, min(a[1], b[1]) - r, max(a[1], b[1]) + r,
+                img.shape[1], img.shape[0])
+    if box is None:
+        return
+    x0, x1, y0, y1 = box
+    u = np.arange(x0, x1, dtype=np.float64) - a[0]
+    v = np.arange(y0, y1, dtype=np.float64) - a[1]
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    L2 = max(dx * dx + dy * dy, 1e-12)
+    t = np.add.outer(v * (dy / L2), u * (dx / L2))
+    np.clip(t, 0.0, 1.0, out=t)
+    ex = u[None, :] - t * dx
+    ey = v[:, None] - t * dy
+    d = np.sqrt(ex * ex + ey * ey)
+    m = d <= r
+    s = 0.78 + 0.22 * (1.0 - d / max(r, 1e-6))
+    _paint(img, labels, label, box, m, s, colour)
+
+
+def darken_conic(img: np.ndarray, C: np.ndarray, strength: float) -> None:
+    """Soft shadow: multiply the pixels inside the conic by 1 - strength * sqrt(depth inside)."""
+    box = _grid(*conic_bbox(C), img.shape[1], img.shape[0])
+    if box is None:
+        return
+    x0, x1, y0, y1 = box
+    q = _conic_grid(C, box)
+    np.negative(q, out=q)
+    np.clip(q, 0.0, 1.0, out=q)
+    k = (1.0 - strength * np.sqrt(q)).astype(np.float32)
+    sub = img[y0:y1, x0:x1]
+    sub[...] = (sub * k[..., None]).astype(np.uint8)
+
+
+def draw_frame(img: np.ndarray, proj: ProjectedScene, prims: Primitives, f: int, labels=None) -> None:
+    """Paint frame f of the projected primitives into img (H, W, 3) in painter's order.
+
+    labels, when given ((H, W) u8), receives 1 + primitive index for every painted pixel.
+    """
+    if not proj.in_front[f]:
+        raise ValueError(f"frame {f}: part of the animal is behind the camera")
+    E = prims.n_ellipsoids
+    order = np.argsort(proj.rank[f])
+    for k in order:
+        if k < E:
+            fill_conic(img, proj.conics[f, k], prims.e_colour[k], labels=labels, label=k + 1)
+        else:
+            s = k - E
+            fill_capsule(img, proj.seg_a[f, s], proj.seg_b[f, s], proj.seg_r[f, s], prims.c_colour[s],
+                         labels=labels, label=k + 1)
