@@ -9,10 +9,13 @@
  *                              count = ICR1, tcnt = prescaler (8 or 64)
  *   X= n0 n1 n2 n3 key      -> stop the timer when the pulse count reaches
  *                              n (u32 LE, 0 = no limit); 'X' packet, value = key
- * and defines the first pulse by construction: a fresh start (after boot or
- * S0) forces D9 low and presets TCNT1 = ICR1, so the first timer tick wraps to
- * BOTTOM and makes the first rising edge. Electrical pulse k (0-based) is
- * high while the count reads k and its falling edge makes the count k + 1.
+ * and defines the first pulse by construction: S0 forces D9 low; a fresh
+ * start (after boot or S0: count 0, TCNT1 0) forces D9 high (FOC1A) as the
+ * timer starts from BOTTOM, so the first compare match ends a real pulse on
+ * silicon too (the Straw Lab firmware's first match ends a pulse that never
+ * rose). Electrical pulse k (0-based) is high while the count reads k; its
+ * falling edge makes the count k + 1. simavr drives D9 high at start by
+ * itself, so silicon and emulator agree.
  *
  * Pins: D9 = OC1A trigger (active high, 1001 ticks wide), D10 = OC1B (same),
  * D2 = LED (high when stopped), D7 = MCP4822 chip select, D11/D13 = SPI.
@@ -22,6 +25,7 @@
 #include <avr/eeprom.h>
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 #include <stdint.h>
 #include <util/atomic.h>
 
@@ -104,11 +108,15 @@ ISR(TIMER1_COMPA_vect) {               /* the falling edge of a pulse */
     }
 }
 
-/* Force OC1A/OC1B low: normal mode, "clear on match", force compare (FOC1x
- * works only outside PWM modes), then back to mode 14. */
-static void force_outputs_low(void) {
+/* Force OC1A/OC1B high or low while stopped: normal mode, "set"/"clear on
+ * match", force compare (FOC1x works only outside PWM modes), back to mode 14. */
+static void force_outputs(uint8_t high) {
     TCCR1B = TCCR1B_STOPPED & ~(_BV(WGM13) | _BV(WGM12));
-    TCCR1A = _BV(COM1A1) | _BV(COM1B1);
+    if (!high) {       /* also drive the pins low as plain outputs (simavr has no FOC1x) */
+        TCCR1A = 0;
+        PORTB &= ~(_BV(PB1) | _BV(PB2));
+    }
+    TCCR1A = high ? (_BV(COM1A1) | _BV(COM1A0) | _BV(COM1B1) | _BV(COM1B0)) : (_BV(COM1A1) | _BV(COM1B1));
     TCCR1C = _BV(FOC1A) | _BV(FOC1B);
     TCCR1A = TCCR1A_PWM;
     TCCR1B = TCCR1B_STOPPED;
@@ -124,7 +132,7 @@ static void timer_start(void) {
     if (running) return;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
         if (pulse_count == 0 && TCNT1 == 0) {
-            TCNT1 = ICR1;      /* fresh start: the first tick wraps to BOTTOM -> first rising edge */
+            force_outputs(1);  /* fresh start: D9 rises now, pulse 0 is the period starting here */
         }
         running = 1;
         TCCR1B = tccr1b_run;
@@ -135,7 +143,7 @@ static void timer_start(void) {
 static void timer_reset(void) {       /* S0: stop, TCNT1 = 0, count = 0, D9 low */
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
         timer_stop();
-        force_outputs_low();
+        force_outputs(0);
         TCNT1 = 0;
         TIFR1 = _BV(OCF1A);
         pulse_count = 0;
@@ -296,6 +304,16 @@ int main(void) {
         uint8_t avail = rx_available();
         if (avail < 2) {
             if (avail == 0) partial = 0;
+            /* idle until the next interrupt (UART byte, 1 ms tick, timer): race-free idiom */
+            set_sleep_mode(SLEEP_MODE_IDLE);
+            cli();
+            if (rx_available() < 2) {
+                sleep_enable();
+                sei();
+                sleep_cpu();
+                sleep_disable();
+            }
+            sei();
             continue;
         }
         uint8_t need = needed(rx_peek(0), rx_peek(1));

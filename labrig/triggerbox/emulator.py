@@ -8,9 +8,9 @@ Timer1 is modelled tick by tick in closed form (mode 14, TOP = ICR1, D9 high
 from BOTTOM until TCNT1 passes OCR1A = 1000, count incremented at that falling
 edge). Two flavours:
 
-- ``"labrig"`` (our firmware): a fresh start (after boot or ``S0``) presets
-  TCNT1 = ICR1 with D9 forced low, so the first timer tick wraps to BOTTOM and
-  makes the first rising edge: electrical pulse k has phase k
+- ``"labrig"`` (our firmware): a fresh start (after boot or ``S0``) forces D9
+  high as the timer starts from BOTTOM, so the first compare match ends a real
+  pulse: electrical pulse k has phase k
   (``protocol.pulse_phase``) and its falling edge makes the count k + 1.
   Supports ``I?`` and ``X=`` (exactly-N).
 - ``"strawlab"`` (firmware v14 on silicon): a fresh start runs from TCNT1 = 0
@@ -88,7 +88,7 @@ class FirmwareEmulator:
 
     def _start(self, t: float) -> None:
         if self.count == 0 and self.tcnt == 0 and self.flavor == "labrig":
-            self.tcnt = self.icr1           # first tick wraps to BOTTOM: first rising edge
+            self._set_level(1, t)           # fresh start: D9 forced high (FOC1A), pulse 0 starts now
         self._seg_t, self._seg_tcnt, self._seg_done = t, self.tcnt, 0
         self.running = True
 

@@ -119,6 +119,12 @@ static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *pa
     return when + avr_usec_to_cycles(avr, POLL_US);
 }
 
+/* simavr's default sleep callback usleep()s for the emulated idle time; we pace
+ * ourselves (-r) or run flat out, so idle time is skipped instead. */
+static void no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
+    (void)avr; (void)how_long;
+}
+
 static void usage(void) {
     fprintf(stderr, "usage: harness [-r] [-o FILE] [-u] [-t SECONDS] firmware.elf\n");
     exit(2);
@@ -156,6 +162,7 @@ int main(int argc, char **argv) {
     if (!fw.frequency) fw.frequency = F_CPU_HZ;
     avr_load_firmware(h.avr, &fw);
     h.avr->frequency = F_CPU_HZ;
+    h.avr->sleep = no_sleep;
 
     h.out = stdout;
     setvbuf(stdout, NULL, _IOLBF, 0);
