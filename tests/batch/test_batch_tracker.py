@@ -1,0 +1,31 @@
+"""The batch with the real tracker (labrig.track.pipeline.track_trial) on a tiny synthetic trial."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from labrig import batch
+from labrig.trial import CameraSpec, TrialMeta, TrialWriter, read_tracking_run
+
+
+def test_batch_calls_the_real_tracker(tmp_path):
+    pytest.importorskip("labrig.track.pipeline")
+    from tests.track.synth import SynthRig
+    rig = SynthRig(n_frames=8)
+    path = tmp_path / "s1" / "sim-t1.h5"
+    cams = [CameraSpec(n, *rig.size, bayer=None, side=s) for n, s in zip(rig.camera_names, rig.sides)]
+    w = TrialWriter.create(path, cameras=cams, n_frames=rig.n_frames, rate_hz=250.0,
+                           meta=TrialMeta(subject="m", session="s1", trial="t1", rig="sim"),
+                           calibration=rig.calibration, check_disk=False)
+    for f in range(rig.n_frames):
+        for c in range(4):
+            w.write_frame(c, f, rgb=rig.render_rgb(c, f))
+    w.close()
+    path.with_name("sim-t1.init.csv").write_text(rig.init_csv())
+    rep = batch.track_session(tmp_path, workers=1, options={"method": "slic3d"})
+    assert rep.count("tracked") == 1, [r.message for r in rep.results]
+    run = read_tracking_run(path)
+    assert run.method == "slic3d" and run.n_frames == rig.n_frames
+    own = np.zeros((4, 4), bool); own[:2, :2] = own[2:, 2:] = True
+    err = np.linalg.norm(run.xy - rig.uv, axis=-1)[:, own]
+    assert np.nanmedian(err) < 3.0
