@@ -35,10 +35,10 @@ class SimavrHarness:
     """One harness process; ``path`` is its pty."""
 
     def __init__(self, elf: Path = FIRMWARE_ELF, harness: Path = HARNESS_BIN, *, realtime: bool = False,
-                 startup_timeout: float = 10.0) -> None:
+                 speed: float = 1.0, startup_timeout: float = 10.0) -> None:
         self._dir = tempfile.TemporaryDirectory(prefix="labrig-simavr-")
         self.record_path = Path(self._dir.name) / "records.txt"
-        cmd = [str(harness), "-u", "-o", str(self.record_path)] + (["-r"] if realtime else []) + [str(elf)]
+        cmd = [str(harness), "-u", "-o", str(self.record_path)] + (["-r", "-s", repr(float(speed))] if realtime else []) + [str(elf)]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.path = ""
         deadline = time.monotonic() + startup_timeout

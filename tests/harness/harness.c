@@ -8,8 +8,9 @@
  * parts library hard-codes a /tmp symlink (parallel runs collide), hence
  * this small harness (see shared/reference/firmware-emulation.md).
  *
- * usage: harness [-r] [-o FILE] [-u] [-t SECONDS] firmware.elf
+ * usage: harness [-r] [-s SPEED] [-o FILE] [-u] [-t SECONDS] firmware.elf
  *   -r          throttle to real time (for clock-model tests)
+ *   -s SPEED    with -r: emulated seconds per wall second (default 1; 0.5 keeps pace on a loaded machine)
  *   -o FILE     write records to FILE instead of stdout
  *   -u          also record UART bytes (R = into the MCU, T = out of it)
  *   -t SECONDS  stop after this much emulated time (default: run until killed)
@@ -47,6 +48,7 @@ typedef struct {
     FILE *out;
     int log_uart;
     int throttle;
+    double speed;
     int xon;                  /* the firmware's UART can take input */
     uint8_t pending[4096];    /* pty bytes not yet given to the MCU */
     size_t npending, ipending;
@@ -108,7 +110,7 @@ static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *pa
         avr_raise_irq(h->uart_in, b);
     }
     if (h->throttle) {
-        uint64_t emu_ns = (uint64_t)(avr->cycle * (1000000000.0 / F_CPU_HZ));
+        uint64_t emu_ns = (uint64_t)(avr->cycle * (1000000000.0 / F_CPU_HZ) / h->speed);
         uint64_t wall_ns = mono_ns() - h->t0_ns;
         if (emu_ns > wall_ns) {
             struct timespec ts = {(time_t)((emu_ns - wall_ns) / 1000000000ull),
@@ -126,7 +128,7 @@ static void no_sleep(avr_t *avr, avr_cycle_count_t how_long) {
 }
 
 static void usage(void) {
-    fprintf(stderr, "usage: harness [-r] [-o FILE] [-u] [-t SECONDS] firmware.elf\n");
+    fprintf(stderr, "usage: harness [-r] [-s SPEED] [-o FILE] [-u] [-t SECONDS] firmware.elf\n");
     exit(2);
 }
 
@@ -135,9 +137,11 @@ int main(int argc, char **argv) {
     const char *outpath = NULL;
     double max_s = 0;
     int opt;
-    while ((opt = getopt(argc, argv, "ro:ut:")) != -1) {
+    h.speed = 1.0;
+    while ((opt = getopt(argc, argv, "rs:o:ut:")) != -1) {
         switch (opt) {
         case 'r': h.throttle = 1; break;
+        case 's': h.speed = atof(optarg); if (h.speed <= 0) usage(); break;
         case 'o': outpath = optarg; break;
         case 'u': h.log_uart = 1; break;
         case 't': max_s = atof(optarg); break;

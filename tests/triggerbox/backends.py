@@ -54,10 +54,10 @@ class SimavrBackend:
     name = "simavr"
     observable = True
 
-    def __init__(self, elf, harness, realtime: bool = False, **kw) -> None:
+    def __init__(self, elf, harness, realtime: bool = False, speed: float = 1.0, **kw) -> None:
         from labrig.triggerbox.simavr import SimavrHarness
-        self._args = (elf, harness, realtime)
-        self.harness = SimavrHarness(elf, harness, realtime=realtime)
+        self._args = (elf, harness, realtime, speed)
+        self.harness = SimavrHarness(elf, harness, realtime=realtime, speed=speed)
         try:
             self.box = TriggerBox(FaultyPort(open_serial(self.harness.path)), port_factory=self._replug,
                                   **{**FAST, **kw})
@@ -70,9 +70,9 @@ class SimavrBackend:
 
     def _replug(self):
         from labrig.triggerbox.simavr import SimavrHarness
-        elf, harness, realtime = self._args
+        elf, harness, realtime, speed = self._args
         self.harness.close()
-        self.harness = SimavrHarness(elf, harness, realtime=realtime)   # a fresh MCU: as after a reset
+        self.harness = SimavrHarness(elf, harness, realtime=realtime, speed=speed)   # a fresh MCU: as after a reset
         return FaultyPort(open_serial(self.harness.path))
 
     def edges(self):
