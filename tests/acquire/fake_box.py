@@ -50,8 +50,8 @@ class FakeBox:
             if self.unplug_after is not None and k >= self.unplug_after:
                 self.connected = False
                 return
-            time.sleep(max(0.0, t0 + k / self.rate_hz - time.monotonic()))
-            t = time.monotonic()
+            t = t0 + k / self.rate_hz          # the edge's true time (what a camera stamps)
+            time.sleep(max(0.0, t - time.monotonic()))
             for fn in self.targets:
                 fn(t)
             self.count = k + 1
