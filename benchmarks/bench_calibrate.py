@@ -19,10 +19,14 @@ def _rig():
     """(coefs (C, 11), object points (M, 3), source name)."""
     try:
         from labrig.sim import SimRig
+    except ImportError:
+        try:
+            from labrig.sim.rig import SimRig
+        except ImportError:
+            SimRig = None
+    if SimRig is not None:
         rig = SimRig(seed=0)
         return np.array([c.dlt for c in rig.cameras]), np.asarray(rig.lego_points, float), "SimRig(seed=0)"
-    except ImportError:
-        pass
     K = np.array([[1800.0, 0, 1024], [0, 1800.0, 350], [0, 0, 1]])
     coefs = []
     for cx, cy in ((-80, -420), (220, -420), (-80, 460), (220, 460)):

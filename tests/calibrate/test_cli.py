@@ -75,3 +75,32 @@ def test_bad_inputs_give_one_line_errors(inputs, tmp_path, capsys):
     assert "camera cam1: only 5 markers marked" in capsys.readouterr().err
     assert main(["calibrate", "convert", str(inputs / "obj.csv"), "--to-origin", "lower-left", "-o", "z.csv"]) == 2
     assert "--origin" in capsys.readouterr().err
+
+
+def test_manual_marking_fallback(inputs, tmp_path):
+    full = tmp_path / "all.csv"
+    rng = np.random.default_rng(9)
+    write_points_csv(full, UV + rng.normal(0.0, 0.3, UV.shape), ["cam1", "cam2"])
+    out = tmp_path / "manual"
+    assert main(["calibrate", "--object", str(inputs / "obj.csv"), "--image", f"cam1={inputs / 'cam1.png'}",
+                 "--image", f"cam2={inputs / 'cam2.png'}", "--points", str(full), "--no-detect",
+                 "-o", str(out)]) == 0
+    cal = RigCalibration.from_json((out / "calibration.json").read_text())
+    assert 0.15 < cal.rms.min() and cal.rms.max() < 0.45       # the click noise, not the detector's
+    assert "marked" in (out / "report.txt").read_text()
+
+
+@pytest.mark.xfail(reason="labrig.trial.attach_calibration leaves its open_trial reader open, then reopens "
+                          "the file r+ (h5py: 'file is already open for read-only'); owner: trial.py",
+                   strict=False)
+def test_attach_to_a_trial(inputs, tmp_path):
+    from labrig.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
+    out = tmp_path / "caldir"
+    assert _calibrate(inputs, out) == 0
+    w = TrialWriter.create(tmp_path / "t.h5", cameras=[CameraSpec("cam1", 64, 32), CameraSpec("cam2", 64, 32)],
+                           n_frames=2, rate_hz=250.0, meta=TrialMeta("m1", "s1", "t1", "rig"))
+    path = w.close(complete=True)
+    assert main(["calibrate", "attach", str(path), str(out)]) == 0
+    with open_trial(path) as r:
+        got = r.calibration
+    np.testing.assert_allclose(got.coefs, RigCalibration.from_json((out / "calibration.json").read_text()).coefs)
