@@ -10,7 +10,6 @@ Argument parsing and file reading only; the work is in labrig.calibrate.rig.
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import cv2
