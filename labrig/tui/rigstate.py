@@ -36,7 +36,13 @@ class RigHandle:
     @classmethod
     def open(cls, config, factory=None, **kw) -> "RigHandle":
         open_rig = factory or core(ACQUIRE_RIG, "open_rig", "opening the rig")
-        return cls(open_rig(config), **kw)
+        rig = open_rig(config)
+        try:
+            rig.box.set_rate(config.triggerbox.rate_hz)     # show the trial rate, not the boot rate
+            return cls(rig, **kw)
+        except BaseException:
+            rig.close()
+            raise
 
     @property
     def live(self) -> bool:

@@ -25,7 +25,8 @@ from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.image import ImageView, Marker
 
-SNAP_CELLS = 3.0      # a click names the detected ball within this many cells of it
+SNAP_CELLS = 1.5      # a click names the detected ball within this many cells of it ...
+SNAP_MIN_PX = 4.0     # ... or this many pixels, whichever is larger
 NEED = 6
 
 
@@ -148,7 +149,7 @@ class CalibrateScreen(AreaScreen):
         if len(dets):
             d = np.hypot(dets[:, 0] - x, dets[:, 1] - y)
             k = int(np.argmin(d))
-            if d[k] <= SNAP_CELLS * max(1.0, 1.0 / view.viewport.scale):
+            if d[k] <= max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale):
                 x, y = dets[k]
         self.seeds[self.cam, self.marker] = (x, y)
         self.snapped.pop(self.names[self.cam], None)

@@ -233,10 +233,10 @@ class RecordScreen(AreaScreen):
         table = self.query_one("#percam", DataTable)
         ranges = core("labrig.acquire.summary", "ranges", "the trial summary")
         for cs in summary.cameras:
-            table.update_cell(cs.name, "expected", str(cs.expected))
-            table.update_cell(cs.name, "received", str(cs.received))
-            table.update_cell(cs.name, "missing", str(len(cs.missing_pulses)))
-            table.update_cell(cs.name, "missing pulses", (ranges(cs.missing_pulses) or "-")[:40])
+            table.update_cell(cs.name, "expected", str(cs.expected), update_width=True)
+            table.update_cell(cs.name, "received", str(cs.received), update_width=True)
+            table.update_cell(cs.name, "missing", str(len(cs.missing_pulses)), update_width=True)
+            table.update_cell(cs.name, "missing pulses", (ranges(cs.missing_pulses) or "-")[:40], update_width=True)
         self.query_one("#summary", Static).update(summary.format())
         self.app.review_trial = summary.path or path
         self.query_one("#trial", Input).value = next_trial(meta.trial)

@@ -102,8 +102,8 @@ class RigScreen(AreaScreen):
             cam = cams.get(cfg.name)
             state = "closed" if cam is None else getattr(cam, "state", "open")
             size = "" if cam is None else f"{cam.width}x{cam.height}"
-            table.update_cell(cfg.name, "state", state)
-            table.update_cell(cfg.name, "size", size)
+            table.update_cell(cfg.name, "state", state, update_width=True)
+            table.update_cell(cfg.name, "size", size, update_width=True)
             view = self.query_one(f"#preview-{cfg.name}", ImageView)
             version = preview.version[i] if preview is not None else 0
             if version and self._preview_version.get(cfg.name) != version:
@@ -113,7 +113,7 @@ class RigScreen(AreaScreen):
                     img, pulse = latest
                     view.caption = f"{cfg.name} " + (f"pulse {pulse}" if pulse >= 0 else "live")
                     view.set_image(img)
-                    table.update_cell(cfg.name, "preview", f"{preview.taken[i]} frames")
+                    table.update_cell(cfg.name, "preview", f"{preview.taken[i]} frames", update_width=True)
             elif not version:
                 view.caption = f"{cfg.name}: {'no preview yet' if cam is not None else state}"
                 view.refresh()

@@ -45,6 +45,7 @@ class TrackScreen(AreaScreen):
     AREA = "Track"
     AUTO_FOCUS = "#trials"
     BINDINGS = [Binding("t", "track", "Track"), Binding("c", "cancel", "Cancel"),
+                Binding("m", "method", "Method"),
                 Binding("r", "reload", "Reload"), Binding("v", "review", "Review it")]
     DEFAULT_CSS = """
     TrackScreen #trials { height: 1fr; }
@@ -66,6 +67,8 @@ class TrackScreen(AreaScreen):
 
     def on_mount(self) -> None:
         self._cancel: threading.Event | None = None
+        self.methods = list(core("labrig.track.params", "METHODS", "tracking methods"))
+        self.method = self.methods[0]
         self.paths: list[str] = []
         table = self.query_one("#trials", DataTable)
         for col in ("trial", "subject", "session", "frames", "calibration", "init", "tracking", "problems"):
@@ -115,6 +118,11 @@ class TrackScreen(AreaScreen):
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         self.action_track()
 
+    def action_method(self) -> None:
+        """Cycle the tracking method (full = 3D Kalman + splines, the paper's; slic3d; slic2d)."""
+        self.method = self.methods[(self.methods.index(self.method) + 1) % len(self.methods)]
+        self.query_one("#trackphase", Static).update(f"method: {self.method} (t tracks the selected trial)")
+
     def action_review(self) -> None:
         path = self.selected()
         if path:
@@ -132,7 +140,7 @@ class TrackScreen(AreaScreen):
                          "(v, then p/enter, w)")
             return
         self._cancel = threading.Event()
-        phase.update(f"tracking {Path(path).name} ...")
+        phase.update(f"tracking {Path(path).name} ({self.method}) ...")
         self.track_worker(path, self._cancel)
 
     def action_cancel(self) -> None:
@@ -148,7 +156,7 @@ class TrackScreen(AreaScreen):
             track_trial = core("labrig.track.pipeline", "track_trial", "tracking")
             write_tracking_run = core("labrig.trial", "write_tracking_run", "storing the tracking run")
             params = app.config.tracking.model_dump()
-            run = track_trial(path, str(init_path(path)), params=_known_params(params),
+            run = track_trial(path, str(init_path(path)), method=self.method, params=_known_params(params),
                               progress=lambda d, t: self.post_message(self.Progressed(d, t)),
                               cancel=cancel.is_set)
             name = write_tracking_run(path, run)

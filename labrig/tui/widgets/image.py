@@ -178,6 +178,8 @@ class ImageView(Widget, can_focus=True):
             if blank:
                 blank[h // 2] = Strip([Segment(text.center(w))], w)
             return blank
+        if (self._view.cols, self._view.rows) != (w, h):
+            self._view = self._view.resized(w, h)
         view = self._view
         ras = render_raster(self._image, view)
         top, bot = ras[0::2], ras[1::2]
