@@ -415,10 +415,10 @@ def _write_calibration(f: h5py.File, calibration) -> None:
 
 def attach_calibration(path: str | Path, calibration) -> None:
     """Attach or replace the calibration of an existing trial file."""
-    r = open_trial(path)
-    if len(calibration.camera_names) != len(r.cameras):
-        raise TrialFileError(f"calibration has {len(calibration.camera_names)} cameras, "
-                             f"trial has {len(r.cameras)}")
+    with open_trial(path) as r:
+        n = len(r.cameras)
+    if len(calibration.camera_names) != n:
+        raise TrialFileError(f"calibration has {len(calibration.camera_names)} cameras, trial has {n}")
     with _open(path, "r+") as f:
         _write_calibration(f, calibration)
 

@@ -90,9 +90,6 @@ def test_manual_marking_fallback(inputs, tmp_path):
     assert "marked" in (out / "report.txt").read_text()
 
 
-@pytest.mark.xfail(reason="labrig.trial.attach_calibration leaves its open_trial reader open, then reopens "
-                          "the file r+ (h5py: 'file is already open for read-only'); owner: trial.py",
-                   strict=False)
 def test_attach_to_a_trial(inputs, tmp_path):
     from labrig.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
     out = tmp_path / "caldir"

@@ -11,15 +11,7 @@ from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_resi
 from labrig.calibrate.io import read_dlt_csv, read_object_csv, write_dlt_csv
 from labrig.calibrate.rig import calibrate_images
 
-try:
-    from labrig.sim import SimRig
-except ImportError:                                   # contract name not exported yet
-    try:
-        from labrig.sim.rig import SimRig
-    except ImportError:
-        SimRig = None
-
-pytestmark = pytest.mark.skipif(SimRig is None, reason="labrig.sim.SimRig not available")
+from labrig.sim.rig import SimRig
 
 
 @pytest.fixture(scope="module")
