@@ -54,7 +54,8 @@ class PairChoice:
     type3: bool = False
 
 
-def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, other_xyz=None,
+def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, other_xyz=None, rivals=(),
+                gate_mm: float = np.inf,
                 expected_dir=None, res_tol: float = 3.0, res_max: float = 8.0,
                 other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5,
                 pred_tol_mm: float = 10.0, w_pred: float = 1.0) -> PairChoice | None:
@@ -78,6 +79,14 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
         # Two cameras with a short baseline accept a wrong match along the epipolar
         # line (a ghost at the wrong depth): keep the 3D point near the prediction.
         cost = cost + w_pred * np.minimum(np.linalg.norm(xyz - pred_xyz, axis=-1) / pred_tol_mm, 4.0)
+    # A pair nearer another paw's prediction than this paw's is that other paw
+    # (type II: the same-side paw; type III: the other side's): never take it.
+    own_d = np.linalg.norm(xyz - pred_xyz, axis=-1) if pred_xyz is not None else np.zeros((na, nb))
+    taken = np.zeros((na, nb), bool)
+    for r in rivals:
+        if r is not None and np.all(np.isfinite(r)):
+            taken |= np.linalg.norm(xyz - r, axis=-1) < own_d
+    taken |= own_d > gate_mm
     type3 = np.zeros((na, nb), bool)
     if other_xyz is not None and np.all(np.isfinite(other_xyz)):
         near = np.linalg.norm(xyz - other_xyz, axis=-1) < other_min_mm
@@ -87,10 +96,10 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
         step = xyz[..., 0] - pred_xyz[0]
         against = np.sign(step) == -np.sign(expected_dir)
         cost = cost + w_dir * (against & (np.abs(step) > 5.0))
-    cost = np.where(np.isfinite(res), cost, np.inf)
+    cost = np.where(np.isfinite(res) & ~taken, cost, np.inf)
     k = int(np.argmin(cost))
     i, j = divmod(k, nb)
-    if not np.isfinite(res[i, j]) or res[i, j] > res_max:
+    if not np.isfinite(cost[i, j]) or res[i, j] > res_max:
         return None
     return PairChoice(i, j, xyz[i, j], float(res[i, j]), float(cost[i, j]), bool(type3.any()))
 

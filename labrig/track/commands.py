@@ -1,6 +1,100 @@
-"""CLI sub-commands of labrig.track (registered by labrig.cli)."""
+"""CLI sub-commands of labrig.track: ``labrig track TRIAL ...`` and ``labrig track-template ...``.
+
+``labrig track TRIAL --init INIT.csv [--corrections CORR.csv] [--from-frame F]
+[--method full|slic3d|slic2d]`` tracks a trial file and stores a new tracking
+run in it (never overwriting). ``labrig track template`` builds the front/hind
+stride templates from a tracked run (or from the simulated rig's ground truth,
+which is how the default pair in labrig/track/data was made).
+"""
 from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from labrig.errors import TrackingError
 
 
 def register(subparsers) -> None:
     """Add this area's sub-commands to the labrig parser."""
+    p = subparsers.add_parser("track", help="track the four paws of a trial (or: labrig track template ...)",
+                              description="Track paws in TRIAL.h5 and store a new tracking run in it. "
+                                          "'labrig track template ...' builds stride templates.")
+    p.add_argument("trial", help="trial file (.h5), or the word 'template'")
+    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions")
+    p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
+    p.add_argument("--from-frame", type=int, default=None, help="resume the latest saved run from this frame")
+    p.add_argument("--method", choices=("full", "slic3d", "slic2d"), default="full")
+    p.add_argument("--params", help="JSON object of tracking parameters to override")
+    p.set_defaults(func=_track)
+
+
+def _track(args) -> int:
+    if args.trial == "template":
+        return _template(args.rest)
+    from labrig.track.params import TrackParams
+    from labrig.track.pipeline import track_trial
+    from labrig.trial import read_tracking_run, write_tracking_run, list_tracking_runs
+    try:
+        params = TrackParams.from_dict(json.loads(args.params)) if args.params else TrackParams()
+    except json.JSONDecodeError as exc:
+        raise TrackingError(f"--params is not valid JSON: {exc}") from exc
+    prior = None
+    if args.from_frame is not None:
+        runs = list_tracking_runs(args.trial)
+        if not runs:
+            raise TrackingError(f"{args.trial} has no tracking run to resume from")
+        prior = read_tracking_run(args.trial)
+        prior.params.setdefault("run_name", runs[-1])
+    elif not args.init:
+        raise TrackingError("--init INIT.csv is required (or --from-frame to resume a saved run)")
+
+    def progress(done, total):
+        if done % 50 == 0 or done == total:
+            print(f"\rframe {done}/{total}", end="", file=sys.stderr, flush=True)
+
+    run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
+                      from_run=prior, from_frame=args.from_frame, progress=progress)
+    print(file=sys.stderr)
+    name = write_tracking_run(args.trial, run)
+    counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
+    print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
+    return 0
+
+
+def _template(argv) -> int:
+    ap = argparse.ArgumentParser(prog="labrig track template",
+                                 description="Build front/hind stride templates for the spline predictor.")
+    ap.add_argument("trial", nargs="?", help="tracked trial file (omit with --sim)")
+    ap.add_argument("-o", "--output", required=True, help="output .npz")
+    ap.add_argument("--run", default=None, help="tracking run name (default: latest)")
+    ap.add_argument("--camera", default="1", help="camera (1-4 or name) whose strides are used")
+    ap.add_argument("--sim", action="store_true", help="use the simulated rig's ground truth instead")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--frames", type=int, default=1000)
+    a = ap.parse_args(argv)
+    from labrig.conventions import PAWS
+    from labrig.track.templates import build_template, save_templates
+    if a.sim:
+        from labrig.sim.rig import SimRig
+        rig = SimRig(seed=a.seed, n_frames=a.frames)
+        names, sides, uv = rig.camera_names, rig.sides, rig.truth.uv
+        source = f"simulated rig seed {a.seed} ground truth"
+    else:
+        if not a.trial:
+            raise TrackingError("give a tracked trial file or --sim")
+        from labrig.trial import open_trial, read_tracking_run
+        run = read_tracking_run(a.trial, a.run)
+        names, uv = run.camera_names, run.xy
+        sides = [c.side for c in open_trial(a.trial).cameras]
+        source = f"{a.trial} {a.run or 'latest run'}"
+    c = names.index(a.camera) if a.camera in names else int(a.camera) - 1
+    if not 0 <= c < len(names):
+        raise TrackingError(f"no camera {a.camera}")
+    front = PAWS.index(f"front_{sides[c]}"); hind = PAWS.index(f"hind_{sides[c]}")
+    ft = build_template(uv[:, c, front, 0], uv[:, c, front, 1], name=f"front, {names[c]}, {source}")
+    ht = build_template(uv[:, c, hind, 0], uv[:, c, hind, 1], name=f"hind, {names[c]}, {source}")
+    save_templates(a.output, ft, ht)
+    print(f"wrote {a.output}: front ({ft.name}), hind ({ht.name})")
+    return 0

@@ -1,8 +1,8 @@
 """One detection: sub-image around a prediction -> median filter -> superpixels -> Eq. 3 -> fusion -> best candidates.
 
 This is the per-camera, per-paw, per-frame step of Algorithm 3 (lines 12-20).
-Candidates are also gated by labrig: their hue must be within ``hue_tol`` of
-the paw's initial hue (so the background never wins just by being the least
+Candidates are also gated by labrig: their hue, red and green must be within
+``hue_tol`` / ``red_tol`` / ``green_tol`` of the paw's initial colour (so the background never wins just by being the least
 bad superpixel), and they must lie within ``gate_px`` of the prediction.
 """
 from __future__ import annotations
@@ -51,19 +51,20 @@ def detect(crop_fn, center, ref0, prev, weights, *, params, superpixels, size, f
     F = ft.eq3_features(st, ref0, prev, corner, center)
     score = fuse(F, weights)
     ok = (ft.hue_diff(st.h, ref0[1]) <= params.hue_tol) & \
+         (np.abs(st.r - ref0[2]) <= params.red_tol) & (np.abs(st.g - ref0[0]) <= params.green_tol) & \
          (np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px)
     if not ok.any():
         return EMPTY
     idx = np.flatnonzero(ok)
     best = idx[best_candidates(score[idx], params.n_best)]
-    uv = np.array([ft.paw_tip(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol,
-                              radius=params.tip_radius) for k in best])
+    uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol,
+                                radius=params.tip_radius, kind=params.paw_point) for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
 
 
 def reference_colour(crop_fn, xy, *, params, superpixels, size, snap: bool):
-    """(g, h, r) of the superpixel under a clicked point, and the point (snapped to its tip if asked)."""
+    """(g, h, r) of the superpixel under a clicked point, and the point (snapped to the paw point if asked)."""
     win = ft.crop_window(xy, (params.window_x, params.window_y), size)
     if win is None:
         return None, xy
@@ -75,17 +76,11 @@ def reference_colour(crop_fn, xy, *, params, superpixels, size, snap: bool):
     n = params.n_segments(x1 - x0, y1 - y0, size[0], size[1])
     labels = superpixels.segment(rgb, n, params.compactness, params.sigma)
     st = ft.superpixel_stats(labels, g, h, r, x0, y0)
-    # The click marks the paw tip, which lies on the paw's edge: of the superpixels
-    # touching a small disc around it, take the one whose colour stands out most
-    # from the sub-image's median (the background fills most of the window).
-    yy, xx = np.mgrid[y0:y1, x0:x1]
-    near = np.hypot(xx - xy[0], yy - xy[1]) <= params.snap_radius
-    ks = np.unique(labels[near]) if near.any() else np.array([labels[(y1 - y0) // 2, (x1 - x0) // 2]])
-    med = np.array([np.median(g), np.median(r)])
-    hmed = float(np.median(h))
-    salience = (np.abs(st.g[ks] - med[0]) + np.abs(st.r[ks] - med[1]) + 2 * ft.hue_diff(st.h[ks], hmed))
-    k = int(ks[int(np.argmax(salience))])
+    yy = min(max(int(round(xy[1])) - y0, 0), y1 - y0 - 1)
+    xx = min(max(int(round(xy[0])) - x0, 0), x1 - x0 - 1)
+    k = int(labels[yy, xx])               # the superpixel the user clicked on
     colour = (float(st.g[k]), float(st.h[k]), float(st.r[k]))
     if snap:
-        xy = ft.paw_tip(labels, st, k, x0, y0, hue_tol=params.tip_hue_tol, radius=params.tip_radius)
+        xy = ft.paw_point(labels, st, k, x0, y0, hue_tol=params.tip_hue_tol, radius=params.tip_radius,
+                          kind=params.paw_point)
     return colour, (float(xy[0]), float(xy[1]))

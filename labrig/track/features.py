@@ -7,8 +7,9 @@ the crop's offset in the frame. Per-superpixel means come from np.bincount
 circular mean and its differences are circular, so a pink paw whose hue
 straddles 0/180 is not split in two (the original code used linear means).
 
-A superpixel's point is (mean column, max row): the paw tip is the lowest
-point of the paw and the image y axis points down.
+F7/F8 use a superpixel's (mean column, max row) as in the original code (y is
+down, so max row is the lowest point). The reported paw point is the blob's
+centroid (the simulated rig's ground truth) or its tip (lowest point).
 """
 from __future__ import annotations
 
@@ -116,13 +117,13 @@ def eq3_features(st: SuperpixelStats, ref0, prev, corner, predicted) -> np.ndarr
     return F
 
 
-def paw_tip(labels, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
-            radius: float = 14.0):
-    """Tip (u, v) of the paw blob around superpixel k.
+def paw_point(labels, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
+              radius: float = 14.0, kind: str = "centre"):
+    """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is superpixel k plus superpixels of similar hue whose centres lie
-    within ``radius`` px of k's centre; the tip is its lowest row and the mean
-    column of the blob's pixels in its two lowest rows.
+    within ``radius`` px of k's centre. kind 'centre': the blob's centroid;
+    'tip': its lowest row (y is down) and the mean column of its two lowest rows.
     """
     near = np.hypot(st.u - st.u[k], st.v - st.v[k]) <= radius
     member = near & (hue_diff(st.h, st.h[k]) <= hue_tol)
@@ -131,6 +132,8 @@ def paw_tip(labels, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: f
     ys, xs = np.nonzero(mask)
     if ys.size == 0:
         return st.point(k)
+    if kind == "centre":
+        return float(xs.mean() + x0), float(ys.mean() + y0)
     vmax = ys.max()
     low = ys >= vmax - 1
     return float(xs[low].mean() + x0), float(vmax + y0)

@@ -33,6 +33,8 @@ class TrackParams:
     spline_history: int = 50
     spline_tau: float = 12.0
     spline_max_rms: float = 4.0        # px: a worse template fit is not used
+    gate_mm: float = 15.0            # a pair farther than this from the 3D prediction is rejected
+    gate_growth_mm: float = 3.0        # the gate widens by this per frame a paw has been coasting
     pred_tol_mm: float = 10.0          # 3D distance to the prediction, scale in the pair cost
     kf_process_mm: float = 3.0
     kf_measurement_mm: float = 1.0
@@ -41,8 +43,13 @@ class TrackParams:
     res_tol: float = 3.0               # px: DLT residual scale in the pair cost
     res_max: float = 10.0              # px: above this, the two cameras disagree
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
+    red_tol: float = 70.0              # absolute red distance to the initial paw colour
+    green_tol: float = 70.0            # absolute green distance
+    paw_point: str = "centre"          # reported point: blob 'centre' (sim truth) or 'tip' (lowest point)
     tip_hue_tol: float = 12.0
     tip_radius: float = 14.0
+    single_gate_px: float = 20.0       # one-camera detection (the other is remapped) must be this close
+    coast_damping: float = 0.7         # velocity factor per frame while a paw is hidden in both cameras
     gate_px: float = 45.0              # a detection farther than this from the prediction is not credible
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
@@ -54,6 +61,8 @@ class TrackParams:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
             if getattr(self, name) < 1:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")
+        if self.paw_point not in ("centre", "tip"):
+            raise TrackingError(f"paw_point must be 'centre' or 'tip', got {self.paw_point!r}")
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
             raise TrackingError("median_ksize must be odd and >= 1")
         for name in ("weights_front", "weights_hind"):

@@ -188,8 +188,10 @@ class _Tracker:
             for p in (pf, ph):
                 other = next(q for q in range(4) if q != p and paw_is_front(PAWS[q]) == paw_is_front(PAWS[p])
                              and paw_side(PAWS[q]) != side)
+                mate = ph if p == pf else pf
                 if three_d:
-                    self._resolve3d(n, cams, p, cands, centre, pred3[p], pred3[other], colliding, given)
+                    self._resolve3d(n, cams, p, cands, centre, pred3[p], pred3[other], pred3[mate], colliding,
+                                    given)
                 else:
                     self._resolve2d(n, cams, p, cands, centre, given)
             self._check_swap(n, cams, pf, ph)
@@ -234,7 +236,7 @@ class _Tracker:
         self.run.status[n, c, p] = status
         self.prev[c, p] = tuple(cand.colour[k])
 
-    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, colliding, given):
+    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, mate_pred, colliding, given):
         a, b = cams
         run = self.run
         ca = cands[a, p] if cands[a, p] is not None else EMPTY
@@ -254,7 +256,8 @@ class _Tracker:
         else:
             front = paw_is_front(PAWS[p])
             choice = col.choose_pair(self.L[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=pred,
-                                     other_xyz=other_pred,
+                                     other_xyz=other_pred, rivals=(other_pred, mate_pred),
+                                     gate_mm=self.p.gate_mm + self.p.gate_growth_mm * self.coast[p],
                                      expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
                                      res_tol=self.p.res_tol, res_max=self.p.res_max,
                                      other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm)
@@ -265,7 +268,17 @@ class _Tracker:
                     run.events.append(dict(frame=n, camera="", kind="collision_III", paws=[PAWS[p]],
                                            detail={"residual": choice.residual}))
             else:
-                seen = [(float(np.hypot(*(cd.uv[0] - centre[c, p]))), c, cd) for c, cd in ((a, ca), (b, cb)) if cd.n]
+                seen = []
+                for c, cd in ((a, ca), (b, cb)):
+                    if not cd.n:
+                        continue
+                    d_own = float(np.hypot(*(cd.uv[0] - centre[c, p])))
+                    d_rival = min(float(np.hypot(*(cd.uv[0] - project(self.L[c], r))))
+                                  for r in (other_pred, mate_pred))
+                    # one camera alone is weaker evidence: it must be near its own prediction
+                    # and nearer than any other paw's (else it is the paw hiding this one)
+                    if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:
+                        seen.append((d_own, c, cd))
                 if seen:
                     _, c, cd = min(seen, key=lambda t: t[0])
                     self._accept(n, c, p, cd, 0)
@@ -279,6 +292,7 @@ class _Tracker:
                 self.coast[p] = 0
             else:
                 self.coast[p] += 1
+                self.kf3[p].x[3:] *= self.p.coast_damping      # a hidden paw slows down, it does not fly on
                 xyz = pred
                 for c in cams:
                     if cands[c, p] is not None:

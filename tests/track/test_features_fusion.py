@@ -41,7 +41,7 @@ def test_eq3_features_values():
     assert F[0, 6] == pytest.approx(np.hypot(5, 2)) and F[0, 7] == 0
 
 
-def test_paw_tip_is_the_lowest_point_of_the_disc():
+def test_paw_point_centre_and_tip_of_a_disc():
     img = np.zeros((60, 80, 3), np.uint8); img[:] = (70, 190, 60)
     cv2.circle(img, (40, 30), 8, (235, 110, 170), -1)
     from labrig.track.superpixels import NumbaSlic
@@ -49,8 +49,10 @@ def test_paw_tip_is_the_lowest_point_of_the_disc():
     g, h, r = ft.channels(img, 3)
     st = ft.superpixel_stats(labels, g, h, r)
     k = int(np.argmax(st.r - st.g))
-    u, v = ft.paw_tip(labels, st, k, 0, 0)
+    u, v = ft.paw_point(labels, st, k, 0, 0, kind="tip")
     assert abs(u - 40) <= 1.5 and abs(v - 38) <= 1.0
+    u, v = ft.paw_point(labels, st, k, 0, 0, kind="centre")
+    assert abs(u - 40) <= 1.0 and abs(v - 30) <= 1.0
 
 
 def test_crop_window_clips_and_rejects():
