@@ -30,18 +30,19 @@ def _say(msg: str) -> None:
 
 
 def _bar(label: str):
-    last = [None]
+    """A progress bar on stderr that redraws only when it grows (quiet in logs)."""
+    last = [-1]
 
     def cb(done, total):
         filled = int(30 * done / max(1, total))
-        line = f"\r  {label:9s} [{'#' * filled}{'.' * (30 - filled)}] {done}/{total}"
-        if line != last[0]:
-            sys.stderr.write(line)
-            sys.stderr.flush()
-            last[0] = line
+        if filled == last[0] and done < total:
+            return
+        last[0] = filled
+        sys.stderr.write(f"\r  {label:9s} [{'#' * filled}{'.' * (30 - filled)}] {done}/{total}")
         if done >= total:
             sys.stderr.write("\n")
-            last[0] = None
+            last[0] = -1
+        sys.stderr.flush()
     return cb
 
 
@@ -102,15 +103,9 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     meta = TrialMeta(subject="mouse01", session=session, trial=f"demo{stamp}", rig=cfg.rig_name,
                      operator="demo", note=f"labrig demo, sim seed {seed}")
     _say(f"[2/5] recording {frames} frames: emulated triggerbox (exactly {frames} pulses) -> 4 sim cameras")
-    bar = _bar("")
-
-    def rec_progress(p):
-        bar.__call__(p.done, p.total) if False else None
-        _bar_phase(p)
-
     phase_bars = {}
 
-    def _bar_phase(p):
+    def rec_progress(p):
         phase_bars.setdefault(p.phase, _bar(p.phase))(p.done, p.total)
 
     with open_rig(cfg, sim_source=sim, prerender=frames) as rig:
@@ -197,5 +192,5 @@ def _export(trial: Path, outdir: Path) -> list[Path]:
         return []
     paths = []
     for fmt in ("tidy", "gait"):
-        paths.extend(export_trial(trial, fmt, outdir))
+        paths.extend(p for p in export_trial(trial, fmt, outdir) if p not in paths)
     return paths
