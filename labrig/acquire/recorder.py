@@ -157,6 +157,7 @@ class Recorder:
                     save_thread = threading.Thread(target=saver.run, name="trial-saver", daemon=True)
                     save_thread.start()
                 self.box.pulses(n_frames)
+                t_capture = time.perf_counter()
                 state.pulses_started = time.monotonic()
                 state.deadline = state.pulses_started + n_frames / actual + max(1.0, stall)
                 self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
