@@ -114,13 +114,11 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
         raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
     cfg = config or GaitConfig()
     W = cfg.warmup_frames
-    n = n_frames + W
+    tail = int(np.ceil(0.5 * rate_hz))      # simulate past the end so a final swing is not cut short
+    n = n_frames + W + tail
     dt = 1.0 / rate_hz
     lo, hi = cfg.speed_range
-    # Make sure a trial visits both slow walking and fast trotting speeds.
-    v = _smooth(rng, n, dt, cfg.speed_knot_s, lo, hi)
-    v[W:] = np.clip(v[W:], lo, hi)
-    v = np.clip(v, lo, hi)
+    v = np.clip(_smooth(rng, n, dt, cfg.speed_knot_s, lo, hi), lo, hi)   # PCHIP: no overshoot, clip is a guard
     vm = v / 1000.0
     freq = np.clip(2.5 + 9.5 * vm, 2.0, 10.0)
     duty = np.clip(0.75 - 0.4 * vm, 0.45, 0.75)
@@ -133,7 +131,7 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
 
     # Body: small X wander, diagonal drift in Y, yaw following the drift plus wander.
     sign = rng.choice([-1.0, 1.0])
-    ramp = np.clip((np.arange(n) - W) / max(n_frames - 1, 1), 0.0, 1.0)
+    ramp = np.clip((np.arange(n) - W) / max(n_frames - 1, 1), 0.0, 1.0)   # drift across the kept frames
     y = sign * cfg.drift_mm * (2 * ramp - 1) + _smooth(rng, n, dt, 1.0, -3.0, 3.0)
     x = _smooth(rng, n, dt, 1.2, -cfg.wander_x_mm, cfg.wander_x_mm)
     vy = np.gradient(y, dt)
@@ -180,7 +178,8 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
             k = min(b, n)
         paws[:, p] = pos
 
-    paws = paws[W:]
+    keep = slice(W, W + n_frames)
+    paws = paws[keep]
     flicks = []
     n_flicks = max(1, int(round(cfg.flicks_per_1000 * n_frames / 1000.0))) if n_frames >= 40 else 0
     for i in range(n_flicks):
@@ -199,9 +198,9 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
         flicks.append((f0, p))
 
     t = np.arange(n_frames) * dt
-    offset = np.cumsum(belt_step[W:]) - belt_step[W]
-    return Motion(t=t, belt_speed=v[W:], belt_offset=offset, body_xy=body[W:], yaw=yaw[W:],
-                  paws=paws, stance=stance[W:], trot=trot[W:], stride_hz=freq[W:], flicks=flicks)
+    offset = np.cumsum(belt_step[keep]) - belt_step[W]
+    return Motion(t=t, belt_speed=v[keep], belt_offset=offset, body_xy=body[keep], yaw=yaw[keep],
+                  paws=paws, stance=stance[keep], trot=trot[keep], stride_hz=freq[keep], flicks=flicks)
 
 
 __all__ = ["GaitConfig", "Motion", "simulate_motion", "PAWS"]

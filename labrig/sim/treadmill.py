@@ -66,38 +66,36 @@ class TreadmillView:
         self.cam = cam
         self.texture = texture
         H, W = cam.height, cam.width
-        u, v = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
-        Kinv = np.linalg.inv(cam.K)
-        rays = np.stack([u, v, np.ones_like(u)], -1) @ Kinv.T @ cam.R        # world directions (H, W, 3)
+        M = cam.R.T @ np.linalg.inv(cam.K)            # pixel (u, v, 1) -> world ray direction
+        u = np.arange(W, dtype=np.float64)
+        v = np.arange(H, dtype=np.float64)
+        d = [np.add.outer(M[k, 1] * v + M[k, 2], M[k, 0] * u) for k in range(3)]   # (H, W) each
         C = cam.centre
         side = -1.0 if cam.side == "right" else 1.0
         best = np.full((H, W), np.inf)
-        what = np.zeros((H, W), np.uint8)             # 0 floor/far, 1 belt, 2 near frame, 3 far frame, 4 backdrop
-        hit = {}
+        what = np.zeros((H, W), np.uint8)             # 0 floor, 1 belt, 2 near frame, 3 far frame, 4 backdrop
+
+        def plane(axis, value):
+            """Ray parameter and the hit point's coordinates for the plane X[axis] = value."""
+            lam = (value - C[axis]) / d[axis]
+            return lam, [C[k] + lam * d[k] if k != axis else None for k in range(3)]
 
         def consider(code, lam, ok):
-            lam = np.where(ok & (lam > 0), lam, np.inf)
-            better = lam < best
+            better = ok & (lam > 0) & (lam < best)
             best[better] = lam[better]
             what[better] = code
-            hit[code] = lam
 
         with np.errstate(divide="ignore", invalid="ignore"):
-            lam = -C[2] / rays[..., 2]
-            p = C + lam[..., None] * rays
-            consider(1, lam, (np.abs(p[..., 1]) <= BELT_HALF_WIDTH) & (np.abs(p[..., 0]) <= BELT_HALF_LENGTH))
-            belt_xy = p[..., :2]
+            lam, (bx, by, _) = plane(2, 0.0)
+            consider(1, lam, (np.abs(by) <= BELT_HALF_WIDTH) & (np.abs(bx) <= BELT_HALF_LENGTH))
             for code, y, ztop in ((2, side * FRAME_Y, 0.0), (3, -side * FRAME_Y, FAR_RAIL_TOP)):
-                lam = (y - C[1]) / rays[..., 1]
-                p = C + lam[..., None] * rays
-                consider(code, lam, (p[..., 2] <= ztop) & (p[..., 2] >= -FRAME_DEPTH)
-                         & (np.abs(p[..., 0]) <= BELT_HALF_LENGTH + 40))
+                lam, (px, _, pz) = plane(1, y)
+                consider(code, lam, (pz <= ztop) & (pz >= -FRAME_DEPTH) & (np.abs(px) <= BELT_HALF_LENGTH + 40))
                 if code == 2:
-                    near_z = p[..., 2]
-            lam = (-side * BACKDROP_Y - C[1]) / rays[..., 1]
-            p = C + lam[..., None] * rays
+                    near_z = pz
+            lam, (_, _, back_z) = plane(1, -side * BACKDROP_Y)
             consider(4, lam, np.ones((H, W), bool))
-            back_z = p[..., 2]
+        belt_xy = np.stack([bx, by], -1)
         bg = np.empty((H, W, 3), np.float32)
         floor = np.array([34, 34, 38], np.float32)
         bg[:] = floor
@@ -111,7 +109,7 @@ class TreadmillView:
         grooves = 1.0 - 0.25 * (np.abs(np.mod(near_z, 14.0) - 7.0) < 1.0)
         nm = what == 2
         bg[nm] = np.array([128, 130, 134], np.float32) * grooves[nm][:, None]
-        bg += rng.normal(0.0, 1.5, bg.shape).astype(np.float32)
+        bg += 1.5 * rng.standard_normal(bg.shape, dtype=np.float32)
         self.background = np.clip(bg, 0, 255).astype(np.uint8)
         # Belt region: rows holding belt pixels, its mask and texture coordinates.
         belt = what == 1

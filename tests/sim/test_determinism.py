@@ -1,0 +1,40 @@
+"""Images are deterministic in (seed, camera, frame)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from labrig.errors import ConfigError
+from labrig.sim.rig import SimRig
+
+
+def test_same_seed_same_images_in_any_order(rig):
+    other = SimRig(seed=0, n_frames=1000)
+    a = [rig.render_bayer(2, f) for f in (40, 10)]
+    b = [other.render_bayer(2, f) for f in (10, 40)][::-1]
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(rig.render_calibration(0), other.render_calibration(0))
+    np.testing.assert_array_equal(rig.truth.uv, other.truth.uv)
+
+
+def test_frames_cameras_and_seeds_differ(rig):
+    a = rig.render_bayer(0, 10)
+    assert not np.array_equal(a, rig.render_bayer(0, 11))
+    assert not np.array_equal(a, rig.render_bayer(1, 10))
+    s1 = SimRig(seed=1, n_frames=1000)
+    assert not np.allclose(s1.truth.xyz, rig.truth.xyz)
+
+
+def test_bad_arguments_raise_config_errors(rig):
+    with pytest.raises(ConfigError):
+        rig.render_rgb(4, 0)
+    with pytest.raises(ConfigError):
+        rig.render_bayer(0, 1000)
+    with pytest.raises(ConfigError):
+        SimRig(bayer="XYZW")
+    with pytest.raises(ConfigError):
+        SimRig(n_frames=0)
+    with pytest.raises(ConfigError):
+        SimRig(width=2047)
+    assert rig.render_rgb("cam2", 0).shape == (700, 2048, 3)

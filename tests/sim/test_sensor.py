@@ -1,0 +1,50 @@
+"""Bayer mosaic and sensor noise."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from labrig.conventions import BAYER_PATTERNS
+from labrig.sim.rig import SimRig
+from labrig.sim.sensor import NoiseBank, channel_of, mosaic
+
+
+@pytest.mark.parametrize("pattern", BAYER_PATTERNS)
+def test_mosaic_samples_the_named_channel(pattern):
+    rgb = np.zeros((4, 6, 3), np.uint8)
+    rgb[..., 0], rgb[..., 1], rgb[..., 2] = 10, 20, 30          # R, G, B values tell the channel apart
+    raw = mosaic(rgb, pattern)
+    want = {"R": 10, "G": 20, "B": 30}
+    assert [raw[0, 0], raw[0, 1], raw[1, 0], raw[1, 1]] == [want[ch] for ch in pattern]
+    assert raw[2, 4] == raw[0, 0] and raw[3, 5] == raw[1, 1]
+    yy, xx = np.mgrid[0:4, 0:6]
+    np.testing.assert_array_equal(raw, np.choose(channel_of(pattern, yy, xx), [rgb[..., 0], rgb[..., 1], rgb[..., 2]]))
+
+
+def test_mosaic_rejects_bad_input():
+    with pytest.raises(ValueError):
+        mosaic(np.zeros((4, 4, 3), np.uint8), "RGBG")
+    with pytest.raises(ValueError):
+        mosaic(np.zeros((4, 4), np.uint8), "RGGB")
+
+
+def test_render_bayer_is_the_mosaic_of_render_rgb_without_noise(quiet_rig):
+    for c in (0, 3):
+        np.testing.assert_array_equal(quiet_rig.render_bayer(c, 7), mosaic(quiet_rig.render_rgb(c, 7), "RGGB"))
+
+
+def test_other_pattern_and_noise_statistics(rig, quiet_rig):
+    bg = SimRig(seed=0, n_frames=1000, bayer="GBRG", noise=0.0)
+    np.testing.assert_array_equal(bg.render_bayer(1, 3), mosaic(bg.render_rgb(1, 3), "GBRG"))
+    diff = rig.render_bayer(1, 3).astype(float) - quiet_rig.render_bayer(1, 3)
+    mid = (quiet_rig.render_bayer(1, 3) > 10) & (quiet_rig.render_bayer(1, 3) < 245)   # away from saturation
+    assert abs(diff[mid].mean()) < 0.1
+    assert 1.8 < diff[mid].std() < 2.2                           # sigma = 2 DN
+
+
+def test_noise_bank_checks_size_and_sigma():
+    with pytest.raises(ValueError):
+        NoiseBank(np.random.default_rng(0), 16, -1.0)
+    nb = NoiseBank(np.random.default_rng(0), 16, 3.0)
+    with pytest.raises(ValueError):
+        nb.apply(np.zeros((2, 4), np.uint8), 0)
