@@ -60,7 +60,16 @@ class TriggerBox:
         self.last_error: BaseException | None = None
         self._first_override = first_pulse_count
         self.clock = ClockModel(icr1=self.icr1, rtt_limit=rtt_limit, byte_time=byte_time)
-        self._handshake()
+        try:
+            self._handshake()
+        except BaseException:
+            self._closed = True           # release the port (and the emulator thread) we were given
+            try:
+                self._port.close()
+            finally:
+                if self._on_close:
+                    self._on_close()
+            raise
         self._clock_interval = clock_interval
         self._clock_stop = threading.Event()
         self._clock_thread: threading.Thread | None = None

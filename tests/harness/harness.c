@@ -68,11 +68,12 @@ static void on_uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
     harness_t *h = param;
     uint8_t b = (uint8_t)value;
     ssize_t n;
+    /* record first (line-buffered): a host that read the byte can always find its record */
+    if (h->log_uart) fprintf(h->out, "T %llu %02x\n", (unsigned long long)h->avr->cycle, b);
     do {
         n = write(h->master, &b, 1);
     } while (n < 0 && errno == EINTR);
     /* EAGAIN: nobody reads the pty and its buffer is full; the byte is lost like on a dead USB link */
-    if (h->log_uart) fprintf(h->out, "T %llu %02x\n", (unsigned long long)h->avr->cycle, b);
 }
 
 static void on_xon(struct avr_irq_t *irq, uint32_t value, void *param) {

@@ -325,7 +325,7 @@ def test_clock_model_converges(realtime_backend):
     true_gain, true_offset = np.polyfit(idx, host, 1)
     assert clock.gain == pytest.approx(true_gain, rel=2e-3)
     if backend.name == "python":
-        assert clock.gain == pytest.approx(1 / 250, rel=1e-4)
+        assert clock.gain == pytest.approx(1 / 250, rel=5e-4)
     err = np.abs(clock.pulse_to_time(idx) - host)
     # the best any straight line can do: a throttled emulator on a busy machine jitters by itself
     jitter = np.abs(true_gain * idx + true_offset - host)

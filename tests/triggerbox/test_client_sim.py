@@ -1,0 +1,106 @@
+"""Client paths that need no device-side observation: sim mode, the pty emulator, the Straw Lab
+flavour (handshake window, no additions, first-pulse offset), listeners in real time, the CLI."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from labrig import cli
+from labrig.errors import DeviceError, DeviceTimeoutError
+from labrig.triggerbox.client import TriggerBox
+from labrig.triggerbox.emulator import FirmwareEmulator
+from labrig.triggerbox.ports import EmulatorPort, PtyEmulator, RealTimeRunner
+
+
+def test_sim_listener_fires_in_real_time_at_250hz():
+    with TriggerBox.open("sim", clock_interval=None) as box:
+        assert box.emulator is not None
+        box.set_rate(250)
+        got = []
+        box.emulator.add_pulse_listener(lambda i, t: got.append((i, t, time.monotonic())))
+        box.pulses(100, wait=True)
+        time.sleep(0.02)
+    idx = [i for i, _, _ in got]
+    assert idx == list(range(100))
+    t = np.array([x for _, x, _ in got])
+    assert np.allclose(np.diff(t), 0.004, atol=1e-9)
+    lateness = np.array([c - x for _, x, c in got])
+    assert np.median(lateness) < 0.003        # delivered promptly from the emulator thread
+
+
+def test_clock_thread_samples_and_close_is_clean():
+    box = TriggerBox.open("sim", clock_interval=0.02)
+    box.set_rate(250)
+    box.synchronize()
+    box.wait_for_clock(n=10, timeout=5.0)
+    assert box.clock.gain == pytest.approx(0.004, rel=1e-2)    # 10 samples over 0.2 s
+    box.close()
+    box.close()                                   # idempotent
+    with pytest.raises(DeviceError):
+        box.query()
+
+
+def test_pty_emulator_opens_like_a_serial_port():
+    with PtyEmulator() as pe:
+        with TriggerBox.open(pe.path, boot_wait=0.0, clock_interval=None) as box:
+            assert box.version == 14 and box.extensions == 1
+            assert box.set_rate(100) == 100.0
+            box.pulses(10, wait=True)
+            assert box.query()[1] == 10
+
+
+def strawlab_box(boot_delay=0.6, **kw):
+    emu = FirmwareEmulator("strawlab", t0=time.monotonic(), boot_delay=boot_delay)
+    runner = RealTimeRunner(emu)
+    opts = {"poll_interval": 0.2, "handshake_timeout": 5.0, "clock_interval": None, **kw}
+    return TriggerBox(EmulatorPort(runner), emulator=emu, on_close=runner.close, **opts)
+
+
+def test_strawlab_firmware_handshake_window_and_first_pulse_offset():
+    t0 = time.monotonic()
+    with strawlab_box() as box:
+        assert time.monotonic() - t0 >= 0.6      # no reply during the name-handshake window
+        assert box.extensions == 0 and box.first_pulse_count == 1
+        with pytest.raises(DeviceError, match="exactly N"):
+            box.pulses(5)
+        box.set_rate(250)
+        box.synchronize()
+        time.sleep(0.05)
+        box.stop()
+        _, count, tcnt, _ = box.query()
+        assert int(box.pulse_count_to_index(count, tcnt)) == box.emulator.edge_index - 1
+
+
+def test_handshake_gives_up_with_a_clear_error():
+    import threading
+    before = threading.active_count()
+    with pytest.raises(DeviceTimeoutError, match="no version reply"):
+        strawlab_box(boot_delay=60.0, handshake_timeout=0.5)
+    time.sleep(0.1)
+    assert threading.active_count() <= before, "a failed open must not leave threads running"
+
+
+
+def run_cli(capsys, *argv):
+    rc = cli.main(["triggerbox", *argv])
+    out = capsys.readouterr()
+    return rc, out.out + out.err
+
+
+def test_cli_against_sim_and_a_port(capsys):
+    rc, out = run_cli(capsys, "info", "--port", "sim", "--samples", "3")
+    assert rc == 0 and "protocol: 14" in out and "firmware: labrig" in out
+    rc, out = run_cli(capsys, "rate", "250", "--port", "sim")
+    assert rc == 0 and "set 250.000000 Hz" in out and "ICR1 7999" in out
+    rc, out = run_cli(capsys, "rate", "0.5", "--port", "sim")
+    assert rc == 2 and "outside the triggerbox range" in out
+    rc, out = run_cli(capsys, "pulses", "20", "--rate", "500", "--port", "sim")
+    assert rc == 0 and "firmware count 20" in out
+    with PtyEmulator() as pe:
+        for argv in (["start", "--reset"], ["stop"], ["pulses", "5"], ["info", "--samples", "2"]):
+            rc, out = run_cli(capsys, *argv, "--port", pe.path, "--boot-wait", "0")
+            assert rc == 0, out
+    rc, out = run_cli(capsys, "info", "--port", "/dev/does-not-exist")
+    assert rc == 2 and "does not exist" in out
