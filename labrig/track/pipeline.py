@@ -26,6 +26,74 @@ def _points(obj, src) -> Points | None:
     return read_points(obj, src.camera_names, src.camera_sides, src.size, src.n_frames)
 
 
+class TrackingSession:
+    """Frame-by-frame tracking: ``step()`` tracks the next frame, optionally with corrections.
+
+    What track_trial uses; also for callers that decide corrections while
+    tracking (the accuracy benchmark corrects at truth after a major error,
+    a UI could ask the user). ``finish()`` returns the TrackingRun.
+    """
+
+    def __init__(self, path_or_source, init, *, method="full", params=None, corrections=None,
+                 from_run=None, from_frame=None, templates=None, first_frame=0, clock=time.perf_counter):
+        self._clock = clock
+        self._t0 = clock()
+        if method not in METHODS:
+            raise TrackingError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+        self.params = params if isinstance(params, TrackParams) else TrackParams.from_dict(params)
+        self.source = src = as_source(path_or_source)
+        init_pts = _points(init, src)
+        corr = _points(corrections, src)
+        if init_pts is None and from_run is None:
+            raise TrackingError("tracking needs an init file (camera,paw,frame,x,y) or a saved run to resume")
+        if from_frame is not None and from_run is None:
+            raise TrackingError("--from-frame needs a saved tracking run to resume from")
+        if method == "full" and templates is None:
+            templates = load_templates()
+        self._tr = tr = _Tracker(src, method, self.params, templates)
+        first_init, later = (init_pts.split(first_frame) if init_pts is not None else (None, Points()))
+        self.corrections = later.merged(corr) if corr is not None else later
+        self.first_frame = first_frame
+        if from_run is not None:
+            self.start = tr.resume(from_run, from_frame if from_frame is not None else from_run.n_frames,
+                                   first_init, first_frame)
+            tr.run.parent = from_run.params.get("run_name") or None
+        else:
+            self.start = tr.initialise(first_init, first_frame)
+        self.next_frame = self.start
+        self.note = ""
+
+    @property
+    def run(self) -> TrackingRun:
+        return self._tr.run
+
+    def step(self, corrections: dict | None = None) -> int:
+        """Track frame ``next_frame``; corrections {(camera_index, paw_index): (x, y)} at it. Returns it."""
+        n = self.next_frame
+        if n >= self.source.n_frames:
+            raise TrackingError(f"no frame {n}: the trial has {self.source.n_frames}")
+        given = self.corrections.at(n)
+        for (c, p), xy in (corrections or {}).items():
+            given[c, p] = xy
+            self.corrections.rows[(n, c, p)] = xy
+        self._tr.step(n, given)
+        self.next_frame = n + 1
+        return n
+
+    def finish(self) -> TrackingRun:
+        tr, run = self._tr, self._tr.run
+        run.note = self.note
+        run.runtime_s = float(self._clock() - self._t0)
+        run.params = {**self.params.to_dict(), "first_frame": self.first_frame,
+                      "reference_colours": {f"{c},{p}": list(map(float, v)) for (c, p), v in tr.ref0.items()},
+                      "forward": {str(c): v for c, v in tr.forward.items()},
+                      "corrections": [[f, c, p, float(x), float(y)]
+                                      for (f, c, p), (x, y) in sorted(self.corrections.rows.items())],
+                      "timing_s": {"frame_io": tr.io_s, "total": run.runtime_s},
+                      "frames_tracked": [int(self.start), int(self.next_frame)]}
+        return run
+
+
 def track_trial(path_or_source, init, *, method: str = "full", params: TrackParams | dict | None = None,
                 corrections=None, from_run: TrackingRun | None = None, from_frame: int | None = None,
                 templates=None, first_frame: int = 0, last_frame: int | None = None,
@@ -36,49 +104,18 @@ def track_trial(path_or_source, init, *, method: str = "full", params: TrackPara
     (2D KF per camera). templates: {'front': Template, 'hind': Template} or
     None for the default pair shipped with labrig (needed by 'full' only).
     from_run + from_frame: keep from_run's frames before from_frame and track on.
-    last_frame: stop after this frame (exclusive end = last_frame + 1).
+    last_frame: stop after this frame.
     """
-    t0 = clock()
-    if method not in METHODS:
-        raise TrackingError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
-    if not isinstance(params, TrackParams):
-        params = TrackParams.from_dict(params)
-    src = as_source(path_or_source)
-    init_pts = _points(init, src)
-    corr = _points(corrections, src)
-    if init_pts is None and from_run is None:
-        raise TrackingError("tracking needs an init file (camera,paw,frame,x,y) or a saved run to resume")
-    if from_frame is not None and from_run is None:
-        raise TrackingError("--from-frame needs a saved tracking run to resume from")
-    if method == "full" and templates is None:
-        templates = load_templates()
-    tr = _Tracker(src, method, params, templates)
-    first_init, later = (init_pts.split(first_frame) if init_pts is not None else (None, Points()))
-    corr = later.merged(corr) if corr is not None else later
-    if from_run is not None:
-        start = tr.resume(from_run, from_frame if from_frame is not None else from_run.n_frames,
-                          first_init, first_frame)
-        tr.run.parent = from_run.params.get("run_name") or from_run.note or None
-    else:
-        start = tr.initialise(first_init, first_frame)
-    end = src.n_frames if last_frame is None else min(src.n_frames, int(last_frame) + 1)
-    note = ""
-    done = start
-    for n in range(start, end):
+    ses = TrackingSession(path_or_source, init, method=method, params=params, corrections=corrections,
+                          from_run=from_run, from_frame=from_frame, templates=templates,
+                          first_frame=first_frame, clock=clock)
+    n_all = ses.source.n_frames
+    end = n_all if last_frame is None else min(n_all, int(last_frame) + 1)
+    while ses.next_frame < end:
         if cancel is not None and cancel():
-            note = f"cancelled at frame {n}"
+            ses.note = f"cancelled at frame {ses.next_frame}"
             break
-        tr.step(n, corr.at(n))
-        done = n + 1
+        ses.step()
         if progress is not None:
-            progress(n + 1, end)
-    run = tr.run
-    run.note = note
-    run.runtime_s = float(clock() - t0)
-    run.params = {**params.to_dict(), "first_frame": first_frame,
-                  "reference_colours": {f"{c},{p}": list(map(float, v)) for (c, p), v in tr.ref0.items()},
-                  "forward": {str(c): v for c, v in tr.forward.items()},
-                  "corrections": [[f, c, p, float(x), float(y)] for (f, c, p), (x, y) in sorted(corr.rows.items())],
-                  "timing_s": {"frame_io": tr.io_s, "total": run.runtime_s},
-                  "frames_tracked": [int(start), int(done)]}
-    return run
+            progress(ses.next_frame, end)
+    return ses.finish()
