@@ -19,7 +19,8 @@ Model (world mm, X running direction, Y towards the animal's left, Z up):
 * paw i is in stance while frac(phi + o_i) < d; in stance it moves exactly with
   the belt (-v dt in X, resting on the belt); in swing it follows a minimum-jerk
   path from lift-off to the touchdown target (girdle + half the excursion
-  ahead), lifted and tucked towards the midline (front paws more).
+  ahead), lifted and tucked towards the midline (front paws more, and more
+  at higher speed - which is when the front paw vanishes behind the chest).
 * flicks: a few sudden fast paw movements per trial (the paper's "fast sudden
   movements"), added on top of the gait.
 """
@@ -36,8 +37,8 @@ from labrig.conventions import PAWS
 GIRDLE_X = np.array([24.0, -18.0, 24.0, -18.0])      # shoulder (front) / hip (hind) x per paw
 REST_Y = np.array([-9.0, -11.0, 9.0, 11.0])          # lateral stance position per paw
 PAW_HALF_HEIGHT = np.array([1.4, 1.6, 1.4, 1.6])     # paw centre height when on the belt
-SWING_LIFT = np.array([7.5, 6.0, 7.5, 6.0])          # peak swing height above rest
-SWING_TUCK = np.array([7.0, 3.0, 7.0, 3.0])          # inward tuck during swing
+SWING_LIFT = np.array([7.5, 5.0, 7.5, 5.0])          # peak swing height above rest
+SWING_TUCK = np.array([7.0, 2.0, 7.0, 2.0])          # inward tuck during swing
 WALK_OFFSETS = np.array([0.75, 0.5, 0.25, 0.0])
 TROT_OFFSETS = np.array([1.0, 0.5, 0.5, 0.0])
 
@@ -166,14 +167,15 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
             tgt = girdle_target(tb, p)
             p1 = np.array([tgt[0], tgt[1], PAW_HALF_HEIGHT[p]])
             span = b - a0
-            inward = -np.sign(REST_Y[p]) * SWING_TUCK[p]
+            gain = float(np.clip(0.3 + 1.2 * vm[tb], 0.4, 1.1))     # faster strides: higher, more tucked
+            inward = -np.sign(REST_Y[p]) * SWING_TUCK[p] * gain
             left = Rz[tb] @ np.array([0.0, 1.0])
             for j in range(k, min(b, n)):
                 s = (j - a0) / span
                 m = _min_jerk(s)
                 pos[j] = p0 + m * (p1 - p0)
                 lift = np.sin(np.pi * s ** (0.7 if p in (0, 2) else 1.0))
-                pos[j, 2] = PAW_HALF_HEIGHT[p] + SWING_LIFT[p] * lift
+                pos[j, 2] = PAW_HALF_HEIGHT[p] + SWING_LIFT[p] * gain * lift
                 pos[j, :2] += inward * np.sin(np.pi * s) * left
             k = min(b, n)
         paws[:, p] = pos

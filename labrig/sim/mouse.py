@@ -29,7 +29,7 @@ EYE = (12, 10, 10)
 
 # name, body-frame centre (x, y, z) mm, semi-axes (a, b, c) mm, pitch deg, colour
 ELLIPSOIDS = (
-    ("haunch", (-16.0, 0.0, 16.0), (22.0, 14.5, 12.5), 0.0, BODY),
+    ("haunch", (-16.0, 0.0, 17.5), (22.0, 14.5, 11.5), 0.0, BODY),
     ("body", (4.0, 0.0, 17.0), (34.0, 13.0, 11.0), -4.0, BODY),
     ("head", (40.0, 0.0, 19.0), (15.5, 9.5, 9.0), -14.0, BODY),
     ("ear_right", (33.0, -7.0, 28.0), (3.2, 1.2, 4.8), 10.0, PINK_EAR),

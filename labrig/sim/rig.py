@@ -10,8 +10,8 @@ projections into every camera are computed once for the whole trial
 (labrig.sim.scene); a frame is then a background copy, one remap of the belt
 band, ~25 small rasterised primitives, a Bayer mosaic and two saturating
 noise adds - about 8-15 ms for 2048x700 on one core (``benchmarks/bench_sim.py``).
-Motion blur (3 sub-frame renders averaged) and lens distortion (one remap)
-cost extra and are off by default.
+Motion blur (the animal's box re-rendered at 3 instants and averaged) and
+lens distortion (one remap) cost extra and are off by default.
 
 Every image is deterministic in (seed, camera, frame): the scene comes from
 the seed alone, and the per-frame sensor noise offset from (seed, camera, frame).
@@ -29,7 +29,7 @@ from labrig.sim import lego
 from labrig.sim.gait import GaitConfig, simulate_motion
 from labrig.sim.geometry import default_cameras, ellipsoid_conics, undistort_maps
 from labrig.sim.mouse import pose_mouse
-from labrig.sim.scene import darken_conic, draw_frame, paw_visibility, project_scene
+from labrig.sim.scene import darken_conic, draw_frame, paw_visibility, project_scene, scene_bbox, shifted
 from labrig.sim.sensor import NoiseBank, check_pattern, mosaic
 from labrig.sim.treadmill import TreadmillView, belt_texture
 from labrig.sim.truth import GroundTruth, find_events
@@ -149,17 +149,30 @@ class SimRig:
         return img
 
     def _render_blurred(self, c: int, f: int) -> np.ndarray:
-        acc = np.zeros((self.height, self.width, 3), np.float32)
-        subs = (-0.25, 0.0, 0.25)
+        """Motion blur: the animal rendered at 3 instants over half a frame period, averaged.
+
+        Only the animal's box is re-rendered (the belt moves < 1.5 px in that time).
+        """
         cam = self.cameras[c]
-        for d in subs:
-            m = self.motion.at(f + d)
-            prims = pose_mouse(m)
-            proj = project_scene(cam, prims)
-            img = self.view(c).render(float(m.belt_offset[0]))
-            draw_frame(img, proj, prims, 0)
-            acc += img
-        return (acc / len(subs) + 0.5).astype(np.uint8)
+        base = self._render_at(c, f)
+        under = self.view(c).render(self.motion.belt_offset[f])
+        subs = []
+        for d in (-0.25, 0.0, 0.25):
+            prims = pose_mouse(self.motion.at(f + d))
+            subs.append((prims, project_scene(cam, prims)))
+        boxes = [scene_bbox(pr, 0, self.width, self.height) for _, pr in subs]
+        boxes = [b for b in boxes if b is not None]
+        if not boxes:
+            return base
+        x0, x1 = min(b[0] for b in boxes), max(b[1] for b in boxes)
+        y0, y1 = min(b[2] for b in boxes), max(b[3] for b in boxes)
+        acc = np.zeros((y1 - y0, x1 - x0, 3), np.float32)
+        for prims, pr in subs:
+            crop = under[y0:y1, x0:x1].copy()
+            draw_frame(crop, shifted(pr, 0, x0, y0), prims, 0)
+            acc += crop
+        base[y0:y1, x0:x1] = (acc / len(subs) + 0.5).astype(np.uint8)
+        return base
 
     def render_rgb(self, c, f) -> np.ndarray:
         """(H, W, 3) u8: camera c's frame f before the colour filter (no sensor noise)."""

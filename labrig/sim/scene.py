@@ -173,3 +173,25 @@ def draw_frame(img: np.ndarray, proj: ProjectedScene, prims: Primitives, f: int,
             s = k - E
             fill_capsule(img, proj.seg_a[f, s], proj.seg_b[f, s], proj.seg_r[f, s], prims.c_colour[s],
                          labels=labels, label=k + 1)
+
+
+def scene_bbox(proj: ProjectedScene, f: int, width: int, height: int, margin: int = 2):
+    """(x0, x1, y0, y1) pixel box holding every primitive of frame f, clipped to the image, or None."""
+    boxes = [conic_bbox(C) for C in proj.conics[f]]
+    a, b, r = proj.seg_a[f], proj.seg_b[f], proj.seg_r[f]
+    boxes += [(min(p[0], q[0]) - s, max(p[0], q[0]) + s, min(p[1], q[1]) - s, max(p[1], q[1]) + s)
+              for p, q, s in zip(a, b, r)]
+    u0 = min(bx[0] for bx in boxes) - margin
+    u1 = max(bx[1] for bx in boxes) + margin
+    v0 = min(bx[2] for bx in boxes) - margin
+    v1 = max(bx[3] for bx in boxes) + margin
+    return _grid(u0, u1, v0, v1, width, height)
+
+
+def shifted(proj: ProjectedScene, f: int, x0: int, y0: int) -> ProjectedScene:
+    """Frame f of proj in the coordinates of a crop whose upper-left pixel is (x0, y0)."""
+    T = np.array([[1.0, 0.0, x0], [0.0, 1.0, y0], [0.0, 0.0, 1.0]])
+    off = np.array([x0, y0], float)
+    return ProjectedScene(conics=(T.T @ proj.conics[f] @ T)[None], seg_a=(proj.seg_a[f] - off)[None],
+                          seg_b=(proj.seg_b[f] - off)[None], seg_r=proj.seg_r[f][None],
+                          rank=proj.rank[f][None], in_front=proj.in_front[f:f + 1])
