@@ -20,6 +20,8 @@ by construction (see firmware/triggerbox/README.md).
 """
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from labrig.errors import DeviceError
@@ -39,10 +41,15 @@ class ClockModel:
         self.reject_k, self.min_threshold = float(reject_k), float(min_threshold)
         self.first_pulse_phase = float(first_pulse_phase)
         self.icr1 = int(icr1)
+        self._lock = threading.RLock()      # the clock thread adds while others convert
         self.reset()
 
     def reset(self, icr1: int | None = None) -> None:
         """Forget all samples (after S0 or a rate change the count restarts or the scale changes)."""
+        with self._lock:
+            self._reset(icr1)
+
+    def _reset(self, icr1: int | None) -> None:
         if icr1 is not None:
             self.icr1 = int(icr1)
         self._rows: list[tuple[float, int, float, float]] = []
@@ -66,20 +73,22 @@ class ClockModel:
         """Add one P-query sample; returns True when it passed the rtt filter."""
         if recv_t < send_t:
             raise ValueError(f"receive time {recv_t} is before send time {send_t}")
-        frac = tcnt / (self.icr1 + 1)
-        self._rows.append((float(send_t), int(count), frac, float(recv_t)))
-        self._phase.append(p.pulse_phase(int(count), int(tcnt), self.icr1))
-        ok = (recv_t - send_t) <= self.rtt_limit
-        self._accepted.append(ok)
-        self._refit()
-        return ok
+        with self._lock:
+            frac = tcnt / (self.icr1 + 1)
+            self._rows.append((float(send_t), int(count), frac, float(recv_t)))
+            self._phase.append(p.pulse_phase(int(count), int(tcnt), self.icr1))
+            ok = (recv_t - send_t) <= self.rtt_limit
+            self._accepted.append(ok)
+            self._refit()
+            return ok
 
     @property
     def samples(self) -> np.ndarray:
         """Raw samples (K, 4): [send_t, count, frac, recv_t], frac = TCNT1 / (ICR1 + 1)."""
-        if not self._rows:
-            return np.zeros((0, 4))
-        return np.asarray(self._rows, dtype=float)
+        with self._lock:
+            if not self._rows:
+                return np.zeros((0, 4))
+            return np.asarray(self._rows, dtype=float)
 
     # ---- fit ---------------------------------------------------------------
     def _refit(self) -> None:
@@ -128,15 +137,20 @@ class ClockModel:
             raise DeviceError("the triggerbox clock model has no fit yet (need >= 2 good samples "
                               "spanning more than one pulse); wait for samples first")
 
+    def _snapshot(self) -> tuple[float, float]:
+        with self._lock:
+            self._need_fit()
+            return self.gain, self.offset
+
     def pulse_to_time(self, index):
         """Host time of labrig pulse ``index`` (scalar or array)."""
-        self._need_fit()
-        return _out(self.gain * (np.asarray(index, dtype=float) + self.first_pulse_phase) + self.offset)
+        gain, offset = self._snapshot()
+        return _out(gain * (np.asarray(index, dtype=float) + self.first_pulse_phase) + offset)
 
     def time_to_pulse(self, t):
         """Fractional labrig pulse number at host time ``t`` (scalar or array)."""
-        self._need_fit()
-        return _out((np.asarray(t, dtype=float) - self.offset) / self.gain - self.first_pulse_phase)
+        gain, offset = self._snapshot()
+        return _out((np.asarray(t, dtype=float) - offset) / gain - self.first_pulse_phase)
 
 
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:

@@ -283,8 +283,16 @@ class FaultyPort:
                 self._drops = [(s, e) for s, e in self._drops if e > self._pos]
         return bytes(out)
 
-    def __getattr__(self, name):              # write, in_waiting, timeout, close... pass through
+    def __getattr__(self, name):              # write, close, is_open... pass through
         return getattr(self.inner, name)
+
+    @property
+    def timeout(self):
+        return self.inner.timeout
+
+    @timeout.setter
+    def timeout(self, value) -> None:
+        self.inner.timeout = value
 
     @property
     def in_waiting(self) -> int:
