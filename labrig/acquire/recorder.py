@@ -29,6 +29,7 @@ from typing import Callable
 
 import numpy as np
 
+from labrig.acquire import boxcheck
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import Camera
 from labrig.acquire.mapping import PulseMapper
@@ -106,8 +107,9 @@ class Recorder:
             self.box.query()
         except DeviceError as exc:
             raise RecordingError(f"the triggerbox does not answer: {exc}") from exc
-        if path.exists():
-            raise RecordingError(f"{path} already exists: choose another trial name")
+        for p in (path, path.with_name(path.name + ".partial")):
+            if p.exists():
+                raise RecordingError(f"{p} already exists: choose another trial name")
         check_free_space(path.parent, estimate_trial_bytes(self.specs(), n_frames, store_rgb, store_raw))
 
     # ---------------------------------------------------------------- trial
@@ -209,7 +211,7 @@ class Recorder:
                     if now > state.deadline:
                         return          # trial over: whatever did not come is missing
                     if now - (last_frame or state.pulses_started) > stall:
-                        state.fault(self._diagnose_stall(cam, mapper.last_index, stall), ci)
+                        state.fault(boxcheck.diagnose_stall(self.box, cam.name, mapper.last_index, stall), ci)
                         return
                     continue
                 except DeviceDisconnectedError as exc:
@@ -234,19 +236,6 @@ class Recorder:
             state.fault(f"capture thread of camera {cam.name} crashed: {exc!r}", ci)
         finally:
             saver.finished[ci].set()
-
-    def _diagnose_stall(self, cam: Camera, last: int, stall: float) -> str:
-        """Tell a silent camera from a silent triggerbox by asking the box for its count."""
-        try:
-            _, count, _, _ = self.box.query()
-        except DeviceError as exc:
-            return (f"the triggerbox stopped responding (unplugged?) after pulse {last}; "
-                    f"no frames for {stall:.1f} s: {exc}")
-        emitted = int(count - getattr(self.box, "first_pulse_count", 0))
-        if emitted <= last + 1:
-            return f"the triggerbox stopped sending pulses after pulse {emitted - 1}"
-        return (f"camera {cam.name} stopped delivering frames: none for {stall:.1f} s after pulse {last} "
-                f"while the triggerbox has sent {emitted} pulses")
 
     def _wait(self, threads, buffers, n, state, cancel, progress, saver) -> None:
         last = -1
@@ -273,27 +262,9 @@ class Recorder:
             except DeviceError as exc:
                 state.camera_errors.setdefault(i, f"stop failed: {exc}")
 
-    def _box_report(self, n_frames: int) -> tuple[int | None, dict]:
-        box = self.box
-        emitted = None
-        try:
-            _, count, _, _ = box.query()
-            emitted = max(0, min(n_frames, int(count - getattr(box, "first_pulse_count", 0))))
-            for _ in range(3):
-                box.sample_clock()
-        except DeviceError:
-            pass
-        settings = {"port": str(self.config.triggerbox.port),
-                    "version": getattr(box, "version", None), "extensions": getattr(box, "extensions", None),
-                    "rate_hz": float(box.rate_hz), "prescaler": getattr(box, "prescaler", None),
-                    "icr1": getattr(box, "icr1", None), "first_pulse_count": getattr(box, "first_pulse_count", None),
-                    "n_pulses": n_frames, "pulses_emitted": emitted,
-                    "emulated": getattr(box, "emulator", None) is not None}
-        return emitted, settings
-
     def _finish(self, writer, meta, n_frames, rate, buffers, mappers, state, saver, mode, capture_s,
                 store_rgb, store_raw) -> TrialSummary:
-        emitted, settings = self._box_report(n_frames)
+        emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
         cams, warnings = [], []
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
             try:
@@ -330,7 +301,9 @@ class Recorder:
                 writer.set_clock(clock.samples, dict(clock.fit))
             writer.set_summary(summary.to_dict())
         finally:
-            summary.path = writer.close(complete=complete, reason=reason)
+            t0 = time.perf_counter()
+            summary.path = writer.close(complete=complete, reason=reason)   # fsync: part of saving
+            summary.save_s += time.perf_counter() - t0
         return summary
 
 

@@ -205,3 +205,11 @@ def test_refusals(make_rig):
     with pytest.raises(RecordingError, match="already exists"):
         rig.recorder().record(meta(), 10)
     assert s.complete
+
+
+def test_late_frames_within_the_stall_timeout_are_kept(make_rig):
+    rig = make_rig(faults={"cam1": SimFaults(late={10: 0.15, 11: 0.15})})
+    s = rig.recorder(stall_timeout_s=0.5).record(meta(), N)
+    assert s.complete and [c.received for c in s.cameras] == [N, N]
+    with open_trial(s.path) as r:
+        assert np.array_equal(frame_values(r, 0), expected(0, range(N)))

@@ -145,3 +145,12 @@ def test_double_is_strict():
     with pytest.raises(xi.Xi_error) as err:
         cam.get_image(xi.Image(), timeout=5)
     assert err.value.status == 10 and str(err.value) == "ERROR 10: Timeout"
+
+
+def test_failed_setup_releases_the_camera(bus):
+    bus[0].params["cfa"] = "XI_CFA_BAYER_BGGR"
+    with pytest.raises(ConfigError):
+        XimeaCamera("x", serial="31700151").open()
+    assert not bus[0].opened                       # closed again, not left locked
+    bus[0].params["cfa"] = "XI_CFA_BAYER_RGGB"
+    assert XimeaCamera("x", serial="31700151").open().state == "open"

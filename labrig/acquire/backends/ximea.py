@@ -119,6 +119,17 @@ class XimeaCamera(Camera):
             self.serial = sn.decode() if isinstance(sn, bytes) else str(sn)
         self._cam = cam
         self._img = xi.Image()
+        try:
+            self._setup(cam)
+        except BaseException:
+            self._cam = None
+            try:
+                cam.close_device()
+            except xi.Xi_error:
+                pass            # already failing: the first error is the one to report
+            raise
+
+    def _setup(self, cam) -> None:
         c = self._call
         c("set_imgdataformat", cam.set_imgdataformat, "XI_RAW8")
         c("disable_recent_frame", cam.disable_recent_frame)      # never return only the newest frame
@@ -165,7 +176,7 @@ class XimeaCamera(Camera):
         c("set_trigger_source", cam.set_trigger_source, TRIGGER_SOURCES[mode])
 
     def _arm(self) -> None:
-        if self._cam.is_recent_frame():
+        if self._call("is_recent_frame", self._cam.is_recent_frame):
             raise DeviceError(f"camera {self.name}: recent_frame is enabled; refusing to record (it skips frames)")
         self._call("start_acquisition", self._cam.start_acquisition)
 
