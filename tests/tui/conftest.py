@@ -30,8 +30,12 @@ def sim_factory(n_frames: int = 40):
 
 async def wait_for(pilot, cond, timeout: float = 60.0, what: str = "condition"):
     """Let the app run until ``cond()`` is true; fail the test after ``timeout`` seconds."""
+    from labrig.tui.widgets.errors import ErrorDialog
     t0 = time.monotonic()
     while not cond():
+        dialogs = [s for s in pilot.app.screen_stack if isinstance(s, ErrorDialog)]
+        if dialogs:
+            raise AssertionError(f"error dialog while waiting for {what}: " + " / ".join(dialogs[0].lines))
         if time.monotonic() - t0 > timeout:
             raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
         await pilot.pause(0.05)

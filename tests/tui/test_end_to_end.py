@@ -131,6 +131,11 @@ async def _record_calibrate_track_correct_retrack(cfg):
         assert isinstance(scr, TrackScreen)
         await wait_for(pilot, lambda: scr.paths, 20, "the trial list")
         assert scr.paths[0] == str(path)
+        await pilot.press("k")                # attach the calibration accepted above
+        await wait_for(pilot, lambda: "attached" in str(scr.query_one("#trackphase").render()), 20, "attaching")
+        with open_trial(path) as r:
+            assert r.calibration is not None
+            np.testing.assert_allclose(r.calibration.coefs, cal.coefs)
         while scr.method != "slic3d":       # 'full' needs spline templates; any method exercises the UI
             await pilot.press("m")
         await pilot.press("t")

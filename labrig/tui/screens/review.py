@@ -67,6 +67,7 @@ class ReviewScreen(AreaScreen):
         self.cam = 0
         self.paw = 0
         self.init: dict = {}            # {(frame, cam, paw): (x, y)} initial positions (before a run)
+        self.init_dirty = False         # init changed since the init file was written
         self.corrections: dict = {}     # {(frame, cam, paw): (x, y)}
         self._playing = None
         self._cancel: threading.Event | None = None
@@ -75,12 +76,31 @@ class ReviewScreen(AreaScreen):
     def on_screen_resume(self) -> None:
         if self.app.review_trial is not None and Path(self.app.review_trial) != self.path:
             self.open_trial(self.app.review_trial)
+        elif self.path is not None and (self.unsaved or self.corrections or self.init_dirty):
+            self.reopen()                 # keep unsaved work shown
+            self.show()
         elif self.path is not None:
-            self.open_trial(self.path)
+            self.open_trial(self.path)    # pick up runs made on the Track screen
+
+    def on_screen_suspend(self) -> None:
+        self.close_reader()           # other screens write to the trial file (HDF5 refuses while it is open)
 
     def on_unmount(self) -> None:
-        if self.reader is not None:
-            self.reader.close()
+        self.close_reader()
+
+    def close_reader(self) -> None:
+        if self._playing is not None:
+            self.action_play()
+        reader, self.reader = self.reader, None
+        if reader is not None:
+            reader.close()
+
+    def reopen(self) -> None:
+        """Reopen the trial after a write, keeping the run, frame and corrections shown."""
+        try:
+            self.reader = core("labrig.trial", "open_trial", "reviewing")(self.path)
+        except Exception as exc:
+            self.app.show_error(exc, f"reopening {self.path}")
 
     # ---- loading ---------------------------------------------------------------------
     def action_open(self) -> None:
@@ -108,7 +128,7 @@ class ReviewScreen(AreaScreen):
         self.path = Path(path)
         self.unsaved = False
         self.corrections = {}
-        self.init = {}
+        self.init, self.init_dirty = {}, False
         ip = init_path(path)
         if ip.exists():
             try:
@@ -212,6 +232,7 @@ class ReviewScreen(AreaScreen):
         key = (self.frame, self.cam, self.paw)
         if self.run is None:
             self.init[key] = tuple(map(float, view.cursor))
+            self.init_dirty = True
             self.action_paw()
         else:
             self.corrections[key] = tuple(map(float, view.cursor))
@@ -223,6 +244,7 @@ class ReviewScreen(AreaScreen):
         if self.run is None:
             self.save_init()
         elif self.unsaved:
+            self.close_reader()
             self.save_run_worker(self.path, self.run)
         else:
             self.status("nothing new to save: correct a paw (click/enter) and re-track (r) first")
@@ -239,6 +261,7 @@ class ReviewScreen(AreaScreen):
         except Exception as exc:
             self.app.show_error(exc, "saving the initial paw positions")
             return
+        self.init_dirty = False
         self.status(f"saved {init_path(self.path).name}: track it on the Track screen (4, t)")
 
     def action_retrack(self) -> None:
@@ -285,10 +308,12 @@ class ReviewScreen(AreaScreen):
             name = write(path, run)
         except Exception as exc:
             self.fail(exc, "saving the tracking run")
+            self.app.call_from_thread(self.reopen)
             return
         self.app.call_from_thread(self._saved, name)
 
     def _saved(self, name: str) -> None:
+        self.reopen()
         self.run_name, self.unsaved, self.corrections = name, False, {}
         self.status(f"saved as {name}")
         self.show(keep_status=True)

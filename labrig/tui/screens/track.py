@@ -45,7 +45,7 @@ class TrackScreen(AreaScreen):
     AREA = "Track"
     AUTO_FOCUS = "#trials"
     BINDINGS = [Binding("t", "track", "Track"), Binding("c", "cancel", "Cancel"),
-                Binding("m", "method", "Method"),
+                Binding("m", "method", "Method"), Binding("k", "attach", "Attach cal"),
                 Binding("r", "reload", "Reload"), Binding("v", "review", "Review it")]
     DEFAULT_CSS = """
     TrackScreen #trials { height: 1fr; }
@@ -122,6 +122,31 @@ class TrackScreen(AreaScreen):
         """Cycle the tracking method (full = 3D Kalman + splines, the paper's; slic3d; slic2d)."""
         self.method = self.methods[(self.methods.index(self.method) + 1) % len(self.methods)]
         self.query_one("#trackphase", Static).update(f"method: {self.method} (t tracks the selected trial)")
+
+    def action_attach(self) -> None:
+        """Attach the calibration accepted on the Calibrate screen (else the config's) to the selected trial."""
+        path = self.selected()
+        if path is None or self._cancel is not None:
+            return
+        self.attach_worker(path)
+
+    @work(thread=True, exclusive=True, group="track", exit_on_error=False)
+    def attach_worker(self, path: str) -> None:
+        app = self.app
+        try:
+            source = getattr(app, "saved_calibration", None) or app.config.calibration
+            if source is None:
+                raise LookupError("no calibration: accept one on the Calibrate screen (3) or set "
+                                  "calibration in rig.toml")
+            load_caldir = core("labrig.calibrate.report", "load_caldir", "loading the calibration")
+            attach = core("labrig.trial", "attach_calibration", "attaching the calibration")
+            attach(path, load_caldir(source))
+        except Exception as exc:
+            self.fail(exc, f"attaching a calibration to {Path(path).name}")
+            return
+        app.call_from_thread(self.query_one("#trackphase", Static).update,
+                             f"{Path(path).name}: calibration {source} attached")
+        app.call_from_thread(self.action_reload)
 
     def action_review(self) -> None:
         path = self.selected()
