@@ -29,3 +29,7 @@ def test_batch_calls_the_real_tracker(tmp_path):
     own = np.zeros((4, 4), bool); own[:2, :2] = own[2:, 2:] = True
     err = np.linalg.norm(run.xy - rig.uv, axis=-1)[:, own]
     assert np.nanmedian(err) < 3.0
+    from labrig.export import FORMATS, export_trial
+    for fmt in FORMATS:                                  # every export reads the real tracker's run
+        assert export_trial(path, fmt, tmp_path / "out")
+    assert (tmp_path / "out" / "overlay_montage.avi").stat().st_size > 0
