@@ -72,6 +72,7 @@ class Motion:
     stance: np.ndarray        # (F, 4) bool
     trot: np.ndarray          # (F,) 0 = walk .. 1 = trot
     stride_hz: np.ndarray     # (F,)
+    phase: np.ndarray         # (F,) stride phase, cycles (integral of stride_hz; drives the tail's wave)
     flicks: list              # [(frame, paw_index)]
 
     @property
@@ -87,7 +88,7 @@ class Motion:
             return (a[f0] * (1 - w) + a[f1] * w)[None]
         return Motion(lerp(self.t), lerp(self.belt_speed), lerp(self.belt_offset), lerp(self.body_xy),
                       lerp(self.yaw), lerp(self.paws), self.stance[f0][None], lerp(self.trot),
-                      lerp(self.stride_hz), [])
+                      lerp(self.stride_hz), lerp(self.phase), [])
 
 
 def _smooth(rng, n, dt, knot_s, lo, hi):
@@ -202,7 +203,7 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
     t = np.arange(n_frames) * dt
     offset = np.cumsum(belt_step[keep]) - belt_step[W]
     return Motion(t=t, belt_speed=v[keep], belt_offset=offset, body_xy=body[keep], yaw=yaw[keep],
-                  paws=paws, stance=stance[keep], trot=trot[keep], stride_hz=freq[keep], flicks=flicks)
+                  paws=paws, stance=stance[keep], trot=trot[keep], stride_hz=freq[keep], phase=phi[keep], flicks=flicks)
 
 
 __all__ = ["GaitConfig", "Motion", "simulate_motion", "PAWS"]

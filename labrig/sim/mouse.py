@@ -114,7 +114,7 @@ def pose_mouse(motion: Motion) -> Primitives:
         leg_of.append(p); cnames.append(f"leg_{p}")
     # Tail: from the base down to the belt, waving sideways with the stride.
     s = np.linspace(0.0, 1.0, TAIL_SEGMENTS + 1)
-    phase = 2 * np.pi * np.cumsum(motion.stride_hz) * (motion.t[1] - motion.t[0] if F > 1 else 0.004)
+    phase = 2 * np.pi * motion.phase
     for k in range(TAIL_SEGMENTS):
         pts = []
         for sk in (s[k], s[k + 1]):

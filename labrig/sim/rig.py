@@ -138,13 +138,18 @@ class SimRig:
         mx, my = self._maps[c]
         return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
-    def _render_at(self, c: int, f: int, labels=None) -> np.ndarray:
+    def _ground(self, c: int, f: int) -> np.ndarray:
+        """Treadmill with the moving belt and the animal's soft shadow, no animal."""
         cam, m = self.cameras[c], self.motion
         img = self.view(c).render(m.belt_offset[f])
         yaw = m.yaw[f]
         R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
         centre = np.array([m.body_xy[f, 0], m.body_xy[f, 1], 0.05])
         darken_conic(img, ellipsoid_conics(cam.P, centre, R @ np.diag(SHADOW_AXES)), 0.35)
+        return img
+
+    def _render_at(self, c: int, f: int, labels=None) -> np.ndarray:
+        img = self._ground(c, f)
         draw_frame(img, self._proj[c], self.primitives, f, labels=labels)
         return img
 
@@ -154,8 +159,7 @@ class SimRig:
         Only the animal's box is re-rendered (the belt moves < 1.5 px in that time).
         """
         cam = self.cameras[c]
-        base = self._render_at(c, f)
-        under = self.view(c).render(self.motion.belt_offset[f])
+        base = self._ground(c, f)
         subs = []
         for d in (-0.25, 0.0, 0.25):
             prims = pose_mouse(self.motion.at(f + d))
@@ -163,12 +167,13 @@ class SimRig:
         boxes = [scene_bbox(pr, 0, self.width, self.height) for _, pr in subs]
         boxes = [b for b in boxes if b is not None]
         if not boxes:
+            draw_frame(base, self._proj[c], self.primitives, f)
             return base
         x0, x1 = min(b[0] for b in boxes), max(b[1] for b in boxes)
         y0, y1 = min(b[2] for b in boxes), max(b[3] for b in boxes)
         acc = np.zeros((y1 - y0, x1 - x0, 3), np.float32)
         for prims, pr in subs:
-            crop = under[y0:y1, x0:x1].copy()
+            crop = base[y0:y1, x0:x1].copy()
             draw_frame(crop, shifted(pr, 0, x0, y0), prims, 0)
             acc += crop
         base[y0:y1, x0:x1] = (acc / len(subs) + 0.5).astype(np.uint8)

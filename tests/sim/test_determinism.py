@@ -38,3 +38,18 @@ def test_bad_arguments_raise_config_errors(rig):
     with pytest.raises(ConfigError):
         SimRig(width=2047)
     assert rig.render_rgb("cam2", 0).shape == (700, 2048, 3)
+
+
+def test_motion_blur_changes_only_the_animal(quiet_rig):
+    blur = SimRig(seed=0, n_frames=1000, noise=0.0, motion_blur=True)
+    sharp_img = quiet_rig.render_rgb(0, 300)
+    blur_img = blur.render_rgb(0, 300)
+    np.testing.assert_array_equal(blur_img, blur.render_rgb(0, 300))         # deterministic
+    diff = np.abs(blur_img.astype(int) - sharp_img).max(axis=2) > 0
+    labels = quiet_rig.render_labels(0, 300)
+    ys, xs = np.nonzero(labels)
+    assert diff.any()
+    box = np.zeros_like(diff)
+    box[ys.min() - 40:ys.max() + 40, xs.min() - 60:xs.max() + 60] = True
+    assert not (diff & ~box).any()                                            # the belt and walls are untouched
+    assert diff[labels > 0].mean() < 0.5                                      # most of the animal stays put
