@@ -33,7 +33,7 @@ class TrackParams:
     spline_history: int = 50
     spline_tau: float = 12.0
     spline_max_rms: float = 4.0        # px: a worse template fit is not used
-    gate_mm: float = 15.0            # a pair farther than this from the 3D prediction is rejected
+    gate_mm: float = 30.0            # a pair farther than this from the 3D prediction is rejected
     gate_growth_mm: float = 3.0        # the gate widens by this per frame a paw has been coasting
     pred_tol_mm: float = 10.0          # 3D distance to the prediction, scale in the pair cost
     kf_process_mm: float = 3.0
@@ -48,7 +48,7 @@ class TrackParams:
     paw_point: str = "centre"          # reported point: blob 'centre' (sim truth) or 'tip' (lowest point)
     tip_hue_tol: float = 12.0
     tip_radius: float = 14.0
-    single_gate_px: float = 20.0       # one-camera detection (the other is remapped) must be this close
+    single_gate_px: float = 40.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.7         # velocity factor per frame while a paw is hidden in both cameras
     gate_px: float = 45.0              # a detection farther than this from the prediction is not credible
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
