@@ -147,7 +147,7 @@ def test_dask_missing_gives_install_hint(tmp_path, monkeypatch):
 
 
 def test_dask_local_cluster(tmp_path):
-    pytest.importorskip("dask.distributed", reason="optional extra labrig[dask] not installed")
+    import dask.distributed  # noqa: F401  (installed by the test extra: a missing one fails)
     paths = _session(tmp_path, 2)
     rep = batch.track_session(tmp_path, dask=True, workers=1, track_fn=column_tracker)
     assert rep.count("tracked") == 2, [r.message for r in rep.results]

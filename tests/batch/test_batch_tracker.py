@@ -9,7 +9,6 @@ from labrig.trial import CameraSpec, TrialMeta, TrialWriter, read_tracking_run
 
 
 def test_batch_calls_the_real_tracker(tmp_path):
-    pytest.importorskip("labrig.track.pipeline")
     from tests.track.synth import SynthRig
     rig = SynthRig(n_frames=8)
     path = tmp_path / "s1" / "sim-t1.h5"

@@ -113,8 +113,8 @@ def test_overlay_video_reads_back(tmp_path, tracked_trial):
 
 
 def test_stance_agrees_with_the_simulated_rigs_gait():
-    rig_mod = pytest.importorskip("labrig.sim.rig")
-    truth = rig_mod.SimRig(seed=1, n_frames=400).truth          # ground truth only: nothing rendered
+    from labrig.sim.rig import SimRig
+    truth = SimRig(seed=1, n_frames=400).truth          # ground truth only: nothing rendered
     phase = stance_phases(truth.xyz, 250.0)
     agree = ((phase == STANCE) == truth.stance).mean(axis=0)
     assert np.all(agree > 0.93), agree
