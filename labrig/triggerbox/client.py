@@ -23,11 +23,10 @@ import threading
 import time
 from typing import Callable
 
-import serial
-
 from labrig.errors import DeviceDisconnectedError, DeviceError, DeviceTimeoutError, ProtocolError
 from labrig.triggerbox import protocol as p
 from labrig.triggerbox.clock import ClockModel
+from labrig.triggerbox.link import Link
 
 STRAWLAB_FIRST_PULSE = 1    # phase of the first electrical pulse on the Straw Lab firmware (see README)
 
@@ -41,31 +40,25 @@ class TriggerBox:
                  clock_interval: float | None = 1.0, rtt_limit: float = 0.010,
                  first_pulse_count: float | None = None, byte_time: float = p.BYTE_TIME_S,
                  on_close: Callable[[], None] | None = None) -> None:
-        self._port, self._factory, self.emulator = port, port_factory, emulator
-        self._now, self.timeout, self.retries = clock, float(timeout), int(retries)
+        self._link = Link(port, timeout=timeout, retries=retries)
+        self._factory, self.emulator = port_factory, emulator
+        self._now, self.timeout = clock, float(timeout)
         self.boot_wait, self.poll_interval = float(boot_wait), float(poll_interval)
         self.handshake_timeout = float(handshake_timeout)
-        self._lock = threading.RLock()
-        self._framer = p.PacketFramer()
-        self._pending_packets: list[p.Packet] = []
         self._keys = itertools.cycle(range(256))
         self._on_close = on_close
-        self._closed = False
-        self.connected = False
         self.version: int | None = None
         self.extensions = 0
         self.prescaler, self.icr1 = p.BOOT_PRESCALER, p.BOOT_ICR1
         self.running = True            # both firmwares boot running at 25 Hz
-        self.stale_packets = 0
         self.last_error: BaseException | None = None
         self._first_override = first_pulse_count
         self.clock = ClockModel(icr1=self.icr1, rtt_limit=rtt_limit, byte_time=byte_time)
         try:
             self._handshake()
         except BaseException:
-            self._closed = True           # release the port (and the emulator thread) we were given
-            try:
-                self._port.close()
+            try:                          # release the port (and the emulator thread) we were given
+                self._link.close()
             finally:
                 if self._on_close:
                     self._on_close()
@@ -106,7 +99,7 @@ class TriggerBox:
 
     @property
     def port(self):
-        return self._port
+        return self._link.port
 
     @property
     def first_pulse_count(self) -> float:
@@ -137,7 +130,7 @@ class TriggerBox:
         if pkt.value != p.PROTOCOL_VERSION:
             raise ProtocolError(f"triggerbox firmware speaks protocol {pkt.value}, labrig needs {p.PROTOCOL_VERSION}")
         self.version = pkt.value
-        self.connected = True
+        self._link.connected = True
         try:
             info = self._transact(p.CMD_INFO, "I", None, timeout=min(self.timeout, 0.3), retries=0)
             self.extensions, self.icr1, self.prescaler = info.value, info.count, info.tcnt
@@ -147,60 +140,32 @@ class TriggerBox:
         self.clock.first_pulse_phase = float(default_first if self._first_override is None else self._first_override)
         self.clock.reset(self.icr1)
 
-    # ---- low level -------------------------------------------------------------
-    def _io(self, fn, *args):
-        try:
-            return fn(*args)
-        except (serial.SerialException, OSError) as exc:
-            self.connected = False
-            raise DeviceDisconnectedError(f"triggerbox disconnected: {exc}") from exc
+    # ---- link ------------------------------------------------------------------
+    @property
+    def _lock(self):
+        return self._link.lock
+
+    @property
+    def _framer(self):
+        return self._link.framer
+
+    @property
+    def connected(self) -> bool:
+        return self._link.connected
+
+    @property
+    def stale_packets(self) -> int:
+        return self._link.stale_packets
 
     def _write(self, data: bytes) -> None:
-        if self._closed:
-            raise DeviceError("triggerbox is closed")
-        if not self.connected and self.version is not None:
-            raise DeviceDisconnectedError("triggerbox is disconnected; call reconnect()")
-        self._io(self._port.write, data)
+        self._link.write(data)
+
+    def _transact(self, *args, **kw) -> p.Packet:
+        return self._link.transact(*args, **kw)
 
     def send(self, data: bytes) -> None:
         """Send a command that has no reply."""
-        with self._lock:
-            self._write(data)
-
-    def _transact(self, cmd: bytes, header: str, value: int | None, *, timeout: float | None = None,
-                  retries: int | None = None, connecting: bool = False, resend=None) -> p.Packet:
-        timeout = self.timeout if timeout is None else timeout
-        retries = self.retries if retries is None else retries
-        with self._lock:
-            for attempt in range(retries + 1):
-                if attempt and resend is not None:
-                    cmd, value = resend()
-                if connecting:
-                    self._io(self._port.write, cmd)
-                else:
-                    self._write(cmd)
-                pkt = self._await(header, value, timeout)
-                if pkt is not None:
-                    return pkt
-            raise DeviceTimeoutError(f"no {header!r} reply to {cmd[:2]!r} within {timeout:.3f} s "
-                                     f"({retries + 1} attempt(s))")
-
-    def _await(self, header: str, value: int | None, timeout: float) -> p.Packet | None:
-        deadline = time.monotonic() + timeout
-        while True:
-            while self._pending_packets:
-                pkt = self._pending_packets.pop(0)
-                if pkt.header == header and (value is None or pkt.value == value):
-                    return pkt
-                self.stale_packets += 1
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return None
-            self._port.timeout = min(remaining, 0.05)
-            n = max(1, self._io(lambda: self._port.in_waiting))
-            data = self._io(self._port.read, n)
-            if data:
-                self._pending_packets.extend(self._framer.feed(data))
+        self._link.write(data)
 
     # ---- commands ----------------------------------------------------------------
     def query(self) -> tuple[float, int, int, float]:
@@ -328,8 +293,8 @@ class TriggerBox:
         """Read the 8-byte EEPROM name (N?): 8 raw bytes then the CRC-8 as hex text (1 or 2 digits)."""
         with self._lock:
             self._write(p.CMD_NAME_QUERY)
-            raw = self._read_exact(p.NAME_LEN + 1)
-            tail = self._read_exact(1, timeout=0.05, allow_short=True)
+            raw = self._link.read_exact(p.NAME_LEN + 1)
+            tail = self._link.read_exact(1, timeout=0.05, allow_short=True)
             crc_text = raw[-1:] + (tail if tail and tail in b"0123456789ABCDEFabcdef" else b"")
             if tail and crc_text[-1:] != tail:
                 self._framer.feed(tail)
@@ -337,16 +302,6 @@ class TriggerBox:
 
     def set_name(self, name: str) -> None:
         self.send(p.cmd_set_name(name))
-
-    def _read_exact(self, n: int, timeout: float | None = None, allow_short: bool = False) -> bytes:
-        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
-        buf = bytearray()
-        while len(buf) < n and time.monotonic() < deadline:
-            self._port.timeout = max(0.001, min(deadline - time.monotonic(), 0.05))
-            buf += self._io(self._port.read, n - len(buf))
-        if len(buf) < n and not allow_short:
-            raise DeviceTimeoutError(f"expected {n} bytes from the triggerbox, got {len(buf)}")
-        return bytes(buf)
 
     # ---- reconnect / close ---------------------------------------------------------
     def reconnect(self) -> None:
@@ -356,12 +311,10 @@ class TriggerBox:
         with self._lock:
             was_running, prescaler, icr1 = self.running, self.prescaler, self.icr1
             try:
-                self._port.close()
+                self._link.port.close()
             except Exception:                  # the old port is already gone; closing is best effort
                 pass
-            self._port = self._io(self._factory)
-            self._framer.clear()
-            self._pending_packets = []
+            self._link.replace(self._link.io(self._factory))
             self._handshake()
             self._write(p.CMD_STOP_RESET)
             self._write(p.cmd_timer(icr1, prescaler))
@@ -371,15 +324,14 @@ class TriggerBox:
                 self.start()
 
     def close(self) -> None:
-        if self._closed:
+        if self._link.closed:
             return
         self._clock_stop.set()
         if self._clock_thread is not None and self._clock_thread is not threading.current_thread():
             self._clock_thread.join(timeout=2.0)
         with self._lock:
-            self._closed = True
             try:
-                self._port.close()
+                self._link.close()
             finally:
                 if self._on_close:
                     self._on_close()

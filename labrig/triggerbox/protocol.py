@@ -64,7 +64,7 @@ def checksum(payload: bytes) -> int:
 
 def encode_packet(header: str, value: int, count: int, tcnt: int) -> bytes:
     """Build a 10-byte packet (used by the emulator and by tests)."""
-    if header.encode() not in [bytes([h]) for h in HEADERS]:
+    if len(header) != 1 or ord(header) not in HEADERS:
         raise ProtocolError(f"unknown packet header {header!r}")
     payload = struct.pack("<BIH", value & 0xFF, count & 0xFFFFFFFF, tcnt & 0xFFFF)
     return bytes([ord(header), PAYLOAD_LEN]) + payload + bytes([checksum(payload)])

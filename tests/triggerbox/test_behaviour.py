@@ -199,6 +199,11 @@ def test_garbage_and_truncated_packets(backend):
     box.send(b"\x00\xffZZ\x13")                              # garbage to the device
     box.send(b"T=\x10")                                      # a truncated command: abandoned after 50 ms
     time.sleep(0.12)
+    if backend.observable:       # simavr on a loaded machine may run slower than real time: wait for
+        t_cmd = last_rx(backend, b"T=\x10")                  # 60 ms of device time (the box is running)
+        deadline = time.monotonic() + 10
+        while not rising_after(backend.edges(), t_cmd + 0.06) and time.monotonic() < deadline:
+            time.sleep(0.02)
     pkt = p.decode_packet(raw_exchange(box, b"V?", 10))
     assert pkt.value == 14
     if box.extensions:
