@@ -29,6 +29,7 @@ def register(subparsers) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--images", action="store_true", help="also write per-camera folders of Bayer PNG frames")
     g.add_argument("--video", action="store_true", help="also write per-camera MJPG .avi colour videos")
+    p.add_argument("--list-events", action="store_true", help="print every event episode (also in DIR/events.csv)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=run_sim)
 
@@ -59,4 +60,7 @@ def run_sim(args) -> int:
         if key in res:
             print(f"  {key:<11} {', '.join(str(p) for p in res[key])}")
     print("  events      " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    if args.list_events:
+        for e in rig.truth.events:
+            print(f"{e['frame']:6d} {e['kind']:<18} {e['camera']:<5} {'+'.join(e['paws']):<24} {e['n_frames']} frames")
     return 0

@@ -130,13 +130,14 @@ class SimRig:
     def _noise(self) -> NoiseBank:
         return NoiseBank(self._rng_noise, self.width * self.height, self.noise)
 
-    def _distort(self, c: int, img: np.ndarray) -> np.ndarray:
+    def _distort(self, c: int, img: np.ndarray, nearest: bool = False) -> np.ndarray:
         if not self.distortion:
             return img
         if c not in self._maps:
             self._maps[c] = undistort_maps(self.cameras[c])
         mx, my = self._maps[c]
-        return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return cv2.remap(img, mx, my, cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
 
     def _ground(self, c: int, f: int) -> np.ndarray:
         """Treadmill with the moving belt and the animal's soft shadow, no animal."""
@@ -190,7 +191,7 @@ class SimRig:
         c, f = self._cam(c), self._frame(f)
         labels = np.zeros((self.height, self.width), np.uint8)
         self._render_at(c, f, labels=labels)
-        return labels
+        return self._distort(c, labels, nearest=True)
 
     def noise_offset(self, c: int, f: int) -> int:
         return int(np.random.default_rng([self.seed, 101 + c, f + 1]).integers(NoiseBank.PAD))

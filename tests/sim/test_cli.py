@@ -56,3 +56,11 @@ def test_sim_command_video_and_refusal(tmp_path, capsys):
 def test_images_and_video_are_exclusive(tmp_path, flag):
     with pytest.raises(SystemExit):
         main(["sim", "-o", str(tmp_path), "--images", "--video"])
+
+
+def test_sim_command_lists_events(tmp_path, capsys):
+    assert main(["sim", "-o", str(tmp_path / "e"), "--frames", "40", "--no-trial", "-q", "--list-events"]) == 0
+    out = capsys.readouterr().out
+    t = GroundTruth.load_npz(tmp_path / "e" / "truth.npz")
+    assert len(t.events) > 0
+    assert sum(1 for line in out.splitlines() if line.endswith("frames")) == len(t.events)

@@ -48,3 +48,14 @@ def test_noise_bank_checks_size_and_sigma():
     nb = NoiseBank(np.random.default_rng(0), 16, 3.0)
     with pytest.raises(ValueError):
         nb.apply(np.zeros((2, 4), np.uint8), 0)
+
+
+def test_team_debayer_recovers_the_scene(quiet_rig):
+    """End to end with labrig.acquire.debayer: the mosaic convention matches the debayer's."""
+    from labrig.acquire.debayer import debayer
+    rgb = quiet_rig.render_rgb(0, 50).astype(float)
+    back = debayer(quiet_rig.render_bayer(0, 50), "RGGB").astype(float)
+    mse = np.mean((rgb - back) ** 2)
+    assert 10 * np.log10(255 ** 2 / mse) > 30                     # a swapped R/B gives ~20 dB
+    g = rgb[..., 1] > rgb[..., 0] + 60                                # the green belt stays green
+    assert (back[g, 1] > back[g, 0] + 30).mean() > 0.95

@@ -71,3 +71,19 @@ def test_truth_round_trips_through_npz(rig, tmp_path):
     np.testing.assert_array_equal(u.uv, t.uv)
     np.testing.assert_array_equal(u.visible, t.visible)
     assert u.events == t.events and u.camera_names == t.camera_names
+
+
+def test_distorted_truth_follows_the_distorted_image():
+    from labrig.sim.rig import SimRig
+    d = SimRig(seed=0, n_frames=1000, distortion=True, noise=0.0)
+    t = d.truth
+    hits = total = 0
+    for f in (100, 400):
+        for c in range(4):
+            labels = d.render_labels(c, f)
+            for p in range(4):
+                if t.visible[f, c, p]:
+                    x, y = np.rint(t.uv[f, c, p]).astype(int)
+                    total += 1
+                    hits += labels[y, x] == d.primitives.paw_index[p] + 1
+    assert total > 15 and hits / total > 0.9
