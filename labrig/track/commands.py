@@ -21,18 +21,27 @@ def register(subparsers) -> None:
                               description="Track paws in TRIAL.h5 and store a new tracking run in it. "
                                           "'labrig track template ...' builds stride templates.")
     p.add_argument("trial", help="trial file (.h5), or the word 'template'")
-    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    p.add_argument("rest", nargs="*", help="for 'template': the tracked trial file (omit with --sim)")
     p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions")
     p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
     p.add_argument("--from-frame", type=int, default=None, help="resume the latest saved run from this frame")
     p.add_argument("--method", choices=("full", "slic3d", "slic2d"), default="full")
     p.add_argument("--params", help="JSON object of tracking parameters to override")
+    t = p.add_argument_group("template options (labrig track template [TRIAL] -o OUT.npz)")
+    t.add_argument("-o", "--output", help="output .npz of the templates")
+    t.add_argument("--run", default=None, help="tracking run name (default: latest)")
+    t.add_argument("--camera", default="1", help="camera (1-4 or name) whose strides are used")
+    t.add_argument("--sim", action="store_true", help="use the simulated rig's ground truth")
+    t.add_argument("--seed", type=int, default=0, help="simulated rig seed (with --sim)")
+    t.add_argument("--frames", type=int, default=1000, help="simulated frames (with --sim)")
     p.set_defaults(func=_track)
 
 
 def _track(args) -> int:
     if args.trial == "template":
-        return _template(args.rest)
+        return _template(args)
+    if args.rest:
+        raise TrackingError(f"unexpected arguments: {' '.join(args.rest)}")
     from labrig.track.params import TrackParams
     from labrig.track.pipeline import track_trial
     from labrig.trial import read_tracking_run, write_tracking_run, list_tracking_runs
@@ -63,17 +72,12 @@ def _track(args) -> int:
     return 0
 
 
-def _template(argv) -> int:
-    ap = argparse.ArgumentParser(prog="labrig track template",
-                                 description="Build front/hind stride templates for the spline predictor.")
-    ap.add_argument("trial", nargs="?", help="tracked trial file (omit with --sim)")
-    ap.add_argument("-o", "--output", required=True, help="output .npz")
-    ap.add_argument("--run", default=None, help="tracking run name (default: latest)")
-    ap.add_argument("--camera", default="1", help="camera (1-4 or name) whose strides are used")
-    ap.add_argument("--sim", action="store_true", help="use the simulated rig's ground truth instead")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--frames", type=int, default=1000)
-    a = ap.parse_args(argv)
+def _template(a) -> int:
+    if not a.output:
+        raise TrackingError("labrig track template needs -o OUT.npz")
+    if len(a.rest) > 1:
+        raise TrackingError("labrig track template takes one trial file")
+    a.trial = a.rest[0] if a.rest else None
     from labrig.conventions import PAWS
     from labrig.track.templates import build_template, save_templates
     if a.sim:
