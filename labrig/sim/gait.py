@@ -31,7 +31,6 @@ import dataclasses
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from labrig.conventions import PAWS
 
 # Body-frame geometry, mm.
 GIRDLE_X = np.array([24.0, -18.0, 24.0, -18.0])      # shoulder (front) / hip (hind) x per paw
@@ -205,5 +204,3 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
     return Motion(t=t, belt_speed=v[keep], belt_offset=offset, body_xy=body[keep], yaw=yaw[keep],
                   paws=paws, stance=stance[keep], trot=trot[keep], stride_hz=freq[keep], phase=phi[keep], flicks=flicks)
 
-
-__all__ = ["GaitConfig", "Motion", "simulate_motion", "PAWS"]

@@ -152,8 +152,7 @@ def ellipsoid_conics(P: np.ndarray, centre: np.ndarray, A: np.ndarray) -> np.nda
     Cs = P @ Qs @ P.T                                  # dual conic
     C = np.linalg.inv(Cs)
     # Normalise: value at the conic centre = -1 (inside negative).
-    Cinv = Cs
-    ctr = Cinv[..., :2, 2] / Cinv[..., 2:3, 2]         # centre of conic = pole of line at infinity
+    ctr = Cs[..., :2, 2] / Cs[..., 2:3, 2]             # centre of the conic = pole of the line at infinity
     h = np.concatenate([ctr, np.ones(lead + (1,))], axis=-1)
     val = np.einsum("...i,...ij,...j->...", h, C, h)
     return C / np.abs(val)[..., None, None] * np.where(val < 0, 1.0, -1.0)[..., None, None]

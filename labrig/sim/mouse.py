@@ -17,6 +17,7 @@ import dataclasses
 
 import numpy as np
 
+from labrig.conventions import PAWS
 from labrig.sim.gait import GIRDLE_X, PAW_HALF_HEIGHT, Motion
 
 BODY = (46, 40, 40)
@@ -99,7 +100,7 @@ def pose_mouse(motion: Motion) -> Primitives:
         colours.append(col)
     paw_index = np.arange(len(names), len(names) + 4)
     for p in range(4):
-        names.append(("front_right", "hind_right", "front_left", "hind_left")[p])
+        names.append(PAWS[p])
         centres.append(motion.paws[:, p])
         axes.append(Rz @ np.diag(PAW_AXES[p]))
         colours.append(PINK_PAW)

@@ -58,7 +58,7 @@ def project_scene(cam: Camera, prims: Primitives) -> ProjectedScene:
     return ProjectedScene(conics, seg_a, seg_b, seg_r, rank, in_front)
 
 
-def covers(proj: ProjectedScene, n_ellipsoids: int, pix: np.ndarray) -> np.ndarray:
+def covers(proj: ProjectedScene, pix: np.ndarray) -> np.ndarray:
     """(F, K, N) bool: does primitive k cover integer pixel pix[f, n] (pix (F, N, 2))?"""
     pix = np.asarray(pix, float)
     q = conic_value(proj.conics[:, :, None], pix[:, None])                # (F, E, N)
@@ -73,7 +73,7 @@ def paw_visibility(cam: Camera, proj: ProjectedScene, prims: Primitives, uv: np.
     """
     pix = np.rint(uv)
     inside = ((pix[..., 0] >= 0) & (pix[..., 0] < cam.width) & (pix[..., 1] >= 0) & (pix[..., 1] < cam.height))
-    cov = covers(proj, prims.n_ellipsoids, pix)                           # (F, K, 4)
+    cov = covers(proj, pix)                           # (F, K, 4)
     own = cov[:, prims.paw_index, np.arange(4)]                           # (F, 4)
     paw_rank = proj.rank[:, prims.paw_index]                              # (F, 4)
     later = proj.rank[:, :, None] > paw_rank[:, None, :]                  # (F, K, 4)
