@@ -43,9 +43,11 @@ def run(quick: bool) -> list[dict]:
         rows.append({"benchmark": "sim render_rgb 2048x700", "value": round(cpu, 1), "unit": "frames/s/core",
                      "baseline": "", "note": f"wall {wall:.0f} frames/s"})
         blur = SimRig(seed=0, n_frames=1000, motion_blur=True)
+        for c in range(4):
+            blur.view(c)
         cpu, _ = _rate(lambda i: blur.render_bayer(i % 4, (7 * i) % blur.n_frames), max(n // 5, 8))
         rows.append({"benchmark": "sim render_bayer with motion blur", "value": round(cpu, 1), "unit": "frames/s/core",
-                     "baseline": "", "note": "3 sub-frame renders averaged"})
+                     "baseline": "", "note": "animal box re-rendered at 3 instants, averaged"})
         t0 = time.process_time()
         SimRig(seed=1, n_frames=1000).truth
         rows.append({"benchmark": "sim ground truth, 1000 frames x 4 cameras", "value": round(time.process_time() - t0, 3),
