@@ -9,6 +9,7 @@ traceback.
 """
 from __future__ import annotations
 
+import datetime as _dt
 from pathlib import Path
 from typing import Iterable
 
@@ -47,18 +48,18 @@ class LabrigApp(App):
              "track": TrackScreen, "review": ReviewScreen}
     DEFAULT_MODE = "rig"
     BINDINGS = [
-        Binding("1", "area('rig')", "Rig", key_display="1"),
-        Binding("2", "area('record')", "Record"),
-        Binding("3", "area('calibrate')", "Calib"),
-        Binding("4", "area('track')", "Track"),
-        Binding("5", "area('review')", "Review"),
+        Binding("1", "area('rig')", "Screens", key_display="1-5"),
+        Binding("2", "area('record')", "Record", show=False),
+        Binding("3", "area('calibrate')", "Calibrate", show=False),
+        Binding("4", "area('track')", "Track", show=False),
+        Binding("5", "area('review')", "Review", show=False),
         Binding("question_mark,f1", "help", "Help", key_display="?"),
         Binding("ctrl+q", "quit", "Quit", priority=True, show=False),
     ]
 
     def __init__(self, config: RigConfig | None = None, *, config_path: str | Path | None = None,
                  data_dir: str | Path | None = None, autoconnect: bool = True, live_preview: bool = True,
-                 rig_factory=None) -> None:
+                 rig_factory=None, today=None) -> None:
         super().__init__()
         self.config = config or default_config()
         self.config_path = None if config_path is None else Path(config_path)
@@ -66,6 +67,7 @@ class LabrigApp(App):
         self.autoconnect = autoconnect
         self.live_preview = live_preview
         self.rig_factory = rig_factory      # config -> labrig.acquire.rig.Rig; None = open_rig
+        self.today = today or _dt.date.today  # injectable clock for the default session name
         self.review_trial: Path | None = None
         self.rig = None                     # labrig.tui.rigstate.RigHandle, None when closed
         self.simulated = self.config.is_simulated

@@ -43,6 +43,7 @@ class CalibrateScreen(AreaScreen):
     CalibrateScreen #calstatus { height: 1; padding: 0 1; }
     CalibrateScreen #calsource { height: 1; }
     CalibrateScreen #calsource Input { width: 1fr; height: 1; border: none; padding: 0 1; }
+    CalibrateScreen #calsource Input:focus { border: none; background: $boost; }
     CalibrateScreen #calsource Button { height: 1; border: none; min-width: 8; }
     CalibrateScreen #residuals { height: 6; }
     """

@@ -8,7 +8,6 @@ the reason). After a trial the next trial number is filled in.
 """
 from __future__ import annotations
 
-import datetime as _dt
 import re
 import threading
 
@@ -77,13 +76,14 @@ class _FramesValidator(Validator):
 
 class RecordScreen(AreaScreen):
     AREA = "Record"
-    AUTO_FOCUS = None
+    AUTO_FOCUS = "#start"
     BINDINGS = [Binding("ctrl+r", "start", "Start", priority=True),
                 Binding("escape", "stop", "Stop")]
     DEFAULT_CSS = """
     RecordScreen .row { height: 1; margin: 0 1 0 0; }
     RecordScreen .row Label { width: 9; padding: 0 1; }
     RecordScreen .row Input { width: 1fr; height: 1; border: none; padding: 0 1; }
+    RecordScreen .row Input:focus { border: none; background: $boost; }
     RecordScreen .row Input.-invalid { background: $error 30%; }
     RecordScreen #fields { height: auto; }
     RecordScreen #buttons { height: 1; }
@@ -103,7 +103,7 @@ class RecordScreen(AreaScreen):
     def body(self) -> ComposeResult:
         cfg = self.app.config
         rate = cfg.triggerbox.rate_hz
-        today = _dt.date.today().isoformat()
+        today = self.app.today().isoformat()
         with Vertical(id="fields"):
             for key, label, value, validators in (
                     ("subject", "subject", "", [_NameValidator("subject")]),
@@ -190,7 +190,7 @@ class RecordScreen(AreaScreen):
 
     def action_stop(self) -> None:
         if self._cancel is None:
-            self.set_focus(None)          # leave the field, so 1-5 switch screens again
+            self.query_one("#start", Button).focus()   # leave the field, so 1-5 switch screens again
             return
         if self._cancel is not None:
             self._cancel.set()

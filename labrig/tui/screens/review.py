@@ -37,10 +37,10 @@ HOLLOW = {STATUS["remapped"]}
 class ReviewScreen(AreaScreen):
     AREA = "Review"
     AUTO_FOCUS = "#frame"
-    BINDINGS = [Binding("comma", "step(-1)", "Prev", key_display=","),
-                Binding("full_stop", "step(1)", "Next", key_display="."),
+    BINDINGS = [Binding("comma", "step(-1)", "Step", key_display=", ."),
+                Binding("full_stop", "step(1)", "Next", show=False),
                 Binding("space", "play", "Play"), Binding("g", "goto", "Go to"),
-                Binding("n", "next_problem", "Next lost"),
+                Binding("n", "next_problem", "Lost"),
                 Binding("left_square_bracket", "camera(-1)", "Cam", key_display="[ ]"),
                 Binding("right_square_bracket", "camera(1)", show=False),
                 Binding("p", "paw", "Paw"), Binding("enter", "place", "Place", show=False),
@@ -49,6 +49,7 @@ class ReviewScreen(AreaScreen):
     DEFAULT_CSS = """
     ReviewScreen #reviewstatus { height: 2; padding: 0 1; }
     ReviewScreen #goto { height: 1; border: none; display: none; }
+    ReviewScreen #goto:focus { border: none; }
     ReviewScreen #goto.shown { display: block; }
     """
 

@@ -48,8 +48,8 @@ class ImageView(Widget, can_focus=True):
     ImageView:focus { background: $boost; }
     """
     BINDINGS = [
-        Binding("plus,equals_sign", "zoom(2.0)", "Zoom in", key_display="+"),
-        Binding("minus", "zoom(0.5)", "Zoom out", key_display="-"),
+        Binding("plus,equals_sign", "zoom(2.0)", "Zoom in", key_display="+", show=False),
+        Binding("minus", "zoom(0.5)", "Zoom out", key_display="-", show=False),
         Binding("0", "fit", "Fit", show=False),
         Binding("left", "move(-1, 0)", "Cursor", show=False),
         Binding("right", "move(1, 0)", show=False),
