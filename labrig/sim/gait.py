@@ -52,6 +52,7 @@ class GaitConfig:
     flicks_per_1000: float = 4.0
     flick_mm: tuple[float, float] = (10.0, 15.0)
     warmup_frames: int = 250
+    horizon_frames: int = 1000     # trials up to this long are prefixes of one scene
 
     def __post_init__(self):
         lo, hi = self.speed_range
@@ -108,9 +109,15 @@ def _min_jerk(s):
 
 def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
                     config: GaitConfig | None = None) -> Motion:
-    """Run the gait model for ``n_frames`` frames at ``rate_hz`` (deterministic in rng)."""
+    """Run the gait model for ``n_frames`` frames at ``rate_hz`` (deterministic in rng).
+
+    The motion is simulated over max(n_frames, config.horizon_frames) frames and
+    cut, so a short trial is exactly the start of the default 1000-frame one.
+    """
     if n_frames < 1:
         raise ValueError(f"n_frames must be >= 1, got {n_frames}")
+    kept = n_frames
+    n_frames = max(n_frames, (config or GaitConfig()).horizon_frames)
     if not rate_hz > 0:
         raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
     cfg = config or GaitConfig()
@@ -199,7 +206,10 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
         paws[fr[ok], p, 2] += amp * 0.6 * bump[ok]
         flicks.append((f0, p))
 
-    t = np.arange(n_frames) * dt
+    keep = slice(W, W + kept)
+    paws = paws[:kept]
+    flicks = [(f0, p) for f0, p in flicks if f0 < kept]
+    t = np.arange(kept) * dt
     offset = np.cumsum(belt_step[keep]) - belt_step[W]
     return Motion(t=t, belt_speed=v[keep], belt_offset=offset, body_xy=body[keep], yaw=yaw[keep],
                   paws=paws, stance=stance[keep], trot=trot[keep], stride_hz=freq[keep], phase=phi[keep], flicks=flicks)

@@ -53,3 +53,10 @@ def test_motion_blur_changes_only_the_animal(quiet_rig):
     box[ys.min() - 40:ys.max() + 40, xs.min() - 60:xs.max() + 60] = True
     assert not (diff & ~box).any()                                            # the belt and walls are untouched
     assert diff[labels > 0].mean() < 0.5                                      # most of the animal stays put
+
+
+def test_short_trials_are_prefixes_of_the_default_trial(rig):
+    short = SimRig(seed=0, n_frames=60)
+    np.testing.assert_array_equal(short.truth.xyz, rig.truth.xyz[:60])
+    np.testing.assert_array_equal(short.truth.visible, rig.truth.visible[:60])
+    np.testing.assert_array_equal(short.render_bayer(3, 59), rig.render_bayer(3, 59))
