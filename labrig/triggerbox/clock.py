@@ -9,7 +9,10 @@ TCNT1/(ICR1+1), host receive time. The model
   ~0.35 ms at 115200 baud (shared/reference/triggerbox-protocol.md);
 - corrects the falling-edge count (``protocol.pulse_phase``): a sample latched
   while the pulse is high has not yet counted it;
-- drops samples whose round trip exceeds ``rtt_limit``;
+- drops samples whose round trip exceeds ``rtt_limit``, and within the fit
+  window those more than ``rtt_slack`` above the window's fastest round trip
+  (a slow round trip is a late, asymmetric one: scheduler or USB delay), keeping
+  at least the fastest third;
 - fits ``host_time = gain * phase + offset`` by least squares over the last
   ``window`` accepted samples, rejecting outliers (robust MAD threshold) and
   refitting.
@@ -33,10 +36,11 @@ class ClockModel:
 
     def __init__(self, *, icr1: int = p.BOOT_ICR1, rtt_limit: float = 0.010, window: int = 100,
                  byte_time: float = p.BYTE_TIME_S, request_len: int = 2, reply_len: int = p.PACKET_LEN,
-                 reject_k: float = 4.0, min_threshold: float = 100e-6, first_pulse_phase: float = 0.0) -> None:
+                 reject_k: float = 4.0, min_threshold: float = 100e-6, first_pulse_phase: float = 0.0,
+                 rtt_slack: float = 1e-3) -> None:
         if rtt_limit <= 0 or window < 2:
             raise ValueError(f"rtt_limit must be > 0 and window >= 2, got {rtt_limit!r}, {window!r}")
-        self.rtt_limit, self.window = float(rtt_limit), int(window)
+        self.rtt_limit, self.window, self.rtt_slack = float(rtt_limit), int(window), float(rtt_slack)
         self.byte_time, self.request_len, self.reply_len = float(byte_time), request_len, reply_len
         self.reject_k, self.min_threshold = float(reject_k), float(min_threshold)
         self.first_pulse_phase = float(first_pulse_phase)
@@ -94,6 +98,15 @@ class ClockModel:
     def _refit(self) -> None:
         idx = [i for i, ok in enumerate(self._accepted) if ok][-self.window:]
         n_rtt = self._accepted.count(False)
+        if len(idx) > 3:
+            rtt = np.array([self._rows[i][3] - self._rows[i][0] for i in idx])
+            fast = rtt <= rtt.min() + self.rtt_slack
+            keep_n = max(3, len(idx) // 3)
+            if fast.sum() < keep_n:
+                fast = np.zeros(len(idx), bool)
+                fast[np.argsort(rtt, kind="stable")[:keep_n]] = True
+            n_rtt += int(len(idx) - fast.sum())
+            idx = [i for i, f in zip(idx, fast) if f]
         if len(idx) < 2:
             self.fit = {"valid": False, "n_used": len(idx), "n_rejected": 0, "n_rtt_dropped": n_rtt}
             return

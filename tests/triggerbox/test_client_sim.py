@@ -104,3 +104,17 @@ def test_cli_against_sim_and_a_port(capsys):
             assert rc == 0, out
     rc, out = run_cli(capsys, "info", "--port", "/dev/does-not-exist")
     assert rc == 2 and "does not exist" in out
+
+
+def test_cli_against_the_real_firmware_in_simavr(capsys, simavr_build):
+    from labrig.triggerbox.simavr import SimavrHarness
+    elf, harness = simavr_build
+    with SimavrHarness(elf, harness) as h:
+        rc, out = run_cli(capsys, "info", "--port", h.path, "--boot-wait", "0", "--samples", "3")
+        assert rc == 0 and "firmware: labrig" in out and "ICR1 10000" in out
+        rc, out = run_cli(capsys, "pulses", "30", "--rate", "500", "--port", h.path, "--boot-wait", "0")
+        assert rc == 0 and "firmware count 30" in out
+        time.sleep(0.05)
+        s0 = h.rx_commands(b"S0")[-1]
+        later_s1 = [t for t in h.rx_commands(b"S1") if t > s0][0]
+        assert sum(1 for t, lv in h.edges() if lv == 1 and t >= later_s1) == 30

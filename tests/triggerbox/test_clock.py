@@ -87,3 +87,13 @@ def test_needs_samples_before_predicting_and_resets():
     assert m.valid
     m.reset()
     assert not m.valid and m.samples.shape == (0, 4)
+
+
+def test_slow_round_trips_within_the_limit_are_not_trusted():
+    """A reply read 3 ms late (scheduler) passes a 10 ms limit but would bias the midpoint by 1.5 ms."""
+    rng = np.random.default_rng(5)
+    m = ClockModel(icr1=7999, rtt_limit=0.010, reject_k=1e9)     # outlier rejection off: the rtt filter alone
+    for i, (s, c, t, r) in enumerate(synth(rng)):
+        m.add_sample(s, c, t, r + (0.003 if i % 3 == 0 else 0.0))
+    assert m.fit["n_rtt_dropped"] == 20
+    assert abs(m.pulse_to_time(0) - 100.0) < 60e-6
