@@ -207,7 +207,7 @@ static int8_t hexval(uint8_t c) {
 
 /* ---- MCP4822 DAC on SPI, CS on D7 ---- */
 static void dac_init(void) {
-    DDRB |= _BV(PB3) | _BV(PB5);       /* MOSI, SCK */
+    DDRB |= _BV(PB2) | _BV(PB3) | _BV(PB5);   /* SS (= D10/OC1B) output first, or MSTR may drop; MOSI, SCK */
     DDRD |= _BV(PD7);
     PORTD |= _BV(PD7);
     SPCR = _BV(SPE) | _BV(MSTR);       /* mode 0, f/4 */
