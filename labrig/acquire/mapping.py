@@ -10,6 +10,8 @@ it is a frame lost in transport or in the API. A trigger the camera *missed*
 used as a second witness: at a fixed pulse rate, the time between two frames
 says how many pulses passed. When the two disagree and the timing is
 unambiguous, the timing wins and the disagreement is reported as an event.
+A frame less than one period after the previous one cannot come from the box
+(a glitch or stray edge); it is discarded, so it cannot shift later frames.
 
 Frame index k (0-based) is the k-th pulse of the trial; pulses at or after
 ``n_pulses`` are extra (a box that did not stop) and are rejected.
@@ -22,7 +24,7 @@ import math
 
 @dataclasses.dataclass
 class MappingEvent:
-    kind: str        # "transport_gap", "missed_trigger", "counter_jump", "duplicate", "extra_frame"
+    kind: str        # transport_gap, missed_trigger, counter_jump, duplicate, stray_frame, extra_frame
     frame: int       # the frame index the event was found at
     detail: str
 
@@ -81,7 +83,14 @@ class PulseMapper:
         else:
             pc, pt, pk = self.prev
             dc = counter - pc
-            ds = self._timed_steps(timestamp - pt)
+            dt = timestamp - pt
+            if self.use_timestamps and math.isfinite(dt) and dt * self.rate_hz < 1 - self.tolerance:
+                # two frames within one period: a glitch or a stray edge, not a pulse of the box
+                self.events.append(MappingEvent("stray_frame", pk, f"frame {dt * 1e3:.3f} ms after the previous "
+                                                f"one (period {1e3 / self.rate_hz:.3f} ms): discarded"))
+                self.prev = (counter, pt, pk)     # the counter moved on; the time grid did not
+                return None
+            ds = self._timed_steps(dt)
             if ds is not None and ds != dc:
                 if dc <= 0:
                     kind = "counter_jump"

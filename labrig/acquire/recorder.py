@@ -32,7 +32,7 @@ import numpy as np
 from labrig.acquire import boxcheck
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import Camera
-from labrig.acquire.mapping import PulseMapper
+from labrig.acquire.mapping import MappingEvent, PulseMapper
 from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
@@ -56,8 +56,14 @@ class _TrialState:
         self.lock = threading.Lock()
         self.reason = ""
         self.camera_errors: dict[int, str] = {}
+        self.warnings: list[str] = []
         self.pulses_started: float | None = None
+        self.pulses_requested = threading.Event()
         self.deadline = float("inf")
+
+    def warn(self, text: str) -> None:
+        with self.lock:
+            self.warnings.append(text)
 
     def fault(self, reason: str, cam: int | None = None) -> None:
         with self.lock:
@@ -158,6 +164,7 @@ class Recorder:
                 if mode == "stream":
                     save_thread = threading.Thread(target=saver.run, name="trial-saver", daemon=True)
                     save_thread.start()
+                state.pulses_requested.set()
                 self.box.pulses(n_frames)
                 t_capture = time.perf_counter()
                 state.pulses_started = time.monotonic()
@@ -221,6 +228,12 @@ class Recorder:
                     state.fault(f"camera {cam.name} failed after pulse {mapper.last_index}: {exc}", ci)
                     return
                 last_frame = time.monotonic()
+                if not state.pulses_requested.is_set():
+                    # The box was reset and checked stopped before arming: this frame has no pulse.
+                    mapper.events.append(MappingEvent("stray_frame", -1, f"frame (counter {meta.counter}) "
+                                                      "before the trial's pulses were requested: discarded"))
+                    mapper.first_counter = meta.counter + 1
+                    continue
                 k = mapper.add(meta.counter, meta.cam_timestamp)
                 if k is None:
                     continue
@@ -231,11 +244,22 @@ class Recorder:
                 if self.preview is not None:
                     self.preview.offer(ci, buf.raw[k], meta, k)
                 if k == n - 1:
+                    self._probe_extra(cam, mapper, state, buf.scratch)
                     return
         except Exception as exc:     # a bug must end the trial visibly, not hang it
             state.fault(f"capture thread of camera {cam.name} crashed: {exc!r}", ci)
         finally:
             saver.finished[ci].set()
+
+    def _probe_extra(self, cam: Camera, mapper: PulseMapper, state: _TrialState, scratch) -> None:
+        """After the last pulse, no frame may follow: one that does means a stray trigger shifted frames."""
+        try:
+            _, meta = cam.get_frame(out=scratch, timeout_s=3.0 / mapper.rate_hz)
+        except DeviceError:
+            return                       # timeout (the normal case) or the camera went away afterwards
+        mapper.add(meta.counter, meta.cam_timestamp)     # records an extra_frame (or stray_frame) event
+        state.warn(f"camera {cam.name} delivered a frame after the trial's last pulse (counter {meta.counter}): "
+                   "a stray trigger may have shifted its frames; check its events")
 
     def _wait(self, threads, buffers, n, state, cancel, progress, saver) -> None:
         last = -1
@@ -265,7 +289,7 @@ class Recorder:
     def _finish(self, writer, meta, n_frames, rate, buffers, mappers, state, saver, mode, capture_s,
                 store_rgb, store_raw) -> TrialSummary:
         emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
-        cams, warnings = [], []
+        cams, warnings = [], list(state.warnings)
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
             try:
                 counters = c.read_counters()

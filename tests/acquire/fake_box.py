@@ -19,8 +19,9 @@ class FakeBox:
     version = 14
     extensions = 1
 
-    def __init__(self, targets, unplug_after: int | None = None):
+    def __init__(self, targets, unplug_after: int | None = None, glitch: dict | None = None):
         self.targets, self.unplug_after = list(targets), unplug_after
+        self.glitch = glitch or {}        # pulse k -> list of target indices that see a second edge 0.5 ms later
         self.connected, self.rate_hz, self.count = True, 250.0, 0
         self.clock = ClockModel()
         self._thread = None
@@ -54,6 +55,9 @@ class FakeBox:
             time.sleep(max(0.0, t - time.monotonic()))
             for fn in self.targets:
                 fn(t)
+            for i in self.glitch.get(k, ()):
+                time.sleep(max(0.0, t + 0.0005 - time.monotonic()))
+                self.targets[i](t + 0.0005)
             self.count = k + 1
 
     def reset(self):

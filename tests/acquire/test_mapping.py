@@ -72,3 +72,10 @@ def test_validation():
         PulseMapper(5, 0)
     with pytest.raises(ValueError, match="tolerance"):
         PulseMapper(5, R, tolerance=0.7)
+
+
+def test_glitch_edge_within_a_period_is_discarded_without_shift():
+    m = PulseMapper(10, R)
+    got = [m.add(1, ts(0)), m.add(2, ts(0) + 0.0005), m.add(3, ts(1)), m.add(4, ts(2))]
+    assert got == [0, None, 1, 2]
+    assert kinds(m) == ["stray_frame"]

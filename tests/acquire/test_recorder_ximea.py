@@ -101,3 +101,16 @@ def test_cancel(make):
                               progress=lambda p: p.done >= 10 and cancel.set())
     assert not s.complete and s.reason == "cancelled by the user"
     assert all(not d.acquiring for d in devs)          # acquisition stopped on every camera
+
+
+def test_glitch_trigger_does_not_shift_frames(make, monkeypatch):
+    rig, devs = make()
+    rig.box.glitch = {7: [1], N - 1: [0]}        # cam2 sees a double edge at pulse 7, cam1 after the last pulse
+    s = rig.recorder().record(TrialMeta("m", "s", "t", "simrig"), N)
+    assert [c.received for c in s.cameras] == [N, N]
+    assert "stray_frame" in [e["kind"] for e in s.cameras[1].events]
+    assert any("delivered a frame after the trial's last pulse" in w for w in s.warnings)
+    with open_trial(s.path) as r:
+        v = centre_values(r, 1)
+        # device edges count the glitch (edge 8): it is dropped, and pulse k >= 8 (edge k + 1) stays at row k
+        assert v[:8] == list(range(8)) and v[8:] == [k + 1 for k in range(8, N)]
