@@ -79,7 +79,8 @@ class Recorder:
 
     def __init__(self, config, box, cameras: list[Camera], *, preview=None, save_mode: str = "auto",
                  stream_limit_mb_s: float = 150.0, stall_timeout_s: float | None = None,
-                 writer_factory: Callable = TrialWriter.create, clock: Callable[[], float] = time.time):
+                 writer_factory: Callable = TrialWriter.create, pool: BufferPool | None = None,
+                 clock: Callable[[], float] = time.time):
         if save_mode not in ("auto", "stream", "after"):
             raise ValueError(f"save_mode must be 'auto', 'stream' or 'after', got {save_mode!r}")
         if not cameras:
@@ -87,7 +88,7 @@ class Recorder:
         self.config, self.box, self.cameras = config, box, list(cameras)
         self.preview, self.save_mode, self.stream_limit_mb_s = preview, save_mode, stream_limit_mb_s
         self.stall_timeout_s, self.writer_factory, self.clock = stall_timeout_s, writer_factory, clock
-        self.pool = BufferPool()
+        self.pool = pool if pool is not None else BufferPool()   # share one pool to keep buffers across trials
 
     # ---------------------------------------------------------------- checks
     def specs(self) -> list[CameraSpec]:
@@ -113,6 +114,9 @@ class Recorder:
             self.box.query()
         except DeviceError as exc:
             raise RecordingError(f"the triggerbox does not answer: {exc}") from exc
+        if not getattr(self.box, "extensions", 1):
+            raise RecordingError("this triggerbox firmware (Straw Lab v14) cannot emit exactly N pulses, so "
+                                 "frame counts could differ between cameras; flash firmware/triggerbox from labrig")
         for p in (path, path.with_name(path.name + ".partial")):
             if p.exists():
                 raise RecordingError(f"{p} already exists: choose another trial name")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import ROI, Camera, CameraSettings
 from labrig.acquire.recorder import Recorder
 from labrig.errors import ConfigError, LabrigError
@@ -20,8 +21,10 @@ class Rig:
     box: object
     cameras: list[Camera]
     sim: object | None = None       # the SimRig behind sim cameras, if any
+    pool: BufferPool = dataclasses.field(default_factory=BufferPool)   # trial buffers, kept between trials
 
     def recorder(self, **kw) -> Recorder:
+        kw.setdefault("pool", self.pool)
         return Recorder(self.config, self.box, self.cameras, **kw)
 
     def close(self) -> None:
@@ -30,6 +33,7 @@ class Rig:
                 c.close()
             except LabrigError:
                 pass
+        self.pool.release()
         if self.box is not None:
             self.box.close()
 

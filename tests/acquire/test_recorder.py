@@ -213,3 +213,19 @@ def test_late_frames_within_the_stall_timeout_are_kept(make_rig):
     assert s.complete and [c.received for c in s.cameras] == [N, N]
     with open_trial(s.path) as r:
         assert np.array_equal(frame_values(r, 0), expected(0, range(N)))
+
+
+def test_buffers_are_kept_between_trials_of_one_rig(make_rig):
+    rig = make_rig()
+    rig.recorder().record(meta("a"), 20)
+    first = rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].raw
+    s = rig.recorder().record(meta("b"), 20)
+    assert s.complete and rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].raw is first
+
+
+def test_box_without_exactly_n_is_refused_before_any_file(make_rig):
+    rig = make_rig()
+    rig.box.extensions = 0                    # what the Straw Lab v14 firmware reports
+    with pytest.raises(RecordingError, match="cannot emit exactly N pulses"):
+        rig.recorder().record(meta(), 10)
+    assert not list(rig.config.data_dir.rglob("*.h5*"))
