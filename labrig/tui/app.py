@@ -10,6 +10,7 @@ traceback.
 from __future__ import annotations
 
 import datetime as _dt
+import sys
 from pathlib import Path
 from typing import Iterable
 
@@ -24,7 +25,7 @@ from labrig.tui.screens.record import RecordScreen
 from labrig.tui.screens.review import ReviewScreen
 from labrig.tui.screens.rig import RigScreen
 from labrig.tui.screens.track import TrackScreen
-from labrig.tui.widgets.errors import ErrorDialog
+from labrig.tui.widgets.errors import ErrorDialog, cause_chain
 
 AREAS = [("rig", "Rig", "triggerbox and camera status, live preview"),
          ("record", "Record", "record a trial"),
@@ -70,6 +71,7 @@ class LabrigApp(App):
         self.today = today or _dt.date.today  # injectable clock for the default session name
         self.review_trial: Path | None = None
         self.rig = None                     # labrig.tui.rigstate.RigHandle, None when closed
+        self.recording: tuple | None = None  # (cancel Event, done Event) of the trial being recorded
         self.simulated = self.config.is_simulated
         self.sub_title = ("SIMULATED RIG" if self.simulated else self.config.rig_name)
 
@@ -94,8 +96,11 @@ class LabrigApp(App):
         self.push_screen(ErrorDialog(exc, doing))
 
     def error_from_thread(self, exc: BaseException, doing: str = "") -> None:
-        """Show ``exc`` from a worker thread."""
-        self.call_from_thread(self.show_error, exc, doing)
+        """Show ``exc`` from a worker thread (on stderr when the app has already gone)."""
+        try:
+            self.call_from_thread(self.show_error, exc, doing)
+        except RuntimeError:
+            print(f"labrig tui: error while {doing}: " + " <- ".join(cause_chain(exc)), file=sys.stderr)
 
     # ---- the rig -----------------------------------------------------------------
     def toggle_live(self, on: bool | None = None) -> None:
@@ -118,7 +123,15 @@ class LabrigApp(App):
             self.error_from_thread(exc, "showing the live preview")
 
     async def on_unmount(self) -> None:
+        self.finish_recording()
         self.close_rig()
+
+    def finish_recording(self, timeout: float = 120.0) -> None:
+        """On exit (even after a UI error): stop a running trial and let the recorder close its file."""
+        if self.recording is not None:
+            cancel, done = self.recording
+            cancel.set()
+            done.wait(timeout)
 
     def close_rig(self) -> None:
         rig, self.rig = self.rig, None

@@ -186,7 +186,15 @@ class RecordScreen(AreaScreen):
         self.query_one("#start", Button).disabled = True
         self.query_one("#stop", Button).disabled = False
         self.query_one("#summary", Static).update(f"recording {meta.trial_id} -> {path}")
+        self._offered0 = list(self.app.rig.preview.offered)
+        table = self.query_one("#percam", DataTable)
+        for c in self.app.config.cameras:
+            for col in ("expected", "received", "missing", "missing pulses"):
+                table.update_cell(c.name, col, str(n) if col == "expected" else "", update_width=True)
         self.record_worker(meta, n, path, self._cancel)
+
+    def on_unmount(self) -> None:
+        self.app.finish_recording()
 
     def action_stop(self) -> None:
         if self._cancel is None:
@@ -201,12 +209,21 @@ class RecordScreen(AreaScreen):
         app = self.app
         summary = None
         rig = app.rig
+        done = threading.Event()
+        app.recording = (cancel, done)
+        error = None
         try:
             rig.pause_live()
+            self._offered0 = list(rig.preview.offered)   # from here on every offered frame is the trial's
             rec = rig.rig.recorder(preview=rig.preview)
             summary = rec.record(meta, n, path=path, cancel=cancel, progress=self._progress)
         except Exception as exc:   # device errors or a bug: a dialog; the recorder has closed the trial file
-            self.fail(exc, f"recording {meta.trial_id}")
+            error = exc
+        finally:
+            app.recording = None
+            done.set()             # before any call into the UI thread, which may be waiting for this
+        if error is not None:
+            self.fail(error, f"recording {meta.trial_id}")
         app.call_from_thread(self._finished, meta, summary, path)
 
     def _progress(self, p) -> None:
@@ -217,6 +234,13 @@ class RecordScreen(AreaScreen):
         bar = self.query_one("#capture", ProgressBar)
         bar.update(total=max(msg.total, 1), progress=msg.done)
         verb = {"capture": "capturing", "save": "saving"}.get(msg.phase, msg.phase)
+        rig = self.app.rig
+        if msg.phase == "capture" and rig is not None and self._cancel is not None:
+            # every frame the recorder maps to its pulse is offered to the preview: a live per-camera count
+            table = self.query_one("#percam", DataTable)
+            for i, c in enumerate(rig.cameras):
+                table.update_cell(c.name, "received", str(rig.preview.offered[i] - self._offered0[i]),
+                                  update_width=True)
         self.query_one("#phase", Static).update(f"{verb}: {msg.done}/{msg.total} {msg.text}")
 
     def _finished(self, meta: TrialMeta, summary, path) -> None:
