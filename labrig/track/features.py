@@ -118,20 +118,30 @@ def eq3_features(st: SuperpixelStats, ref0, prev, corner, predicted) -> np.ndarr
 
 
 def paw_point(labels, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
-              radius: float = 14.0, kind: str = "centre"):
+              radius: float = 30.0, kind: str = "centre", red_tol: float = 40.0):
     """The paw's point (u, v) from the blob around superpixel k.
 
-    The blob is superpixel k plus superpixels of similar hue whose centres lie
-    within ``radius`` px of k's centre. kind 'centre': the blob's centroid;
-    'tip': its lowest row (y is down) and the mean column of its two lowest rows.
+    The blob is the 4-connected region, containing superpixel k, of superpixels
+    whose hue and red are close to k's, cut to ``radius`` px around k's centre
+    (so a paw touching another pink thing is not merged with all of it).
+    kind 'centre': the blob's centroid; 'tip': its lowest row (y is down) and
+    the mean column of its two lowest rows.
     """
-    near = np.hypot(st.u - st.u[k], st.v - st.v[k]) <= radius
-    member = near & (hue_diff(st.h, st.h[k]) <= hue_tol)
+    member = (hue_diff(st.h, st.h[k]) <= hue_tol) & (np.abs(st.r - st.r[k]) <= red_tol)
     member[k] = True
-    mask = member[labels]
-    ys, xs = np.nonzero(mask)
-    if ys.size == 0:
+    H, W = labels.shape
+    cu, cv = st.u[k] - x0, st.v[k] - y0
+    bx0, bx1 = max(0, int(cu - radius)), min(W, int(cu + radius) + 1)
+    by0, by1 = max(0, int(cv - radius)), min(H, int(cv + radius) + 1)
+    sub = labels[by0:by1, bx0:bx1]
+    mask = member[sub].astype(np.uint8)
+    _, comp = cv2.connectedComponents(mask, connectivity=4)
+    own = comp[sub == k]
+    own = own[own > 0]
+    if own.size == 0:
         return st.point(k)
+    ys, xs = np.nonzero(comp == np.bincount(own).argmax())
+    ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
     vmax = ys.max()

@@ -47,10 +47,10 @@ class TrackParams:
     green_tol: float = 70.0            # absolute green distance
     paw_point: str = "centre"          # reported point: blob 'centre' (sim truth) or 'tip' (lowest point)
     tip_hue_tol: float = 12.0
-    tip_radius: float = 14.0
-    single_gate_px: float = 40.0       # one-camera detection (the other is remapped) must be this close
+    tip_radius: float = 30.0
+    single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.7         # velocity factor per frame while a paw is hidden in both cameras
-    gate_px: float = 45.0              # a detection farther than this from the prediction is not credible
+    gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
     swap_margin_mm: float = 15.0
