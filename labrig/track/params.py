@@ -49,7 +49,7 @@ class TrackParams:
     tip_hue_tol: float = 12.0
     tip_radius: float = 30.0
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
-    coast_damping: float = 0.7         # velocity factor per frame while a paw is hidden in both cameras
+    coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
