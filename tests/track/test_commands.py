@@ -1,0 +1,62 @@
+import numpy as np
+import pytest
+
+from labrig.cli import main
+from labrig.track.templates import load_templates
+from labrig.tracks import STATUS
+from labrig.trial import CameraSpec, TrialMeta, TrialWriter, list_tracking_runs, read_tracking_run
+
+from .synth import SynthRig
+
+
+@pytest.fixture(scope="module")
+def trial(tmp_path_factory):
+    rig = SynthRig(n_frames=30)
+    d = tmp_path_factory.mktemp("trk")
+    W, H = rig.size
+    cams = [CameraSpec(n, W, H, bayer=None, side=s) for n, s in zip(rig.camera_names, rig.sides)]
+    w = TrialWriter.create(d / "t.h5", cameras=cams, n_frames=rig.n_frames, rate_hz=250.0,
+                           meta=TrialMeta("m1", "s1", "t1", "test"), calibration=rig.calibration,
+                           check_disk=False)
+    for f in range(rig.n_frames):
+        for c in range(4):
+            if (c, f) == (3, 12):
+                w.mark_missing(c, f, pulse=f)            # one dropped frame in camera 4
+            else:
+                w.write_frame(c, f, rgb=rig.render_rgb(c, f), counter=f, cam_timestamp=f / 250, host_time=0.0,
+                              pulse=f)
+    path = w.close(complete=True)
+    (d / "init.csv").write_text(rig.init_csv())
+    return rig, str(path), str(d / "init.csv"), d
+
+
+def test_track_cli_stores_runs_and_resumes(trial, capsys):
+    rig, path, init, d = trial
+    assert main(["track", path, "--init", init, "--method", "slic3d"]) == 0
+    assert "stored run_001" in capsys.readouterr().out
+    run = read_tracking_run(path)
+    assert run.method == "slic3d"
+    assert run.status[12, 3, 2] == STATUS["missing_frame"] and run.status[12, 2, 2] == STATUS["detected"]
+    err = np.linalg.norm(run.xy - rig.uv, axis=-1)
+    assert np.nanmax(err[:, :2, :2]) < 15
+    assert main(["track", path, "--from-frame", "20", "--method", "slic3d"]) == 0
+    assert list_tracking_runs(path) == ["run_001", "run_002"]
+    again = read_tracking_run(path, "run_002")
+    assert again.parent == "run_001" and np.array_equal(again.xy[:20], run.xy[:20], equal_nan=True)
+
+
+def test_track_cli_errors_are_one_line(trial, capsys):
+    rig, path, init, d = trial
+    assert main(["track", path]) == 2
+    assert "--init" in capsys.readouterr().err
+    bad = d / "bad.csv"; bad.write_text("camera,paw,frame,x,y\n1,front_right,0,9999,10\n")
+    assert main(["track", path, "--init", str(bad)]) == 2
+    assert "outside" in capsys.readouterr().err
+    assert main(["track", "template", path, "-o", str(d / "t.npz")]) == 2   # 30 frames: < 2 strides
+
+
+def test_default_templates_ship_and_are_periodic():
+    t = load_templates()
+    for tpl in t.values():
+        su, sv = tpl.splines()
+        assert su(0.0) == pytest.approx(su(1.0)) and np.ptp(tpl.u) > 10
