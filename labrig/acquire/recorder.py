@@ -122,6 +122,29 @@ class Recorder:
                 raise RecordingError(f"{p} already exists: choose another trial name")
         check_free_space(path.parent, estimate_trial_bytes(self.specs(), n_frames, store_rgb, store_raw))
 
+    def rig_calibration(self):
+        """The rig's current calibration (config ``calibration``), checked against the cameras, or None.
+
+        Read at every trial, so a calibration saved between trials is attached
+        to every trial taken after it.
+        """
+        caldir = getattr(self.config, "calibration", None)
+        if caldir is None:
+            return None
+        from labrig.calibrate.report import load_caldir
+        try:
+            cal = load_caldir(caldir)
+        except LabrigError as exc:
+            raise RecordingError(f"the rig calibration {caldir} cannot be used: {exc}") from exc
+        names = [c.name for c in self.cameras]
+        if cal.camera_names != names:
+            raise RecordingError(f"the rig calibration {caldir} is for cameras {cal.camera_names}, "
+                                 f"the rig has {names}: recalibrate or fix rig.toml")
+        if any(cal.image_size != (c.width, c.height) for c in self.cameras):
+            raise RecordingError(f"the rig calibration {caldir} was made at {cal.image_size[0]}x{cal.image_size[1]} "
+                                 "px, which differs from the cameras' ROI: recalibrate")
+        return cal
+
     # ---------------------------------------------------------------- trial
     def record(self, meta: TrialMeta, n_frames: int, *, rate_hz: float | None = None, path: str | Path | None = None,
                progress: Callable[[Progress], None] | None = None, cancel: threading.Event | None = None,
@@ -133,11 +156,12 @@ class Recorder:
         cancel = cancel or threading.Event()
         progress = progress or (lambda p: None)
         self.check(n_frames, rate_hz, path, store_rgb, store_raw)
+        calibration = self.rig_calibration()
         buffers = self.pool.get([(n_frames, c.height, c.width) for c in self.cameras])
         actual = float(self.box.set_rate(rate_hz))
         writer = self.writer_factory(path, cameras=self.specs(), n_frames=n_frames, rate_hz=actual, meta=meta,
                                      store_rgb=store_rgb, store_raw=store_raw,
-                                     rig_config=_config_dict(cfg), check_disk=False)
+                                     rig_config=_config_dict(cfg), calibration=calibration, check_disk=False)
         state = _TrialState()
         mb_s = sum(c.width * c.height for c in self.cameras) * actual / 1e6
         mode = self.save_mode if self.save_mode != "auto" else (

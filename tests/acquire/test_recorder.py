@@ -229,3 +229,36 @@ def test_box_without_exactly_n_is_refused_before_any_file(make_rig):
     with pytest.raises(RecordingError, match="cannot emit exactly N pulses"):
         rig.recorder().record(meta(), 10)
     assert not list(rig.config.data_dir.rglob("*.h5*"))
+
+
+def test_rig_calibration_is_attached_to_every_later_trial(tmp_path):
+    from labrig.calibrate.model import RigCalibration
+    from .helpers import H, W
+    caldir = tmp_path / "cal"
+    coefs = np.tile(np.arange(1.0, 12.0), (2, 1))
+    caldir.mkdir()
+    save = lambda cal: (caldir / "calibration.json").write_text(cal.to_json())  # noqa: E731
+    save(RigCalibration(coefs=coefs, camera_names=["cam1", "cam2"], image_size=(W, H)))
+    cfg = small_config(tmp_path, 2, calibration=caldir)
+    with open_rig(cfg, sim_source=TinySource()) as rig:
+        rec = rig.recorder()
+        s1 = rec.record(meta("t1"), 10)
+        coefs2 = coefs * 2
+        save(RigCalibration(coefs=coefs2, camera_names=["cam1", "cam2"], image_size=(W, H)))
+        s2 = rec.record(meta("t2"), 10)
+    with open_trial(s1.path) as r1, open_trial(s2.path) as r2:
+        assert np.array_equal(r1.calibration.coefs, coefs)
+        assert np.array_equal(r2.calibration.coefs, coefs2)     # the calibration in force at each trial
+
+
+def test_calibration_for_other_cameras_is_refused_before_any_file(tmp_path):
+    from labrig.calibrate.model import RigCalibration
+    from .helpers import H, W
+    caldir = tmp_path / "cal"
+    caldir.mkdir()
+    (caldir / "calibration.json").write_text(
+        RigCalibration(coefs=np.ones((2, 11)), camera_names=["camA", "camB"], image_size=(W, H)).to_json())
+    with open_rig(small_config(tmp_path, 2, calibration=caldir), sim_source=TinySource()) as rig:
+        with pytest.raises(RecordingError, match="is for cameras"):
+            rig.recorder().record(meta("t1"), 10)
+    assert not list((tmp_path / "data").rglob("*.h5*"))
