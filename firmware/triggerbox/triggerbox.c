@@ -43,6 +43,11 @@
 #define CMD_TIMEOUT_MS 50
 #define NAME_LEN 8
 #define RX_SIZE 64             /* power of two */
+#define UBRR_115200 16         /* U2X: 117647 baud (-2.1%, as the Arduino bootloader) */
+#define UBRR_9600 207          /* U2X: 9615 baud (+0.2%) */
+#ifndef NAME_WINDOW_MS
+#define NAME_WINDOW_MS 5000    /* arduino-udev name handshake at 9600 baud after reset */
+#endif
 
 static volatile uint32_t pulse_count;
 static volatile uint32_t stop_at;          /* 0 = no limit */
@@ -51,17 +56,26 @@ static uint8_t tccr1b_run = TCCR1B_DIV64;  /* prescaler used at the next S1 */
 static volatile uint16_t millis;
 static volatile uint8_t rx_buf[RX_SIZE];
 static volatile uint8_t rx_head, rx_tail;
+static volatile uint8_t rx_framing_error;
+static uint8_t tx_sent;
 static uint8_t name_eeprom[NAME_LEN] EEMEM = {'l', 'a', 'b', 'r', 'i', 'g', 0, 0};
 
 /* ---- UART0, 115200 8N1 (U2X, UBRR = 16: the Arduino bootloader's setting) ---- */
-static void uart_init(void) {
+static void uart_init(uint8_t ubrr) {
     UCSR0A = _BV(U2X0);
-    UBRR0 = 16;
+    UBRR0 = ubrr;
     UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
     UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
 
+static void tx_drain(void) {          /* wait until the last byte has left the shift register */
+    if (!(UCSR0B & _BV(TXEN0))) return;
+    while (!(UCSR0A & _BV(UDRE0))) {}
+    if (tx_sent) while (!(UCSR0A & _BV(TXC0))) {}
+}
+
 ISR(USART_RX_vect) {
+    if (UCSR0A & _BV(FE0)) rx_framing_error = 1;   /* e.g. 115200-baud bytes in the 9600 window */
     uint8_t b = UDR0;
     uint8_t next = (rx_head + 1) & (RX_SIZE - 1);
     if (next != rx_tail) {     /* on overflow the byte is lost; the host resynchronises */
@@ -78,7 +92,9 @@ static void rx_drop(uint8_t n) { rx_tail = (rx_tail + n) & (RX_SIZE - 1); }
 
 static void tx(uint8_t b) {
     while (!(UCSR0A & _BV(UDRE0))) {}
+    UCSR0A = _BV(U2X0) | _BV(TXC0);    /* writing 1 clears TXC0 (FE0/DOR0/UPE0 must be written 0) */
     UDR0 = b;
+    tx_sent = 1;
 }
 
 /* ---- Timer0: 1 kHz millisecond tick for command timeouts ---- */
@@ -198,6 +214,20 @@ static uint8_t crc8_maxim(const uint8_t *d, uint8_t n) {
 
 static const char HEX[] = "0123456789ABCDEF";
 
+/* CRC as upper-case hex without a leading zero (Arduino print(crc, HEX)):
+ * protocol-14 hosts compare the text with format!("{:X}") */
+static void send_name_crc(uint8_t crc) {
+    if (crc >> 4) tx(HEX[crc >> 4]);
+    tx(HEX[crc & 15]);
+}
+
+static void send_name(void) {
+    uint8_t name[NAME_LEN];
+    eeprom_read_block(name, name_eeprom, NAME_LEN);
+    for (uint8_t i = 0; i < NAME_LEN; i++) tx(name[i]);
+    send_name_crc(crc8_maxim(name, NAME_LEN));
+}
+
 static int8_t hexval(uint8_t c) {
     if (c >= '0' && c <= '9') return c - '0';
     if (c >= 'A' && c <= 'F') return c - 'A' + 10;
@@ -259,12 +289,7 @@ static void execute(uint8_t *c) {
         break;
     case 'N':
         if (c[1] == '?') {
-            uint8_t name[NAME_LEN];
-            eeprom_read_block(name, name_eeprom, NAME_LEN);
-            for (uint8_t i = 0; i < NAME_LEN; i++) tx(name[i]);
-            uint8_t crc = crc8_maxim(name, NAME_LEN);
-            tx(HEX[crc >> 4]);
-            tx(HEX[crc & 15]);
+            send_name();
         } else {
             int8_t hi = hexval(c[10]), lo = hexval(c[11]);
             if (hi >= 0 && lo >= 0 && (uint8_t)((hi << 4) | lo) == crc8_maxim(c + 2, NAME_LEN))
@@ -295,13 +320,35 @@ int main(void) {
     dac_init();
     timer_init();
     millis_init();
-    uart_init();
+    uart_init(UBRR_9600);
     sei();
     uint8_t cmd[12];
     uint16_t partial_since = 0;
     uint8_t partial = 0;
+    uint8_t name_window = 1;
     for (;;) {
         uint8_t avail = rx_available();
+        if (name_window) {
+            /* arduino-udev: for 5 s after reset answer "N?" at 9600 baud. The first
+             * byte that is not part of "N?" (or a framing error: a 115200-baud host)
+             * ends the window early; bytes that were valid stay queued as commands. */
+            uint8_t end = rx_framing_error || now_ms() >= NAME_WINDOW_MS;
+            if (!end && avail >= 1 && rx_peek(0) != 'N') end = 1;
+            if (!end && avail >= 2 && rx_peek(1) != '?') end = 1;
+            if (!end && avail >= 2) {
+                rx_drop(2);
+                send_name();
+                continue;
+            }
+            if (end) {
+                tx_drain();
+                UBRR0 = UBRR_115200;   /* only the divisor: toggling RXEN would lose queued bytes */
+                if (rx_framing_error) rx_drop(rx_available());
+                rx_framing_error = 0;
+                name_window = 0;
+            }
+            continue;
+        }
         if (avail < 2) {
             if (avail == 0) partial = 0;
             /* idle until the next interrupt (UART byte, 1 ms tick, timer): race-free idiom */

@@ -12,7 +12,8 @@ edge). Two flavours:
   high as the timer starts from BOTTOM, so the first compare match ends a real
   pulse: electrical pulse k has phase k
   (``protocol.pulse_phase``) and its falling edge makes the count k + 1.
-  Supports ``I?`` and ``X=`` (exactly-N).
+  Supports ``I?`` and ``X=`` (exactly-N). For ``name_window`` s after a reset
+  it answers the arduino-udev ``N?``; any other byte ends that window at once.
 - ``"strawlab"`` (firmware v14 on silicon): a fresh start runs from TCNT1 = 0
   with D9 low, so the first compare match counts a pulse that never appeared:
   the first electrical pulse has phase 1. Input during the ~5 s name-handshake
@@ -37,11 +38,12 @@ class FirmwareEmulator:
     """The firmware as a state machine over explicit time."""
 
     def __init__(self, flavor: str = "labrig", *, t0: float = 0.0, boot_delay: float | None = None,
-                 name: bytes = b"labrig\0\0", record_edges: int = 100_000) -> None:
+                 name: bytes = b"labrig\0\0", record_edges: int = 100_000, name_window: float = 5.0) -> None:
         if flavor not in ("labrig", "strawlab"):
             raise ValueError(f"flavor must be 'labrig' or 'strawlab', got {flavor!r}")
         self.flavor = flavor
         self.boot_delay = (5.0 if flavor == "strawlab" else 0.0) if boot_delay is None else float(boot_delay)
+        self.name_window = float(name_window) if flavor == "labrig" else 0.0
         self._eeprom_name = p.encode_name(name)
         self._listeners: list[PulseListener] = []
         self.edges: deque[tuple[float, int]] = deque(maxlen=record_edges)   # (t, level) of D9
@@ -57,6 +59,7 @@ class FirmwareEmulator:
         """Power-on / DTR reset: boots running at /64, ICR1 = 10000 (25 Hz)."""
         self._t = float(t)
         self._boot_until = self._t + self.boot_delay
+        self._window_until = self._t + self.name_window
         self._inbuf = bytearray()
         self._partial_since: float | None = None
         self.prescaler, self.icr1 = p.BOOT_PRESCALER, p.BOOT_ICR1
@@ -190,6 +193,17 @@ class FirmwareEmulator:
             del self._inbuf[:]            # a stalled multi-byte command is abandoned
         self._inbuf.extend(data)
         out = bytearray()
+        while t < self._window_until and self._inbuf:
+            # arduino-udev window (labrig firmware): "N?" answered; any other byte ends it early
+            if self._inbuf[0] != ord("N") or (len(self._inbuf) >= 2 and self._inbuf[1] != ord("?")):
+                self._window_until = t
+            elif len(self._inbuf) >= 2:
+                del self._inbuf[:2]
+                out += self._name_reply()
+            else:
+                break
+        if t < self._window_until:
+            return bytes(out)
         while len(self._inbuf) >= 2:
             need = self._needed(self._inbuf[0], self._inbuf[1])
             if need == 0:                 # not a command: resynchronise
@@ -265,7 +279,7 @@ class FirmwareEmulator:
             return self._packet("O", cmd[6])
         if c == "N":
             if v == "?":
-                return self._eeprom_name + f"{p.crc8_maxim(self._eeprom_name):02X}".encode()
+                return self._name_reply()
             raw, crc_text = cmd[2:10], cmd[10:12]
             try:
                 ok = int(crc_text.decode("ascii"), 16) == p.crc8_maxim(raw)
@@ -283,6 +297,10 @@ class FirmwareEmulator:
                 self._stop()
             return self._packet("X", cmd[6])
         return b""
+
+    def _name_reply(self) -> bytes:
+        """8 EEPROM bytes + CRC-8 as upper-case hex without a leading zero (as Arduino's print(HEX))."""
+        return self._eeprom_name + f"{p.crc8_maxim(self._eeprom_name):X}".encode()
 
     def _apply_prescaler_on_start(self) -> None:
         pending = getattr(self, "_pending_prescaler", None)

@@ -221,31 +221,45 @@ def test_garbage_and_truncated_packets(backend):
         box.query()
 
 
+def read_name_like_braid(box) -> tuple[bytes, bytes]:
+    """The Braid host: write N?, wait 0.5 s, read up to 10 bytes; name = 8 bytes, the rest is CRC text."""
+    with box._lock:
+        box.port.write(b"N?")
+        time.sleep(0.5)
+        box.port.timeout = 0.05
+        reply = box.port.read(10)
+    assert len(reply) > 8, "No CRC returned"
+    return reply[:8], reply[8:]
+
+
 def test_conformance_replay_strawlab_host(backend):
-    """Bytes the Straw Lab hosts send at start-up and in operation, and the replies they expect."""
+    """Bytes the Straw Lab hosts send at start-up and in operation, and the replies they expect.
+
+    Start-up (braid-triggerbox): N? read after 0.5 s, CRC text compared with format!("{:X}") -
+    upper-case, no leading zero; then V? once a second until a version packet (value 14).
+    Operation: T= lo hi key, S0, S1 (no replies); P qi with a wrapping key; O= a0 a1 'x' (reply
+    read and ignored); N= name + two upper-case hex digits.
+    """
     box = backend.box
-    # start-up: V? once a second until a version reply (here three times)
+    name, crc_text = read_name_like_braid(box)
+    assert crc_text == f"{p.crc8_maxim(name):X}".encode()
     for _ in range(3):
         pkt = p.decode_packet(raw_exchange(box, b"V?", 10))
         assert (pkt.header, pkt.value) == ("V", 14)
-    # their set-rate: ICR1 = round(16e6 / 8 / 100), key '1', then S0, S1 (no replies)
-    icr1 = round(16e6 / 8 / 100)
+    icr1 = round(16e6 / 8 / 100)               # their rate rule: ICR1 = round(base / rate), key '1'
     assert raw_exchange(box, b"T=" + bytes([icr1 & 0xFF, icr1 >> 8]) + b"1" + b"S0" + b"S1", 1, 0.15) == b""
-    # operation: P qi with a wrapping key; each reply echoes it
     for qi in (0, 1, 2, 254, 255, 0):
         pkt = p.decode_packet(raw_exchange(box, b"P" + bytes([qi]), 10))
         assert (pkt.header, pkt.value) == ("P", qi)
-    # two queries in flight: two well-formed packets back to back
-    both = raw_exchange(box, b"P\x07P\x08", 20)
+    both = raw_exchange(box, b"P\x07P\x08", 20)     # two in flight: two well-formed packets
     assert [p.decode_packet(both[:10]).value, p.decode_packet(both[10:]).value] == [7, 8]
-    # analog out: O= a0 a1 seq -> 'O' packet with seq
-    pkt = p.decode_packet(raw_exchange(box, b"O=" + bytes([0x00, 0x08, 0xFF, 0x0F, 42]), 10))
-    assert (pkt.header, pkt.value) == ("O", 42)
-    # unknown pairs are ignored
-    assert raw_exchange(box, b"ZZ", 1, 0.15) == b""
-    # name: 8 raw bytes then the CRC-8 as hex text
-    reply = raw_exchange(box, b"N?", 10)
-    assert p.decode_name(reply[:8], reply[8:]) is not None
+    pkt = p.decode_packet(raw_exchange(box, b"O=" + bytes([0x00, 0x08, 0xFF, 0x0F]) + b"x", 10))
+    assert (pkt.header, pkt.value) == ("O", ord("x"))
+    assert raw_exchange(box, b"ZZ", 1, 0.15) == b""          # unknown pairs are ignored
+    for new_name in (b"rig4\0\0\0\0", name):     # N= then N? as their host does; rig4's CRC is 0x0A: one digit
+        box.send(b"N=" + new_name + f"{p.crc8_maxim(new_name):02X}".encode())
+        got, crc_text = read_name_like_braid(box)
+        assert got == new_name and crc_text == f"{p.crc8_maxim(new_name):X}".encode()
     assert raw_exchange(box, b"S2", 1, 0.1) == b""
 
 
@@ -254,6 +268,9 @@ def test_name_roundtrip_with_crc(backend):
     old = box.get_name()
     box.set_name("rig-7")
     assert box.get_name() == "rig-7"
+    box.set_name("rig4")                                     # CRC 0x0A: the reply has one hex digit
+    assert box.get_name() == "rig4"
+    box.set_name("rig-7")
     box.send(b"N=" + p.encode_name("bad") + b"00")           # wrong CRC: rejected
     assert box.get_name() == "rig-7"
     box.set_name(old[:8])

@@ -118,3 +118,27 @@ def test_cli_against_the_real_firmware_in_simavr(capsys, simavr_build):
         s0 = h.rx_commands(b"S0")[-1]
         later_s1 = [t for t in h.rx_commands(b"S1") if t > s0][0]
         assert sum(1 for t, lv in h.edges() if lv == 1 and t >= later_s1) == 30
+
+
+def test_firmware_name_window_in_simavr(simavr_build):
+    """The real firmware after reset: N? answered (arduino-udev window), then V? ends the window."""
+    import serial
+
+    from labrig.triggerbox import protocol as p
+    from labrig.triggerbox.simavr import SimavrHarness
+    elf, harness = simavr_build
+    with SimavrHarness(elf, harness) as h:
+        s = serial.Serial(h.path, 115200, timeout=2.0)
+        try:
+            s.write(b"N?")
+            reply = s.read(9)
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline and s.in_waiting == 0:
+                time.sleep(0.01)
+            reply += s.read(s.in_waiting)
+            assert reply[:8] == b"labrig\0\0"
+            assert reply[8:] == f"{p.crc8_maxim(reply[:8]):X}".encode()
+            s.write(b"V?")
+            assert p.decode_packet(s.read(10)).value == 14
+        finally:
+            s.close()

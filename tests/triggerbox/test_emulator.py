@@ -94,3 +94,12 @@ def test_name_storage_checks_crc():
     e.handle(b"N=" + p.encode_name("evil") + b"00", 0.0)
     reply = e.handle(b"N?", 0.0)
     assert p.decode_name(reply[:8], reply[8:]) == "box2"
+
+
+def test_name_window_after_reset_answers_n_query_then_any_command_ends_it():
+    e = FirmwareEmulator(t0=0.0)
+    reply = e.handle(b"N?", 0.5)                             # arduino-udev style, before the switch
+    assert reply[:8] == b"labrig\0\0" and reply[8:] == f"{p.crc8_maxim(reply[:8]):X}".encode()
+    assert e.handle(b"V?", 0.6)[:2] == b"V\x07"                # a command ends the window and runs
+    e2 = FirmwareEmulator(t0=0.0)
+    assert e2.handle(b"S2", 6.0) == b"" and not e2.running     # after 5 s the window is over anyway
