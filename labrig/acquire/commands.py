@@ -36,8 +36,12 @@ def register(subparsers) -> None:
 
 
 class ProgressBar:
-    def __init__(self, stream=sys.stderr, width: int = 30):
-        self.stream, self.width, self.last = stream, width, None
+    """A one-line text progress bar; the stream is looked up when the bar is made
+    (not when this module is imported), so a redirected sys.stderr is honoured."""
+
+    def __init__(self, stream=None, width: int = 30):
+        self.stream = stream if stream is not None else sys.stderr
+        self.width, self.last = width, None
 
     def __call__(self, p) -> None:
         filled = int(self.width * p.done / max(1, p.total))
