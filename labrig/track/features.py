@@ -6,6 +6,8 @@ the crop's offset in the frame. Per-superpixel means come from np.bincount
 (no Python loop over labels). Hue is an angle (OpenCV 0..180): its mean is the
 circular mean and its differences are circular, so a pink paw whose hue
 straddles 0/180 is not split in two (the original code used linear means).
+The per-superpixel sums are one numba pass over the pixels (the same sums
+np.bincount gives, plus the max row, ~5x faster than bincount + maximum.at).
 
 F7/F8 use a superpixel's (mean column, max row) as in the original code (y is
 down, so max row is the lowest point). The reported paw point is the blob's
@@ -17,6 +19,7 @@ import dataclasses
 
 import cv2
 import numpy as np
+from numba import njit
 
 from labrig.errors import TrackingError
 
@@ -72,26 +75,32 @@ class SuperpixelStats:
 
 def superpixel_stats(labels, green, hue, red, x0: int = 0, y0: int = 0) -> SuperpixelStats:
     """Means of the channels and coordinates per label (labels dense 0..K-1)."""
-    lab = labels.ravel()
+    lab = np.ascontiguousarray(labels, dtype=np.int32)
     K = int(lab.max()) + 1
-    cnt = np.bincount(lab, minlength=K).astype(np.float64)
+    ang = hue.astype(np.float64) * (2 * np.pi / HUE_PERIOD)
+    acc = _accumulate(lab, np.ascontiguousarray(green, np.float64), np.cos(ang), np.sin(ang),
+                      np.ascontiguousarray(red, np.float64), K)
+    cnt = acc[:, 0]
     safe = np.maximum(cnt, 1)
-    H, W = labels.shape
-    rows = np.repeat(np.arange(H, dtype=np.float64), W)
-    cols = np.tile(np.arange(W, dtype=np.float64), H)
-    ang = hue.ravel().astype(np.float64) * (2 * np.pi / HUE_PERIOD)
-    cs = np.bincount(lab, np.cos(ang), K)
-    sn = np.bincount(lab, np.sin(ang), K)
-    hmean = (np.arctan2(sn, cs) * (HUE_PERIOD / (2 * np.pi))) % HUE_PERIOD
-    vmax = np.full(K, -1.0)
-    np.maximum.at(vmax, lab, rows)
-    return SuperpixelStats(count=cnt,
-                           g=np.bincount(lab, green.ravel(), K) / safe,
-                           h=hmean,
-                           r=np.bincount(lab, red.ravel(), K) / safe,
-                           u=np.bincount(lab, cols, K) / safe + x0,
-                           v=np.bincount(lab, rows, K) / safe + y0,
-                           vmax=vmax + y0)
+    hmean = (np.arctan2(acc[:, 3], acc[:, 2]) * (HUE_PERIOD / (2 * np.pi))) % HUE_PERIOD
+    return SuperpixelStats(count=cnt, g=acc[:, 1] / safe, h=hmean, r=acc[:, 4] / safe,
+                           u=acc[:, 5] / safe + x0, v=acc[:, 6] / safe + y0, vmax=acc[:, 7] + y0)
+
+
+@njit(cache=True)
+def _accumulate(lab, g, hc, hs, r, K):
+    """One pass over the pixels: count, sums of g, cos h, sin h, r, col, row; max row (bincount in one loop)."""
+    acc = np.zeros((K, 8))
+    acc[:, 7] = -1.0
+    H, W = lab.shape
+    for y in range(H):
+        for x in range(W):
+            k = lab[y, x]
+            acc[k, 0] += 1.0; acc[k, 1] += g[y, x]; acc[k, 2] += hc[y, x]; acc[k, 3] += hs[y, x]
+            acc[k, 4] += r[y, x]; acc[k, 5] += x; acc[k, 6] += y
+            if y > acc[k, 7]:
+                acc[k, 7] = y
+    return acc
 
 
 def hue_diff(a, b):
