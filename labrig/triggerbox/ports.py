@@ -24,6 +24,7 @@ import serial
 from labrig.errors import DeviceError
 from labrig.triggerbox import protocol as p
 from labrig.triggerbox.emulator import FirmwareEmulator
+from labrig.triggerbox.faults import FaultyPort  # noqa: F401  (re-exported: ports are all here)
 
 Clock = Callable[[], float]
 
@@ -242,66 +243,6 @@ class PtyEmulator:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-class FaultyPort:
-    """Wraps any port and corrupts the device -> host stream on request (fault-injection tests)."""
-
-    def __init__(self, inner) -> None:
-        self.inner = inner
-        self._insert = bytearray()
-        self._drops: list[tuple[int, int]] = []
-        self._pos = 0
-        self._lock = threading.Lock()
-
-    def insert(self, data: bytes) -> None:
-        """The next read returns these bytes before anything the device sends."""
-        with self._lock:
-            self._insert += data
-
-    def drop(self, after: int, n: int) -> None:
-        """Lose n bytes of the incoming stream, starting ``after`` bytes from now (truncation)."""
-        with self._lock:
-            start = self._pos + after
-            self._drops.append((start, start + n))
-
-    def read(self, size: int = 1) -> bytes:
-        out = bytearray()
-        with self._lock:
-            take = self._insert[:size]
-            out += take
-            del self._insert[:len(take)]
-        while len(out) < size:
-            chunk = self.inner.read(size - len(out))
-            if not chunk:
-                break
-            with self._lock:
-                for b in chunk:
-                    if not any(s <= self._pos < e for s, e in self._drops):
-                        out.append(b)
-                    self._pos += 1
-                self._drops = [(s, e) for s, e in self._drops if e > self._pos]
-        return bytes(out)
-
-    def __getattr__(self, name):              # write, close, is_open... pass through
-        return getattr(self.inner, name)
-
-    @property
-    def timeout(self):
-        return self.inner.timeout
-
-    @timeout.setter
-    def timeout(self, value) -> None:
-        self.inner.timeout = value
-
-    @property
-    def in_waiting(self) -> int:
-        return len(self._insert) + self.inner.in_waiting
-
-    def reset_input_buffer(self) -> None:
-        with self._lock:
-            self._insert.clear()
-        self.inner.reset_input_buffer()
 
 
 def open_serial(path: str, timeout: float = 0.5):
