@@ -40,8 +40,11 @@ async def record(pilot, app, subject="m1", trial="001") -> Path:
     scr.query_one("#trial").value = trial
     scr.query_one("#frames").value = str(N_FRAMES)
     await pilot.click("#start")
-    await wait_for(pilot, lambda: scr._cancel is not None, 5, "recording to start")
-    await wait_for(pilot, lambda: scr._cancel is None, 90, "recording to end")
+    problem = scr.query_one("#problem")
+    phase = scr.query_one("#phase")
+    await wait_for(pilot, lambda: ("complete" in str(phase.render()).lower() and scr._cancel is None)
+                   or str(problem.render()).strip(), 90, "the trial to end")
+    assert not str(problem.render()).strip(), problem.render()
     no_error(app)
     assert "complete" in str(scr.query_one("#phase").render())
     assert scr.query_one("#trial").value == "002"          # the next trial is prefilled

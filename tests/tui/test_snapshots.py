@@ -13,24 +13,68 @@ from labrig.calibrate.io import write_object_csv
 from labrig.trial import write_tracking_run
 from labrig.tui.app import LabrigApp
 
-from .conftest import sim_factory, small_config, truth_run, write_sim_trial
+from .conftest import H, W, small_config
 
 N = 6
 TODAY = lambda: dt.date(2026, 1, 2)   # noqa: E731  the session field's default
+SIDES = ["right", "right", "left", "left"]
+
+# The snapshots hold layouts, so their images are made here (not by the simulator, whose rendering
+# may improve without the UI changing): a gradient with a bright "paw" blob per side paw.
 
 
-@pytest.fixture(scope="module")
-def sim():
-    from labrig.sim.rig import SimRig
-    return SimRig(seed=0, n_frames=N, width=512, height=176)
+def paw_xy(f: int, c: int, p: int) -> tuple[float, float]:
+    return 120.0 + 90 * (p % 2) + 8 * f + 10 * c, 110.0 - 12 * (p % 2) + 3 * f
+
+
+def frame(c: int, f: int) -> np.ndarray:
+    yy, xx = np.mgrid[0:H, 0:W]
+    img = np.stack([(xx * 255 // W), (yy * 255 // H), np.full_like(xx, 60 + 40 * c)], axis=2).astype(np.uint8)
+    for p in range(4):
+        x, y = paw_xy(f, c, p)
+        img[(xx - x) ** 2 + (yy - y) ** 2 < 36] = (250, 120, 160)
+    return img
+
+
+def balls_image(c: int) -> np.ndarray:
+    img = np.full((H, W, 3), (40, 90, 40), np.uint8)
+    yy, xx = np.mgrid[0:H, 0:W]
+    for x, y in BALLS_UV[c]:
+        img[(xx - x) ** 2 + (yy - y) ** 2 < 16] = 255
+    return img
+
+
+OBJECT = np.array([[x, y, z] for x in (0, 40, 80, 120, 160) for y, z in ((0, 0), (30, 10), (0, 20), (30, 30), (15, 40))],
+                  float)
+BALLS_UV = [np.array([[60 + 1.9 * X + 0.4 * Y + 8 * c, 140 - 0.5 * Y - 1.8 * Z] for X, Y, Z in OBJECT])
+            for c in range(4)]
 
 
 @pytest.fixture
-def store(tmp_path, sim):
-    """A data dir with one simulated trial carrying the ground truth as its tracking run."""
+def store(tmp_path):
+    """A data dir with one trial of synthetic frames and one tracking run (detected and remapped paws)."""
+    from labrig.conventions import PAWS, paw_side
+    from labrig.tracks import STATUS, TrackingRun
+    from labrig.trial import CameraSpec, TrialMeta, TrialWriter
     data = tmp_path / "data"
-    path = write_sim_trial(data / "m1" / "2026-01-02" / "simrig-001.h5", sim, N, calibration=sim.calibration)
-    write_tracking_run(path, truth_run(sim, N))
+    cams = [CameraSpec(f"cam{c + 1}", W, H, None, SIDES[c]) for c in range(4)]
+    meta = TrialMeta("m1", "2026-01-02", "001", "simrig", start_time="2026-01-02T10:00:00+00:00")
+    w = TrialWriter.create(data / "m1" / "2026-01-02" / "simrig-001.h5", cameras=cams, n_frames=N,
+                           rate_hz=250.0, meta=meta, check_disk=False)
+    for f in range(N):
+        for c in range(4):
+            w.write_frame(c, f, rgb=frame(c, f), counter=f + 1, cam_timestamp=f / 250, host_time=f / 250, pulse=f)
+    path = w.close()
+    run = TrackingRun.empty(N, 4, camera_names=[c.name for c in cams], method="full",
+                            created="2026-01-02T10:00:00+00:00")
+    for f in range(N):
+        for c in range(4):
+            for p, paw in enumerate(PAWS):
+                if paw_side(paw) == SIDES[c]:
+                    run.xy[f, c, p] = paw_xy(f, c, p)
+                    run.status[f, c, p] = STATUS["remapped" if (f + p) % 3 == 0 else "detected"]
+                    run.score[f, c, p] = 0.2
+    write_tracking_run(path, run)
     return data, path
 
 
@@ -63,24 +107,25 @@ def test_record_invalid_subject(snap_compare, tmp_path):
     assert snap_compare(make_app(tmp_path), run_before=before)
 
 
-def test_calibrate_with_marks(snap_compare, tmp_path, sim):
+def test_calibrate_with_marks(snap_compare, tmp_path, monkeypatch):
     import cv2
+    monkeypatch.chdir(tmp_path)
     folder = tmp_path / "calimages"
     folder.mkdir()
-    for c, name in enumerate(sim.camera_names):
-        cv2.imwrite(str(folder / f"{name}.png"), sim.render_calibration(c))
-    write_object_csv(folder / "lego_object.csv", sim.lego_points)
+    for c in range(4):
+        cv2.imwrite(str(folder / f"cam{c + 1}.png"), balls_image(c)[:, :, ::-1])
+    write_object_csv(folder / "lego_object.csv", OBJECT)
 
     async def before(pilot):
         await pilot.press("3")
         scr = pilot.app.screen
-        scr.query_one("#caldir").value = str(folder)
+        scr.query_one("#caldir").value = "calimages"
         await pilot.press("o")
         await settle(pilot)
         view = scr.query_one("#calimg")
         for m in (0, 4, 8):
             scr.marker = m
-            col, row = view.viewport.to_cell(*sim.marker_uv[0, m])
+            col, row = view.viewport.to_cell(*BALLS_UV[0][m])
             await pilot.click(view, offset=(col, row))
         await settle(pilot)
     assert snap_compare(make_app(tmp_path), run_before=before)
