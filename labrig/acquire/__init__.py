@@ -3,14 +3,22 @@
 Public API (see docs/architecture.md, "Acquisition"):
 ``open_rig(config) -> Rig`` (box + cameras), ``Rig.recorder() -> Recorder``,
 ``Recorder.record(meta, n_frames, progress=, cancel=) -> TrialSummary``,
-``Preview``, ``debayer(raw, pattern)``, ``Camera`` / ``Capabilities`` / ``FrameMeta``.
+``Preview``, ``labrig.acquire.debayer.debayer(raw, pattern)`` (import it from
+its module: the package attribute ``debayer`` is that submodule), ``Camera`` / ``Capabilities`` / ``FrameMeta``.
 """
-from labrig.acquire.camera import ROI, Camera, CameraSettings, Capabilities, FrameMeta
-from labrig.acquire.debayer import debayer
-from labrig.acquire.preview import Preview
-from labrig.acquire.recorder import Progress, Recorder
-from labrig.acquire.rig import Rig, open_rig
-from labrig.acquire.summary import CameraSummary, TrialSummary
+_EXPORTS = {
+    "ROI": "camera", "Camera": "camera", "CameraSettings": "camera", "Capabilities": "camera",
+    "FrameMeta": "camera", "Preview": "preview", "Progress": "recorder",
+    "Recorder": "recorder", "Rig": "rig", "open_rig": "rig", "CameraSummary": "summary",
+    "TrialSummary": "summary",
+}
+__all__ = list(_EXPORTS)
 
-__all__ = ["ROI", "Camera", "CameraSettings", "Capabilities", "FrameMeta", "debayer", "Preview", "Progress",
-           "Recorder", "Rig", "open_rig", "CameraSummary", "TrialSummary"]
+
+def __getattr__(name: str):
+    # Lazy (PEP 562): importing labrig.acquire.commands, which every `labrig`
+    # invocation does to build its parser, must not pull in OpenCV and h5py.
+    if name in _EXPORTS:
+        import importlib
+        return getattr(importlib.import_module(f"labrig.acquire.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'labrig.acquire' has no attribute {name!r}")

@@ -12,13 +12,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
-import numpy as np
-
-from labrig.calibrate.io import ORIGINS, read_dlt_csv, read_object_csv, read_points_csv, write_dlt_csv
-from labrig.calibrate.model import RigCalibration
 from labrig.conventions import BAYER_PATTERNS
 from labrig.errors import CalibrationError, ConfigError
+
+# The argument parser is built on every `labrig` invocation, so this module
+# imports nothing heavy at top level (OpenCV, numpy, scipy via calibrate.io):
+# the command functions import what they use. Same tuple as labrig.calibrate.io.ORIGINS
+# (a test keeps them equal).
+ORIGINS = ("upper-left", "lower-left")
 
 
 def register(subparsers) -> None:
@@ -84,8 +85,11 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def read_image(path: Path) -> np.ndarray:
-    """u8 image as (H, W) raw/grey or (H, W, 3) RGB."""
+def read_image(path: Path):
+    """u8 image as (H, W) raw/grey or (H, W, 3) RGB numpy array."""
+    import cv2
+    import numpy as np
+
     if path.suffix.lower() == ".npy":
         img = np.load(path)
     else:
@@ -100,6 +104,7 @@ def read_image(path: Path) -> np.ndarray:
 
 
 def _cmd_calibrate(args) -> int:
+    from labrig.calibrate.io import read_object_csv, read_points_csv
     from labrig.calibrate.report import save_caldir
     from labrig.calibrate.rig import calibrate_images
 
@@ -133,6 +138,7 @@ def _cmd_calibrate(args) -> int:
 
 
 def _load_source(args):
+    from labrig.calibrate.io import read_dlt_csv
     from labrig.calibrate.report import load_caldir
 
     if args.source.is_dir():
@@ -144,6 +150,8 @@ def _load_source(args):
 
 
 def _cmd_convert(args) -> int:
+    from labrig.calibrate.io import write_dlt_csv
+
     coefs, height, names = _load_source(args)
     write_dlt_csv(args.output, coefs, args.to_origin, height, args.to_pixel_base, camera_names=names)
     print(f"wrote {args.output} ({args.to_origin} origin, {args.to_pixel_base}-based pixels"
@@ -152,6 +160,9 @@ def _cmd_convert(args) -> int:
 
 
 def _cmd_import(args) -> int:
+    from labrig.calibrate.io import read_dlt_csv, read_object_csv, write_dlt_csv
+    from labrig.calibrate.model import RigCalibration
+
     w, h = parse_size(args.size)
     coefs = read_dlt_csv(args.source, args.origin, h, args.pixel_base)
     names = args.names.split(",") if args.names else [f"cam{i + 1}" for i in range(len(coefs))]

@@ -12,6 +12,13 @@ Formats (each module pairs a pure table/array builder with a writer):
 """
 from __future__ import annotations
 
-from labrig.export.api import FORMATS, export_run, export_trial
-
 __all__ = ["FORMATS", "export_run", "export_trial"]
+
+
+def __getattr__(name: str):
+    # Lazy (PEP 562): importing labrig.export.commands, which every `labrig`
+    # invocation does to build its parser, must not pull in pandas/scipy/cv2.
+    if name in __all__:
+        from labrig.export import api
+        return getattr(api, name)
+    raise AttributeError(f"module 'labrig.export' has no attribute {name!r}")

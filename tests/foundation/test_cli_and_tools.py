@@ -35,3 +35,26 @@ def test_trial_file_opens_in_h5dump(tmp_path):
     assert out.returncode == 0, out.stderr
     for word in ('"schema"', '"image_origin"', "rgb", "missing", "host_time"):
         assert word in out.stdout
+
+
+def test_building_the_parser_imports_nothing_heavy():
+    """Every `labrig` call builds the whole parser: the */commands.py modules and
+    their packages must import OpenCV, numpy, scipy, pandas, h5py, textual only
+    inside the command functions (1.8 s -> 0.2 s per invocation)."""
+    heavy = ("cv2", "numpy", "scipy", "pandas", "h5py", "textual", "skimage", "pydantic")
+    code = ("import sys, labrig.cli; labrig.cli.build_parser(); "
+            f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "", f"imported while building the parser: {p.stdout.strip()}"
+
+
+def test_lazy_package_exports_still_resolve():
+    import labrig.acquire as acquire
+    import labrig.export as export
+    from labrig.acquire.rig import open_rig
+    from labrig.calibrate import commands, io
+    from labrig.export.api import export_trial
+    assert acquire.open_rig is open_rig and export.export_trial is export_trial
+    assert set(acquire.__all__) <= set(dir(acquire)) | set(acquire._EXPORTS)
+    assert commands.ORIGINS == io.ORIGINS
