@@ -55,14 +55,22 @@ def test_record_calibrate_track_correct_retrack(cfg):
     asyncio.run(_record_calibrate_track_correct_retrack(cfg))
 
 
-async def _record_calibrate_track_correct_retrack(cfg):
-    app = LabrigApp(cfg, rig_factory=sim_factory(), live_preview=False)
-    async with app.run_test(size=(100, 32)) as pilot:
+async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=None, live_preview=False):
+    """The whole session; ``shoot(app, name)`` (docs screenshots) is called on each screen."""
+    app = LabrigApp(cfg, rig_factory=sim_factory(), live_preview=live_preview)
+    shoot = shoot or (lambda app, name: None)
+    async with app.run_test(size=size) as pilot:
         await wait_for(pilot, lambda: app.rig is not None, 30, "the rig to open")
         assert "SIMULATED RIG" in app.sub_title
 
+        if live_preview:
+            await wait_for(pilot, lambda: all(app.rig.preview.version), 30, "live previews")
+            await pilot.pause(1.5)
+        shoot(app, "rig")
+
         # ---- record -------------------------------------------------------------------
         path = await record(pilot, app)
+        shoot(app, "record")
         with open_trial(path) as r:
             assert r.complete and r.n_frames == N_FRAMES
             assert not any(r.missing(c).any() for c in range(4))
@@ -107,6 +115,7 @@ async def _record_calibrate_track_correct_retrack(cfg):
         err = np.hypot(*(reproj.transpose(1, 0, 2) - sim.marker_uv).transpose(2, 0, 1))
         assert np.median(err) < 2.0, err
         assert scr.query_one("#residuals").row_count == 4
+        shoot(app, "calibrate")
         await pilot.press("a")
         await wait_for(pilot, lambda: getattr(app, "saved_calibration", None), 30, "saving")
         assert (app.saved_calibration / "DLTcoefs.csv").exists()
@@ -124,6 +133,7 @@ async def _record_calibrate_track_correct_retrack(cfg):
                 await click_image(pilot, frame_view, *truth[c, p])
             await pilot.press("right_square_bracket")
         assert len(scr.init) == 8
+        shoot(app, "review-init")
         await pilot.press("w")
         no_error(app)
         assert init_path(path).exists()
@@ -148,6 +158,7 @@ async def _record_calibrate_track_correct_retrack(cfg):
         no_error(app)
         assert list_tracking_runs(path) == ["run_001"]
         assert "collisions resolved" in str(scr.query_one("#tracksummary").render())
+        shoot(app, "track")
 
         # ---- review: correct a paw at frame 10, re-track forward, save as a new run ----------
         await pilot.press("v")
@@ -167,6 +178,7 @@ async def _record_calibrate_track_correct_retrack(cfg):
         no_error(app)
         assert scr.run.xy[10, 0, 0] == pytest.approx(clicked, abs=0.01)
         assert scr.run.status[10, 0, 0] == 4           # corrected
+        shoot(app, "review")
         await pilot.press("w")
         await wait_for(pilot, lambda: not scr.unsaved, 20, "saving the run")
         assert list_tracking_runs(path) == ["run_001", "run_002"]
@@ -174,3 +186,5 @@ async def _record_calibrate_track_correct_retrack(cfg):
         old = read_tracking_run(path, "run_001")
         assert new.parent == "run_001"
         np.testing.assert_array_equal(new.xy[:10], old.xy[:10])   # frames before the correction kept
+        await pilot.press("question_mark")
+        shoot(app, "help")

@@ -115,3 +115,19 @@ def test_image_view_half_blocks_markers_and_click():
             await pilot.press("plus")
             assert view.viewport.zoom == 2.0
     asyncio.run(run())
+
+
+def test_run_summary_counts_each_cameras_own_paws():
+    from labrig.tracks import STATUS, TrackingRun
+    from labrig.tui.screens.track import run_summary
+    run = TrackingRun.empty(5, 4)                    # all 'lost', also the other side's (untracked) cells
+    own = [[0, 1], [0, 1], [2, 3], [2, 3]]
+    for c, paws in enumerate(own):
+        run.status[:, c, paws] = STATUS["detected"]
+    run.status[2, 0, 1] = STATUS["predicted"]
+    run.status[3, 2, 2] = STATUS["remapped"]
+    run.status[4, 3, 3] = STATUS["lost"]
+    run.events = [{"frame": 1, "camera": "cam1", "kind": "collision_II_end"}, {"frame": 1, "kind": "swap"}]
+    text = run_summary(run, ["right", "right", "left", "left"])
+    assert "collisions resolved 2" in text
+    assert "predicted 1, remapped 1, lost 1" in text

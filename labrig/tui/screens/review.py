@@ -25,7 +25,7 @@ from labrig.conventions import PAWS, paw_side
 from labrig.tracks import STATUS, STATUS_NAMES
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
-from labrig.tui.screens.track import init_path, run_summary
+from labrig.tui.screens.track import camera_sides, init_path, run_summary
 from labrig.tui.widgets.image import ImageView, Marker
 
 PAW_COLOURS = {"front_right": (255, 80, 80), "hind_right": (255, 200, 0),
@@ -299,7 +299,9 @@ class ReviewScreen(AreaScreen):
         self._cancel = None
         if new is not None:
             self.run, self.unsaved = new, True
-            self.status("re-tracked (unsaved): w saves it as a new tracking run · " + run_summary(new))
+            sides = [c.side for c in self.reader.cameras] if self.reader is not None else \
+                camera_sides(self.app.config, new)
+            self.status("re-tracked (unsaved): w saves it as a new tracking run · " + run_summary(new, sides))
             self.show(keep_status=True)
 
     @work(thread=True, exclusive=True, group="retrack", exit_on_error=False)

@@ -18,6 +18,7 @@ from textual.binding import Binding
 from textual.message import Message
 from textual.widgets import DataTable, ProgressBar, Static
 
+from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
 from labrig.tracks import STATUS
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
@@ -29,13 +30,18 @@ def init_path(trial: str | Path) -> Path:
     return p.with_name(p.name.split(".h5")[0] + ".init.csv")
 
 
-def run_summary(run) -> str:
-    """One line: collisions resolved, frames with a predicted / lost paw, corrections."""
+def run_summary(run, sides) -> str:
+    """One line: collisions resolved, frames with a predicted / remapped / lost paw (each camera's own paws).
+
+    sides: each camera's side ("right"/"left"); a camera tracks only the two paws of its side.
+    """
     kinds = [e.get("kind", "") for e in run.events]
     collisions = sum(k in ("collision_II_end", "collision_III", "swap") for k in kinds)
-    predicted = int((run.status == STATUS["predicted"]).any(axis=(1, 2)).sum())
-    lost = int((run.status == STATUS["lost"]).any(axis=(1, 2)).sum())
-    remapped = int((run.status == STATUS["remapped"]).any(axis=(1, 2)).sum())
+    own = np.array([[paw_side(p) == s for p in PAWS] for s in sides])[None]       # (1, C, P)
+
+    def frames_with(status: str) -> int:
+        return int(((run.status == STATUS[status]) & own).any(axis=(1, 2)).sum())
+    predicted, remapped, lost = frames_with("predicted"), frames_with("remapped"), frames_with("lost")
     text = (f"{run.n_frames} frames · collisions resolved {collisions} · frames with a paw predicted "
             f"{predicted}, remapped {remapped}, lost {lost} · {run.runtime_s:.1f} s")
     return text + (f" · {run.note}" if run.note else "")
@@ -201,9 +207,16 @@ class TrackScreen(AreaScreen):
         else:
             name, run = result
             self.query_one("#trackphase", Static).update(f"{Path(path).name}: saved {name}")
-            self.query_one("#tracksummary", Static).update(run_summary(run))
+            self.query_one("#tracksummary", Static).update(run_summary(run, camera_sides(self.app.config, run)))
             self.app.review_trial = Path(path)
         self.action_reload()
+
+
+def camera_sides(config, run) -> list[str]:
+    """The side of each camera of ``run``, from the rig config (by name), else labrig's default order."""
+    by_name = {c.name: c.side for c in config.cameras}
+    names = run.camera_names or [c.name for c in config.cameras][:run.n_cameras]
+    return [by_name.get(n, DEFAULT_CAMERA_SIDES[i % len(DEFAULT_CAMERA_SIDES)]) for i, n in enumerate(names)]
 
 
 def _known_params(cfg_params: dict) -> dict:
