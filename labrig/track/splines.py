@@ -7,8 +7,10 @@ Fitting a tracked history T(t), t = 0..N-1 frames:
 * time warp: the template phase at frame t is phi + f t / K (f = stride
   frequency relative to the template's K frames per cycle), the same warp for
   fitting and for predicting, so prediction continues the fitted curve;
-* the shift phi maximises the circular correlation of the low-passed,
-  midrange-centred history with the centred template, computed with one FFT on a phase grid;
+* the shift phi maximises the circular correlation of the midrange-centred
+  history with the centred template, computed with one FFT on a phase grid
+  (u's sign depends on the camera: of the two extremes, the one whose v
+  amplitude is positive and whose u+v residual is smaller wins);
 * amplitude a (and offset) by least squares, separately for u and for v
   (v uses u's f and phi);
 * f by bounded scalar minimisation of the fit residual (continuous, not the
@@ -96,14 +98,18 @@ def _ls(model: np.ndarray, y: np.ndarray):
     return float(a), float(c), float(np.sqrt(np.mean((A @ [a, c] - y) ** 2)))
 
 
-def _best_shift(tc: np.ndarray, g: np.ndarray, f: float, K: int):
-    """Phase phi maximising |sum_t tc(t) g(phi + f t / K)| by one FFT circular correlation."""
+def _shifts(tc: np.ndarray, g: np.ndarray, f: float, K: int):
+    """Phases maximising and minimising sum_t tc(t) g(phi + f t / K), by one FFT circular correlation.
+
+    Both extremes are returned because the sign of the u amplitude depends on
+    the camera (the animal runs left-to-right in one view, right-to-left in
+    the other); v, whose sign is fixed (y down), decides between them.
+    """
     M = g.size
     idx = np.round(((f * np.arange(tc.size) / K) % 1.0) * M).astype(int) % M
     h = np.bincount(idx, tc, M)
     corr = np.fft.irfft(np.fft.rfft(g) * np.conj(np.fft.rfft(h)), M)
-    j = int(np.argmax(np.abs(corr)))      # |.|: the sign of a (camera mirroring) is fitted later
-    return j / M
+    return int(np.argmax(corr)) / M, int(np.argmin(corr)) / M
 
 
 def fit(template: Template, u_hist, v_hist, *, f_bounds=(0.4, 3.0), tau: float = 10.0,
@@ -122,21 +128,25 @@ def fit(template: Template, u_hist, v_hist, *, f_bounds=(0.4, 3.0), tau: float =
     t = np.arange(u.size)
     K = template.K
 
-    def cost(f):
-        phi = _best_shift(tc, g, f, K)
-        _, _, rms = _ls(su((phi + f * t / K) % 1.0), u)
-        return rms
+    def best(f):
+        """(cost, phi, a_u, c_u, rms_u, a_v, c_v) at frequency f; v's amplitude must be positive."""
+        out = None
+        for phi in _shifts(tc, g, f, K):
+            ph = (phi + f * t / K) % 1.0
+            a_u, c_u, rms_u = _ls(su(ph), u)
+            a_v, c_v, rms_v = _ls(sv(ph), v)
+            c = rms_u + (rms_v if a_v > 0 else 1e3 + rms_v)
+            if out is None or c < out[0]:
+                out = (c, phi, a_u, c_u, rms_u, a_v, c_v)
+        return out
 
     fs = np.linspace(f_bounds[0], f_bounds[1], 27)
-    costs = [cost(f) for f in fs]
+    costs = [best(f)[0] for f in fs]
     i = int(np.argmin(costs))
     lo, hi = fs[max(0, i - 1)], fs[min(len(fs) - 1, i + 1)]
-    f = float(minimize_scalar(cost, bounds=(lo, hi), method="bounded",
+    f = float(minimize_scalar(lambda x: best(x)[0], bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-3}).x) if hi > lo else float(fs[i])
-    phi = _best_shift(tc, g, f, K)
-    ph = (phi + f * t / K) % 1.0
-    a_u, c_u, rms = _ls(su(ph), u)      # amplitudes on the raw history: smoothing shrinks them
-    a_v, c_v, _ = _ls(sv(ph), v)
+    _, phi, a_u, c_u, rms, a_v, c_v = best(f)      # amplitudes on the raw history: smoothing shrinks them
     sf = SplineFit(template, f, phi, a_u, c_u, a_v, c_v, t_last=u.size - 1, tau=tau, rms_u=rms)
     p = sf.predict(0)[0]
     sf.off_u, sf.off_v = float(u[-1] - p[0]), float(v[-1] - p[1])

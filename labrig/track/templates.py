@@ -2,8 +2,8 @@
 
 The paper averaged ten strides of a mouse at constant speed into one front
 and one hind template (Section 2.3.3). ``build_template`` does that for any
-tracked (u, v) series of one paw in one camera: strides are cut at lift-off
-(the tip rises above its ground row; y is down so the ground is max v),
+tracked (u, v) series of one paw in one camera: strides are cut at swing onset
+(the start of the fast forward move of u),
 each resampled to K samples over its cycle, centred and averaged.
 The default pair shipped in labrig/track/data/default_templates.npz was
 made the same way from the simulated rig's ground truth
@@ -22,13 +22,27 @@ from labrig.track.splines import Template
 DEFAULT_FILE = "default_templates.npz"
 
 
-def stride_starts(v: np.ndarray, lift_px: float = 2.0, min_len: int = 10) -> np.ndarray:
-    """Frame indices where the paw lifts off (v leaves its ground row upwards)."""
-    v = np.asarray(v, float)
-    ground = np.nanpercentile(v, 95)
-    up = v < ground - lift_px
-    starts = np.flatnonzero(up[1:] & ~up[:-1]) + 1
-    keep = [s for i, s in enumerate(starts) if i == 0 or s - starts[i - 1] >= min_len]
+def stride_starts(u: np.ndarray, min_len: int = 10) -> np.ndarray:
+    """Frame indices where a swing begins (the paw starts its fast move forward).
+
+    Uses u only: the swing is the short, fast phase, so its direction is the
+    sign of the fastest horizontal motion. (v is not used: on an oblique view
+    the belt's row changes along the belt, so 'above the ground' is not a
+    fixed row.)
+    """
+    u = np.asarray(u, float)
+    du = np.gradient(np.convolve(u, np.ones(3) / 3, mode="same"))
+    du[[0, -1]] = 0
+    fast = np.nanpercentile(np.abs(du), 90)
+    if not fast > 0:
+        return np.zeros(0, int)
+    sign = np.sign(np.nanmedian(du[np.abs(du) >= fast]))
+    swing = sign * du > 0.3 * fast
+    starts = np.flatnonzero(swing[1:] & ~swing[:-1]) + 1
+    keep = []
+    for s_ in starts:
+        if not keep or s_ - keep[-1] >= min_len:
+            keep.append(s_)
     return np.asarray(keep, int)
 
 
@@ -37,7 +51,7 @@ def build_template(u, v, K: int = 50, name: str = "", max_strides: int = 10) -> 
     u = np.asarray(u, float); v = np.asarray(v, float)
     if u.shape != v.shape or u.ndim != 1:
         raise TrackingError("template needs u and v series of the same length")
-    starts = stride_starts(v)
+    starts = stride_starts(u)
     if len(starts) < 3:
         raise TrackingError(f"need at least 2 complete strides to build a template, found {max(0, len(starts) - 1)}")
     lengths = np.diff(starts)
