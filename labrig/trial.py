@@ -176,6 +176,9 @@ class TrialWriter:
         partial = _partial(path)
         if n_frames <= 0:
             raise TrialFileError(f"a trial needs at least one frame (got n_frames={n_frames})")
+        if not (isinstance(rate_hz, (int, float, np.integer, np.floating)) and np.isfinite(rate_hz)
+                and rate_hz > 0):
+            raise TrialFileError(f"the frame rate must be a positive number of Hz (got rate_hz={rate_hz!r})")
         if not cameras:
             raise TrialFileError("a trial needs at least one camera")
         if not (store_rgb or store_raw):
@@ -416,9 +419,15 @@ def _write_calibration(f: h5py.File, calibration) -> None:
 def attach_calibration(path: str | Path, calibration) -> None:
     """Attach or replace the calibration of an existing trial file."""
     with open_trial(path) as r:
-        n = len(r.cameras)
+        cameras = list(r.cameras)
+    n = len(cameras)
     if len(calibration.camera_names) != n:
         raise TrialFileError(f"calibration has {len(calibration.camera_names)} cameras, trial has {n}")
+    size = tuple(int(v) for v in calibration.image_size)
+    wrong = [f"{c.name} {c.width}x{c.height}" for c in cameras if (c.width, c.height) != size]
+    if wrong:   # DLT coefficients are in the calibration images' pixels: another size is another frame
+        raise TrialFileError(f"calibration was made at {size[0]}x{size[1]} px but the trial's frames are "
+                             f"{', '.join(wrong)}: it cannot be attached to {path}")
     with _open(path, "r+") as f:
         _write_calibration(f, calibration)
 

@@ -94,9 +94,16 @@ def test_attach_to_a_trial(inputs, tmp_path):
     from labrig.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
     out = tmp_path / "caldir"
     assert _calibrate(inputs, out) == 0
-    w = TrialWriter.create(tmp_path / "t.h5", cameras=[CameraSpec("cam1", 64, 32), CameraSpec("cam2", 64, 32)],
+    w = TrialWriter.create(tmp_path / "t.h5", cameras=[CameraSpec("cam1", W, H), CameraSpec("cam2", W, H)],
                            n_frames=2, rate_hz=250.0, meta=TrialMeta("m1", "s1", "t1", "rig"))
     path = w.close(complete=True)
+    # a calibration of another image size is refused: its pixels are not the trial's pixels
+    w = TrialWriter.create(tmp_path / "small.h5", cameras=[CameraSpec("cam1", 64, 32), CameraSpec("cam2", 64, 32)],
+                           n_frames=2, rate_hz=250.0, meta=TrialMeta("m1", "s1", "t2", "rig"))
+    small = w.close(complete=True)
+    assert main(["calibrate", "attach", str(small), str(out)]) == 2
+    with open_trial(small) as r:
+        assert r.calibration is None
     assert main(["calibrate", "attach", str(path), str(out)]) == 0
     with open_trial(path) as r:
         got = r.calibration

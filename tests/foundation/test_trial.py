@@ -156,3 +156,10 @@ def test_bad_frames_rejected(tmp_path):
     with pytest.raises(TrialFileError, match="without raw"):
         w.write_frame(0, 0, raw=_frame(0)[..., 0])
     w.close(complete=False, reason="test")
+
+
+@pytest.mark.parametrize("rate", [0, -3.0, float("nan"), float("inf")])
+def test_impossible_frame_rate_rejected(tmp_path, rate):
+    with pytest.raises(TrialFileError, match="frame rate"):
+        TrialWriter.create(tmp_path / "t.h5", cameras=CAMS, n_frames=2, rate_hz=rate, meta=_meta())
+    assert list(tmp_path.iterdir()) == []
