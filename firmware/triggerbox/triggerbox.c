@@ -277,11 +277,18 @@ static void execute(uint8_t *c) {
         else if (c[1] == '1') timer_start();
         else timer_stop();
         break;
-    case 'T':          /* ICR1 at once; prescaler at the next S1 */
-        ICR1 = ((uint16_t)c[3] << 8) | c[2];
+    case 'T': {        /* ICR1 at once; prescaler at the next S1 */
+        uint16_t top = ((uint16_t)c[3] << 8) | c[2];
+        ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+            ICR1 = top;
+            /* a counter already past the new TOP would run on to 0xFFFF (one period of up
+             * to 262 ms): wrap at the next tick instead */
+            if (TCNT1 > top) TCNT1 = top;
+        }
         if (c[4] == KEY_DIV8) tccr1b_run = TCCR1B_DIV8;
         else if (c[4] == KEY_DIV64) tccr1b_run = TCCR1B_DIV64;
         break;
+    }
     case 'O':
         dac_write(0, ((uint16_t)c[3] << 8) | c[2]);
         dac_write(1, ((uint16_t)c[5] << 8) | c[4]);

@@ -266,6 +266,8 @@ class FirmwareEmulator:
             running = self.running
             self._stop()
             self.icr1 = hi << 8 | lo
+            if self.flavor == "labrig" and self.tcnt > self.icr1:
+                self.tcnt = self.icr1      # wrap at the next tick, not after a run to 0xFFFF
             self._pending_prescaler = p.KEY_TO_PRESCALER.get(key, self.prescaler)
             if running:                        # ICR1 changes at once; prescaler at the next S1
                 self._seg_t, self._seg_tcnt, self._seg_done = t, self.tcnt, 0

@@ -364,3 +364,27 @@ def test_clock_model_converges(realtime_backend):
           f"emulator's own timing jitter median {np.median(jitter) * 1e3:.3f} ms")
     assert np.median(err) < np.median(jitter) + 1e-3
     assert clock.residual < 3 * np.sqrt(np.mean(jitter ** 2)) + 1e-3
+
+
+def test_rate_change_while_running_has_no_long_gap(backend):
+    """Lowering ICR1 below a running TCNT1 must not let the counter run on to 0xFFFF (a 33 ms gap)."""
+    need_observable(backend)
+    if backend.name == "simavr":
+        pytest.skip("simavr applies a new ICR1 only when the timer is reconfigured (next S1), "
+                    "unlike silicon, so a rate change while running cannot be judged there")
+    box = backend.box
+    box.set_rate(50)
+    n0 = count_rx(backend)
+    box.synchronize()
+    s1 = start_ref(backend, last_rx(backend, b"S0", n0))
+    for k in range(6):
+        wait_count(box, box.query()[1] + 1)
+        time.sleep(0.003 * k)
+        box.set_rate(100)
+        wait_count(box, box.query()[1] + 2)
+        box.set_rate(50)
+    wait_count(box, box.query()[1] + 2)
+    box.stop()
+    r = rising_after(backend.edges(), s1)
+    assert len(r) > 20
+    assert max(np.diff(r)) < 0.0201, "a period longer than the slower rate's"

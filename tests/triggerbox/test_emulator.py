@@ -1,6 +1,7 @@
 """The Python firmware model over explicit time: exact, instant checks of the state machine."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from labrig.triggerbox import protocol as p
@@ -103,3 +104,17 @@ def test_name_window_after_reset_answers_n_query_then_any_command_ends_it():
     assert e.handle(b"V?", 0.6)[:2] == b"V\x07"                # a command ends the window and runs
     e2 = FirmwareEmulator(t0=0.0)
     assert e2.handle(b"S2", 6.0) == b"" and not e2.running     # after 5 s the window is over anyway
+
+
+@pytest.mark.parametrize("flavor,wait", [("labrig", 0.5e-6), ("strawlab", (0x10000 - 30000) * 0.5e-6)])
+def test_lowering_icr1_below_tcnt1_while_running(flavor, wait):
+    """labrig wraps at the next tick; the Straw Lab firmware lets TCNT1 run on to 0xFFFF first."""
+    e = FirmwareEmulator(flavor, t0=0.0, boot_delay=0)
+    e.handle(b"V?S2" + p.cmd_timer(39999, 8) + b"S1", 0.0)    # 50 Hz at /8
+    e.advance(0.015)
+    assert e.tcnt == 30000
+    e.handle(p.cmd_timer(19999, 8), 0.015)                      # 100 Hz
+    e.advance(0.2)
+    r = rising(e, 0.015)
+    assert r[0] - 0.015 == pytest.approx(wait, abs=1e-9)
+    assert np.allclose(np.diff(r), 0.010)
