@@ -14,7 +14,8 @@ from typing import Callable, Iterator
 import cv2
 import numpy as np
 
-from labrig.errors import ImportDataError
+from labrig.conventions import DEFAULT_CAMERA_SIDES
+from labrig.errors import ImportDataError, LabrigError
 from labrig.trial import CameraSpec, TrialMeta, TrialWriter
 
 IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"}
@@ -112,8 +113,11 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
     names = camera_names or [f"cam{i + 1}" for i in range(len(srcs))]
     if len(names) != len(srcs):
         raise ImportDataError(f"{len(names)} camera names for {len(srcs)} sources")
-    if sides is None:
-        sides = ["right" if i < (len(srcs) + 1) // 2 else "left" for i in range(len(srcs))]
+    if sides is None:   # labrig's convention: cameras 1 and 2 see the right side, 3 and 4 the left
+        sides = list(DEFAULT_CAMERA_SIDES[:len(srcs)]) if len(srcs) <= len(DEFAULT_CAMERA_SIDES) else \
+            ["right" if i < (len(srcs) + 1) // 2 else "left" for i in range(len(srcs))]
+    if len(sides) != len(srcs):
+        raise ImportDataError(f"{len(sides)} camera sides for {len(srcs)} sources")
     counts = [s.n_frames for s in srcs]
     if len(set(counts)) > 1 and not allow_gaps:
         detail = ", ".join(f"{n}={c}" for n, c in zip(names, counts))
@@ -150,7 +154,10 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
         w.set_summary({"imported_from": [str(s.path) for s in srcs], "frames_per_camera": counts,
                        "rate_hz": rate_hz})
     except BaseException as exc:
-        w.close(complete=False, reason=f"import failed: {exc}")
+        kept = w.close(complete=False, reason=f"import failed: {exc}")
+        if isinstance(exc, LabrigError):   # say where the frames imported so far went
+            raise type(exc)(f"{exc}; the frames imported before it are kept in {kept} "
+                            "(marked incomplete; delete it to import again)") from exc
         raise
     gaps = [n for n, c in zip(names, counts) if c < n_frames]
     return w.close(complete=not gaps, reason=f"frames missing at the end in {', '.join(gaps)}" if gaps else "")

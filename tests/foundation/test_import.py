@@ -117,3 +117,22 @@ def test_cli_import_info_ls(tmp_path):
     assert "untracked" in p.stdout
     p = run("info", str(tmp_path / "nope.h5"))
     assert p.returncode == 2 and "no such trial file" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_failed_import_says_where_its_frames_are(tmp_path):
+    f = _png_folder(tmp_path / "corrupt", 0, 3)
+    (f / "frame2.png").write_bytes(b"\x89PNG broken")
+    with pytest.raises(ImportDataError, match=r"frame2.png.*kept in .*z\.h5.*incomplete"):
+        import_recording(tmp_path / "z.h5", [f])
+    with open_trial(tmp_path / "z.h5") as r:
+        assert not r.complete and "frame2.png" in r.reason
+        assert list(r.missing(0)) == [False, False, True]
+
+
+def test_default_sides_follow_the_convention(tmp_path):
+    """Cameras 1 and 2 see the right side, 3 and 4 the left, whatever the number of sources."""
+    srcs = [_png_folder(tmp_path / f"c{c}", c, 2) for c in range(3)]
+    with open_trial(import_recording(tmp_path / "t.h5", srcs)) as r:
+        assert [c.side for c in r.cameras] == ["right", "right", "left"]
+    with open_trial(import_recording(tmp_path / "t2.h5", srcs[:2])) as r:
+        assert [c.side for c in r.cameras] == ["right", "right"]
