@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from labrig.acquire.summary import ranges
 from labrig.errors import TrialFileError
 from labrig.trial import PARTIAL_SUFFIX, open_trial
 
@@ -90,15 +91,18 @@ def describe(path: str | Path) -> str:
     return "\n".join(lines)
 
 
-def _ranges(idx) -> str:
-    out, start, prev = [], None, None
-    for i in list(idx) + [None]:
-        if start is None:
-            start = prev = i
-        elif i is not None and i == prev + 1:
-            prev = i
-        else:
-            out.append(f"{start}" if start == prev else f"{start}-{prev}")
-            start = prev = i
-    s = ", ".join(out[:12])
-    return s + (f" (+{len(out) - 12} more runs)" if len(out) > 12 else "")
+def _ranges(idx, limit: int = 12) -> str:
+    """Missing pulse numbers as compact runs ("0-3, 7"), at most *limit* runs shown."""
+    out = ranges(idx).split(",") if len(idx) else []
+    s = ", ".join(out[:limit])
+    return s + (f" (+{len(out) - limit} more runs)" if len(out) > limit else "")
+
+
+def format_table(df: pd.DataFrame) -> str:
+    """Left-aligned plain-text table (pandas right-aligns text, which makes long
+    'problems' cells unreadable)."""
+    cols = list(df.columns)
+    cells = [[str(c) for c in cols]] + [["" if pd.isna(v) else str(v) for v in row]
+                                        for row in df.itertuples(index=False)]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(cols))]
+    return "\n".join("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip() for r in cells)

@@ -79,7 +79,7 @@ def _info(args) -> int:
 
 
 def _ls(args) -> int:
-    from labrig.catalogue import catalogue
+    from labrig.catalogue import catalogue, format_table
     from labrig.config import load_config
     data = args.data or load_config(args.config).data_dir
     df = catalogue(data)
@@ -88,7 +88,7 @@ def _ls(args) -> int:
     elif df.empty:
         print(f"no trials under {data}")
     else:
-        print(df.drop(columns=["path"]).to_string(index=False))
+        print(format_table(df.drop(columns=["path"])))
     return 0
 
 

@@ -136,3 +136,17 @@ def test_default_sides_follow_the_convention(tmp_path):
         assert [c.side for c in r.cameras] == ["right", "right", "left"]
     with open_trial(import_recording(tmp_path / "t2.h5", srcs[:2])) as r:
         assert [c.side for c in r.cameras] == ["right", "right"]
+
+
+def test_ls_table_is_left_aligned_and_lists_gaps(tmp_path):
+    import pandas as pd
+
+    from labrig.catalogue import _ranges, format_table
+    assert _ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8" and _ranges([]) == ""
+    assert _ranges(list(range(0, 40, 2)), limit=3) == "0, 2, 4 (+17 more runs)"
+    df = pd.DataFrame([{"trial": "t1", "problems": "incomplete (camera cam2 stopped delivering)"},
+                       {"trial": "long-trial-name", "problems": ""}])
+    lines = format_table(df).splitlines()
+    assert lines[0].startswith("trial            problems")
+    assert lines[1].startswith("t1               incomplete (camera")
+    assert lines[2] == "long-trial-name"
