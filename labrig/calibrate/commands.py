@@ -90,8 +90,13 @@ def read_image(path: Path):
     import cv2
     import numpy as np
 
+    if not path.is_file():
+        raise CalibrationError(f"no such image file: {path}")
     if path.suffix.lower() == ".npy":
-        img = np.load(path)
+        try:
+            img = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as exc:
+            raise CalibrationError(f"cannot read image {path}: not a numpy array file ({exc})") from exc
     else:
         img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if img is None:

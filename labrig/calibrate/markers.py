@@ -200,6 +200,8 @@ def match_markers(object_points: np.ndarray, seeds: np.ndarray, detections: Dete
     Returns (uv (M, 2) NaN = not found, status list of str per marker:
     "marked", "marked+snapped", "found" or "not found").
     """
+    if not (np.isfinite(snap_px) and snap_px > 0):
+        raise CalibrationError(f"the snap distance must be a positive number of pixels, got {snap_px!r}")
     obj = np.asarray(object_points, dtype=float)
     seeds = np.asarray(seeds, dtype=float)
     if seeds.shape != (len(obj), 2):

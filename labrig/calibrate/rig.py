@@ -83,6 +83,9 @@ def find_markers(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray
         return seeds.copy(), ["marked" if np.isfinite(s[0]) else "not found" for s in seeds]
     if isinstance(colour, str) and colour == "auto":
         colour = estimate_ball_colour(image, seeds)
+        if colour is not None and max(colour) < 1.0:
+            raise CalibrationError("the marked markers sit on black pixels: is this the right image "
+                                   "(and the marks on the balls)?")
     dets = detect_balls(image, colour=colour, **detect_kw)
     H, W = image.shape[:2]
     return match_markers(object_points, seeds, dets, (W, H), snap_px=snap_px)

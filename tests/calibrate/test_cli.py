@@ -77,6 +77,31 @@ def test_bad_inputs_give_one_line_errors(inputs, tmp_path, capsys):
     assert "--origin" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("case, message", [
+    ("black", "marked markers sit on black pixels"),
+    ("junk_npy", "not a numpy array file"),
+    ("missing", "no such image file"),
+    ("negative_snap", "snap distance must be a positive"),
+])
+def test_bad_images_and_options_give_one_line_errors(inputs, tmp_path, capsys, case, message):
+    img, extra = inputs / "cam1.png", []
+    if case == "black":
+        img = tmp_path / "black.png"
+        cv2.imwrite(str(img), np.zeros((H, W), np.uint8))
+    elif case == "junk_npy":
+        img = tmp_path / "junk.npy"
+        img.write_text("junk")
+    elif case == "missing":
+        img = tmp_path / "nothere.png"
+    else:
+        extra = ["--snap-px", "-5"]
+    rc = main(["calibrate", "--object", str(inputs / "obj.csv"), "--image", f"cam1={img}",
+               "--image", f"cam2={inputs / 'cam2.png'}", "--points", str(inputs / "seeds.csv"),
+               "-o", str(tmp_path / "x"), *extra])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and "Traceback" not in err
+
+
 def test_manual_marking_fallback(inputs, tmp_path):
     full = tmp_path / "all.csv"
     rng = np.random.default_rng(9)
