@@ -46,6 +46,9 @@ def export_run(run, fmt: str, out_dir: str | Path, *, reader=None, calibration=N
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise TrackingError(f"output {out} exists and is not a directory")
+    if frames is not None and not len(range(len(run.xy))[frames]):
+        raise TrackingError(f"frames {frames.start}:{frames.stop} select no frame of this "
+                            f"{len(run.xy)}-frame run")
     if fmt == "tidy":
         return write_tidy(run, out, source=source)
     if fmt == "dltdv":

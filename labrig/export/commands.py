@@ -20,6 +20,9 @@ def _frames(text: str | None) -> slice | None:
 def _run(args) -> int:
     from labrig.export.api import FORMATS, export_trial
     formats = list(FORMATS) if args.format == "all" else [args.format]
+    if args.frames and args.format in ("tidy", "dltdv", "dlc"):
+        raise ConfigError(f"--frames applies to gait and video only; {args.format} tables always hold every "
+                          "frame (row = frame number)")
     trial = Path(args.trial)
     out = Path(args.output) if args.output else trial.parent / f"{trial.stem}_export"
     opts = {"frames": _frames(args.frames)}

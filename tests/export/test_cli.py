@@ -35,3 +35,12 @@ def test_export_errors_are_one_line(tmp_path, capsys):
     assert "run_009" in capsys.readouterr().err
     assert main(["export", str(tmp_path / "nope.h5"), "--format", "tidy"]) == 2
     assert main(["export", str(path), "--format", "gait", "--frames", "a:b"]) == 2
+    capsys.readouterr()
+    # a range past the run, or reversed, selects nothing: say so (was a cryptic array-shape error)
+    assert main(["export", str(path), "--format", "gait", "--frames", "100:200", "-o", str(tmp_path / "g")]) == 2
+    assert "select no frame of this 5-frame run" in capsys.readouterr().err
+    assert main(["export", str(path), "--format", "video", "--frames", "4:2", "-o", str(tmp_path / "v")]) == 2
+    assert "select no frame" in capsys.readouterr().err
+    # tables hold every frame; --frames there was silently ignored
+    assert main(["export", str(path), "--format", "tidy", "--frames", "0:2", "-o", str(tmp_path / "t")]) == 2
+    assert "--frames applies to gait and video only" in capsys.readouterr().err
