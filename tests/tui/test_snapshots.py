@@ -85,6 +85,8 @@ def make_app(data, **kw):
 async def settle(pilot):
     await pilot.app.workers.wait_for_complete()
     await pilot.pause()
+    await pilot.wait_for_scheduled_animations()
+    await pilot.pause()
 
 
 def test_rig_disconnected(snap_compare, tmp_path):
@@ -164,4 +166,14 @@ def test_device_error_dialog(snap_compare, tmp_path):
     cfg = small_config(tmp_path)
     cfg.triggerbox.port = "/dev/labrig-no-such-port"
     app = LabrigApp(cfg, autoconnect=True, live_preview=False, today=TODAY)
-    assert snap_compare(app, run_before=settle)
+
+    async def before(pilot):
+        from labrig.tui.widgets.errors import ErrorDialog
+        await settle(pilot)
+        for _ in range(100):
+            if isinstance(pilot.app.screen, ErrorDialog) and pilot.app.screen.query("#ok"):
+                break
+            await pilot.pause(0.05)
+        assert isinstance(pilot.app.screen, ErrorDialog)
+        await settle(pilot)
+    assert snap_compare(app, run_before=before)

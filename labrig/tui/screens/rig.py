@@ -59,6 +59,7 @@ class RigScreen(AreaScreen):
             table.add_row(c.name, c.side, c.backend, c.serial or "-", "closed", "", "", key=c.name)
             self.query_one(f"#preview-{c.name}", ImageView).caption = f"{c.name}: no preview"
         self._preview_version: dict[str, int] = {}
+        self.refresh_status()
         self.set_interval(0.5, self.refresh_status)
         if self.app.autoconnect and self.app.rig is None:
             self.action_connect()
