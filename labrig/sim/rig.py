@@ -45,16 +45,20 @@ class SimRig:
                  distortion: bool = False, gait: GaitConfig | None = None):
         try:
             check_pattern(bayer)
+            if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+                raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+            if int(width) != width or int(height) != height or width < 2 or height < 2:
+                raise ValueError(f"image size must be positive whole pixels, got {width}x{height}")
             if int(n_frames) != n_frames or n_frames < 1:
                 raise ValueError(f"n_frames must be a positive integer, got {n_frames!r}")
-            if not rate_hz > 0:
+            if not rate_hz > 0 or not np.isfinite(rate_hz):
                 raise ValueError(f"rate_hz must be > 0, got {rate_hz!r}")
             if width % 2 or height % 2:
                 raise ValueError(f"image size must be even for a Bayer mosaic, got {width}x{height}")
-            if noise < 0:
-                raise ValueError(f"noise must be >= 0, got {noise!r}")
+            if not noise >= 0 or not np.isfinite(noise):
+                raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
             self.cameras = default_cameras(int(width), int(height), distortion)
-        except ValueError as exc:
+        except (ValueError, TypeError) as exc:
             raise ConfigError(f"simulated rig: {exc}") from exc
         self.seed = int(seed)
         self.n_frames = int(n_frames)

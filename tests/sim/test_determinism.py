@@ -37,6 +37,10 @@ def test_bad_arguments_raise_config_errors(rig):
         SimRig(n_frames=0)
     with pytest.raises(ConfigError):
         SimRig(width=2047)
+    for bad in (dict(seed=-1), dict(seed=1.5), dict(noise=float("nan")), dict(rate_hz=float("inf")),
+                dict(width=0), dict(height=-2)):
+        with pytest.raises(ConfigError, match="simulated rig"):   # was a numpy ValueError traceback
+            SimRig(n_frames=2, **bad)
     assert rig.render_rgb("cam2", 0).shape == (700, 2048, 3)
 
 
