@@ -1,7 +1,6 @@
 """Fixtures of the terminal-UI tests: a small simulated rig (512x176 frames) and a temporary data dir."""
 from __future__ import annotations
 
-import asyncio
 import time
 
 import pytest
@@ -45,35 +44,3 @@ async def wait_for(pilot, cond, timeout: float = 60.0, what: str = "condition"):
 def cfg(tmp_path):
     return small_config(tmp_path / "data")
 
-
-def write_sim_trial(path, sim, n_frames: int, calibration=None):
-    """A trial file of the simulated rig's frames (what the recorder would store), for layout tests."""
-    from labrig.acquire.debayer import debayer
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter
-    cams = [CameraSpec(n, sim.width, sim.height, "RGGB", s) for n, s in zip(sim.camera_names, sim.sides)]
-    meta = TrialMeta("m1", "2026-01-02", "001", "simrig", start_time="2026-01-02T10:00:00+00:00")
-    w = TrialWriter.create(path, cameras=cams, n_frames=n_frames, rate_hz=sim.rate_hz, meta=meta,
-                           calibration=calibration, check_disk=False)
-    for f in range(n_frames):
-        for c in range(len(cams)):
-            w.write_frame(c, f, rgb=debayer(sim.render_bayer(c, f), "RGGB"), counter=f + 1,
-                          cam_timestamp=f / sim.rate_hz, host_time=f / sim.rate_hz, pulse=f)
-    return w.close()
-
-
-def truth_run(sim, n_frames: int):
-    """A TrackingRun holding the simulator's ground truth: detected where visible, else remapped."""
-    import numpy as np
-
-    from labrig.tracks import STATUS, TrackingRun
-    t = sim.truth
-    run = TrackingRun.empty(n_frames, len(sim.camera_names), camera_names=sim.camera_names, method="truth",
-                            created="2026-01-02T10:00:00+00:00")
-    from labrig.conventions import PAWS, paw_side
-    own = np.array([[paw_side(p) == side for p in PAWS] for side in sim.sides])      # (C, P)
-    run.xy[:] = np.where(own[None, :, :, None], t.uv[:n_frames], np.nan)
-    run.status[:] = np.where(own[None], np.where(t.visible[:n_frames], STATUS["detected"], STATUS["remapped"]),
-                             STATUS["lost"])
-    run.score[:] = np.where(own[None] & t.visible[:n_frames], 0.1, 0.9)
-    run.xyz[:] = t.xyz[:n_frames]
-    return run

@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import asyncio
 
-import pytest
-
 from labrig.cli import main
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.help import HelpScreen

@@ -16,7 +16,6 @@ import threading
 from pathlib import Path
 
 import numpy as np
-from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import Input, Static
@@ -25,7 +24,8 @@ from labrig.conventions import PAWS, paw_side
 from labrig.tracks import STATUS, STATUS_NAMES
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
-from labrig.tui.screens.track import camera_sides, init_path, run_summary
+from labrig.tui.screens.review_edit import CorrectionsMixin
+from labrig.tui.screens.track import init_path
 from labrig.tui.widgets.image import ImageView, Marker
 
 PAW_COLOURS = {"front_right": (255, 80, 80), "hind_right": (255, 200, 0),
@@ -34,7 +34,7 @@ PAW_SHORT = {"front_right": "FR", "hind_right": "HR", "front_left": "FL", "hind_
 HOLLOW = {STATUS["remapped"]}
 
 
-class ReviewScreen(AreaScreen):
+class ReviewScreen(CorrectionsMixin, AreaScreen):
     AREA = "Review"
     AUTO_FOCUS = "#frame"
     BINDINGS = [Binding("comma", "step(-1)", "Step", key_display=", ."),
@@ -221,106 +221,6 @@ class ReviewScreen(AreaScreen):
             self.paw = paws[(paws.index(self.paw) + 1) % len(paws)] if self.paw in paws else paws[0]
             self.show()
 
-    # ---- correcting ------------------------------------------------------------------
-    def on_image_view_clicked(self, event: ImageView.Clicked) -> None:
-        self.action_place()
-
-    def action_place(self) -> None:
-        """Put the selected paw at the cursor: an initial position (no run yet) or a correction."""
-        view = self.query_one("#frame", ImageView)
-        if self.reader is None or view.cursor is None:
-            return
-        key = (self.frame, self.cam, self.paw)
-        if self.run is None:
-            self.init[key] = tuple(map(float, view.cursor))
-            self.init_dirty = True
-            self.action_paw()
-        else:
-            self.corrections[key] = tuple(map(float, view.cursor))
-            self.show()
-
-    def action_save(self) -> None:
-        if self.reader is None:
-            return
-        if self.run is None:
-            self.save_init()
-        elif self.unsaved:
-            self.close_reader()
-            self.save_run_worker(self.path, self.run)
-        else:
-            self.status("nothing new to save: correct a paw (click/enter) and re-track (r) first")
-
-    def save_init(self) -> None:
-        try:
-            Points = core("labrig.track.init", "Points", "writing the init file")
-            write_points = core("labrig.track.init", "write_points", "writing the init file")
-            check = core("labrig.track.init", "check_complete", "writing the init file")
-            pts = Points(dict(self.init))
-            first = min((f for f, _, _ in self.init), default=0)
-            check(pts, first, [c.side for c in self.reader.cameras])
-            write_points(pts, init_path(self.path), self.reader.camera_names)
-        except Exception as exc:
-            self.app.show_error(exc, "saving the initial paw positions")
-            return
-        self.init_dirty = False
-        self.status(f"saved {init_path(self.path).name}: track it on the Track screen (4, t)")
-
-    def action_retrack(self) -> None:
-        if self.run is None or not self.corrections or self._cancel is not None:
-            self.status("re-tracking needs a tracked trial and at least one correction (click/enter)")
-            return
-        self._cancel = threading.Event()
-        self.status("re-tracking from frame %d ..." % min(f for f, _, _ in self.corrections))
-        self.retrack_worker(self.path, self.run, dict(self.corrections), self._cancel)
-
-    @work(thread=True, exclusive=True, group="retrack", exit_on_error=False)
-    def retrack_worker(self, path, run, corrections, cancel) -> None:
-        app = self.app
-        new = None
-        try:
-            track_trial = core("labrig.track.pipeline", "track_trial", "re-tracking")
-            Points = core("labrig.track.init", "Points", "re-tracking")
-            init = str(init_path(path)) if init_path(path).exists() else None
-            start = min(f for f, _, _ in corrections)
-            params = {k: v for k, v in (run.params or {}).items() if k in _param_names()}
-            new = track_trial(path, init, params=params, corrections=Points(corrections), from_run=run,
-                              from_frame=start, method=run.method or "full", cancel=cancel.is_set,
-                              progress=lambda d, t: app.call_from_thread(self._progress, d, t))
-            new.parent = self.run_name or None
-            new.note = (new.note + "; " if new.note else "") + f"corrected in the TUI at {len(corrections)} position(s)"
-        except Exception as exc:
-            self.fail(exc, "re-tracking")
-        app.call_from_thread(self._retracked, new)
-
-    def _progress(self, done: int, total: int) -> None:
-        self.status(f"re-tracking: frame {done}/{total}")
-
-    def _retracked(self, new) -> None:
-        self._cancel = None
-        if new is not None:
-            self.run, self.unsaved = new, True
-            sides = [c.side for c in self.reader.cameras] if self.reader is not None else \
-                camera_sides(self.app.config, new)
-            self.status("re-tracked (unsaved): w saves it as a new tracking run · " + run_summary(new, sides))
-            self.show(keep_status=True)
-
-    @work(thread=True, exclusive=True, group="retrack", exit_on_error=False)
-    def save_run_worker(self, path, run) -> None:
-        try:
-            write = core("labrig.trial", "write_tracking_run", "saving the tracking run")
-            name = write(path, run)
-        except Exception as exc:
-            self.fail(exc, "saving the tracking run")
-            self.app.call_from_thread(self.reopen)
-            return
-        self.app.call_from_thread(self._saved, name)
-
-    def _saved(self, name: str) -> None:
-        self.reopen()
-        self.run_name, self.unsaved, self.corrections = name, False, {}
-        self.status(f"saved as {name}")
-        self.show(keep_status=True)
-
     # ---- display ------------------------------------------------------------------------
     def status(self, text: str) -> None:
         self.query_one("#reviewstatus", Static).update(text)
@@ -360,8 +260,3 @@ class ReviewScreen(AreaScreen):
                                for p in self.side_paws())
             self.status(f"{self.path.name} {self.run_name}{' (unsaved)' if self.unsaved else ''} · {states} · "
                         f"paw {PAW_SHORT[paw]} · {len(self.corrections)} correction(s) · r re-track, w save")
-
-
-def _param_names() -> set:
-    TrackParams = core("labrig.track.params", "TrackParams", "tracking parameters")
-    return set(TrackParams().to_dict())
