@@ -163,3 +163,17 @@ def test_impossible_frame_rate_rejected(tmp_path, rate):
     with pytest.raises(TrialFileError, match="frame rate"):
         TrialWriter.create(tmp_path / "t.h5", cameras=CAMS, n_frames=2, rate_hz=rate, meta=_meta())
     assert list(tmp_path.iterdir()) == []
+
+
+def test_trial_api_is_one_import_path_and_its_modules_import_in_any_order():
+    """labrig.trial is split in three modules (layout, writer, reader); the documented
+    names stay importable from labrig.trial, and no import order makes a cycle."""
+    import labrig.trial as t
+    for name in ("CameraSpec", "TrialMeta", "TrialWriter", "TrialReader", "open_trial", "validate",
+                 "attach_calibration", "list_tracking_runs", "read_tracking_run", "write_tracking_run",
+                 "safe_name", "trial_path", "check_free_space", "estimate_trial_bytes", "PARTIAL_SUFFIX"):
+        assert hasattr(t, name), name
+    for first in ("labrig.trial_read", "labrig.trial_layout", "labrig.trial"):
+        p = subprocess.run([sys.executable, "-c", f"import {first}; from labrig.trial import open_trial, TrialWriter"],
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr

@@ -1,0 +1,262 @@
+"""Reading trial files: TrialReader / open_trial, validate, and the tracking-run
+and calibration groups of an existing trial (part of labrig.trial; import from there).
+
+A foreign or corrupt file raises TrialFileError with a message naming the
+problem, never an h5py traceback.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from labrig.errors import TrialFileError
+from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
+                                 _write_calibration)
+
+def attach_calibration(path: str | Path, calibration) -> None:
+    """Attach or replace the calibration of an existing trial file."""
+    with open_trial(path) as r:
+        cameras = list(r.cameras)
+    n = len(cameras)
+    if len(calibration.camera_names) != n:
+        raise TrialFileError(f"calibration has {len(calibration.camera_names)} cameras, trial has {n}")
+    size = tuple(int(v) for v in calibration.image_size)
+    wrong = [f"{c.name} {c.width}x{c.height}" for c in cameras if (c.width, c.height) != size]
+    if wrong:   # DLT coefficients are in the calibration images' pixels: another size is another frame
+        raise TrialFileError(f"calibration was made at {size[0]}x{size[1]} px but the trial's frames are "
+                             f"{', '.join(wrong)}: it cannot be attached to {path}")
+    with _open(path, "r+") as f:
+        _write_calibration(f, calibration)
+
+
+def list_tracking_runs(path: str | Path) -> list[str]:
+    with _open(path, "r") as f:
+        return sorted(f["tracking"].keys()) if "tracking" in f else []
+
+
+_RUN_ARRAYS = ("xy", "status", "score", "xyz", "residual", "reproj")
+
+
+def write_tracking_run(path: str | Path, run) -> str:
+    """Store a TrackingRun as a new group tracking/run_NNN; returns its name."""
+    with _open(path, "r+") as f:
+        g = f.require_group("tracking")
+        nums = [int(k[4:]) for k in g.keys() if k.startswith("run_") and k[4:].isdigit()]
+        name = f"run_{(max(nums) + 1 if nums else 1):03d}"
+        rg = g.create_group(name)
+        for a in _RUN_ARRAYS:
+            rg.create_dataset(a, data=np.asarray(getattr(run, a)), chunks=True, compression="gzip",
+                              compression_opts=1)
+        rg["xy"].attrs["layout"] = "(frame, camera, paw, [x, y]) px, upper-left origin, 0-based"
+        rg["xyz"].attrs["layout"] = "(frame, paw, [X, Y, Z]) mm"
+        rg["status"].attrs["codes_json"] = _json(_status_codes())
+        meta = {k: getattr(run, k) for k in ("method", "params", "camera_names", "runtime_s",
+                                             "labrig_version", "created", "parent", "note", "events")}
+        rg.attrs["run_json"] = _json(meta)
+        rg.attrs["method"] = run.method
+        g.attrs["latest"] = name
+        return name
+
+
+def read_tracking_run(path: str | Path, name: str | None = None):
+    from labrig.tracks import TrackingRun
+    with _open(path, "r") as f:
+        g = f.get("tracking")
+        if g is None or not len(g):
+            raise TrialFileError(f"{path} has no tracking runs")
+        name = name or g.attrs.get("latest") or sorted(g.keys())[-1]
+        if name not in g:
+            raise TrialFileError(f"{path} has no tracking run {name!r} (has {', '.join(sorted(g))})")
+        rg = g[name]
+        arrays = {a: rg[a][()] for a in _RUN_ARRAYS}
+        meta = json.loads(rg.attrs["run_json"])
+    return TrackingRun(**arrays, **meta)
+
+
+def _status_codes():
+    from labrig.tracks import STATUS
+    return STATUS
+
+
+# ---------------------------------------------------------------- reader
+def _open(path: str | Path, mode: str) -> h5py.File:
+    path = Path(path)
+    if not path.exists():
+        raise TrialFileError(f"no such trial file: {path}")
+    try:
+        f = h5py.File(path, mode)
+    except OSError as exc:
+        raise TrialFileError(f"{path} is not a readable HDF5 file (corrupt or truncated?): {exc}") from exc
+    if f.attrs.get("schema") != SCHEMA:
+        f.close()
+        raise TrialFileError(f"{path} is an HDF5 file but not a labrig trial (no schema={SCHEMA!r} attribute)")
+    v = int(f.attrs.get("schema_version", -1))
+    if v > SCHEMA_VERSION:
+        f.close()
+        raise TrialFileError(f"{path} uses trial schema v{v}; this labrig reads up to v{SCHEMA_VERSION}")
+    return f
+
+
+class TrialReader:
+    """Read access to a trial. Opens the HDF5 file read-only; use as a context manager or close()."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._f = _open(self.path, "r")
+        a = self._f.attrs
+        try:
+            self.n_frames = int(a["n_frames"])
+            self.rate_hz = float(a["rate_hz"])
+            self.meta = TrialMeta(subject=str(a["subject"]), session=str(a["session"]), trial=str(a["trial"]),
+                                  rig=str(a["rig"]), operator=str(a.get("operator", "")),
+                                  note=str(a.get("note", "")), start_time=str(a["start_time"]))
+            groups = self._f["cameras"]
+            order = sorted(groups.keys(), key=lambda k: int(groups[k].attrs["index"]))
+            self.cameras = [CameraSpec(name=k, width=int(groups[k].attrs["width"]),
+                                       height=int(groups[k].attrs["height"]),
+                                       bayer=str(groups[k].attrs["bayer"]) or None,
+                                       side=str(groups[k].attrs["side"]), serial=str(groups[k].attrs["serial"]))
+                            for k in order]
+        except (KeyError, ValueError) as exc:
+            self._f.close()
+            raise TrialFileError(f"{self.path}: trial file is damaged (missing {exc})") from exc
+        self.partial = self.path.name.endswith(PARTIAL_SUFFIX)
+        self.complete = bool(a.get("complete", False)) and not self.partial
+        self.reason = "" if self.complete else str(a.get("incomplete_reason", "incomplete"))
+
+    @property
+    def camera_names(self) -> list[str]:
+        return [c.name for c in self.cameras]
+
+    def _cam(self, cam: int | str) -> h5py.Group:
+        if isinstance(cam, str):
+            if cam not in self._f["cameras"]:
+                raise TrialFileError(f"trial has no camera {cam!r} (has {', '.join(self.camera_names)})")
+            return self._f["cameras"][cam]
+        if not 0 <= cam < len(self.cameras):
+            raise TrialFileError(f"trial has no camera index {cam}")
+        return self._f["cameras"][self.cameras[cam].name]
+
+    def _frame_ok(self, frame: int) -> None:
+        if not 0 <= frame < self.n_frames:
+            raise TrialFileError(f"frame {frame} outside 0..{self.n_frames - 1}")
+
+    def has_rgb(self, cam=0) -> bool:
+        return "rgb" in self._cam(cam)
+
+    def has_raw(self, cam=0) -> bool:
+        return "raw" in self._cam(cam)
+
+    def rgb(self, cam, frame: int) -> np.ndarray:
+        self._frame_ok(frame)
+        g = self._cam(cam)
+        if "rgb" not in g:
+            from labrig.acquire.debayer import debayer  # raw-only trial: debayer on read
+            return debayer(self.raw(cam, frame), str(g.attrs["bayer"]))
+        return g["rgb"][frame]
+
+    def crop(self, cam, frame: int, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        self._frame_ok(frame)
+        g = self._cam(cam)
+        if "rgb" not in g:
+            return self.rgb(cam, frame)[y0:y1, x0:x1]
+        return g["rgb"][frame, y0:y1, x0:x1]
+
+    def raw(self, cam, frame: int) -> np.ndarray:
+        self._frame_ok(frame)
+        g = self._cam(cam)
+        if "raw" not in g:
+            raise TrialFileError(f"{self.path}: raw frames were not stored for {g.name}")
+        return g["raw"][frame]
+
+    def missing(self, cam) -> np.ndarray:
+        return self._cam(cam)["missing"][()].astype(bool)
+
+    def pulses(self, cam) -> np.ndarray:
+        return self._cam(cam)["pulse"][()]
+
+    def counters(self, cam) -> np.ndarray:
+        return self._cam(cam)["frame_counter"][()]
+
+    def camera_timestamps(self, cam) -> np.ndarray:
+        return self._cam(cam)["camera_timestamp"][()]
+
+    def host_times(self, cam) -> np.ndarray:
+        return self._cam(cam)["host_time"][()]
+
+    @property
+    def calibration(self):
+        if "calibration" not in self._f:
+            return None
+        from labrig.calibrate.model import RigCalibration
+        return RigCalibration.from_json(self._f["calibration"].attrs["calibration_json"])
+
+    @property
+    def summary(self) -> dict:
+        return json.loads(self._f["summary"].attrs.get("summary_json", "{}"))
+
+    @property
+    def rig_config(self) -> dict:
+        return json.loads(self._f["config"].attrs.get("rig_config_json", "{}"))
+
+    @property
+    def triggerbox_settings(self) -> dict:
+        return json.loads(self._f["triggerbox"].attrs.get("settings_json", "{}"))
+
+    @property
+    def clock_fit(self) -> dict:
+        return json.loads(self._f["triggerbox"].attrs.get("clock_fit_json", "{}"))
+
+    @property
+    def clock_samples(self) -> np.ndarray:
+        tb = self._f["triggerbox"]
+        return tb["clock_samples"][()] if "clock_samples" in tb else np.zeros((0, 4))
+
+    def tracking_runs(self) -> list[str]:
+        return sorted(self._f["tracking"].keys()) if "tracking" in self._f else []
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def open_trial(path: str | Path) -> TrialReader:
+    return TrialReader(path)
+
+
+def validate(path: str | Path) -> list[str]:
+    """Problems found in a trial file (empty list = valid)."""
+    problems = []
+    try:
+        r = open_trial(path)
+    except TrialFileError as exc:
+        return [str(exc)]
+    with r:
+        f = r._f
+        for g in ("config", "triggerbox", "summary", "tracking", "cameras"):
+            if g not in f:
+                problems.append(f"missing group /{g}")
+        for c in r.cameras:
+            g = f["cameras"][c.name]
+            for name in _PER_FRAME:
+                if name not in g:
+                    problems.append(f"{c.name}: missing dataset {name}")
+                elif g[name].shape != (r.n_frames,):
+                    problems.append(f"{c.name}/{name}: shape {g[name].shape} != ({r.n_frames},)")
+            if "rgb" not in g and "raw" not in g:
+                problems.append(f"{c.name}: neither rgb nor raw frames")
+            if "rgb" in g and g["rgb"].shape != (r.n_frames, c.height, c.width, 3):
+                problems.append(f"{c.name}/rgb: shape {g['rgb'].shape}")
+            if "raw" in g and g["raw"].shape != (r.n_frames, c.height, c.width):
+                problems.append(f"{c.name}/raw: shape {g['raw'].shape}")
+        if not r.complete:
+            problems.append(f"incomplete: {r.reason}")
+    return problems
