@@ -28,7 +28,8 @@ def box_status(box) -> str:
     res = (f"{fit['residual_rms'] * 1e6:.0f} µs rms ({fit.get('n_used', 0)} samples)" if fit.get("valid")
            else "no fit yet")
     rate = box.rate_hz() if callable(box.rate_hz) else box.rate_hz
-    port = "emulator" if box.emulator is not None else getattr(box, "port", "")
+    link = getattr(box, "port", None)
+    port = "emulator" if box.emulator is not None else (getattr(link, "port", None) or getattr(link, "name", ""))
     return (f"triggerbox: [b green]connected[/] {port} · firmware protocol {box.version} · "
             f"rate {rate:.2f} Hz · {'running' if box.running else 'stopped'} · clock residual {res}")
 

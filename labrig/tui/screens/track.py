@@ -124,6 +124,26 @@ class TrackScreen(AreaScreen):
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         self.action_track()
 
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        path = self.selected()
+        if path is not None and self._cancel is None:
+            self.summary_worker(path)
+
+    @work(thread=True, exclusive=True, group="track-summary", exit_on_error=False)
+    def summary_worker(self, path: str) -> None:
+        """Show the latest run's summary of the highlighted trial."""
+        app = self.app
+        try:
+            runs = core("labrig.trial", "list_tracking_runs", "reading tracking runs")(path)
+            if not runs:
+                text = f"{Path(path).name}: not tracked yet"
+            else:
+                run = core("labrig.trial", "read_tracking_run", "reading tracking runs")(path, runs[-1])
+                text = f"{runs[-1]} ({run.method}): " + run_summary(run, camera_sides(app.config, run))
+        except Exception as exc:          # an unreadable file shows as such, not as a dialog per keypress
+            text = f"{Path(path).name}: cannot read its tracking runs: {exc}"
+        app.call_from_thread(self.query_one("#tracksummary", Static).update, text)
+
     def action_method(self) -> None:
         """Cycle the tracking method (full = 3D Kalman + splines, the paper's; slic3d; slic2d)."""
         self.method = self.methods[(self.methods.index(self.method) + 1) % len(self.methods)]
