@@ -18,7 +18,7 @@ from labrig.errors import ConfigError
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 class ROI(_Strict):
@@ -100,6 +100,11 @@ class RigConfig(_Strict):
         serials = [c.serial for c in self.cameras if c.serial]
         if len(serials) != len(set(serials)):
             raise ValueError("cameras: two cameras share one serial number")
+        period_us = 1e6 / self.triggerbox.rate_hz
+        slow = [f"{c.name} ({c.exposure_us:g} us)" for c in self.cameras if c.exposure_us >= period_us]
+        if slow:   # a camera still exposing at the next pulse misses it
+            raise ValueError(f"cameras: exposure of {', '.join(slow)} is not shorter than the pulse period "
+                             f"{period_us:g} us at triggerbox.rate_hz = {self.triggerbox.rate_hz:g}")
         return self
 
     @property
@@ -166,7 +171,7 @@ DEFAULT_TOML = """\
 # Pixel convention everywhere: 0-based, origin upper-left, x right, y down.
 
 rig_name = "rig1"            # part of every trial's identity (several rigs can share one store)
-data_dir = "labrig-data"     # trials go to DATA/<subject>/<session>/<rig>_<trial>.h5 (relative to this file)
+data_dir = "labrig-data"     # trials go to DATA/<subject>/<session>/<rig>-<trial>.h5 (relative to this file)
 operator = ""
 store_raw = false            # also keep the raw Bayer frames in the trial file
 # calibration_object = "lego_object.csv"   # Lego object CSV (x,y,z mm); default: the shipped simulated object

@@ -49,3 +49,21 @@ def test_relative_paths_are_relative_to_the_file(tmp_path):
     p.write_text('data_dir = "data"\n')
     assert load_config(p).data_dir == tmp_path / "sub" / "data"
     assert load_config(None) == default_config()
+
+
+def test_impossible_values_nan_and_exposure_longer_than_the_period(tmp_path):
+    p = tmp_path / "rig.toml"
+    p.write_text('[triggerbox]\nrate_hz = nan\n')
+    with pytest.raises(ConfigError, match=r"triggerbox.rate_hz: Input should be a finite number"):
+        load_config(p)
+    p.write_text('[triggerbox]\nrate_hz = 250.0\n[[cameras]]\nname = "a"\nexposure_us = 5000\n')
+    with pytest.raises(ConfigError, match=r"exposure of a \(5000 us\) is not shorter than the pulse period 4000 us"):
+        load_config(p)
+    p.write_text('[triggerbox]\nrate_hz = 100.0\n[[cameras]]\nname = "a"\nexposure_us = 5000\n')
+    assert load_config(p).cameras[0].exposure_us == 5000
+
+
+def test_default_toml_states_the_real_trial_layout():
+    from labrig.trial import TrialMeta, trial_path
+    assert "<subject>/<session>/<rig>-<trial>.h5" in DEFAULT_TOML
+    assert trial_path("/d", TrialMeta("s", "x", "t", "r")).name == "r-t.h5"
