@@ -74,6 +74,22 @@ class RigHandle:
                     c.set_trigger("hardware")
             self._idle.set()
 
+    def grab(self, timeout_s: float = 2.0) -> list:
+        """One software-triggered raw frame per camera (e.g. of the calibration object); blocking."""
+        self.pause_live()
+        frames = []
+        for c in self.cameras:
+            c.set_trigger("software")
+            c.arm()
+            try:
+                c.trigger_software()
+                raw, _meta = c.get_frame(timeout_s=timeout_s)
+                frames.append(raw.copy())
+            finally:
+                c.stop()
+                c.set_trigger("hardware")
+        return frames
+
     def pause_live(self, timeout: float = 5.0) -> None:
         """Stop the idle live view and wait until the cameras are disarmed."""
         self._stop.set()

@@ -24,6 +24,10 @@ def test_live_preview_then_unplugged_triggerbox(cfg):
             await wait_for(pilot, lambda: "µs rms" in str(box.render()), 20, "a clock fit")
             table = app.screen.query_one("#cams")
             assert table.get_cell("cam1", "size") == "512x176"
+            # one software-triggered frame per camera (the Calibrate screen's grab on a real rig)
+            frames = await asyncio.to_thread(app.rig.grab)
+            assert [f.shape for f in frames] == [(176, 512)] * 4
+            assert not app.rig.live and all(c.state == "open" for c in app.rig.cameras)
             app.rig.box.port.unplug()                                    # pull the USB cable
             await wait_for(pilot, lambda: "DISCONNECTED" in str(box.render()), 20, "the disconnected state")
             await pilot.press("l")                                       # stop the live view

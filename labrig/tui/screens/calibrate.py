@@ -5,8 +5,10 @@ the balls, ``find_markers`` to name the rest from the six (or more) the
 user named, ``calibrate_images`` to fit every camera, ``save_caldir`` to
 write the calibration directory. The screen only keeps the user's marks
 (seeds, (C, M, 2) pixels, NaN = unnamed) and shows results.
-Images come from the simulated rig when it is the open rig, else from a
-folder of ``<camera>.png`` files (``labrig sim -o DIR`` writes such files).
+Images come from a folder of ``<camera>.png`` files when one is given
+(``labrig sim -o DIR`` writes such files), else from the open rig: the
+simulator's Lego-object images, or one software-triggered frame per real
+camera of the object in place.
 """
 from __future__ import annotations
 
@@ -50,7 +52,7 @@ class CalibrateScreen(AreaScreen):
 
     def body(self) -> ComposeResult:
         with Horizontal(id="calsource"):
-            yield Input(placeholder="folder with <camera>.png images (blank: the simulated rig)", id="caldir")
+            yield Input(placeholder="folder with <camera>.png images (blank: grab from the open rig)", id="caldir")
             yield Button("Load o", id="load")
         yield Static("", id="calstatus")
         yield ImageView(id="calimg")
@@ -99,13 +101,20 @@ class CalibrateScreen(AreaScreen):
                                             f"or put lego_object.csv in {folder}")
                 read_object_csv = core("labrig.calibrate.io", "read_object_csv", "the calibration object")
                 obj = read_object_csv(obj_path or Path(folder) / "lego_object.csv")
-            else:
-                sim = getattr(app.rig, "sim", None)
-                if sim is None:
-                    raise LookupError("no simulated rig is open: connect it on the Rig screen (1, c) or give "
-                                      "a folder of calibration images")
+            elif getattr(app.rig, "sim", None) is not None:
+                sim = app.rig.sim          # the simulated Lego object, as the simulator renders it
                 raws = {n: sim.render_calibration(i) for i, n in enumerate(self.names)}
                 obj = sim.lego_points
+            elif app.rig is not None:
+                # a real rig: grab one frame per camera of the object in place, and its measured points
+                if app.config.calibration_object is None:
+                    raise FileNotFoundError("set calibration_object (the Lego object CSV) in rig.toml")
+                raws = dict(zip(self.names, app.rig.grab()))
+                obj = core("labrig.calibrate.io", "read_object_csv", "the calibration object")(
+                    app.config.calibration_object)
+            else:
+                raise LookupError("the rig is not connected: connect it on the Rig screen (1, c) or give "
+                                  "a folder of calibration images")
             bayers = {c.name: c.bayer for c in app.config.cameras}
             images = {n: prepare_image(raw, bayers[n] if raw.ndim == 2 else None, None, name=n)
                       for n, raw in raws.items()}
