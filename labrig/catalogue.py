@@ -33,19 +33,26 @@ def trial_row(path: Path) -> dict:
         r = open_trial(path)
     except TrialFileError as exc:
         return {**{c: "" for c in COLUMNS}, "problems": f"unreadable: {exc}", "path": str(path)}
-    with r:
-        problems = []
-        if not r.complete:
-            problems.append(f"incomplete ({r.reason})")
-        missing = {c: int(r.missing(c).sum()) for c in r.camera_names}
-        if any(missing.values()):
-            problems.append("missing " + ", ".join(f"{c}:{n}" for c, n in missing.items() if n))
-        runs = r.tracking_runs()
-        return {"subject": r.meta.subject, "session": r.meta.session, "trial": r.meta.trial,
-                "rig": r.meta.rig, "date": r.meta.start_time[:19].replace("T", " "), "frames": r.n_frames,
-                "cameras": len(r.cameras), "calibration": "yes" if r.calibration is not None else "no",
-                "tracking": f"{len(runs)} run(s)" if runs else "untracked",
-                "problems": "; ".join(problems), "path": str(path)}
+    try:
+        with r:
+            return _row(r, path)
+    except TrialFileError as exc:   # opens, but a dataset is missing or unreadable: list it, go on
+        return {**{c: "" for c in COLUMNS}, "problems": f"damaged: {exc}", "path": str(path)}
+
+
+def _row(r, path: Path) -> dict:
+    problems = []
+    if not r.complete:
+        problems.append(f"incomplete ({r.reason})")
+    missing = {c: int(r.missing(c).sum()) for c in r.camera_names}
+    if any(missing.values()):
+        problems.append("missing " + ", ".join(f"{c}:{n}" for c, n in missing.items() if n))
+    runs = r.tracking_runs()
+    return {"subject": r.meta.subject, "session": r.meta.session, "trial": r.meta.trial,
+            "rig": r.meta.rig, "date": r.meta.start_time[:19].replace("T", " "), "frames": r.n_frames,
+            "cameras": len(r.cameras), "calibration": "yes" if r.calibration is not None else "no",
+            "tracking": f"{len(runs)} run(s)" if runs else "untracked",
+            "problems": "; ".join(problems), "path": str(path)}
 
 
 def catalogue(data_dir: str | Path) -> pd.DataFrame:

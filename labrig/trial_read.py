@@ -12,7 +12,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from labrig.errors import TrialFileError
+from labrig.errors import CalibrationError, TrialFileError
 from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
                                  _write_calibration)
 
@@ -140,6 +140,20 @@ class TrialReader:
             raise TrialFileError(f"trial has no camera index {cam}")
         return self._f["cameras"][self.cameras[cam].name]
 
+    def _read(self, cam, name: str, index=()):
+        """dataset *name* of camera *cam*, indexed; a damaged file raises TrialFileError
+        naming what is missing or unreadable (never an h5py KeyError / OSError)."""
+        g = self._cam(cam)
+        try:
+            d = g[name]
+        except KeyError:
+            raise TrialFileError(f"{self.path}: trial file is damaged: camera {g.name.rsplit('/', 1)[-1]} "
+                                 f"has no {name!r} dataset") from None
+        try:
+            return d[index]
+        except (OSError, KeyError, ValueError) as exc:
+            raise TrialFileError(f"{self.path}: cannot read {g.name}/{name} (damaged file?): {exc}") from exc
+
     def _frame_ok(self, frame: int) -> None:
         if not 0 <= frame < self.n_frames:
             raise TrialFileError(f"frame {frame} outside 0..{self.n_frames - 1}")
@@ -156,43 +170,46 @@ class TrialReader:
         if "rgb" not in g:
             from labrig.acquire.debayer import debayer  # raw-only trial: debayer on read
             return debayer(self.raw(cam, frame), str(g.attrs["bayer"]))
-        return g["rgb"][frame]
+        return self._read(cam, "rgb", frame)
 
     def crop(self, cam, frame: int, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
         self._frame_ok(frame)
         g = self._cam(cam)
         if "rgb" not in g:
             return self.rgb(cam, frame)[y0:y1, x0:x1]
-        return g["rgb"][frame, y0:y1, x0:x1]
+        return self._read(cam, "rgb", (frame, slice(y0, y1), slice(x0, x1)))
 
     def raw(self, cam, frame: int) -> np.ndarray:
         self._frame_ok(frame)
         g = self._cam(cam)
         if "raw" not in g:
             raise TrialFileError(f"{self.path}: raw frames were not stored for {g.name}")
-        return g["raw"][frame]
+        return self._read(cam, "raw", frame)
 
     def missing(self, cam) -> np.ndarray:
-        return self._cam(cam)["missing"][()].astype(bool)
+        return self._read(cam, "missing").astype(bool)
 
     def pulses(self, cam) -> np.ndarray:
-        return self._cam(cam)["pulse"][()]
+        return self._read(cam, "pulse")
 
     def counters(self, cam) -> np.ndarray:
-        return self._cam(cam)["frame_counter"][()]
+        return self._read(cam, "frame_counter")
 
     def camera_timestamps(self, cam) -> np.ndarray:
-        return self._cam(cam)["camera_timestamp"][()]
+        return self._read(cam, "camera_timestamp")
 
     def host_times(self, cam) -> np.ndarray:
-        return self._cam(cam)["host_time"][()]
+        return self._read(cam, "host_time")
 
     @property
     def calibration(self):
         if "calibration" not in self._f:
             return None
         from labrig.calibrate.model import RigCalibration
-        return RigCalibration.from_json(self._f["calibration"].attrs["calibration_json"])
+        try:
+            return RigCalibration.from_json(self._f["calibration"].attrs["calibration_json"])
+        except (KeyError, ValueError, TypeError, CalibrationError) as exc:
+            raise TrialFileError(f"{self.path}: the attached calibration is damaged: {exc}") from exc
 
     @property
     def summary(self) -> dict:

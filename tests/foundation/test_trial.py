@@ -177,3 +177,30 @@ def test_trial_api_is_one_import_path_and_its_modules_import_in_any_order():
         p = subprocess.run([sys.executable, "-c", f"import {first}; from labrig.trial import open_trial, TrialWriter"],
                            capture_output=True, text=True)
         assert p.returncode == 0, p.stderr
+
+
+def test_damaged_trial_gives_clear_errors_and_ls_goes_on(tmp_path):
+    """A file that opens but lost a dataset or has a broken calibration: TrialFileError
+    naming the problem from the reader and `labrig info`; `labrig ls` lists it as damaged
+    (it was an h5py KeyError traceback that stopped the whole listing)."""
+    from labrig.catalogue import catalogue, describe
+    p = tmp_path / "t.h5"
+    w = TrialWriter.create(p, cameras=CAMS, n_frames=2, rate_hz=250, meta=_meta())
+    w.write_frame(0, 0, rgb=_frame(0))
+    w.close(complete=False, reason="test")
+    with h5py.File(p, "r+") as f:
+        del f["cameras/cam1/missing"]
+        f.create_group("calibration").attrs["calibration_json"] = "{not json"
+    with open_trial(p) as r:
+        with pytest.raises(TrialFileError, match="camera cam1 has no 'missing' dataset"):
+            r.missing(0)
+        with pytest.raises(TrialFileError, match="calibration is damaged"):
+            r.calibration
+        assert np.array_equal(r.rgb(0, 0), _frame(0))       # what is intact still reads
+    with pytest.raises(TrialFileError, match="no 'missing' dataset"):
+        describe(p)
+    good = tmp_path / "g.h5"
+    TrialWriter.create(good, cameras=CAMS, n_frames=2, rate_hz=250, meta=_meta("t2")).close()
+    df = catalogue(tmp_path)
+    assert len(df) == 2 and df.set_index("path").loc[str(p), "problems"].startswith("damaged: ")
+    assert df.set_index("path").loc[str(good), "trial"] == "t2"
