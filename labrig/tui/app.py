@@ -60,7 +60,7 @@ class LabrigApp(App):
 
     def __init__(self, config: RigConfig | None = None, *, config_path: str | Path | None = None,
                  data_dir: str | Path | None = None, autoconnect: bool = True, live_preview: bool = True,
-                 rig_factory=None, today=None) -> None:
+                 rig_factory=None, today=None, graphics=None) -> None:
         super().__init__()
         self.config = config or default_config()
         self.config_path = None if config_path is None else Path(config_path)
@@ -69,6 +69,7 @@ class LabrigApp(App):
         self.live_preview = live_preview
         self.rig_factory = rig_factory      # config -> labrig.acquire.rig.Rig; None = open_rig
         self.today = today or _dt.date.today  # injectable clock for the default session name
+        self.graphics = graphics            # (textual-image widget class, cell px) or None = half blocks
         self.review_trial: Path | None = None
         self.rig = None                     # labrig.tui.rigstate.RigHandle, None when closed
         self.recording: tuple | None = None  # (cancel Event, done Event) of the trial being recorded

@@ -131,3 +131,31 @@ def test_run_summary_counts_each_cameras_own_paws():
     text = run_summary(run, ["right", "right", "left", "left"])
     assert "collisions resolved 2" in text
     assert "predicted 1, remapped 1, lost 1" in text
+
+
+@pytest.mark.parametrize("kind", ["TGPImage", "SixelImage"])
+def test_graphics_view_pixels_markers_and_clicks(kind):
+    """--graphics: the visible frame at terminal-pixel resolution, markers drawn in, clicks at true aspect."""
+    tw = pytest.importorskip("textual_image.widget")
+    from labrig.tui.widgets.graphics import GraphicsImageView
+    img = np.zeros((80, 160, 3), np.uint8)
+    img[:, 80:] = (0, 200, 0)                                 # right half green
+    view = GraphicsImageView(img, widget_cls=getattr(tw, kind), cell_px=(8, 16))
+    app = _One(view)
+
+    async def run():
+        async with app.run_test(size=(20, 10)) as pilot:        # 160 x 160 terminal pixels
+            await pilot.pause()
+            assert view.viewport.scale == pytest.approx(1.0)    # 160 px wide in 20 cells of 8 px
+            pic = view.picture()
+            assert pic.shape == (160, 160, 3)
+            assert tuple(pic[60, 40]) == (0, 0, 0) and tuple(pic[60, 120]) == (0, 200, 0)
+            view.set_markers([Marker(40, 40, (255, 0, 0), True)])
+            rx, ry = view.viewport.to_raster(40, 40)
+            assert tuple(view.picture()[int(ry), int(rx)]) == (255, 0, 0)
+            await pilot.click(view, offset=(5, 3))                # cell (5, 3) = pixels (44, 56) of the terminal
+            await pilot.pause()
+            x, y = app.got[0]
+            assert (x, y) == pytest.approx(view.viewport.from_raster(44, 56))
+            assert view._gfx.image is not None                  # handed to textual-image
+    asyncio.run(run())

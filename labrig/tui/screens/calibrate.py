@@ -25,6 +25,7 @@ from textual.widgets import Button, DataTable, Input, Static
 
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
+from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
 
 SNAP_CELLS = 1.5      # a click names the detected ball within this many cells of it ...
@@ -55,7 +56,7 @@ class CalibrateScreen(AreaScreen):
             yield Input(placeholder="folder with <camera>.png images (blank: grab from the open rig)", id="caldir")
             yield Button("Load o", id="load")
         yield Static("", id="calstatus")
-        yield ImageView(id="calimg")
+        yield image_view(self.app, id="calimg")
         yield DataTable(id="residuals", cursor_type="row")
 
     def on_mount(self) -> None:

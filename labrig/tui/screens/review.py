@@ -26,6 +26,7 @@ from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.screens.review_edit import CorrectionsMixin
 from labrig.tui.screens.track import init_path
+from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
 
 PAW_COLOURS = {"front_right": (255, 80, 80), "hind_right": (255, 200, 0),
@@ -56,7 +57,7 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
     def body(self) -> ComposeResult:
         yield Static("", id="reviewstatus")
         yield Input(placeholder="frame number, enter to jump", id="goto", type="integer")
-        yield ImageView(id="frame")
+        yield image_view(self.app, id="frame")
 
     def on_mount(self) -> None:
         self.path: Path | None = None

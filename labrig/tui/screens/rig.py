@@ -16,6 +16,7 @@ from textual.widgets import DataTable, Static
 
 from labrig.tui.rigstate import RigHandle
 from labrig.tui.screens.base import AreaScreen
+from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView
 
 def box_status(box) -> str:
@@ -50,7 +51,7 @@ class RigScreen(AreaScreen):
         yield Static("", id="cam-missing", classes="missing")
         with Grid(id="previews"):
             for c in self.app.config.cameras:
-                yield ImageView(id=f"preview-{c.name}")
+                yield image_view(self.app, id=f"preview-{c.name}")
 
     def on_mount(self) -> None:
         table = self.query_one("#cams", DataTable)

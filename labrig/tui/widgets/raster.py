@@ -99,6 +99,11 @@ class Viewport:
         ox, oy = self.origin
         return ox + (col + 0.5) / self.scale - 0.5, oy + (2 * row + 1) / self.scale - 0.5
 
+    def from_raster(self, rx: float, ry: float) -> tuple[float, float]:
+        """Raster position (column, raster row) -> image pixel."""
+        ox, oy = self.origin
+        return ox + rx / self.scale - 0.5, oy + ry / self.scale - 0.5
+
     def zoomed(self, factor: float, cx: float | None = None, cy: float | None = None) -> "Viewport":
         return dataclasses.replace(self, zoom=self.zoom * factor,
                                    cx=self.cx if cx is None else cx, cy=self.cy if cy is None else cy)
