@@ -50,6 +50,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("labrig: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # `labrig ls | head`: the reader went away; not an error of ours.
+        import os
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

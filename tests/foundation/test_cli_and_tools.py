@@ -58,3 +58,13 @@ def test_lazy_package_exports_still_resolve():
     assert acquire.open_rig is open_rig and export.export_trial is export_trial
     assert set(acquire.__all__) <= set(dir(acquire)) | set(acquire._EXPORTS)
     assert commands.ORIGINS == io.ORIGINS
+
+
+def test_ls_into_a_closed_pipe_is_not_a_traceback(tmp_path):
+    for i in range(300):
+        m = TrialMeta("m1", "s1", f"t{i}", "r")
+        TrialWriter.create(tmp_path / f"r-t{i}.h5", cameras=[CameraSpec("cam1", 16, 16)], n_frames=1,
+                           rate_hz=250, meta=m).close()
+    p = subprocess.run(f"{sys.executable} -m labrig.cli ls {tmp_path} | head -1", shell=True,
+                       capture_output=True, text=True)
+    assert p.stdout.startswith("subject") and "Traceback" not in p.stderr, p.stderr
