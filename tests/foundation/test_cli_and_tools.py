@@ -61,7 +61,7 @@ def test_lazy_package_exports_still_resolve():
 
 
 def test_ls_into_a_closed_pipe_is_not_a_traceback(tmp_path):
-    for i in range(300):
+    for i in range(700):     # > 64 KiB of table: more than a pipe buffers, so the write must fail
         m = TrialMeta("m1", "s1", f"t{i}", "r")
         TrialWriter.create(tmp_path / f"r-t{i}.h5", cameras=[CameraSpec("cam1", 16, 16)], n_frames=1,
                            rate_hz=250, meta=m).close()
