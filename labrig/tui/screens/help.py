@@ -20,8 +20,9 @@ Filled dot: a paw seen by its own camera, a named marker. Hollow dot: a paw
 remapped from the other side's camera, an unnamed detected ball.
 
 ## Rig
-**c** connect / reconnect, **x** disconnect. Triggerbox version, rate and clock
-residual; each camera's state and a decimated live preview.
+**c** connect / reconnect, **x** disconnect, **l** live view on/off. Triggerbox
+firmware, rate and clock residual; each camera's state and a decimated live
+preview (software triggers at display rate; the recorder fills it during a trial).
 
 ## Record
 Fill subject, session, trial, note and frames (or seconds, e.g. `4s`);
@@ -29,20 +30,32 @@ Fill subject, session, trial, note and frames (or seconds, e.g. `4s`);
 summary; the next trial number is filled in.
 
 ## Calibrate
-**[** / **]** camera, **n** / **b** next / previous marker id, **enter** (or a
-click) names the detected ball nearest the cursor, **s** snaps the rest once 6
-are named, **f** fits all cameras, **a** accepts and saves.
+**o** loads the images: a folder of `<camera>.png` (and `lego_object.csv`), or,
+with the field blank, the open rig (the simulator's object images, or one frame
+per real camera). **[** / **]** camera, **n** / **b** next / previous marker id,
+**enter** (or a click) names the detected ball nearest the cursor, **delete**
+unnames, **s** snaps the rest once 6 are named, **f** fits all cameras (worst
+markers in the table, flagged ones red), **a** accepts and saves the calibration
+directory under DATA/calibration/.
 
 ## Track
-**enter** or **t** tracks the selected trial (from its init points), **c**
-cancels, **r** reloads the list. The summary shows collisions resolved,
-frames predicted and lost.
+**enter** or **t** tracks the selected trial from its init file
+(`<trial>.init.csv`, placed on the Review screen), **c** cancels, **m** changes
+the method (full, slic3d, slic2d), **k** attaches the accepted calibration,
+**v** reviews the trial, **r** reloads. The summary shows collisions resolved
+and frames with a paw predicted, remapped or lost.
 
 ## Review
 **,** / **.** step, **space** play, **g** go to frame, **n** next lost or
-low-score frame, **[** / **]** camera, **p** paw, **enter** (or a click)
-puts the selected paw at the cursor, **r** re-tracks forward from the
-corrections, **w** saves as a new tracking run.
+low-score frame, **[** / **]** camera, **p** paw, **enter** (or a click) puts
+the selected paw at the cursor. Before tracking this places the initial
+positions (both paws of each camera's side) and **w** writes the init file;
+after tracking it is a correction, **r** re-tracks forward from the first
+correction and **w** saves the result as a new tracking run.
+
+## Terminal graphics
+`labrig tui --graphics` uses the terminal's graphics protocol (Kitty, Sixel)
+when it has one (package textual-image); otherwise true-colour half blocks.
 """
 
 
