@@ -136,7 +136,7 @@ def test_run_summary_counts_each_cameras_own_paws():
 @pytest.mark.parametrize("kind", ["TGPImage", "SixelImage"])
 def test_graphics_view_pixels_markers_and_clicks(kind):
     """--graphics: the visible frame at terminal-pixel resolution, markers drawn in, clicks at true aspect."""
-    tw = pytest.importorskip("textual_image.widget")
+    import textual_image.widget as tw   # installed by the test extra: missing = failure
     from labrig.tui.widgets.graphics import GraphicsImageView
     img = np.zeros((80, 160, 3), np.uint8)
     img[:, 80:] = (0, 200, 0)                                 # right half green
