@@ -32,7 +32,7 @@ from labrig.errors import ConfigError, LabrigError, TrackingError
 from labrig.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
 
 LOCK_SUFFIX = ".tracking.lock"
-DEFAULT_INIT_PATTERN = "{stem}.init.csv"
+from labrig.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
 
 
 @dataclasses.dataclass
@@ -310,17 +310,6 @@ def progress_bar(stream=None, width: int = 30, clock=time.monotonic) -> Callable
             stream.write("\n")
         stream.flush()
     return cb
-
-
-def add_batch_arguments(parser) -> None:
-    """Options of a batch over a session directory (added to the parser of ``labrig track``)."""
-    g = parser.add_argument_group("batch (when the argument is a session directory)")
-    g.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
-    g.add_argument("--dask", action="store_true", help="run on a Dask LocalCluster (pip install 'labrig[dask]')")
-    g.add_argument("--scheduler", default=None, metavar="ADDR", help="run on the Dask cluster at ADDR")
-    g.add_argument("--init-pattern", default=DEFAULT_INIT_PATTERN,
-                   help="init CSV beside each trial, {stem} = trial name without .h5 "
-                        f"(default {DEFAULT_INIT_PATTERN}; then init.csv in the trial's directory)")
 
 
 def run_batch(args, options: dict | None = None, track_fn=None) -> int:

@@ -20,7 +20,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("track", help="track the four paws of a trial (or: labrig track template ...)",
                               description="Track paws in TRIAL.h5 and store a new tracking run in it. "
                                           "'labrig track template ...' builds stride templates.")
-    p.add_argument("trial", help="trial file (.h5), or the word 'template'")
+    p.add_argument("trial", help="trial file (.h5), a session directory (tracks every untracked trial "
+                                 "in it, in parallel), or the word 'template'")
     p.add_argument("rest", nargs="*", help="for 'template': the tracked trial file (omit with --sim)")
     p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions")
     p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
@@ -34,7 +35,17 @@ def register(subparsers) -> None:
     t.add_argument("--sim", action="store_true", help="use the simulated rig's ground truth")
     t.add_argument("--seed", type=int, default=0, help="simulated rig seed (with --sim)")
     t.add_argument("--frames", type=int, default=1000, help="simulated frames (with --sim)")
+    from labrig.batch_args import add_batch_arguments
+    add_batch_arguments(p)
     p.set_defaults(func=_track)
+
+
+def _params(args):
+    from labrig.track.params import TrackParams
+    try:
+        return TrackParams.from_dict(json.loads(args.params)) if args.params else TrackParams()
+    except json.JSONDecodeError as exc:
+        raise TrackingError(f"--params is not valid JSON: {exc}") from exc
 
 
 def _track(args) -> int:
@@ -42,13 +53,15 @@ def _track(args) -> int:
         return _template(args)
     if args.rest:
         raise TrackingError(f"unexpected arguments: {' '.join(args.rest)}")
-    from labrig.track.params import TrackParams
+    from pathlib import Path
+    if Path(args.trial).is_dir():
+        if args.from_frame is not None or args.corrections:
+            raise TrackingError("--from-frame and --corrections apply to one trial file, not a session directory")
+        from labrig.batch import run_batch
+        return run_batch(args, options={"method": args.method, "params": _params(args)})
     from labrig.track.pipeline import track_trial
     from labrig.trial import read_tracking_run, write_tracking_run, list_tracking_runs
-    try:
-        params = TrackParams.from_dict(json.loads(args.params)) if args.params else TrackParams()
-    except json.JSONDecodeError as exc:
-        raise TrackingError(f"--params is not valid JSON: {exc}") from exc
+    params = _params(args)
     prior = None
     if args.from_frame is not None:
         runs = list_tracking_runs(args.trial)
