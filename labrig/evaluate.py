@@ -3,9 +3,9 @@
 A frame is wrong for a paw in a camera when the tracked point is more than
 ``wrong_px`` (15 px) from the true paw tip, or when no point was tracked. A
 run of wrong frames that ends by itself within ``minor_frames`` (25) frames is
-a minor error; a longer one is a major error. Rates are given per 1000 frames
-of one paw in one camera (a "track-frame"), so a 1000-frame, 4-camera trial
-with two paws per camera has 8000 track-frames.
+a minor error; a longer one is a major error. Rates are given per 1000 four-camera frames, summed over the
+8 camera-paw tracks (each camera tracks the two paws of its own side), as in
+benchmarks/bench_track.py and the paper's Table 2.
 """
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from labrig.conventions import PAWS, paw_side
 
 @dataclasses.dataclass
 class Accuracy:
+    frames: int
     track_frames: int
     major: int
     minor: int
@@ -28,15 +29,16 @@ class Accuracy:
 
     @property
     def major_per_1000(self) -> float:
-        return 1000.0 * self.major / max(1, self.track_frames)
+        return 1000.0 * self.major / max(1, self.frames)
 
     @property
     def minor_per_1000(self) -> float:
-        return 1000.0 * self.minor / max(1, self.track_frames)
+        return 1000.0 * self.minor / max(1, self.frames)
 
     def format(self) -> str:
-        return (f"{self.major} major / {self.minor} minor errors over {self.track_frames} paw-camera frames "
-                f"({self.major_per_1000:.2f} / {self.minor_per_1000:.2f} per 1000); "
+        return (f"{self.major} major / {self.minor} minor errors in {self.frames} frames x "
+                f"{self.track_frames // max(1, self.frames)} paw tracks "
+                f"({self.major_per_1000:.2f} / {self.minor_per_1000:.2f} per 1000 frames; paper 2.54 / 5.29); "
                 f"2D error median {self.median_px:.2f} px, p95 {self.p95_px:.2f} px; "
                 f"3D error median {self.median_mm:.2f} mm, p95 {self.p95_mm:.2f} mm")
 
@@ -81,6 +83,6 @@ def accuracy(xy: np.ndarray, xyz: np.ndarray, true_uv: np.ndarray, true_xyz: np.
     e3 = e3[np.isfinite(e3)]
     if not len(e3):
         e3 = np.array([np.nan])
-    return Accuracy(track_frames=int(own.sum() * xy.shape[0]), major=major, minor=minor,
+    return Accuracy(frames=int(xy.shape[0]), track_frames=int(own.sum() * xy.shape[0]), major=major, minor=minor,
                     median_px=float(np.median(e2)), p95_px=float(np.percentile(e2, 95)),
                     median_mm=float(np.median(e3)), p95_mm=float(np.percentile(e3, 95)))
