@@ -12,6 +12,11 @@ from labrig.track.fusion import WEIGHTS_F, WEIGHTS_H
 
 METHODS = ("full", "slic3d", "slic2d")
 
+# rig.toml [tracking] name (labrig.config.TrackingParams) -> TrackParams field
+_CONFIG_NAMES = {"num_slic": "num_slic", "collision_threshold": "collision_threshold",
+                 "start_frame_collision": "start_frame_collision", "paw_x_window": "window_x",
+                 "paw_y_window": "window_y", "weights_front": "weights_front", "weights_hind": "weights_hind"}
+
 
 @dataclasses.dataclass(frozen=True)
 class TrackParams:
@@ -80,6 +85,29 @@ class TrackParams:
         d = dataclasses.asdict(self)
         d["weights_front"] = list(d["weights_front"]); d["weights_hind"] = list(d["weights_hind"])
         return d
+
+    @classmethod
+    def from_config(cls, tracking, **overrides) -> "TrackParams":
+        """Parameters from the rig.toml ``[tracking]`` section (labrig.config.TrackingParams).
+
+        Maps the config's names (the paper's) onto the tracker's; everything the
+        config does not set keeps the tracker's default. ``overrides`` (tracker
+        names) win over the config, e.g. ``superpixels="skimage"``.
+        """
+        if isinstance(tracking, dict):
+            get = tracking.get
+        else:
+            def get(name, default=None):
+                return getattr(tracking, name, default)
+        d = {}
+        for src, dst in _CONFIG_NAMES.items():
+            v = get(src, None)
+            if v is not None:
+                d[dst] = tuple(v) if dst.startswith("weights") else v
+        if not d and not isinstance(tracking, dict):
+            raise TrackingError(f"not a tracking configuration: {type(tracking).__name__}")
+        d.update(overrides)
+        return cls.from_dict(d)
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "TrackParams":

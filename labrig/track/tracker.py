@@ -23,6 +23,7 @@ from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
+from labrig.track import features as ft
 from labrig.track.detect import EMPTY, detect, reference_colour
 from labrig.track.fusion import adjust_weights
 from labrig.track.init import Points, check_complete
@@ -98,6 +99,7 @@ class _Tracker:
                     self.ref0[c, p] = self.prev[c, p] = colour
                 self.run.xy[f, c, p] = xy2
                 self.run.status[f, c, p] = S["corrected"]
+        self._colour_consensus()
         last = max(k[0] for k in init.rows)
         for side, cams in self.pairs.items():
             for p in self.side_paws[side]:
@@ -109,6 +111,31 @@ class _Tracker:
         for f in range(first, last + 1):
             self._finish_frame(f)
         return last + 1
+
+    def _colour_consensus(self):
+        """Replace a clicked colour that disagrees with the other paws' by their median.
+
+        The four paws of an animal share one colour; a click on a paw hidden by the
+        body (or the leg) in the first frame gives the occluder's colour, and the
+        tracker would then follow the occluder for ever. With 8 clicks the median is
+        the paws' colour unless most of them are hidden.
+        """
+        if len(self.ref0) < 3:
+            return
+        keys = list(self.ref0)
+        cols = np.array([self.ref0[k] for k in keys], float)
+        ang = cols[:, 1] * (2 * np.pi / 180.0)
+        med_h = (np.arctan2(np.median(np.sin(ang)), np.median(np.cos(ang))) * 180.0 / (2 * np.pi)) % 180.0
+        med = (float(np.median(cols[:, 0])), float(med_h), float(np.median(cols[:, 2])))
+        P = self.p
+        for k, col3 in zip(keys, cols):
+            off = (ft.hue_diff(col3[1], med[1]) > 0.5 * P.hue_tol or abs(col3[2] - med[2]) > 0.5 * P.red_tol
+                   or abs(col3[0] - med[0]) > 0.5 * P.green_tol)
+            if off:
+                self.ref0[k] = self.prev[k] = med
+                self.run.events.append(dict(frame=0, camera=self.src.camera_names[k[0]], kind="init_colour",
+                                            paws=[PAWS[k[1]]], detail={"clicked": [float(x) for x in col3],
+                                                                       "used": list(med)}))
 
     def _seed_from_run(self, p, cams, n):
         """Seed paw p's filters from the run's positions at frames n (and n - 1 for the velocity)."""
