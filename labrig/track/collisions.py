@@ -58,13 +58,18 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
                 gate_mm: float = np.inf,
                 expected_dir=None, res_tol: float = 3.0, res_max: float = 8.0,
                 other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5,
-                pred_tol_mm: float = 10.0, w_pred: float = 1.0) -> PairChoice | None:
+                pred_tol_mm: float = 10.0, w_pred: float = 1.0, exclude=(),
+                exclude_mm: float = 0.0, z_range=(-np.inf, np.inf)) -> PairChoice | None:
     """Best (i, j) among the top candidates of the two cameras of one side.
 
     L2: (2, 11) DLT of the pair; cand_a/b: (n, 2) candidate points; score_a/b:
     (n,) fusion scores (lower better). The cost adds the DLT residual, the 3D
     distance to the Kalman prediction, and type III / direction penalties. Returns None when no pair reconstructs
     with a residual below ``res_max`` px (one camera does not see the paw).
+    ``exclude``: 3D points already taken by other paws this frame; a pair within
+    ``exclude_mm`` of one is not taken (two paws are never in one place).
+    ``z_range``: (low, high) world Z (mm, up from the belt) a paw can be at; a pair
+    above it is the nose, an ear or the body seen at the wrong depth, below it a ghost.
     """
     na, nb = len(cand_a), len(cand_b)
     if na == 0 or nb == 0:
@@ -87,6 +92,10 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
         if r is not None and np.all(np.isfinite(r)):
             taken |= np.linalg.norm(xyz - r, axis=-1) < own_d
     taken |= own_d > gate_mm
+    taken |= (xyz[..., 2] < z_range[0]) | (xyz[..., 2] > z_range[1])
+    for x in exclude:
+        if x is not None and np.all(np.isfinite(x)):
+            taken |= np.linalg.norm(xyz - x, axis=-1) < exclude_mm
     type3 = np.zeros((na, nb), bool)
     if other_xyz is not None and np.all(np.isfinite(other_xyz)):
         near = np.linalg.norm(xyz - other_xyz, axis=-1) < other_min_mm

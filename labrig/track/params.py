@@ -25,7 +25,7 @@ class TrackParams:
     median_ksize: int = 3              # the original's 1 meant no filtering
     superpixels: str = "numba"         # "numba" | "skimage"
     num_slic: int = 15000              # NumSLIC for a full frame; scaled to the sub-image
-    collision_segments: float = 1.5    # more segments for front paws during a collision
+    collision_segments: float = 1.0    # x segments for front paws in a collision (original: 1.5; measured worse here)
     compactness: float = 8.0
     sigma: float = 1.0
     weights_front: tuple = WEIGHTS_F
@@ -58,6 +58,10 @@ class TrackParams:
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
+    min_z_mm: float = -5.0             # world Z (up from the belt) a paw can be at: lower is a ghost,
+    max_z_mm: float = 12.0             # higher the nose / an ear / the body (a mouse lifts its paws < 10 mm)
+    single_gate_mm: float = 10.0       # one camera only: its ray must pass this close to the 3D prediction
+    exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
     snap: bool = True                  # snap init/corrections to the clicked superpixel's tip
     snap_radius: float = 5.0           # px around a click searched for the paw's superpixel

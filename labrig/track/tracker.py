@@ -212,14 +212,25 @@ class _Tracker:
                     cands[c, p] = detect(self.crop_fn(c, n), centre[c, p], self.ref0[c, p], self.prev[c, p], w,
                                          params=P, superpixels=self.sp, size=self.src.size,
                                          forward=self.forward[c], n_segments=nseg)
-            for p in (pf, ph):
-                other = next(q for q in range(4) if q != p and paw_is_front(PAWS[q]) == paw_is_front(PAWS[p])
-                             and paw_side(PAWS[q]) != side)
-                mate = ph if p == pf else pf
-                if three_d:
-                    self._resolve3d(n, cams, p, cands, centre, pred3[p], pred3[other], pred3[mate], colliding,
-                                    given)
-                else:
+            if three_d:
+                ctx = {}
+                for p in (pf, ph):
+                    other = next(q for q in range(4) if q != p and paw_is_front(PAWS[q]) == paw_is_front(PAWS[p])
+                                 and paw_side(PAWS[q]) != side)
+                    mate = ph if p == pf else pf
+                    ctx[p] = (pred3[p], pred3[other], pred3[mate])
+                choice = {p: self._choose(cams, p, cands, *ctx[p], colliding) for p in (pf, ph)}
+                cf, chh = choice[pf], choice[ph]
+                if cf is not None and chh is not None and \
+                        np.linalg.norm(cf.xyz - chh.xyz) < self.p.exclusive_mm:
+                    # both paws chose the same blob: the worse fit yields and chooses again without it
+                    loser, winner = (pf, ph) if cf.cost > chh.cost else (ph, pf)
+                    choice[loser] = self._choose(cams, loser, cands, *ctx[loser], colliding,
+                                                 exclude=(choice[winner].xyz,))
+                for p in (pf, ph):
+                    self._resolve3d(n, cams, p, cands, centre, *ctx[p], choice[p], given)
+            else:
+                for p in (pf, ph):
                     self._resolve2d(n, cams, p, cands, centre, given)
             self._check_swap(n, cams, pf, ph)
         self._finish_frame(n)
@@ -263,7 +274,21 @@ class _Tracker:
         self.run.status[n, c, p] = status
         self.prev[c, p] = tuple(cand.colour[k])
 
-    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, mate_pred, colliding, given):
+    def _choose(self, cams, p, cands, pred, other_pred, mate_pred, colliding, exclude=()):
+        a, b = cams
+        ca = cands[a, p] if cands[a, p] is not None else EMPTY
+        cb = cands[b, p] if cands[b, p] is not None else EMPTY
+        front = paw_is_front(PAWS[p])
+        return col.choose_pair(self.L[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=pred,
+                               other_xyz=other_pred, rivals=(other_pred, mate_pred),
+                               gate_mm=self.p.gate_mm + self.p.gate_growth_mm * self.coast[p],
+                               expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
+                               res_tol=self.p.res_tol, res_max=self.p.res_max,
+                               other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm,
+                               exclude=exclude, exclude_mm=self.p.exclusive_mm,
+                               z_range=(self.p.min_z_mm, self.p.max_z_mm))
+
+    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, mate_pred, choice, given):
         a, b = cams
         run = self.run
         ca = cands[a, p] if cands[a, p] is not None else EMPTY
@@ -281,13 +306,6 @@ class _Tracker:
             self.kf3[p].seed(xyz, self.kf3[p].velocity)
             self.coast[p] = 0
         else:
-            front = paw_is_front(PAWS[p])
-            choice = col.choose_pair(self.L[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=pred,
-                                     other_xyz=other_pred, rivals=(other_pred, mate_pred),
-                                     gate_mm=self.p.gate_mm + self.p.gate_growth_mm * self.coast[p],
-                                     expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
-                                     res_tol=self.p.res_tol, res_max=self.p.res_max,
-                                     other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm)
             if choice is not None:
                 self._accept(n, a, p, ca, choice.i); self._accept(n, b, p, cb, choice.j)
                 xyz = choice.xyz
@@ -305,7 +323,12 @@ class _Tracker:
                     # one camera alone is weaker evidence: it must be near its own prediction
                     # and nearer than any other paw's (else it is the paw hiding this one)
                     if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:
-                        seen.append((d_own, c, cd))
+                        # its ray must pass near the 3D prediction, at a height a paw can be at
+                        # (else it is something else seen by this camera only)
+                        rp = col.ray_point(self.L[c], cd.uv[0], pred)
+                        if np.linalg.norm(rp - pred) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
+                                self.coast[p] and self.p.min_z_mm <= rp[2] <= self.p.max_z_mm:
+                            seen.append((d_own, c, cd))
                 if seen:
                     _, c, cd = min(seen, key=lambda t: t[0])
                     self._accept(n, c, p, cd, 0)
