@@ -46,6 +46,8 @@ class Progress:
     done: int
     total: int
     message: str = ""
+    received: tuple[int, ...] = ()   # capture: frames received so far, per camera
+    missing: tuple[int, ...] = ()    # capture: pulses passed without a frame so far, per camera
 
 
 class _TrialState:
@@ -197,13 +199,13 @@ class Recorder:
                 t_capture = time.perf_counter()
                 state.pulses_started = time.monotonic()
                 state.deadline = state.pulses_started + n_frames / actual + max(1.0, stall)
-                self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
+                self._wait(threads, buffers, mappers, n_frames, state, cancel, progress, saver)
             except KeyboardInterrupt:
                 state.fault("interrupted (Ctrl-C)")
-                self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
+                self._wait(threads, buffers, mappers, n_frames, state, cancel, progress, saver)
             except LabrigError as exc:
                 state.fault(f"could not run the trial: {exc}")
-                self._wait(threads, buffers, n_frames, state, cancel, progress, saver)
+                self._wait(threads, buffers, mappers, n_frames, state, cancel, progress, saver)
             finally:
                 self._stop_devices(state)
             capture_s = time.perf_counter() - t_capture
@@ -289,18 +291,20 @@ class Recorder:
         state.warn(f"camera {cam.name} delivered a frame after the trial's last pulse (counter {meta.counter}): "
                    "a stray trigger may have shifted its frames; check its events")
 
-    def _wait(self, threads, buffers, n, state, cancel, progress, saver) -> None:
-        last = -1
+    def _wait(self, threads, buffers, mappers, n, state, cancel, progress, saver) -> None:
+        last = None
         while any(t.is_alive() for t in threads if t.ident is not None):
             for t in threads:
                 if t.ident is not None:
                     t.join(0.05)
             if cancel.is_set():
                 state.fault("cancelled by the user")
-            done = min(b.n_received for b in buffers)
-            if done != last:
-                progress(Progress("capture", done, n))
-                last = done
+            received = tuple(b.n_received for b in buffers)
+            # a pulse is missing in a camera once a later pulse's frame has been mapped there
+            missing = tuple(max(0, m.last_index + 1 - r) for m, r in zip(mappers, received))
+            if (received, missing) != last:
+                progress(Progress("capture", min(received), n, received=received, missing=missing))
+                last = (received, missing)
 
     def _stop_devices(self, state: _TrialState) -> None:
         try:

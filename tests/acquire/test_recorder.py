@@ -62,8 +62,12 @@ def test_complete_trial(make_rig, mode):
 
 def test_dropped_frames_are_holes_at_their_pulse(make_rig):
     rig = make_rig(faults={"cam2": SimFaults(drop={5, 6})})
-    s = rig.recorder().record(meta(), N)
+    events = []
+    s = rig.recorder().record(meta(), N, progress=events.append)
     assert s.complete
+    live = [e for e in events if e.phase == "capture"]
+    assert live[-1].received == (N, N - 2) and live[-1].missing == (0, 2)    # live per-camera counters
+    assert all(e.missing[1] <= 2 and e.missing[0] == 0 for e in live)
     assert s.cameras[0].missing_pulses == [] and s.cameras[1].missing_pulses == [5, 6]
     assert s.cameras[1].counters["transport_skipped"] == 2
     assert any("transport skipped" in w for w in s.warnings)

@@ -96,9 +96,11 @@ class RecordScreen(AreaScreen):
     """
 
     class Progressed(Message):
-        def __init__(self, phase: str, done: int, total: int, text: str) -> None:
+        def __init__(self, phase: str, done: int, total: int, text: str,
+                     received: tuple = (), missing: tuple = ()) -> None:
             super().__init__()
             self.phase, self.done, self.total, self.text = phase, done, total, text
+            self.received, self.missing = tuple(received), tuple(missing)
 
     def body(self) -> ComposeResult:
         cfg = self.app.config
@@ -186,7 +188,6 @@ class RecordScreen(AreaScreen):
         self.query_one("#start", Button).disabled = True
         self.query_one("#stop", Button).disabled = False
         self.query_one("#summary", Static).update(f"recording {meta.trial_id} -> {path}")
-        self._offered0 = list(self.app.rig.preview.offered)
         table = self.query_one("#percam", DataTable)
         for c in self.app.config.cameras:
             for col in ("expected", "received", "missing", "missing pulses"):
@@ -214,7 +215,6 @@ class RecordScreen(AreaScreen):
         error = None
         try:
             rig.pause_live()
-            self._offered0 = list(rig.preview.offered)   # from here on every offered frame is the trial's
             rec = rig.rig.recorder(preview=rig.preview)
             summary = rec.record(meta, n, path=path, cancel=cancel, progress=self._progress)
         except Exception as exc:   # device errors or a bug: a dialog; the recorder has closed the trial file
@@ -228,19 +228,21 @@ class RecordScreen(AreaScreen):
 
     def _progress(self, p) -> None:
         """Recorder progress callback (capture thread): forwarded as a message."""
-        self.post_message(self.Progressed(p.phase, int(p.done), int(p.total), getattr(p, "message", "")))
+        self.post_message(self.Progressed(p.phase, int(p.done), int(p.total), getattr(p, "message", ""),
+                                          getattr(p, "received", ()), getattr(p, "missing", ())))
 
     def on_record_screen_progressed(self, msg: Progressed) -> None:
         bar = self.query_one("#capture", ProgressBar)
         bar.update(total=max(msg.total, 1), progress=msg.done)
         verb = {"capture": "capturing", "save": "saving"}.get(msg.phase, msg.phase)
         rig = self.app.rig
-        if msg.phase == "capture" and rig is not None and self._cancel is not None:
-            # every frame the recorder maps to its pulse is offered to the preview: a live per-camera count
+        if msg.phase == "capture" and rig is not None and self._cancel is not None and msg.received:
+            # live per-camera counters from the recorder (frames mapped to their pulses, pulses missed)
             table = self.query_one("#percam", DataTable)
             for i, c in enumerate(rig.cameras):
-                table.update_cell(c.name, "received", str(rig.preview.offered[i] - self._offered0[i]),
-                                  update_width=True)
+                if i < len(msg.received):
+                    table.update_cell(c.name, "received", str(msg.received[i]), update_width=True)
+                    table.update_cell(c.name, "missing", str(msg.missing[i]), update_width=True)
         self.query_one("#phase", Static).update(f"{verb}: {msg.done}/{msg.total} {msg.text}")
 
     def _finished(self, meta: TrialMeta, summary, path) -> None:
