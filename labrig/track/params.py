@@ -31,6 +31,7 @@ class TrackParams:
     weights_front: tuple = WEIGHTS_F
     weights_hind: tuple = WEIGHTS_H
     adjust_weights: bool = True        # Algorithm 4 during type II collisions
+    collision_direction: bool = True   # type II: front paw's predicted X velocity >= 0, hind's <= 0 (full)
     n_best: int = 3
     collision_threshold: float = 60.0
     collision_hysteresis: float = 50.0
@@ -58,8 +59,11 @@ class TrackParams:
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
-    min_z_mm: float = -5.0             # world Z (up from the belt) a paw can be at: lower is a ghost,
-    max_z_mm: float = 12.0             # higher the nose / an ear / the body (a mouse lifts its paws < 10 mm)
+    # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.
+    # Off by default: a 12 mm ceiling measured worse on the simulated rig (the rejected pair
+    # sends the paw to the weaker one-camera path).
+    min_z_mm: float | None = None
+    max_z_mm: float | None = None
     single_gate_mm: float = 10.0       # one camera only: its ray must pass this close to the 3D prediction
     exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
@@ -79,6 +83,11 @@ class TrackParams:
             if len(w) != 8 or min(w) < 0 or sum(w) <= 0:
                 raise TrackingError(f"{name} must be 8 non-negative numbers with a positive sum")
             object.__setattr__(self, name, w)
+
+    @property
+    def z_range(self) -> tuple[float, float]:
+        return (-float("inf") if self.min_z_mm is None else float(self.min_z_mm),
+                float("inf") if self.max_z_mm is None else float(self.max_z_mm))
 
     def n_segments(self, sub_w: int, sub_h: int, frame_w: int, frame_h: int) -> int:
         """The original's round(1.2 N / (frame_area / sub_area - 3)), at least 8."""

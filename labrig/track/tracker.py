@@ -198,6 +198,8 @@ class _Tracker:
             if self.method == "full":
                 for c in cams:
                     colliding[c] = self._collision(n, c, pf, ph, centre)
+                if any(colliding.values()) and self.p.collision_direction:
+                    self._expected_direction(n, cams, pf, ph, pred3, centre)
             cands = {}
             for c in cams:
                 for p in (pf, ph):
@@ -234,6 +236,27 @@ class _Tracker:
                     self._resolve2d(n, cams, p, cands, centre, given)
             self._check_swap(n, cams, pf, ph)
         self._finish_frame(n)
+
+    def _expected_direction(self, n, cams, pf, ph, pred3, centre):
+        """Type II: the front paw is at the end of its stance and lifts off forward, the hind paw lands.
+
+        Front and hind paw of a side meet in the image when the front paw has been
+        carried back by the belt and the hind paw swings forward to land behind it.
+        A constant-velocity filter then carries the front paw on backwards and the
+        hind paw on forwards, each into the other. Within the collision the front
+        paw's predicted world-X velocity is clamped to >= 0 (it does not move
+        backwards any more) and the hind paw's to <= 0 (it does not overtake it);
+        prediction windows not taken over by the spline are re-centred.
+        """
+        for p, sign in ((pf, 1.0), (ph, -1.0)):
+            kf = self.kf3[p]
+            vx = kf.x[3]
+            if sign * vx < 0:
+                kf.x[0] -= vx; kf.x[3] = 0.0
+                pred3[p] = kf.x[:3].copy()
+                for c in cams:
+                    if (c, p) not in self.spline:
+                        centre[c, p] = project(self.L[c], pred3[p])
 
     def _collision(self, n, c, pf, ph, centre) -> bool:
         det = self.coll[c]
@@ -286,7 +309,7 @@ class _Tracker:
                                res_tol=self.p.res_tol, res_max=self.p.res_max,
                                other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm,
                                exclude=exclude, exclude_mm=self.p.exclusive_mm,
-                               z_range=(self.p.min_z_mm, self.p.max_z_mm))
+                               z_range=self.p.z_range)
 
     def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, mate_pred, choice, given):
         a, b = cams
@@ -327,7 +350,7 @@ class _Tracker:
                         # (else it is something else seen by this camera only)
                         rp = col.ray_point(self.L[c], cd.uv[0], pred)
                         if np.linalg.norm(rp - pred) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
-                                self.coast[p] and self.p.min_z_mm <= rp[2] <= self.p.max_z_mm:
+                                self.coast[p] and self.p.z_range[0] <= rp[2] <= self.p.z_range[1]:
                             seen.append((d_own, c, cd))
                 if seen:
                     _, c, cd = min(seen, key=lambda t: t[0])
