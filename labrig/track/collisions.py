@@ -113,6 +113,23 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
     return PairChoice(i, j, xyz[i, j], float(res[i, j]), float(cost[i, j]), bool(type3.any()))
 
 
+def placed_elsewhere(L2: np.ndarray, cand_a, cand_b, z_range, res_ok: float = 3.0):
+    """Masks of the candidates of camera a and b that pair consistently (residual < res_ok) with a
+    candidate of the other camera at a height no paw reaches: a distractor (the nose) seen by both.
+
+    Such a candidate must not be taken as the one-camera view of a paw either.
+    """
+    na, nb = len(cand_a), len(cand_b)
+    if na == 0 or nb == 0 or np.all(np.isinf(z_range)):
+        return np.zeros(na, bool), np.zeros(nb, bool)
+    uv = np.empty((na, nb, 2, 2))
+    uv[:, :, 0] = np.asarray(cand_a)[:, None]
+    uv[:, :, 1] = np.asarray(cand_b)[None, :]
+    xyz, res, _ = reconstruct(L2, uv)
+    bad = (res < res_ok) & ((xyz[..., 2] < z_range[0]) | (xyz[..., 2] > z_range[1]))
+    return bad.any(axis=1), bad.any(axis=0)
+
+
 def ray_point(L: np.ndarray, uv, prior_xyz) -> np.ndarray:
     """Point on camera L's back-projected ray through uv nearest to prior_xyz (mm)."""
     L = np.asarray(L, float)

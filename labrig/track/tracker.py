@@ -337,25 +337,27 @@ class _Tracker:
                                            detail={"residual": choice.residual}))
             else:
                 seen = []
-                for c, cd in ((a, ca), (b, cb)):
-                    if not cd.n:
-                        continue
-                    d_own = float(np.hypot(*(cd.uv[0] - centre[c, p])))
-                    d_rival = min(float(np.hypot(*(cd.uv[0] - project(self.L[c], r))))
-                                  for r in (other_pred, mate_pred))
-                    # one camera alone is weaker evidence: it must be near its own prediction
-                    # and nearer than any other paw's (else it is the paw hiding this one)
-                    if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:
-                        # its ray must pass near the 3D prediction, at a height a paw can be at
-                        # (else it is something else seen by this camera only)
-                        rp = col.ray_point(self.L[c], cd.uv[0], pred)
-                        if np.linalg.norm(rp - pred) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
-                                self.coast[p] and self.p.z_range[0] <= rp[2] <= self.p.z_range[1]:
-                            seen.append((d_own, c, cd))
+                away = col.placed_elsewhere(self.L[[a, b]], ca.uv, cb.uv, self.p.z_range, self.p.res_tol)
+                for c, cd, bad in ((a, ca, away[0]), (b, cb, away[1])):
+                    for k in range(cd.n):
+                        if bad[k]:
+                            continue
+                        d_own = float(np.hypot(*(cd.uv[k] - centre[c, p])))
+                        d_rival = min(float(np.hypot(*(cd.uv[k] - project(self.L[c], r))))
+                                      for r in (other_pred, mate_pred))
+                        # one camera alone is weaker evidence: it must be near its own prediction
+                        # and nearer than any other paw's (else it is the paw hiding this one)
+                        if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:
+                            # its ray must pass near the 3D prediction, at a height a paw can be at
+                            rp = col.ray_point(self.L[c], cd.uv[k], pred)
+                            if np.linalg.norm(rp - pred) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
+                                    self.coast[p] and self.p.z_range[0] <= rp[2] <= self.p.z_range[1]:
+                                seen.append((d_own, c, cd, k))
+                        break                      # only the camera's best candidate not placed elsewhere
                 if seen:
-                    _, c, cd = min(seen, key=lambda t: t[0])
-                    self._accept(n, c, p, cd, 0)
-                    xyz = col.ray_point(self.L[c], cd.uv[0], pred)
+                    _, c, cd, k = min(seen, key=lambda t: t[0])
+                    self._accept(n, c, p, cd, k)
+                    xyz = col.ray_point(self.L[c], cd.uv[k], pred)
                     o = b if c == a else a
                     if cands[o, p] is not None:
                         run.xy[n, o, p] = project(self.L[o], xyz)
