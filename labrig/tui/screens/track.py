@@ -206,8 +206,9 @@ class TrackScreen(AreaScreen):
         try:
             track_trial = core("labrig.track.pipeline", "track_trial", "tracking")
             write_tracking_run = core("labrig.trial", "write_tracking_run", "storing the tracking run")
-            params = app.config.tracking.model_dump()
-            run = track_trial(path, str(init_path(path)), method=self.method, params=_known_params(params),
+            TrackParams = core("labrig.track.params", "TrackParams", "tracking parameters")
+            params = TrackParams.from_config(app.config.tracking)     # rig.toml [tracking] -> tracker names
+            run = track_trial(path, str(init_path(path)), method=self.method, params=params,
                               progress=lambda d, t: self.post_message(self.Progressed(d, t)),
                               cancel=cancel.is_set)
             name = write_tracking_run(path, run)
@@ -237,10 +238,3 @@ def camera_sides(config, run) -> list[str]:
     by_name = {c.name: c.side for c in config.cameras}
     names = run.camera_names or [c.name for c in config.cameras][:run.n_cameras]
     return [by_name.get(n, DEFAULT_CAMERA_SIDES[i % len(DEFAULT_CAMERA_SIDES)]) for i, n in enumerate(names)]
-
-
-def _known_params(cfg_params: dict) -> dict:
-    """The config's tracking parameters that labrig.track.params.TrackParams knows."""
-    TrackParams = core("labrig.track.params", "TrackParams", "tracking parameters")
-    known = set(TrackParams().to_dict())
-    return {k: v for k, v in cfg_params.items() if k in known}
