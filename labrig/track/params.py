@@ -31,6 +31,9 @@ class TrackParams:
     weights_front: tuple = WEIGHTS_F
     weights_hind: tuple = WEIGHTS_H
     adjust_weights: bool = True        # Algorithm 4 during type II collisions
+    hidden_spline: bool = True         # full: a paw hidden in both cameras follows its stride template
+    hidden_spline_max_rms: float = 100.0  # px: practically ungated (8 and 12 measured worse); the fit
+    #                                    still needs 0.8 of a stride of history
     collision_direction: bool = True   # type II: front paw's predicted X velocity >= 0, hind's <= 0 (full)
     n_best: int = 3
     collision_threshold: float = 60.0

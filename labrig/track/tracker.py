@@ -63,6 +63,7 @@ class _Tracker:
         self.coll = {c: col.TypeIIDetector(params.collision_threshold, params.collision_hysteresis,
                                            params.start_frame_collision) for c in range(C)}
         self.spline = {}
+        self.hspline = {}                                  # full: spline of a paw hidden in both cameras
         self.io_s = 0.0
 
     # -- helpers ---------------------------------------------------------------------------------
@@ -200,6 +201,9 @@ class _Tracker:
                     colliding[c] = self._collision(n, c, pf, ph, centre)
                 if any(colliding.values()) and self.p.collision_direction:
                     self._expected_direction(n, cams, pf, ph, pred3, centre)
+                if self.templates is not None and self.p.hidden_spline:
+                    for p in (pf, ph):
+                        self._hidden_spline(n, cams, p, pred3, centre)
             cands = {}
             for c in cams:
                 for p in (pf, ph):
@@ -236,6 +240,48 @@ class _Tracker:
                     self._resolve2d(n, cams, p, cands, centre, given)
             self._check_swap(n, cams, pf, ph)
         self._finish_frame(n)
+
+    def _hidden_spline(self, n, cams, p, pred3, centre):
+        """A paw hidden in both cameras follows its stride template, not the Kalman filter's line.
+
+        The filter coasts on the velocity it had when the paw disappeared (a front paw
+        hides at lift-off, then swings forward fast), the template knows the stride:
+        fitted once per hiding on each camera's history before it (the same fit and
+        gate as in type II), it centres the search windows, and the two cameras'
+        spline points, reconstructed, re-place the filter (status predicted).
+        """
+        if self.coast[p] == 0:
+            for c in cams:
+                self.hspline.pop((c, p), None)
+            return
+        pts = []
+        for c in cams:
+            if (c, p) not in self.hspline:
+                self.hspline[c, p] = self._fit_history(c, p, n - self.coast[p], self.p.hidden_spline_max_rms)
+            got = self.hspline[c, p]
+            if got is not None and (c, p) not in self.spline:
+                sf, last = got
+                centre[c, p] = sf.predict(n - last)[0]
+                pts.append(centre[c, p])
+        if len(pts) == 2:
+            xyz, _, _ = reconstruct(self.L[cams], np.array(pts)[None])
+            if np.all(np.isfinite(xyz[0])):
+                self.kf3[p].x[:3] = xyz[0]
+                pred3[p] = xyz[0].copy()
+
+    def _fit_history(self, c, p, end, max_rms):
+        """(SplineFit, last history frame) of camera c's track of paw p before frame end, or None."""
+        hist = self.run.xy[max(0, end - self.p.spline_history):end, c, p].astype(float)
+        good = np.all(np.isfinite(hist), axis=1)
+        k = len(good) - (np.argmin(good[::-1]) if not good.all() else len(good))
+        hist = hist[k:]
+        if len(hist) < 16:
+            return None
+        tpl = self.templates["front" if paw_is_front(PAWS[p]) else "hind"]
+        sf = spline_fit(tpl, hist[:, 0], hist[:, 1], tau=self.p.spline_tau)
+        if len(hist) >= 0.8 * tpl.K / sf.f and sf.rms_u <= max_rms:
+            return sf, end - 1
+        return None
 
     def _expected_direction(self, n, cams, pf, ph, pred3, centre):
         """Type II: the front paw is at the end of its stance and lifts off forward, the hind paw lands.
