@@ -7,7 +7,8 @@ tracked (u, v) series of one paw in one camera: strides are cut at swing onset
 each resampled to K samples over its cycle, centred and averaged.
 The default pair shipped in labrig/track/data/default_templates.npz was
 made the same way from the simulated rig's ground truth
-(``labrig track template --sim``), not from anyone else's data.
+(``labrig track template --sim --seed 20``; a seed the benchmark and the
+tuning do not use), not from anyone else's data.
 """
 from __future__ import annotations
 
