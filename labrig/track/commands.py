@@ -27,6 +27,7 @@ def register(subparsers) -> None:
     p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
     p.add_argument("--from-frame", type=int, default=None, help="resume the latest saved run from this frame")
     p.add_argument("--method", choices=("full", "slic3d", "slic2d"), default="full")
+    p.add_argument("--config", default=None, help="rig.toml whose [tracking] section gives the parameters")
     p.add_argument("--params", help="JSON object of tracking parameters to override")
     t = p.add_argument_group("template options (labrig track template [TRIAL] -o OUT.npz)")
     t.add_argument("-o", "--output", help="output .npz of the templates")
@@ -41,11 +42,18 @@ def register(subparsers) -> None:
 
 
 def _params(args):
+    """Tracker parameters: the tracker's defaults, or rig.toml's [tracking] (--config), then --params."""
     from labrig.track.params import TrackParams
     try:
-        return TrackParams.from_dict(json.loads(args.params)) if args.params else TrackParams()
+        overrides = json.loads(args.params) if args.params else {}
     except json.JSONDecodeError as exc:
         raise TrackingError(f"--params is not valid JSON: {exc}") from exc
+    if not isinstance(overrides, dict):
+        raise TrackingError("--params must be a JSON object, e.g. '{\"superpixels\": \"skimage\"}'")
+    if getattr(args, "config", None):
+        from labrig.config import load_config
+        return TrackParams.from_config(load_config(args.config).tracking, **overrides)
+    return TrackParams.from_dict(overrides)
 
 
 def _track(args) -> int:

@@ -60,3 +60,13 @@ def test_default_templates_ship_and_are_periodic():
     for tpl in t.values():
         su, sv = tpl.splines()
         assert su(0.0) == pytest.approx(su(1.0)) and np.ptp(tpl.u) > 10
+
+
+def test_track_cli_takes_the_rigs_tracking_parameters(trial, tmp_path):
+    rig, path, init, d = trial
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text("[tracking]\npaw_x_window = 55\npaw_y_window = 33\n")
+    assert main(["track", path, "--init", init, "--method", "slic3d", "--config", str(cfg)]) == 0
+    run = read_tracking_run(path)
+    assert (run.params["window_x"], run.params["window_y"]) == (55, 33)
+    assert main(["track", path, "--init", init, "--params", "[1, 2]"]) == 2
