@@ -148,7 +148,8 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     with open_trial(trial) as r:
         assert r.tracking_runs()  # noqa: S101 - written just above
     acc = accuracy(run.xy, run.xyz, truth.uv, truth.xyz, sim.sides)
-    _say("      accuracy vs ground truth: " + acc.format())
+    _say("      accuracy vs ground truth, with no manual corrections (a lost paw stays lost; the benchmark "
+         "corrects at truth after each major error): " + acc.format())
     stat = _status_counts(run)
     _say("      per-frame status: " + ", ".join(f"{k} {v}" for k, v in stat.items() if v))
 
