@@ -10,7 +10,8 @@ def test_help_lists_every_command():
     p = subprocess.run([sys.executable, "-m", "labrig.cli", "--help"], capture_output=True, text=True)
     assert p.returncode == 0
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    for cmd in ("config", "info", "ls", "import", "demo"):
+    for cmd in ("config", "info", "ls", "import", "export", "demo", "sim", "triggerbox", "record",
+                "calibrate", "track", "tui"):
         assert cmd in p.stdout and cmd in sub.choices
 
 
