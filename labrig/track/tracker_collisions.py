@@ -1,0 +1,119 @@
+"""Collision and hidden-paw handling of the tracker (a mixin of labrig.track.tracker._Tracker).
+
+Type II collisions (detection with hysteresis, the spline predictor through
+them, the expected direction of front and hind paw), a paw hidden in both
+cameras following its stride template, and front/hind swap detection. Kept
+apart from the per-frame state machine so each stays readable; the methods
+use the tracker's state (run, filters, templates, parameters).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from labrig.calibrate.dlt import project, reconstruct
+from labrig.conventions import PAWS, paw_is_front
+from labrig.track import collisions as col
+from labrig.track.splines import fit as spline_fit
+
+
+class CollisionMixin:
+    def _hidden_spline(self, n, cams, p, pred3, centre):
+        """A paw hidden in both cameras follows its stride template, not the Kalman filter's line.
+
+        The filter coasts on the velocity it had when the paw disappeared (a front paw
+        hides at lift-off, then swings forward fast), the template knows the stride:
+        fitted once per hiding on each camera's history before it (the same fit and
+        gate as in type II), it centres the search windows, and the two cameras'
+        spline points, reconstructed, re-place the filter (status predicted).
+        """
+        if self.coast[p] == 0:
+            for c in cams:
+                self.hspline.pop((c, p), None)
+            return
+        pts = []
+        for c in cams:
+            if (c, p) not in self.hspline:
+                self.hspline[c, p] = self._fit_history(c, p, n - self.coast[p], self.p.hidden_spline_max_rms)
+            got = self.hspline[c, p]
+            if got is not None and (c, p) not in self.spline:
+                sf, last = got
+                centre[c, p] = sf.predict(n - last)[0]
+                pts.append(centre[c, p])
+        if len(pts) == 2:
+            xyz, _, _ = reconstruct(self.L[cams], np.array(pts)[None])
+            if np.all(np.isfinite(xyz[0])):
+                self.kf3[p].x[:3] = xyz[0]
+                pred3[p] = xyz[0].copy()
+
+    def _fit_history(self, c, p, end, max_rms):
+        """(SplineFit, last history frame) of camera c's track of paw p before frame end, or None."""
+        hist = self.run.xy[max(0, end - self.p.spline_history):end, c, p].astype(float)
+        good = np.all(np.isfinite(hist), axis=1)
+        k = len(good) - (np.argmin(good[::-1]) if not good.all() else len(good))
+        hist = hist[k:]
+        if self.templates is None or len(hist) < 16:
+            return None
+        tpl = self.templates["front" if paw_is_front(PAWS[p]) else "hind"]
+        sf = spline_fit(tpl, hist[:, 0], hist[:, 1], tau=self.p.spline_tau)
+        # Use the spline only when it explains the history: enough of a cycle seen
+        # and a small residual (else the Kalman filter leads).
+        if len(hist) >= 0.8 * tpl.K / sf.f and sf.rms_u <= max_rms:
+            return sf, end - 1
+        return None
+
+    def _expected_direction(self, n, cams, pf, ph, pred3, centre):
+        """Type II: the front paw is at the end of its stance and lifts off forward, the hind paw lands.
+
+        Front and hind paw of a side meet in the image when the front paw has been
+        carried back by the belt and the hind paw swings forward to land behind it.
+        A constant-velocity filter then carries the front paw on backwards and the
+        hind paw on forwards, each into the other. Within the collision the front
+        paw's predicted world-X velocity is clamped to >= 0 (it does not move
+        backwards any more) and the hind paw's to <= 0 (it does not overtake it);
+        prediction windows not taken over by the spline are re-centred.
+        """
+        for p, sign in ((pf, 1.0), (ph, -1.0)):
+            kf = self.kf3[p]
+            vx = kf.x[3]
+            if sign * vx < 0:
+                kf.x[0] -= vx; kf.x[3] = 0.0
+                pred3[p] = kf.x[:3].copy()
+                for c in cams:
+                    if (c, p) not in self.spline:
+                        centre[c, p] = project(self.L[c], pred3[p])
+
+    def _collision(self, n, c, pf, ph, centre) -> bool:
+        det = self.coll[c]
+        was = det.active
+        now = det.update(n, centre[c, pf], centre[c, ph])
+        if now and not was:
+            fitted = []
+            for p in (pf, ph):
+                self.spline.pop((c, p), None)
+                got = self._fit_history(c, p, n, self.p.spline_max_rms)
+                if got is not None:
+                    self.spline[c, p] = got
+                    fitted.append(PAWS[p])
+            self.run.events.append(dict(frame=n, camera=self.src.camera_names[c], kind="collision_II_start",
+                                        paws=[PAWS[pf], PAWS[ph]], detail={"spline": fitted}))
+        elif was and not now:
+            self.spline.pop((c, pf), None); self.spline.pop((c, ph), None)
+            self.run.events.append(dict(frame=n, camera=self.src.camera_names[c], kind="collision_II_end",
+                                        paws=[PAWS[pf], PAWS[ph]], detail={}))
+        if now:
+            for p in (pf, ph):
+                if (c, p) in self.spline:
+                    fitres, end = self.spline[c, p]
+                    centre[c, p] = fitres.predict(n - end)[0]
+        return now
+
+    def _check_swap(self, n, cams, pf, ph):
+        if self.method == "slic2d":
+            return
+        fx, hx = self.run.xyz[n, pf].astype(float), self.run.xyz[n, ph].astype(float)
+        if col.is_swapped(fx, hx, self.p.swap_margin_mm):
+            self.kf3[pf], self.kf3[ph] = self.kf3[ph], self.kf3[pf]
+            for arr in (self.run.xy, self.run.status, self.run.score):
+                arr[n, :, [pf, ph]] = arr[n, :, [ph, pf]]
+            self.run.xyz[n, [pf, ph]] = self.run.xyz[n, [ph, pf]]
+            self.run.events.append(dict(frame=n, camera="", kind="swap", paws=[PAWS[pf], PAWS[ph]], detail={}))
