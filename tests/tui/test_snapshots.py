@@ -83,10 +83,16 @@ def make_app(data, **kw):
 
 
 async def settle(pilot):
-    await pilot.app.workers.wait_for_complete()
-    await pilot.pause()
-    await pilot.wait_for_scheduled_animations()
-    await pilot.pause()
+    # A finished worker can post a message that starts another (the trial list
+    # highlights a row, which loads that trial's summary): settle until no worker
+    # is left running, so the snapshot never races the second one.
+    for _ in range(10):
+        await pilot.app.workers.wait_for_complete()
+        await pilot.pause()
+        await pilot.wait_for_scheduled_animations()
+        await pilot.pause()
+        if not any(w.is_running for w in pilot.app.workers):
+            break
 
 
 def test_rig_disconnected(snap_compare, tmp_path):
