@@ -43,7 +43,9 @@ def test_labrig_tui_in_tmux_80x24(tmp_path):
         assert "triggerbox: not connected" in screen
         assert "Screens" in screen and "Help" in screen          # the footer of bindings
         _tmux(sock, "send-keys", "-t", "labrig", "2")
-        screen = _wait_screen(sock, "Record · SIMULATED RIG")
+        _wait_screen(sock, "Record · SIMULATED RIG")
+        # wait for the form itself: a notification toast can cover it for a few seconds
+        screen = _wait_screen(sock, "4.00 s at 250 Hz")
         assert "frames" in screen and "4.00 s at 250 Hz" in screen
         _tmux(sock, "send-keys", "-t", "labrig", "?")
         _wait_screen(sock, "labrig terminal UI")
