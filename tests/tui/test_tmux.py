@@ -17,15 +17,21 @@ def _tmux(sock: str, *args: str) -> str:
                           timeout=10).stdout
 
 
-def _wait_screen(sock: str, text: str, timeout: float = 30.0) -> str:
+def _wait_screen(sock: str, *texts: str, timeout: float = 30.0) -> str:
+    """Wait until every one of ``texts`` is on the screen at once.
+
+    Textual paints a screen in several passes (the header can be on screen before the table
+    below it), so waiting for one string and then asserting another races the renderer.
+    """
     t0 = time.monotonic()
     screen = ""
     while time.monotonic() - t0 < timeout:
         screen = _tmux(sock, "capture-pane", "-p", "-t", "labrig")
-        if text in screen:
+        if all(text in screen for text in texts):
             return screen
         time.sleep(0.2)
-    raise AssertionError(f"{text!r} did not appear within {timeout:.0f} s; the screen was:\n{screen}")
+    missing = [text for text in texts if text not in screen]
+    raise AssertionError(f"{missing!r} did not appear within {timeout:.0f} s; the screen was:\n{screen}")
 
 
 def test_labrig_tui_in_tmux_80x24(tmp_path):
@@ -37,16 +43,15 @@ def test_labrig_tui_in_tmux_80x24(tmp_path):
     env_cmd = "env COLORTERM=truecolor " + shlex.join(cmd)
     try:
         _tmux(sock, "new-session", "-d", "-x", "80", "-y", "24", "-s", "labrig", env_cmd)
-        screen = _wait_screen(sock, "SIMULATED RIG")
+        # the rig screen, its status line, camera table and footer of bindings, all painted
+        screen = _wait_screen(sock, "SIMULATED RIG", "triggerbox: not connected", "cam4",
+                              "Screens", "Help")
         lines = screen.splitlines()
         assert len(lines) <= 24 and all(len(line) <= 80 for line in lines)
-        assert "triggerbox: not connected" in screen
-        assert "Screens" in screen and "Help" in screen          # the footer of bindings
         _tmux(sock, "send-keys", "-t", "labrig", "2")
         _wait_screen(sock, "Record · SIMULATED RIG")
         # wait for the form itself: a notification toast can cover it for a few seconds
-        screen = _wait_screen(sock, "4.00 s at 250 Hz")
-        assert "frames" in screen and "4.00 s at 250 Hz" in screen
+        _wait_screen(sock, "4.00 s at 250 Hz", "frames")
         _tmux(sock, "send-keys", "-t", "labrig", "?")
         _wait_screen(sock, "labrig terminal UI")
         _tmux(sock, "send-keys", "-t", "labrig", "Escape")
