@@ -3,11 +3,16 @@
 Accuracy (issue 7 "Measured"): per seed, the three methods track the same
 simulated trial in lockstep (each frame rendered once). A frame is wrong for
 a paw in a camera when the tracked point is > 15 px from the truth (or
-missing). A run of wrong frames ending by itself within 25 frames is a minor
-error; one reaching 25 frames is a major error, after which the paw is
-corrected at truth in that camera through the corrections mechanism and
-tracking continues. Errors are per 1000 four-camera frames (8 camera-paw
-tracks). Also median / p95 2D error (px) and 3D error (mm).
+missing). While tracking, a run of wrong frames reaching 25 frames is a major
+error: the paw is corrected at truth in that camera through the corrections
+mechanism (as a user at the review screen would) and tracking continues.
+The minor errors are counted on the run as stored, after tracking: a run of
+wrong frames that ends by itself within 25 frames (the tracker revises the
+past only by interpolating short gaps between two detections; a wrong run
+the correction ended is not counted again, and a stored wrong run of 25 or
+more frames the correction did not end counts as major). Errors are per 1000
+four-camera frames (8 camera-paw tracks). Also median / p95 2D error (px) and
+3D error (mm).
 
 Speed: four-camera frames per second in one process, excluding the time the
 simulator spends rendering full frames (reported separately), and the
@@ -47,10 +52,11 @@ def accuracy(seed: int, n_frames: int, methods=METHODS) -> dict:
     W, H = rig.width, rig.height
     ses = {m: TrackingSession(src, _init_csv(rig), method=m) for m in methods}
     runlen = {m: dict.fromkeys(own, 0) for m in methods}
-    major = dict.fromkeys(methods, 0); minor = dict.fromkeys(methods, 0)
+    major = dict.fromkeys(methods, 0)
     pending = {m: {} for m in methods}
     t_track = dict.fromkeys(methods, 0.0)
-    for n in range(ses[methods[0]].next_frame, n_frames):
+    first = ses[methods[0]].next_frame
+    for n in range(first, n_frames):
         for m in methods:
             t = time.perf_counter()
             ses[m].step(pending[m]); pending[m] = {}
@@ -68,19 +74,43 @@ def accuracy(seed: int, n_frames: int, methods=METHODS) -> dict:
                         if n + 1 < n_frames:
                             pending[m][c, p] = tuple(map(float, truth.uv[n + 1, c, p]))
                 elif runlen[m][c, p]:
-                    minor[m] += 1; runlen[m][c, p] = 0
+                    runlen[m][c, p] = 0
     out = {}
     for m in methods:
         run = ses[m].finish()
+        long_runs, minor = stored_errors(run, truth, own, W, H, first)
+        major[m] += long_runs
         io = run.params["timing_s"]["frame_io"]
         cells = np.zeros(run.xy.shape[:3], bool)
         for c, p in own:
             cells[1:, c, p] = True
         e2 = np.linalg.norm(run.xy - truth.uv, axis=-1)[cells]
         e3 = np.linalg.norm(run.xyz[1:] - truth.xyz[1:], axis=-1).ravel()
-        out[m] = dict(major=major[m], minor=minor[m], frames=n_frames, e2=e2, e3=e3,
+        out[m] = dict(major=major[m], minor=minor, frames=n_frames, e2=e2, e3=e3,
                       track_s=t_track[m], io_s=io, counts=run.status_counts())
     return out
+
+
+def stored_errors(run, truth, own, W, H, first) -> tuple[int, int]:
+    """(wrong runs of >= 25 frames not ended by a correction, wrong runs ending by themselves) in a stored run."""
+    from labrig.tracks import STATUS
+    long_runs = minor = 0
+    for c, p in own:
+        k = 0
+        for n in range(first, run.xy.shape[0]):
+            tu, tv = truth.uv[n, c, p]
+            if not (0 <= tu < W and 0 <= tv < H):
+                continue
+            if not float(np.hypot(*(run.xy[n, c, p] - truth.uv[n, c, p]))) <= WRONG_PX:
+                k += 1
+                continue
+            if k and run.status[n, c, p] != STATUS["corrected"]:     # ended by itself
+                if k < MAJOR_FRAMES:
+                    minor += 1
+                else:
+                    long_runs += 1
+            k = 0                 # a run still open at the end: counted while tracking if it reached 25
+    return long_runs, minor
 
 
 def superpixel_speed(reps: int = 30) -> dict:

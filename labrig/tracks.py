@@ -18,7 +18,8 @@ from labrig.conventions import PAWS
 from labrig.errors import TrackingError
 
 STATUS: dict[str, int] = {"lost": 0, "detected": 1, "predicted": 2, "remapped": 3,
-                          "corrected": 4, "missing_frame": 5}
+                          "corrected": 4, "missing_frame": 5,
+                          "interpolated": 6}
 """Per frame, camera and paw: how the 2D position was obtained."""
 
 STATUS_NAMES: dict[int, str] = {v: k for k, v in STATUS.items()}

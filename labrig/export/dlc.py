@@ -25,7 +25,7 @@ from labrig.errors import TrackingError
 from labrig.export.tidy import camera_names
 from labrig.tracks import STATUS, TrackingRun
 
-LIKELIHOOD = {"detected": 1.0, "corrected": 1.0, "predicted": 0.5, "remapped": 0.5,
+LIKELIHOOD = {"detected": 1.0, "corrected": 1.0, "predicted": 0.5, "remapped": 0.5, "interpolated": 0.5,
               "lost": 0.0, "missing_frame": 0.0}
 HDF_KEY = "df_with_missing"
 

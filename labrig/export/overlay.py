@@ -2,10 +2,12 @@
 
 Like the paper's Fig. 8: in each camera a paw is a filled circle where that
 camera's own tracking gave its position (status detected, predicted or
-corrected) and a hollow circle where the position was remapped - taken over
-from the pair camera / the other side through the 3D point (status remapped,
-or, in a camera with no 2D position, the run's 3D point projected with the
-calibration). Lost cells draw nothing; a missing frame is shown grey.
+corrected) and a hollow circle where the position was inferred: remapped -
+taken over from the pair camera / the other side through the 3D point (status
+remapped) -, interpolated over a short gap between two detections (status
+interpolated), or, in a camera with no 2D position, the run's 3D point
+projected with the calibration. Lost cells draw nothing; a missing frame is
+shown grey.
 
 One camera, or a 2x2 montage of four, written as Motion-JPEG AVI with
 cv2.VideoWriter. :func:`paw_marks` is pure maths; :func:`render_frame` draws
@@ -40,7 +42,7 @@ def paw_marks(run: TrackingRun, coefs: np.ndarray | None = None, project_3d: boo
     has = np.all(np.isfinite(uv), axis=-1)
     kind = np.zeros(run.status.shape, np.uint8)
     kind[has & np.isin(run.status, OWN)] = FILLED
-    kind[has & (run.status == STATUS["remapped"])] = HOLLOW
+    kind[has & np.isin(run.status, (STATUS["remapped"], STATUS["interpolated"]))] = HOLLOW
     if project_3d and coefs is not None:
         coefs = np.asarray(coefs, dtype=float)
         if coefs.shape != (run.n_cameras, 11):

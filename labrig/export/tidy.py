@@ -63,7 +63,8 @@ tracks3d.csv  frame, paw, X, Y, Z, residual  (one row per frame and paw)
 frame     0-based row of the trial (row f = trigger pulse f)
 x, y      pixels, labrig convention: 0-based pixel centres, upper-left origin, y down
 status    lost | detected | predicted (collision spline) | remapped (from the other
-          camera of the pair / 3D) | corrected (given by the user) | missing_frame
+          camera of the pair / 3D) | interpolated (between two detections around a
+          short gap) | corrected (given by the user) | missing_frame
 score     fusion score of the chosen superpixel (lower = better)
 X, Y, Z   mm in the calibration's world frame (X running direction, Z up)
 residual  DLT residual sqrt(SSE / (2n - 3)) over the n cameras used, pixels

@@ -22,7 +22,7 @@ def register(subparsers) -> None:
                                           "'labrig track template ...' builds stride templates.")
     p.add_argument("trial", help="trial file (.h5), a session directory (tracks every untracked trial "
                                  "in it, in parallel), or the word 'template'")
-    p.add_argument("rest", nargs="*", help="for 'template': the tracked trial file (omit with --sim)")
+    p.add_argument("rest", nargs="*", help="for 'template': the tracked trial file(s) (omit with --sim)")
     p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions")
     p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
     p.add_argument("--from-frame", type=int, default=None, help="resume the latest saved run from this frame")
@@ -34,7 +34,9 @@ def register(subparsers) -> None:
     t.add_argument("--run", default=None, help="tracking run name (default: latest)")
     t.add_argument("--camera", default="1", help="camera (1-4 or name) whose strides are used")
     t.add_argument("--sim", action="store_true", help="use the simulated rig's ground truth")
-    t.add_argument("--seed", type=int, default=0, help="simulated rig seed (with --sim)")
+    t.add_argument("--seed", type=int, nargs="+", default=[0], help="simulated rig seed(s) (with --sim)")
+    t.add_argument("--bins", type=int, default=5,
+                   help="templates per paw, one per group of stride lengths (default 5; 1 = the paper's one)")
     t.add_argument("--frames", type=int, default=1000, help="simulated frames (with --sim)")
     from labrig.batch_args import add_batch_arguments
     add_batch_arguments(p)
@@ -96,30 +98,37 @@ def _track(args) -> int:
 def _template(a) -> int:
     if not a.output:
         raise TrackingError("labrig track template needs -o OUT.npz")
-    if len(a.rest) > 1:
-        raise TrackingError("labrig track template takes one trial file")
-    a.trial = a.rest[0] if a.rest else None
+    if a.bins < 1:
+        raise TrackingError("--bins must be >= 1")
     from labrig.conventions import PAWS
-    from labrig.track.templates import build_template, save_templates
+    from labrig.track.templates import build_bank, save_templates
     if a.sim:
         from labrig.sim.rig import SimRig
-        rig = SimRig(seed=a.seed, n_frames=a.frames)
-        names, sides, uv = rig.camera_names, rig.sides, rig.truth.uv
-        source = f"simulated rig seed {a.seed} ground truth"
+        sources = []
+        for seed in a.seed:
+            rig = SimRig(seed=seed, n_frames=a.frames)
+            sources.append((rig.camera_names, rig.sides, rig.truth.uv))
+        what = f"simulated rig seed {', '.join(map(str, a.seed))} ground truth"
     else:
-        if not a.trial:
-            raise TrackingError("give a tracked trial file or --sim")
+        if not a.rest:
+            raise TrackingError("give tracked trial file(s) or --sim")
         from labrig.trial import open_trial, read_tracking_run
-        run = read_tracking_run(a.trial, a.run)
-        names, uv = run.camera_names, run.xy
-        sides = [c.side for c in open_trial(a.trial).cameras]
-        source = f"{a.trial} {a.run or 'latest run'}"
-    c = names.index(a.camera) if a.camera in names else int(a.camera) - 1
-    if not 0 <= c < len(names):
-        raise TrackingError(f"no camera {a.camera}")
-    front = PAWS.index(f"front_{sides[c]}"); hind = PAWS.index(f"hind_{sides[c]}")
-    ft = build_template(uv[:, c, front, 0], uv[:, c, front, 1], name=f"front, {names[c]}, {source}")
-    ht = build_template(uv[:, c, hind, 0], uv[:, c, hind, 1], name=f"hind, {names[c]}, {source}")
-    save_templates(a.output, ft, ht)
-    print(f"wrote {a.output}: front ({ft.name}), hind ({ht.name})")
+        sources = []
+        for path in a.rest:
+            run = read_tracking_run(path, a.run)
+            sources.append((run.camera_names, [c.side for c in open_trial(path).cameras], run.xy))
+        what = f"{', '.join(a.rest)} {a.run or 'latest run'}"
+    series = {"front": [], "hind": []}
+    for names, sides, uv in sources:
+        c = names.index(a.camera) if a.camera in names else (int(a.camera) - 1 if a.camera.isdigit() else -1)
+        if not 0 <= c < len(names):
+            raise TrackingError(f"no camera {a.camera}")
+        for kind in series:
+            p = PAWS.index(f"{kind}_{sides[c]}")
+            series[kind].append((uv[:, c, p, 0], uv[:, c, p, 1]))
+    banks = {kind: build_bank(s, n_bins=a.bins, name=kind) for kind, s in series.items()}
+    save_templates(a.output, banks["front"], banks["hind"])
+    for kind, bank in banks.items():
+        print(f"{kind}: " + "; ".join(t.name.removeprefix(kind + " ") for t in bank))
+    print(f"wrote {a.output} from {what}")
     return 0

@@ -60,6 +60,8 @@ class TrackParams:
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
+    fill_gap_frames: int = 12          # a paw predicted for at most this many frames, then seen: interpolate
+    fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
     # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.

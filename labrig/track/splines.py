@@ -38,6 +38,7 @@ class Template:
     u: np.ndarray
     v: np.ndarray
     name: str = ""
+    period: float = 0.0     # median frames per stride of the strides it averages (0: unknown)
 
     def __post_init__(self):
         u = np.asarray(self.u, float); v = np.asarray(self.v, float)
@@ -151,3 +152,18 @@ def fit(template: Template, u_hist, v_hist, *, f_bounds=(0.4, 3.0), tau: float =
     p = sf.predict(0)[0]
     sf.off_u, sf.off_v = float(u[-1] - p[0]), float(v[-1] - p[1])
     return sf
+
+
+def fit_best(templates, u_hist, v_hist, **kw) -> SplineFit:
+    """Fit each template of a bank (or a single Template) and keep the one with the smallest u residual.
+
+    A mouse's stride changes shape with speed, not only its period: the duty
+    factor falls as it runs faster, so the swing takes a larger part of the
+    cycle. One time warp cannot turn a slow stride into a fast one; a bank of
+    templates from strides of different lengths can (labrig.track.templates).
+    """
+    bank = [templates] if isinstance(templates, Template) else list(templates)
+    if not bank:
+        raise TrackingError("no templates to fit")
+    fits = [fit(t, u_hist, v_hist, **kw) for t in bank]
+    return min(fits, key=lambda sf: sf.rms_u)

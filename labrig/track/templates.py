@@ -47,44 +47,88 @@ def stride_starts(u: np.ndarray, min_len: int = 10) -> np.ndarray:
     return np.asarray(keep, int)
 
 
-def build_template(u, v, K: int = 50, name: str = "", max_strides: int = 10) -> Template:
-    """Average template of up to ``max_strides`` complete strides of a (u, v) series (pixels)."""
+def _strides(u, v, K: int):
+    """(length in frames, u, v resampled to K samples) of each complete, finite stride of a series."""
     u = np.asarray(u, float); v = np.asarray(v, float)
     if u.shape != v.shape or u.ndim != 1:
         raise TrackingError("template needs u and v series of the same length")
     starts = stride_starts(u)
-    if len(starts) < 3:
-        raise TrackingError(f"need at least 2 complete strides to build a template, found {max(0, len(starts) - 1)}")
-    lengths = np.diff(starts)
-    med = np.median(lengths)
-    us, vs = [], []
+    out = []
+    tk = np.arange(K) / K
     for s0, s1 in zip(starts[:-1], starts[1:]):
-        if not 0.7 * med <= s1 - s0 <= 1.3 * med:
-            continue                                   # irregular stride (turn, stumble)
         seg_u, seg_v = u[s0:s1 + 1], v[s0:s1 + 1]
         if not (np.all(np.isfinite(seg_u)) and np.all(np.isfinite(seg_v))):
             continue
         t = np.linspace(0, 1, seg_u.size)
-        tk = np.arange(K) / K
         ru, rv = np.interp(tk, t, seg_u), np.interp(tk, t, seg_v)
         # Remove the drift of u over the stride (a closed cycle must end where it starts).
-        drift = seg_u[-1] - seg_u[0]
-        ru = ru - drift * tk
-        us.append(ru - ru.mean()); vs.append(rv - rv.max())
-        if len(us) >= max_strides:
-            break
-    if len(us) < 2:
+        ru = ru - (seg_u[-1] - seg_u[0]) * tk
+        out.append((int(s1 - s0), ru - ru.mean(), rv - rv.max()))
+    return out
+
+
+def _average(strides, name: str) -> Template:
+    lengths = np.array([s[0] for s in strides], float)
+    return Template(np.mean([s[1] for s in strides], axis=0), np.mean([s[2] for s in strides], axis=0),
+                    name=name, period=float(np.median(lengths)))
+
+
+def build_template(u, v, K: int = 50, name: str = "", max_strides: int = 10) -> Template:
+    """Average template of up to ``max_strides`` regular strides of one (u, v) series (pixels)."""
+    strides = _strides(u, v, K)
+    if len(strides) < 2:
+        raise TrackingError(f"need at least 2 complete strides to build a template, found {len(strides)}")
+    med = np.median([s[0] for s in strides])
+    regular = [s for s in strides if 0.7 * med <= s[0] <= 1.3 * med][:max_strides]   # not a turn or stumble
+    if len(regular) < 2:
         raise TrackingError("fewer than 2 regular strides: cannot build a template")
-    return Template(np.mean(us, axis=0), np.mean(vs, axis=0), name=name or f"{len(us)} strides")
+    return _average(regular, name or f"{len(regular)} strides")
 
 
-def save_templates(path, front: Template, hind: Template) -> None:
-    np.savez(path, front_u=front.u, front_v=front.v, hind_u=hind.u, hind_v=hind.v,
-             front_name=front.name, hind_name=hind.name)
+def build_bank(series, K: int = 50, n_bins: int = 5, name: str = "", min_strides: int = 3) -> list[Template]:
+    """Templates of one paw from strides of different lengths: ``n_bins`` groups by stride length.
+
+    ``series`` is a list of (u, v) series of the same paw in cameras that film
+    it from the same side (so u runs the same way). Strides are grouped into
+    ``n_bins`` quantile bins of their length in frames, each averaged into a
+    template (period = the bin's median length). A fast stride is not a slow
+    one played faster: its swing is a larger part of the cycle, which a single
+    template's time warp cannot express (see labrig.track.splines.fit_best).
+    """
+    strides = [s for u, v in series for s in _strides(u, v, K)]
+    if len(strides) < 2:
+        raise TrackingError(f"need at least 2 complete strides to build a template, found {len(strides)}")
+    n_bins = max(1, min(int(n_bins), len(strides) // max(1, min_strides)))
+    lengths = np.array([s[0] for s in strides], float)
+    edges = np.quantile(lengths, np.linspace(0, 1, n_bins + 1))
+    bank = []
+    for b in range(n_bins):
+        sel = [s for s in strides if edges[b] <= s[0] <= edges[b + 1]]
+        if len(sel) >= 2:
+            bank.append(_average(sel, f"{name} {len(sel)} strides of {np.median([s[0] for s in sel]):.0f} frames"
+                                 .strip()))
+    if not bank:
+        raise TrackingError("fewer than 2 strides per length group: cannot build templates")
+    return bank
+
+
+def as_bank(t) -> list[Template]:
+    """A Template or a sequence of them, as a list."""
+    return [t] if isinstance(t, Template) else list(t)
+
+
+def save_templates(path, front, hind) -> None:
+    """Write the front and hind templates (each a Template or a bank of them) to an .npz."""
+    d = {}
+    for kind, t in (("front", front), ("hind", hind)):
+        bank = as_bank(t)
+        d[f"{kind}_u"] = np.stack([x.u for x in bank]); d[f"{kind}_v"] = np.stack([x.v for x in bank])
+        d[f"{kind}_name"] = np.array([x.name for x in bank]); d[f"{kind}_period"] = np.array([x.period for x in bank])
+    np.savez(path, **d)
 
 
 def load_templates(path=None) -> dict:
-    """{'front': Template, 'hind': Template} from a file, or the default pair shipped with labrig."""
+    """{'front': [Template, ...], 'hind': [...]} from a file, or the default banks shipped with labrig."""
     try:
         if path is None:
             with resources.as_file(resources.files("labrig.track") / "data" / DEFAULT_FILE) as p:
@@ -98,6 +142,13 @@ def load_templates(path=None) -> dict:
 
 
 def _load(p) -> dict:
+    out = {}
     with np.load(p) as z:
-        return {"front": Template(z["front_u"], z["front_v"], str(z["front_name"])),
-                "hind": Template(z["hind_u"], z["hind_v"], str(z["hind_name"]))}
+        for kind in ("front", "hind"):
+            u, v = np.atleast_2d(z[f"{kind}_u"]), np.atleast_2d(z[f"{kind}_v"])   # 1-D: a file of one template
+            names = np.atleast_1d(z[f"{kind}_name"])
+            periods = np.atleast_1d(z[f"{kind}_period"]) if f"{kind}_period" in z else np.zeros(len(u))
+            if not (len(u) == len(v) == len(names) == len(periods)) or len(u) == 0:
+                raise ValueError(f"{kind} templates: u, v, names and periods differ in number")
+            out[kind] = [Template(a, b, str(n), float(T)) for a, b, n, T in zip(u, v, names, periods)]
+    return out

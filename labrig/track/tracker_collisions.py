@@ -13,7 +13,7 @@ import numpy as np
 from labrig.calibrate.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front
 from labrig.track import collisions as col
-from labrig.track.splines import fit as spline_fit
+from labrig.track.splines import fit_best
 
 
 class CollisionMixin:
@@ -54,10 +54,10 @@ class CollisionMixin:
         if self.templates is None or len(hist) < 16:
             return None
         tpl = self.templates["front" if paw_is_front(PAWS[p]) else "hind"]
-        sf = spline_fit(tpl, hist[:, 0], hist[:, 1], tau=self.p.spline_tau)
+        sf = fit_best(tpl, hist[:, 0], hist[:, 1], tau=self.p.spline_tau)
         # Use the spline only when it explains the history: enough of a cycle seen
         # and a small residual (else the Kalman filter leads).
-        if len(hist) >= 0.8 * tpl.K / sf.f and sf.rms_u <= max_rms:
+        if len(hist) >= 0.8 * sf.template.K / sf.f and sf.rms_u <= max_rms:
             return sf, end - 1
         return None
 

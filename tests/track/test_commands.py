@@ -57,9 +57,23 @@ def test_track_cli_errors_are_one_line(trial, capsys):
 
 def test_default_templates_ship_and_are_periodic():
     t = load_templates()
-    for tpl in t.values():
-        su, sv = tpl.splines()
-        assert su(0.0) == pytest.approx(su(1.0)) and np.ptp(tpl.u) > 10
+    assert set(t) == {"front", "hind"}
+    for bank in t.values():
+        assert len(bank) >= 1
+        for tpl in bank:
+            su, sv = tpl.splines()
+            assert su(0.0) == pytest.approx(su(1.0)) and np.ptp(tpl.u) > 10
+
+
+def test_template_command_builds_a_bank_by_stride_length(tmp_path, capsys):
+    out = tmp_path / "bank.npz"
+    assert main(["track", "template", "--sim", "--seed", "20", "21", "--bins", "3", "-o", str(out)]) == 0
+    bank = load_templates(out)
+    assert [len(bank["front"]), len(bank["hind"])] == [3, 3]
+    periods = [t.period for t in bank["front"]]
+    assert periods == sorted(periods) and periods[0] < periods[-1]     # short strides first
+    assert "strides of" in capsys.readouterr().out
+    assert main(["track", "template", "--sim", "--bins", "0", "-o", str(out)]) == 2
 
 
 def test_track_cli_takes_the_rigs_tracking_parameters(trial, tmp_path):

@@ -5,7 +5,7 @@ from labrig.calibrate.dlt import project
 from labrig.errors import TrackingError
 from labrig.track import collisions as col
 from labrig.track.kalman import KalmanCV
-from labrig.track.splines import Template, fit
+from labrig.track.splines import Template, fit, fit_best
 from labrig.track.templates import build_template, load_templates, save_templates
 
 from .synth import SynthRig
@@ -78,7 +78,9 @@ def test_build_save_load_templates(tmp_path):
     assert front.K == 50 and np.ptp(front.u) > 20 and np.ptp(front.v) > 3
     save_templates(tmp_path / "t.npz", front, hind)
     got = load_templates(tmp_path / "t.npz")
-    assert np.allclose(got["front"].u, front.u) and got["front"].name == "synthetic front"
+    assert len(got["front"]) == 1
+    assert np.allclose(got["front"][0].u, front.u) and got["front"][0].name == "synthetic front"
+    assert got["front"][0].period > 0
     with pytest.raises(TrackingError):
         build_template(np.zeros(30), np.zeros(30))
     with pytest.raises(TrackingError):
@@ -108,3 +110,30 @@ def test_choose_pair_and_ray_point():
     p = col.ray_point(L[0], good[0], X + [0, 30, 0])
     assert project(L[0], p) == pytest.approx(good[0], abs=1e-6)
     assert col.is_swapped([0, 0, 0], [20, 0, 0]) and not col.is_swapped([20, 0, 0], [0, 0, 0])
+
+
+def test_templates_file_of_one_template_without_periods_still_loads(tmp_path):
+    u = np.sin(np.linspace(0, 2 * np.pi, 40, endpoint=False)) * 30
+    v = np.cos(np.linspace(0, 2 * np.pi, 40, endpoint=False)) * 5
+    np.savez(tmp_path / "old.npz", front_u=u, front_v=v, hind_u=u, hind_v=v, front_name="f", hind_name="h")
+    got = load_templates(tmp_path / "old.npz")
+    assert [len(got["front"]), got["front"][0].name, got["front"][0].period] == [1, "f", 0.0]
+
+
+def _stride(K, duty):
+    """u of one stride: stance (slow back) for duty of the cycle, then a fast swing forward."""
+    t = np.arange(K) / K
+    return np.where(t < duty, -t / duty, -1 + (t - duty) / (1 - duty) * 1.0) * 40.0
+
+
+def test_fit_best_picks_the_template_whose_stride_shape_matches():
+    slow = Template(_stride(50, 0.75), np.zeros(50) - np.r_[np.zeros(38), np.hanning(12)] * 6, name="slow")
+    fast = Template(_stride(50, 0.45), np.zeros(50) - np.r_[np.zeros(23), np.hanning(27)] * 6, name="fast")
+    n = np.arange(60)
+    ph = (n / 24.0) % 1.0                                 # a 24-frame stride with a 0.45 duty factor
+    su, sv = fast.splines()
+    u, v = 300 + su(ph), 200 + sv(ph)
+    assert fit_best([slow, fast], u, v).template.name == "fast"
+    assert fit_best(slow, u, v).template.name == "slow"    # a single template is a bank of one
+    with pytest.raises(TrackingError):
+        fit_best([], u, v)

@@ -17,7 +17,8 @@ Mouse: click buttons, rows and images; the wheel zooms images.
 ## Images
 Arrows move the cursor (shift: 8x), **+**/**-** zoom at the cursor, **0** fits.
 Filled dot: a paw seen by its own camera, a named marker. Hollow dot: a paw
-remapped from the other side's camera, an unnamed detected ball.
+remapped from the other side's camera or interpolated over a short gap, an
+unnamed detected ball.
 
 ## Rig
 **c** connect / reconnect, **x** disconnect, **l** live view on/off. Triggerbox

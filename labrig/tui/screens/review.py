@@ -3,7 +3,7 @@
 Frames are read with labrig.trial.open_trial; runs with read_tracking_run.
 Paws are drawn filled where the camera saw them itself (detected, predicted,
 corrected) and hollow where the position was remapped from the other side's
-camera. Before a trial is tracked the same clicks place the initial paw
+camera or interpolated over a short gap. Before a trial is tracked the same clicks place the initial paw
 positions (frame 0, both paws of each camera's side), written to the init
 file with labrig.track.init.write_points. After tracking, a click (or enter)
 puts the selected paw at the cursor as a correction; ``r`` re-tracks forward
@@ -32,7 +32,7 @@ from labrig.tui.widgets.image import ImageView, Marker
 PAW_COLOURS = {"front_right": (255, 80, 80), "hind_right": (255, 200, 0),
                "front_left": (80, 160, 255), "hind_left": (220, 80, 255)}
 PAW_SHORT = {"front_right": "FR", "hind_right": "HR", "front_left": "FL", "hind_left": "HL"}
-HOLLOW = {STATUS["remapped"]}
+HOLLOW = {STATUS["remapped"], STATUS["interpolated"]}
 
 
 class ReviewScreen(CorrectionsMixin, AreaScreen):

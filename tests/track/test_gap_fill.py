@@ -1,0 +1,55 @@
+"""The tracker's gap filling: a paw seen again after a short gap is interpolated back over the gap."""
+import types
+
+import numpy as np
+
+from labrig.track.params import TrackParams
+from labrig.track.tracker import _Tracker
+from labrig.tracks import STATUS, TrackingRun
+
+S = STATUS
+
+
+def _tracker(status_row, xy_row, **params):
+    F = len(status_row)
+    run = TrackingRun.empty(F, 1, method="full", camera_names=["cam1"], labrig_version="test")
+    run.status[:, 0, 0] = status_row
+    run.xy[:, 0, 0] = xy_row
+    p = TrackParams(**params)
+    kinds = (S["predicted"], S["remapped"]) if p.fill_remapped else (S["predicted"],)
+    return types.SimpleNamespace(run=run, p=p, _gap_kinds=kinds), run
+
+
+def _fill(fake, n):
+    return _Tracker._fill_gap(fake, n, 0, 0)
+
+
+def test_a_short_gap_between_detections_becomes_a_smooth_curve_through_both_ends():
+    d, pr = S["detected"], S["predicted"]
+    truth = np.column_stack([10.0 * np.arange(8), np.full(8, 50.0)])        # 10 px per frame along u
+    xy = truth.copy(); xy[3:6] = [[99, 99], [99, 99], [99, 99]]            # the predictions were wrong
+    fake, run = _tracker([d, d, d, pr, pr, pr, d, d], xy)
+    _fill(fake, 6)
+    assert list(run.status[3:6, 0, 0]) == [S["interpolated"]] * 3
+    assert np.allclose(run.xy[3:6, 0, 0], truth[3:6], atol=1e-6)           # constant velocity is exact
+    assert np.allclose(run.xy[[2, 6], 0, 0], truth[[2, 6]])                 # the detections are untouched
+
+
+def test_gaps_that_are_too_long_or_open_or_lost_are_left_alone():
+    d, pr, lost = S["detected"], S["predicted"], S["lost"]
+    xy = np.column_stack([np.arange(20.0), np.zeros(20)])
+    fake, run = _tracker([d] + [pr] * 13 + [d] * 6, xy, fill_gap_frames=12)
+    _fill(fake, 14)
+    assert (run.status[1:14, 0, 0] == pr).all()                             # 13 > 12 frames
+    fake, run = _tracker([pr, pr, d, d], xy[:4])
+    _fill(fake, 2)
+    assert (run.status[:2, 0, 0] == pr).all()                               # no detection before the gap
+    fake, run = _tracker([d, lost, d], xy[:3])
+    _fill(fake, 2)
+    assert run.status[1, 0, 0] == lost                                      # a lost paw is not invented
+    fake, run = _tracker([d, S["remapped"], d], xy[:3], fill_remapped=False)
+    _fill(fake, 2)
+    assert run.status[1, 0, 0] == S["remapped"]
+    fake, run = _tracker([d, S["remapped"], d], xy[:3])
+    _fill(fake, 2)
+    assert run.status[1, 0, 0] == S["interpolated"]
