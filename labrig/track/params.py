@@ -41,7 +41,7 @@ class TrackParams:
     start_frame_collision: int = 20
     spline_history: int = 50
     spline_tau: float = 12.0
-    spline_max_rms: float = 4.0        # px: a worse template fit is not used
+    spline_max_rms: float = 12.0       # px: a worse template fit is not used (4 and 8: more major errors, sim seeds 10-15)
     gate_mm: float = 30.0            # a pair farther than this from the 3D prediction is rejected
     gate_growth_mm: float = 3.0        # the gate widens by this per frame a paw has been coasting
     pred_tol_mm: float = 10.0          # 3D distance to the prediction, scale in the pair cost
