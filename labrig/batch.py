@@ -145,7 +145,17 @@ def _stale(lock: Path) -> bool:
         return True
     except PermissionError:
         return False
-    return False
+    return _zombie(pid)
+
+
+def _zombie(pid: int) -> bool:
+    """True when pid has exited but was not reaped yet (a killed worker whose parent died too,
+    in a container whose init does not reap): it answers signals but will never unlock."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False                       # no /proc (not Linux): trust the signal
+    return stat.rpartition(")")[2].split()[:1] in (["Z"], ["X"])
 
 
 # ---------------------------------------------------------------- one trial (runs in a worker)

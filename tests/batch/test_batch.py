@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
@@ -88,6 +89,23 @@ def test_locks_live_and_stale(tmp_path):
     lock.write_text(f"{socket.gethostname()} {dead.pid}\n")               # left by a dead process
     r = batch.track_one(p, p.with_name(f"{p.stem}.init.csv"), column_tracker)
     assert r.outcome == "tracked" and not lock.exists()
+
+
+def test_a_lock_of_an_exited_but_unreaped_process_is_stale(tmp_path):
+    zombie = subprocess.Popen([sys.executable, "-c", "pass"])       # not waited for: a zombie once it exits
+    try:
+        for _ in range(500):
+            if batch._zombie(zombie.pid):
+                break
+            time.sleep(0.01)
+        assert batch._zombie(zombie.pid)
+        lock = tmp_path / "t.h5.lock"
+        lock.write_text(f"{socket.gethostname()} {zombie.pid}\n")
+        assert batch._stale(lock)
+        lock.write_text(f"{socket.gethostname()} {os.getpid()}\n")  # this process: alive
+        assert not batch._stale(lock)
+    finally:
+        zombie.wait()
 
 
 def test_interrupted_batch_resumes_without_half_runs(tmp_path):
