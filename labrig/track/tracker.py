@@ -8,7 +8,7 @@ camera cannot see from the other camera's ray (remapped), coast on the
 prediction when neither sees it (predicted; lost after ``max_coast``). With
 method ``full``, a type II collision switches the camera's prediction to the
 fitted spline and the fusion weights to Algorithm 4's (copies), and a paw
-seen again after a short gap is interpolated back over it (_fill_gap).
+seen again after a short gap is interpolated back over it (labrig.track.gaps).
 Corrections (rows of later frames) replace detections at their frame and
 re-seed the filters. A run can resume from a saved run at ``from_frame``.
 """
@@ -27,6 +27,7 @@ from labrig.track import collisions as col
 from labrig.track import features as ft
 from labrig.track.detect import EMPTY, detect, reference_colour
 from labrig.track.fusion import adjust_weights
+from labrig.track.gaps import fill_gap
 from labrig.track.init import Points, check_complete
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
@@ -245,42 +246,10 @@ class _Tracker(CollisionMixin):
                 for p in (pf, ph):
                     filled = set()
                     for c in cams:
-                        filled.update(self._fill_gap(n, c, p))
+                        filled.update(fill_gap(self.run.xy, self.run.status, n, c, p,
+                                               self.p.fill_gap_frames, self._gap_kinds))
                     self._reconstruct_filled(sorted(filled), cams, p)
         self._finish_frame(n)
-
-    def _fill_gap(self, n, c, p):
-        """A paw seen again after a few frames of prediction: interpolate the frames in between.
-
-        Tracking is offline, so once camera c detects paw p at frame n after at most
-        ``fill_gap_frames`` predicted frames that follow a detection, those frames
-        are replaced by the cubic (Hermite) curve between the two detections, whose
-        end velocities are the tracked velocities at either end (status
-        interpolated). A prediction made before the paw was seen again is never
-        better than a curve that also knows where it reappeared.
-        """
-        st = self.run.status
-        good = (S["detected"], S["corrected"])
-        if st[n, c, p] not in good:
-            return range(0)
-        k = 0
-        while k < n and st[n - 1 - k, c, p] in self._gap_kinds:
-            k += 1
-            if k > self.p.fill_gap_frames:
-                return range(0)
-        a = n - k - 1
-        if k == 0 or a < 0 or st[a, c, p] not in good:
-            return range(0)
-        xy = self.run.xy
-        p0, p1 = xy[a, c, p].astype(float), xy[n, c, p].astype(float)
-        T = k + 1                                     # frames from one detection to the next
-        v1 = (p1 - p0) / T                            # the velocity after it is not known yet: the chord's
-        v0 = p0 - xy[a - 1, c, p] if a >= 1 and st[a - 1, c, p] in good else v1
-        t = (np.arange(1, T) / T)[:, None]
-        h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-        xy[a + 1:n, c, p] = h00 * p0 + h10 * T * v0 + h01 * p1 + h11 * T * v1
-        st[a + 1:n, c, p] = S["interpolated"]
-        return range(a + 1, n)
 
     def _reconstruct_filled(self, frames, cams, p):
         """3D of paw p at frames where gap filling left both cameras with a seen or interpolated point."""

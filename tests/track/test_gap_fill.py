@@ -3,25 +3,23 @@ import types
 
 import numpy as np
 
-from labrig.track.params import TrackParams
-from labrig.track.tracker import _Tracker
+from labrig.track.gaps import fill_gap
 from labrig.tracks import STATUS, TrackingRun
 
 S = STATUS
 
 
-def _tracker(status_row, xy_row, **params):
+def _tracker(status_row, xy_row, fill_gap_frames=12, fill_remapped=True):
     F = len(status_row)
     run = TrackingRun.empty(F, 1, method="full", camera_names=["cam1"], labrig_version="test")
     run.status[:, 0, 0] = status_row
     run.xy[:, 0, 0] = xy_row
-    p = TrackParams(**params)
-    kinds = (S["predicted"], S["remapped"]) if p.fill_remapped else (S["predicted"],)
-    return types.SimpleNamespace(run=run, p=p, _gap_kinds=kinds), run
+    kinds = (S["predicted"], S["remapped"]) if fill_remapped else (S["predicted"],)
+    return types.SimpleNamespace(max_gap=fill_gap_frames, kinds=kinds, run=run), run
 
 
 def _fill(fake, n):
-    return _Tracker._fill_gap(fake, n, 0, 0)
+    return fill_gap(fake.run.xy, fake.run.status, n, 0, 0, fake.max_gap, fake.kinds)
 
 
 def test_a_short_gap_between_detections_becomes_a_smooth_curve_through_both_ends():
