@@ -206,6 +206,12 @@ class SimRig:
         raw = mosaic(self.render_rgb(c, f), self.bayer)
         return self._noise.apply(raw, self.noise_offset(c, f))
 
+    def render_recorded(self, c, f) -> np.ndarray:
+        """(H, W, 3) u8: camera c's frame f as the recorder stores it - the noisy Bayer mosaic,
+        debayered by labrig.acquire.debayer (what tracking sees on a real rig)."""
+        from labrig.acquire.debayer import debayer
+        return debayer(self.render_bayer(c, f), self.bayer)
+
     # ---- calibration object ------------------------------------------------------------------
     @property
     def lego_points(self) -> np.ndarray:

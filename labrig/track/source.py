@@ -89,8 +89,10 @@ def as_source(obj):
             raise TrackingError(f"cannot open trial {obj}: {exc}") from exc
     if hasattr(obj, "crop") and hasattr(obj, "camera_sides"):
         return obj
-    if hasattr(obj, "render_rgb") and hasattr(obj, "calibration"):
-        return CallableSource(obj.render_rgb, obj.n_frames if hasattr(obj, "n_frames") else len(obj.truth.xyz),
+    if hasattr(obj, "render_recorded") and hasattr(obj, "calibration"):
+        # a simulated rig: track what its recorder would store (noisy Bayer, debayered), not the
+        # clean scene - a tracker measured on noise-free colours is measured on the wrong input
+        return CallableSource(obj.render_recorded, obj.n_frames if hasattr(obj, "n_frames") else len(obj.truth.xyz),
                               obj.calibration, camera_names=list(obj.camera_names),
                               camera_sides=list(obj.sides))
     if hasattr(obj, "crop") and hasattr(obj, "cameras"):
