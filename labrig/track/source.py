@@ -89,10 +89,12 @@ def as_source(obj):
             raise TrackingError(f"cannot open trial {obj}: {exc}") from exc
     if hasattr(obj, "crop") and hasattr(obj, "camera_sides"):
         return obj
-    if hasattr(obj, "render_recorded") and hasattr(obj, "calibration"):
+    render = getattr(obj, "render_recorded", None) or getattr(obj, "render_rgb", None)
+    if render is not None and hasattr(obj, "calibration"):
         # a simulated rig: track what its recorder would store (noisy Bayer, debayered), not the
-        # clean scene - a tracker measured on noise-free colours is measured on the wrong input
-        return CallableSource(obj.render_recorded, obj.n_frames if hasattr(obj, "n_frames") else len(obj.truth.xyz),
+        # clean scene - a tracker measured on noise-free colours is measured on the wrong input;
+        # a renderer of ready RGB frames only (render_rgb) is taken as it is
+        return CallableSource(render, obj.n_frames if hasattr(obj, "n_frames") else len(obj.truth.xyz),
                               obj.calibration, camera_names=list(obj.camera_names),
                               camera_sides=list(obj.sides))
     if hasattr(obj, "crop") and hasattr(obj, "cameras"):

@@ -59,3 +59,15 @@ def test_team_debayer_recovers_the_scene(quiet_rig):
     assert 10 * np.log10(255 ** 2 / mse) > 30                     # a swapped R/B gives ~20 dB
     g = rgb[..., 1] > rgb[..., 0] + 60                                # the green belt stays green
     assert (back[g, 1] > back[g, 0] + 30).mean() > 0.95
+
+
+def test_tracking_a_sim_rig_sees_the_recorded_frames_not_the_clean_scene():
+    from labrig.acquire.debayer import debayer
+    from labrig.sim.rig import SimRig
+    from labrig.track.source import as_source
+    rig = SimRig(seed=3, n_frames=5, width=256, height=128)
+    src = as_source(rig)
+    recorded = debayer(rig.render_bayer(1, 2), rig.bayer)
+    np.testing.assert_array_equal(rig.render_recorded(1, 2), recorded)
+    np.testing.assert_array_equal(src.crop(1, 2, 10, 20, 74, 52), recorded[20:52, 10:74])
+    assert np.abs(recorded.astype(int) - rig.render_rgb(1, 2)).mean() > 0.5     # sensor noise is in it
