@@ -43,7 +43,8 @@ directory under DATA/calibration/.
 **enter** or **t** tracks the selected trial from its init file
 (`<trial>.init.csv`, placed on the Review screen), **c** cancels, **m** changes
 the method (full, slic3d, slic2d), **k** attaches the accepted calibration,
-**v** reviews the trial, **r** reloads. The summary shows collisions resolved
+**v** reviews the trial, **r** reloads, **/** filters the list (every word must
+match the subject, session or trial; enter returns to the list). The summary shows collisions resolved
 and frames with a paw predicted, remapped or lost.
 
 ## Review

@@ -16,7 +16,7 @@ from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.message import Message
-from textual.widgets import DataTable, ProgressBar, Static
+from textual.widgets import DataTable, Input, ProgressBar, Static
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
 from labrig.tracks import STATUS
@@ -52,9 +52,11 @@ class TrackScreen(AreaScreen):
     AUTO_FOCUS = "#trials"
     BINDINGS = [Binding("t", "track", "Track"), Binding("c", "cancel", "Cancel"),
                 Binding("m", "method", "Method"), Binding("k", "attach", "Attach cal"),
-                Binding("r", "reload", "Reload"), Binding("v", "review", "Review it")]
+                Binding("r", "reload", "Reload"), Binding("v", "review", "Review it"),
+                Binding("slash", "filter", "Filter", key_display="/")]
     DEFAULT_CSS = """
     TrackScreen #trials { height: 1fr; }
+    TrackScreen #trackfilter { height: 1; border: none; padding: 0 1; }
     TrackScreen #trackphase { height: 1; padding: 0 1; }
     TrackScreen ProgressBar { padding: 0 1; }
     TrackScreen #tracksummary { height: 3; padding: 0 1; }
@@ -66,6 +68,7 @@ class TrackScreen(AreaScreen):
             self.done, self.total = done, total
 
     def body(self) -> ComposeResult:
+        yield Input(placeholder="/ filter: subject, session or trial name", id="trackfilter")
         yield DataTable(id="trials", cursor_type="row", zebra_stripes=True)
         yield Static("select a trial, t tracks it", id="trackphase")
         yield ProgressBar(id="trackbar", total=100, show_eta=False)
@@ -76,6 +79,7 @@ class TrackScreen(AreaScreen):
         self.methods = list(core("labrig.track.params", "METHODS", "tracking methods"))
         self.method = self.methods[0]
         self.paths: list[str] = []
+        self._df = None
         table = self.query_one("#trials", DataTable)
         for col in ("trial", "subject", "session", "frames", "calibration", "init", "tracking", "problems"):
             table.add_column(col, key=col)
@@ -99,7 +103,19 @@ class TrackScreen(AreaScreen):
             return
         app.call_from_thread(self._listed, df)
 
+    def action_filter(self) -> None:
+        self.query_one("#trackfilter", Input).focus()
+
+    def on_input_changed(self, event: Input.Changed) -> None:
+        if event.input.id == "trackfilter":
+            self._listed(self._df)
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        if event.input.id == "trackfilter":
+            self.query_one("#trials", DataTable).focus()
+
     def _listed(self, df) -> None:
+        self._df = df
         table = self.query_one("#trials", DataTable)
         keep = table.cursor_row
         table.clear()
@@ -107,13 +123,24 @@ class TrackScreen(AreaScreen):
         if df is None or len(df) == 0:
             self.query_one("#trackphase", Static).update(f"no trials in {self.app.data_dir}: record one (2)")
             return
+        words = self.query_one("#trackfilter", Input).value.lower().split()
         for row in df.itertuples():
+            hay = f"{row.trial} {row.subject} {row.session}".lower()
+            if not all(w in hay for w in words):                  # every word must match somewhere
+                continue
             self.paths.append(row.path)
             init = "yes" if init_path(row.path).exists() else "no (Review: place paws)"
             table.add_row(str(row.trial), str(row.subject), str(row.session), str(row.frames), str(row.calibration),
                           init, str(row.tracking), str(row.problems)[:30], key=row.path)
         if keep is not None and 0 <= keep < len(self.paths):
             table.move_cursor(row=keep)
+        phase = self.query_one("#trackphase", Static)
+        if not self.paths:
+            phase.update(f"no trial matches {' '.join(words)!r} (of {len(df)}); edit the filter (/)")
+            self._no_match = True
+        elif getattr(self, "_no_match", False):
+            phase.update("select a trial, t tracks it")
+            self._no_match = False
 
     def selected(self) -> str | None:
         table = self.query_one("#trials", DataTable)
