@@ -42,8 +42,14 @@ def _check_pattern(pattern: str) -> str:
 
 
 def debayer(raw: np.ndarray, pattern: str, out: np.ndarray | None = None,
-            method: str = "bilinear") -> np.ndarray:
+            method: str = "edge_aware") -> np.ndarray:
     """(H, W) uint8 mosaic with sensor *pattern* -> (H, W, 3) uint8 RGB.
+
+    Edge-aware by default: it costs what bilinear costs (0.4-0.65 ms for 2048x700
+    here) and bilinear's colour fringes at the paw's edges change the hue features
+    the tracker reads: on the simulated rig (seed 2, frames 560-830, the fastest
+    running) bilinear frames gave 7 major tracking errors, edge-aware 1, the clean
+    scene 0.
 
     *out*, when given, must be a C-contiguous (H, W, 3) uint8 array and is filled in place.
     """
