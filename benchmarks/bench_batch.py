@@ -2,8 +2,9 @@
 
 Batch: a session of small simulated trials (SimRig at 640x220, a few tens of
 frames, trial files written with TrialWriter) tracked with the real tracker
-(labrig.track.pipeline.track_trial, method slic3d: the default templates for
-'full' may not be shipped yet) in 1 and 2 worker processes. Reported as
+(labrig.track.pipeline.track_trial, method full with the shipped templates)
+in 1 and 2 worker processes; the tracker's windows are paw-sized whatever the
+frame size, so 640x220 frames cost what 2048x700 ones do except for file I/O. Reported as
 four-camera frames per second and extrapolated to 1000-frame trials per
 hour; the 2-worker figure is compared with the 1-worker one measured in the
 same run (this machine has 2 cores shared with others, so absolute figures
@@ -53,13 +54,13 @@ def _batch_rows(quick: bool) -> list[dict]:
         warm = Path(tmp) / "warm"                    # JIT compilation and imports outside the timing
         warm.mkdir()
         _session(warm, 1, 3)
-        batch.track_session(warm, workers=1, options={"method": "slic3d"})
+        batch.track_session(warm, workers=1, options={"method": "full"})
         for workers in (1, 2):
             root = Path(tmp) / f"w{workers}"
             root.mkdir()
             _session(root, n_trials, n_frames)
             t0 = time.perf_counter()
-            rep = batch.track_session(root, workers=workers, options={"method": "slic3d"})
+            rep = batch.track_session(root, workers=workers, options={"method": "full"})
             dt = time.perf_counter() - t0
             bad = [r.message for r in rep.results if r.outcome != "tracked"]
             if bad:
@@ -68,7 +69,7 @@ def _batch_rows(quick: bool) -> list[dict]:
             rows.append({"benchmark": f"batch track, {workers} worker(s)", "value": fps[workers],
                          "unit": "4-cam frames/s",
                          "baseline": "" if workers == 1 else f"{fps[1]:.1f} with 1 worker",
-                         "note": f"{n_trials} trials x {n_frames} frames, slic3d, 640x220; "
+                         "note": f"{n_trials} trials x {n_frames} frames, full, 640x220; "
                                  f"= {3600 * fps[workers] / 1000:.1f} 1000-frame trials/h (paper: 2.8)"})
     return rows
 
