@@ -35,8 +35,9 @@ def register(subparsers) -> None:
     t.add_argument("--camera", default="1", help="camera (1-4 or name) whose strides are used")
     t.add_argument("--sim", action="store_true", help="use the simulated rig's ground truth")
     t.add_argument("--seed", type=int, nargs="+", default=[0], help="simulated rig seed(s) (with --sim)")
-    t.add_argument("--bins", type=int, default=5,
-                   help="templates per paw, one per group of stride lengths (default 5; 1 = the paper's one)")
+    t.add_argument("--bins", type=int, default=1,
+                   help="templates per paw, one per group of stride lengths (default 1: the paper's one "
+                        "template of regular strides; more measured worse on the simulated rig)")
     t.add_argument("--frames", type=int, default=1000, help="simulated frames (with --sim)")
     from labrig.batch_args import add_batch_arguments
     add_batch_arguments(p)
@@ -101,7 +102,7 @@ def _template(a) -> int:
     if a.bins < 1:
         raise TrackingError("--bins must be >= 1")
     from labrig.conventions import PAWS
-    from labrig.track.templates import build_bank, save_templates
+    from labrig.track.templates import build_bank, build_template, save_templates
     if a.sim:
         from labrig.sim.rig import SimRig
         sources = []
@@ -126,7 +127,10 @@ def _template(a) -> int:
         for kind in series:
             p = PAWS.index(f"{kind}_{sides[c]}")
             series[kind].append((uv[:, c, p, 0], uv[:, c, p, 1]))
-    banks = {kind: build_bank(s, n_bins=a.bins, name=kind) for kind, s in series.items()}
+    if a.bins == 1 and len(sources) == 1:      # the paper's way: up to ten regular strides of one trial
+        banks = {kind: [build_template(*s[0], name=f"{kind} {what}")] for kind, s in series.items()}
+    else:
+        banks = {kind: build_bank(s, n_bins=a.bins, name=kind) for kind, s in series.items()}
     save_templates(a.output, banks["front"], banks["hind"])
     for kind, bank in banks.items():
         print(f"{kind}: " + "; ".join(t.name.removeprefix(kind + " ") for t in bank))

@@ -65,6 +65,15 @@ def test_default_templates_ship_and_are_periodic():
             assert su(0.0) == pytest.approx(su(1.0)) and np.ptp(tpl.u) > 10
 
 
+def test_the_shipped_templates_are_remade_by_the_documented_command(tmp_path):
+    out = tmp_path / "t.npz"
+    assert main(["track", "template", "--sim", "--seed", "20", "-o", str(out)]) == 0
+    made, shipped = load_templates(out), load_templates()
+    for kind in ("front", "hind"):
+        assert len(made[kind]) == len(shipped[kind]) == 1
+        assert np.allclose(made[kind][0].u, shipped[kind][0].u) and np.allclose(made[kind][0].v, shipped[kind][0].v)
+
+
 def test_template_command_builds_a_bank_by_stride_length(tmp_path, capsys):
     out = tmp_path / "bank.npz"
     assert main(["track", "template", "--sim", "--seed", "20", "21", "--bins", "3", "-o", str(out)]) == 0
