@@ -127,10 +127,11 @@ def test_run_summary_counts_each_cameras_own_paws():
     run.status[2, 0, 1] = STATUS["predicted"]
     run.status[3, 2, 2] = STATUS["remapped"]
     run.status[4, 3, 3] = STATUS["lost"]
+    run.status[1:3, 1, 0] = STATUS["interpolated"]
     run.events = [{"frame": 1, "camera": "cam1", "kind": "collision_II_end"}, {"frame": 1, "kind": "swap"}]
     text = run_summary(run, ["right", "right", "left", "left"])
     assert "collisions resolved 2" in text
-    assert "predicted 1, remapped 1, lost 1" in text
+    assert "predicted 1, interpolated 2, remapped 1, lost 1" in text
 
 
 @pytest.mark.parametrize("kind", ["TGPImage", "SixelImage"])

@@ -45,7 +45,7 @@ directory under DATA/calibration/.
 the method (full, slic3d, slic2d), **k** attaches the accepted calibration,
 **v** reviews the trial, **r** reloads, **/** filters the list (every word must
 match the subject, session or trial; enter returns to the list). The summary shows collisions resolved
-and frames with a paw predicted, remapped or lost.
+and frames with a paw predicted, interpolated, remapped or lost.
 
 ## Review
 **,** / **.** step, **space** play, **g** go to frame, **n** next lost or

@@ -31,7 +31,7 @@ def init_path(trial: str | Path) -> Path:
 
 
 def run_summary(run, sides) -> str:
-    """One line: collisions resolved, frames with a predicted / remapped / lost paw (each camera's own paws).
+    """One line: collisions resolved, frames with a predicted / interpolated / remapped / lost paw (own paws).
 
     sides: each camera's side ("right"/"left"); a camera tracks only the two paws of its side.
     """
@@ -42,8 +42,9 @@ def run_summary(run, sides) -> str:
     def frames_with(status: str) -> int:
         return int(((run.status == STATUS[status]) & own).any(axis=(1, 2)).sum())
     predicted, remapped, lost = frames_with("predicted"), frames_with("remapped"), frames_with("lost")
+    interpolated = frames_with("interpolated")
     text = (f"{run.n_frames} frames · collisions resolved {collisions} · frames with a paw predicted "
-            f"{predicted}, remapped {remapped}, lost {lost} · {run.runtime_s:.1f} s")
+            f"{predicted}, interpolated {interpolated}, remapped {remapped}, lost {lost} · {run.runtime_s:.1f} s")
     return text + (f" · {run.note}" if run.note else "")
 
 
