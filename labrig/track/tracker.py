@@ -256,10 +256,9 @@ class _Tracker(CollisionMixin):
         ok = (S["detected"], S["corrected"], S["interpolated"])
         for f in frames:
             if all(self.run.status[f, c, p] in ok for c in cams):
-                uv = self.run.xy[f, cams, p].astype(float)
-                xyz, _, _ = reconstruct(self.L[cams], uv[None])
-                if np.all(np.isfinite(xyz[0])):
-                    self.run.xyz[f, p] = xyz[0]
+                xyz = self._xyz_from(cams, list(self.run.xy[f, cams, p].astype(float)), None)
+                if np.all(np.isfinite(xyz)):
+                    self.run.xyz[f, p] = xyz
 
     def _accept(self, n, c, p, cand, k, status=S["detected"]):
         self.run.xy[n, c, p] = cand.uv[k]
