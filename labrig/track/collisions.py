@@ -59,7 +59,7 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
                 expected_dir=None, res_tol: float = 3.0, res_max: float = 8.0,
                 other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5,
                 pred_tol_mm: float = 10.0, w_pred: float = 1.0, exclude=(),
-                exclude_mm: float = 0.0, z_range=(-np.inf, np.inf)) -> PairChoice | None:
+                exclude_mm: float = 0.0, z_range=(-np.inf, np.inf), lateral=None) -> PairChoice | None:
     """Best (i, j) among the top candidates of the two cameras of one side.
 
     L2: (2, 11) DLT of the pair; cand_a/b: (n, 2) candidate points; score_a/b:
@@ -70,6 +70,8 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
     ``exclude_mm`` of one is not taken (two paws are never in one place).
     ``z_range``: (low, high) world Z (mm, up from the belt) a paw can be at; a pair
     above it is the nose, an ear or the body seen at the wrong depth, below it a ghost.
+    ``lateral``: (y_ref, tol) mm; a pair whose world Y is farther than tol from y_ref is
+    not this paw (a wrong match at the wrong depth, or the other side's paw).
     """
     na, nb = len(cand_a), len(cand_b)
     if na == 0 or nb == 0:
@@ -93,6 +95,8 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
             taken |= np.linalg.norm(xyz - r, axis=-1) < own_d
     taken |= own_d > gate_mm
     taken |= (xyz[..., 2] < z_range[0]) | (xyz[..., 2] > z_range[1])
+    if lateral is not None:
+        taken |= ~(np.abs(xyz[..., 1] - lateral[0]) <= lateral[1])
     for x in exclude:
         if x is not None and np.all(np.isfinite(x)):
             taken |= np.linalg.norm(xyz - x, axis=-1) < exclude_mm

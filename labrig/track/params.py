@@ -70,6 +70,12 @@ class TrackParams:
     min_z_mm: float | None = None
     max_z_mm: float | None = None
     single_gate_mm: float = 10.0       # one camera only: its ray must pass this close to the 3D prediction
+    # full: a paw's lateral (world Y) position stays within this of its running reference
+    # (the median of its two-camera positions, updated by lateral_alpha per confident frame).
+    # A side camera cannot see depth: without this a one-camera view or a wrong pair lets
+    # the 3D filter run away along the ray, or take the other side's paw. None: off.
+    lateral_tol_mm: float | None = 10.0
+    lateral_alpha: float = 0.05
     exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
     snap: bool = True                  # snap init/corrections to the clicked superpixel's tip

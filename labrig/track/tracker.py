@@ -66,6 +66,8 @@ class _Tracker(CollisionMixin):
                                            params.start_frame_collision) for c in range(C)}
         self.spline = {}
         self.hspline = {}                                  # full: spline of a paw hidden in both cameras
+        self.lat = {}                                      # full: lateral (world Y) reference per paw, mm
+        self.lat_on = method == "full" and params.lateral_tol_mm is not None
         self.io_s = 0.0
         self._gap_kinds = (S["predicted"], S["remapped"]) if params.fill_remapped else (S["predicted"],)
 
@@ -86,6 +88,34 @@ class _Tracker(CollisionMixin):
         if len(cams) == 1 and prior is not None and np.all(np.isfinite(prior)):
             return col.ray_point(self.L[cams[0]], uvs[0], prior)
         return np.full(3, np.nan)
+
+    def _lateral(self, p):
+        """(y_ref, tol) of paw p for the lateral gate, or None when it is off."""
+        return (self.lat[p], self.p.lateral_tol_mm) if self.lat_on and p in self.lat else None
+
+    def _anchored(self, p, xyz):
+        """A prior for a one-camera view: xyz with its lateral coordinate at the paw's reference.
+
+        A side camera's ray runs mostly across the belt (world Y): the point on it nearest
+        a prior whose Y has drifted drifts with it, and the filter then runs away along
+        the ray. The paw's lateral position changes slowly; its reference anchors the depth.
+        """
+        if not self.lat_on or p not in self.lat or xyz is None or not np.all(np.isfinite(xyz)):
+            return xyz
+        out = np.array(xyz, float)
+        out[1] = self.lat[p]
+        return out
+
+    def _hold_lateral(self, p):
+        """Keep paw p's filter within the lateral tolerance of its reference (no lateral run-away)."""
+        lat = self._lateral(p)
+        kf = self.kf3[p]
+        if lat is None or not kf.initialised:
+            return
+        y, tol = lat
+        if abs(kf.x[1] - y) > tol:
+            kf.x[1] = y + np.clip(kf.x[1] - y, -tol, tol)
+            kf.x[4] = 0.0
 
     # -- initialisation / resume -----------------------------------------------------------------
     def initialise(self, init: Points, first: int):
@@ -159,6 +189,9 @@ class _Tracker(CollisionMixin):
                                 f"{', '.join(self.src.camera_names[c] for c in cams)}")
         vel = xyz[n] - xyz[n - 1] if (n - 1) in xyz and np.all(np.isfinite(xyz[n - 1])) else None
         self.kf3[p].seed(xyz[n], vel)
+        ys = self.run.xyz[max(0, n - 50):n + 1, p, 1].astype(float)
+        ys = ys[np.isfinite(ys)]
+        self.lat[p] = float(np.median(ys)) if len(ys) else float(xyz[n][1])
         for c in cams:
             a = self.run.xy[n, c, p].astype(float)
             b = self.run.xy[n - 1, c, p].astype(float) if n >= 1 else a
@@ -278,7 +311,7 @@ class _Tracker(CollisionMixin):
                                res_tol=self.p.res_tol, res_max=self.p.res_max,
                                other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm,
                                exclude=exclude, exclude_mm=self.p.exclusive_mm,
-                               z_range=self.p.z_range)
+                               z_range=self.p.z_range, lateral=self._lateral(p))
 
     def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, mate_pred, choice, given):
         a, b = cams
@@ -306,6 +339,7 @@ class _Tracker(CollisionMixin):
                                            detail={"residual": choice.residual}))
             else:
                 seen = []
+                prior = self._anchored(p, pred)
                 away = col.placed_elsewhere(self.L[[a, b]], ca.uv, cb.uv, self.p.z_range, self.p.res_tol)
                 for c, cd, bad in ((a, ca, away[0]), (b, cb, away[1])):
                     for k in range(cd.n):
@@ -318,15 +352,15 @@ class _Tracker(CollisionMixin):
                         # and nearer than any other paw's (else it is the paw hiding this one)
                         if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:
                             # its ray must pass near the 3D prediction, at a height a paw can be at
-                            rp = col.ray_point(self.L[c], cd.uv[k], pred)
-                            if np.linalg.norm(rp - pred) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
+                            rp = col.ray_point(self.L[c], cd.uv[k], prior)
+                            if np.linalg.norm(rp - prior) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
                                     self.coast[p] and self.p.z_range[0] <= rp[2] <= self.p.z_range[1]:
                                 seen.append((d_own, c, cd, k))
                         break                      # only the camera's best candidate not placed elsewhere
                 if seen:
                     _, c, cd, k = min(seen, key=lambda t: t[0])
                     self._accept(n, c, p, cd, k)
-                    xyz = col.ray_point(self.L[c], cd.uv[k], pred)
+                    xyz = col.ray_point(self.L[c], cd.uv[k], prior)
                     o = b if c == a else a
                     if cands[o, p] is not None:
                         run.xy[n, o, p] = project(self.L[o], xyz)
@@ -334,6 +368,8 @@ class _Tracker(CollisionMixin):
             if xyz is not None:
                 self.kf3[p].update(xyz)
                 self.coast[p] = 0
+                if choice is not None and self.lat_on and not choice.type3 and choice.residual <= self.p.res_tol:
+                    self.lat[p] += self.p.lateral_alpha * (float(xyz[1]) - self.lat[p])
             else:
                 self.coast[p] += 1
                 self.kf3[p].x[3:] *= self.p.coast_damping      # a hidden paw slows down, it does not fly on
@@ -342,6 +378,7 @@ class _Tracker(CollisionMixin):
                     if cands[c, p] is not None:
                         run.xy[n, c, p] = centre[c, p]
                         run.status[n, c, p] = S["predicted"]
+        self._hold_lateral(p)
         run.xyz[n, p] = xyz
         for c in cams:
             if cands[c, p] is None and (c, p) not in fixed:

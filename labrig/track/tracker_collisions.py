@@ -41,9 +41,16 @@ class CollisionMixin:
                 pts.append(centre[c, p])
         if len(pts) == 2:
             xyz, _, _ = reconstruct(self.L[cams], np.array(pts)[None])
-            if np.all(np.isfinite(xyz[0])):
-                self.kf3[p].x[:3] = xyz[0]
-                pred3[p] = xyz[0].copy()
+            xyz = xyz[0]
+            lat = self._lateral(p)
+            if lat is not None and not abs(xyz[1] - lat[0]) <= lat[1]:
+                # two spline points a little off each other reconstruct far off in depth
+                # (short baseline): each camera's ray at the paw's lateral reference instead
+                prior = self._anchored(p, pred3[p])
+                xyz = np.mean([col.ray_point(self.L[c], uv, prior) for c, uv in zip(cams, pts)], axis=0)
+            if np.all(np.isfinite(xyz)):
+                self.kf3[p].x[:3] = xyz
+                pred3[p] = xyz.copy()
 
     def _fit_history(self, c, p, end, max_rms):
         """(SplineFit, last history frame) of camera c's track of paw p before frame end, or None."""
