@@ -1,11 +1,14 @@
 """Gap filling: a paw seen again after a short gap is interpolated back over the gap.
 
-Tracking is offline, so once a camera detects a paw at frame n after at most
+Tracking is offline, so once a camera detects a paw again after at most
 ``max_gap`` frames of prediction (or remapping from the pair camera) that
 follow a detection, those frames are replaced by the cubic Hermite curve
 between the two detections (status interpolated). Its start velocity is the
-tracked velocity before the gap; the velocity after it is not known yet, so
-the chord's is used. A prediction made before the paw was seen again is not
+tracked velocity before the gap, its end velocity the tracked velocity after
+it: the fill waits one frame for it (a swing paw reappears decelerating to
+land; the chord's mean velocity there bends the curve the wrong way). At the
+last frame of a trial, or when the frame after is not seen, the chord's
+velocity is used. A prediction made before the paw was seen again is not
 better than a curve that also knows where it reappeared.
 """
 from __future__ import annotations
@@ -17,28 +20,58 @@ from labrig.tracks import STATUS
 SEEN = (STATUS["detected"], STATUS["corrected"])
 
 
-def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap: int, gap_kinds) -> range:
-    """Fill the gap of camera c, paw p that a detection at frame n ends (in place); the frames filled.
+def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap: int, gap_kinds,
+             last: bool = False) -> list:
+    """Fill the gaps of camera c, paw p that frame n's arrival completes (in place); the frames filled.
 
-    xy (F, C, P, 2) and status (F, C, P) of a run; gap_kinds: the status codes a
-    gap may consist of (predicted, and remapped if it is to be replaced too).
+    Frame n is the one just tracked: the gap a detection at n - 1 ends is filled
+    (with frame n's detection for the end velocity), and with ``last`` (the final
+    frame) also the gap a detection at n ends. xy (F, C, P, 2) and status (F, C, P)
+    of a run; gap_kinds: the status codes a gap may consist of (predicted, and
+    remapped if it is to be replaced too).
     """
-    if status[n, c, p] not in SEEN:
-        return range(0)
+    out = []
+    if n >= 1:
+        after = xy[n, c, p].astype(float) if status[n, c, p] in SEEN else None
+        out += _fill(xy, status, n - 1, c, p, max_gap, gap_kinds, after)
+    if last:
+        out += _fill(xy, status, n, c, p, max_gap, gap_kinds, None)
+    return out
+
+
+def _velocity_before(xy, status, a, c, p, default, n_diff: int = 3):
+    """Median of up to n_diff frame-to-frame steps of the seen track ending at frame a.
+
+    One step of a detected track carries its jitter (a few px) into the curve's
+    tangent, multiplied by the gap's length; the median of three does not.
+    """
+    steps = []
+    for k in range(a, max(0, a - n_diff), -1):
+        if status[k - 1, c, p] not in SEEN:
+            break
+        steps.append(xy[k, c, p].astype(float) - xy[k - 1, c, p])
+    return np.median(steps, axis=0) if steps else default
+
+
+def _fill(xy, status, e, c, p, max_gap, gap_kinds, after) -> list:
+    """Fill the gap that the detection at frame e ends; ``after``: the seen point at e + 1 or None."""
+    if status[e, c, p] not in SEEN:
+        return []
     k = 0
-    while k < n and status[n - 1 - k, c, p] in gap_kinds:
+    while k < e and status[e - 1 - k, c, p] in gap_kinds:
         k += 1
         if k > max_gap:
-            return range(0)
-    a = n - k - 1
+            return []
+    a = e - k - 1
     if k == 0 or a < 0 or status[a, c, p] not in SEEN:
-        return range(0)
-    p0, p1 = xy[a, c, p].astype(float), xy[n, c, p].astype(float)
+        return []
+    p0, p1 = xy[a, c, p].astype(float), xy[e, c, p].astype(float)
     T = k + 1                                     # frames from one detection to the next
-    v1 = (p1 - p0) / T
-    v0 = p0 - xy[a - 1, c, p] if a >= 1 and status[a - 1, c, p] in SEEN else v1
+    chord = (p1 - p0) / T
+    v1 = after - p1 if after is not None else chord
+    v0 = _velocity_before(xy, status, a, c, p, chord)
     t = (np.arange(1, T) / T)[:, None]
     h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-    xy[a + 1:n, c, p] = h00 * p0 + h10 * T * v0 + h01 * p1 + h11 * T * v1
-    status[a + 1:n, c, p] = STATUS["interpolated"]
-    return range(a + 1, n)
+    xy[a + 1:e, c, p] = h00 * p0 + h10 * T * v0 + h01 * p1 + h11 * T * v1
+    status[a + 1:e, c, p] = STATUS["interpolated"]
+    return list(range(a + 1, e))

@@ -40,6 +40,7 @@ class TrackParams:
     collision_hysteresis: float = 50.0
     start_frame_collision: int = 20
     spline_history: int = 50
+    spline_gate_px: float | None = None  # a type II window moves at most this far from the filter's
     spline_tau: float = 12.0
     spline_max_rms: float = 12.0       # px: a worse template fit is not used (4 and 8: more major errors, sim seeds 10-15)
     gate_mm: float = 30.0            # a pair farther than this from the 3D prediction is rejected
@@ -65,10 +66,12 @@ class TrackParams:
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
     # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.
-    # Off by default: a 12 mm ceiling measured worse on the simulated rig (the rejected pair
-    # sends the paw to the weaker one-camera path).
+    # 13 mm: above a mouse's swing (<= 10 mm) and most of a flick; the nose is at ~15 mm and
+    # a flicking paw's filter carried the track up to it (sim seeds 0, 1). With the lateral
+    # reference a rejected pair's one-camera path no longer runs away (a ceiling of 12 mm
+    # measured worse before it). None: no limit.
     min_z_mm: float | None = None
-    max_z_mm: float | None = None
+    max_z_mm: float | None = 13.0
     single_gate_mm: float = 10.0       # one camera only: its ray must pass this close to the 3D prediction
     # full: a paw's lateral (world Y) position stays within this of its running reference
     # (the median of its two-camera positions, updated by lateral_alpha per confident frame).

@@ -260,7 +260,8 @@ class _Tracker(CollisionMixin):
                     other = next(q for q in range(4) if q != p and paw_is_front(PAWS[q]) == paw_is_front(PAWS[p])
                                  and paw_side(PAWS[q]) != side)
                     mate = ph if p == pf else pf
-                    ctx[p] = (pred3[p], pred3[other], pred3[mate])
+                    diag = next(q for q in range(4) if q not in (p, other, mate))
+                    ctx[p] = (pred3[p], pred3[other], (pred3[mate], pred3[diag]))
                 choice = {p: self._choose(cams, p, cands, *ctx[p], colliding) for p in (pf, ph)}
                 cf, chh = choice[pf], choice[ph]
                 if cf is not None and chh is not None and \
@@ -284,6 +285,18 @@ class _Tracker(CollisionMixin):
                     self._reconstruct_filled(sorted(filled), cams, p)
         self._finish_frame(n)
 
+    def flush_gaps(self, n):
+        """At the last tracked frame n: fill the gaps a detection at n itself ends (no frame after)."""
+        if self.method != "full" or self.p.fill_gap_frames <= 0 or n < 1:
+            return
+        for side, cams in self.pairs.items():
+            for p in self.side_paws[side]:
+                filled = set()
+                for c in cams:
+                    filled.update(fill_gap(self.run.xy, self.run.status, n, c, p, self.p.fill_gap_frames,
+                                           self._gap_kinds, last=True))
+                self._reconstruct_filled(sorted(filled), cams, p)
+
     def _reconstruct_filled(self, frames, cams, p):
         """3D of paw p at frames where gap filling left both cameras with a seen or interpolated point."""
         ok = (S["detected"], S["corrected"], S["interpolated"])
@@ -299,13 +312,13 @@ class _Tracker(CollisionMixin):
         self.run.status[n, c, p] = status
         self.prev[c, p] = tuple(cand.colour[k])
 
-    def _choose(self, cams, p, cands, pred, other_pred, mate_pred, colliding, exclude=()):
+    def _choose(self, cams, p, cands, pred, other_pred, rest, colliding, exclude=()):
         a, b = cams
         ca = cands[a, p] if cands[a, p] is not None else EMPTY
         cb = cands[b, p] if cands[b, p] is not None else EMPTY
         front = paw_is_front(PAWS[p])
         return col.choose_pair(self.L[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=pred,
-                               other_xyz=other_pred, rivals=(other_pred, mate_pred),
+                               other_xyz=other_pred, rivals=(other_pred, *rest),
                                gate_mm=self.p.gate_mm + self.p.gate_growth_mm * self.coast[p],
                                expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
                                res_tol=self.p.res_tol, res_max=self.p.res_max,
@@ -313,7 +326,7 @@ class _Tracker(CollisionMixin):
                                exclude=exclude, exclude_mm=self.p.exclusive_mm,
                                z_range=self.p.z_range, lateral=self._lateral(p))
 
-    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, mate_pred, choice, given):
+    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, rest, choice, given):
         a, b = cams
         run = self.run
         ca = cands[a, p] if cands[a, p] is not None else EMPTY
@@ -347,7 +360,7 @@ class _Tracker(CollisionMixin):
                             continue
                         d_own = float(np.hypot(*(cd.uv[k] - centre[c, p])))
                         d_rival = min(float(np.hypot(*(cd.uv[k] - project(self.L[c], r))))
-                                      for r in (other_pred, mate_pred))
+                                      for r in (other_pred, *rest))
                         # one camera alone is weaker evidence: it must be near its own prediction
                         # and nearer than any other paw's (else it is the paw hiding this one)
                         if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:

@@ -111,7 +111,16 @@ class CollisionMixin:
             for p in (pf, ph):
                 if (c, p) in self.spline:
                     fitres, end = self.spline[c, p]
-                    centre[c, p] = fitres.predict(n - end)[0]
+                    sp = fitres.predict(n - end)[0]
+                    g = self.p.spline_gate_px
+                    d = sp - centre[c, p]
+                    r = float(np.hypot(*d))
+                    if g is not None and r > g:
+                        # a stride template fitted to one stride can be a few frames out of
+                        # phase (lift-off predicted early): keep the filter's prediction in
+                        # the search window, moved towards the spline's by at most g px
+                        sp = centre[c, p] + d * (g / r)
+                    centre[c, p] = sp
         return now
 
     def _check_swap(self, n, cams, pf, ph):

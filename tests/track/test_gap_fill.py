@@ -18,8 +18,8 @@ def _tracker(status_row, xy_row, fill_gap_frames=12, fill_remapped=True):
     return types.SimpleNamespace(max_gap=fill_gap_frames, kinds=kinds, run=run), run
 
 
-def _fill(fake, n):
-    return fill_gap(fake.run.xy, fake.run.status, n, 0, 0, fake.max_gap, fake.kinds)
+def _fill(fake, n, last=False):
+    return fill_gap(fake.run.xy, fake.run.status, n, 0, 0, fake.max_gap, fake.kinds, last=last)
 
 
 def test_a_short_gap_between_detections_becomes_a_smooth_curve_through_both_ends():
@@ -27,7 +27,8 @@ def test_a_short_gap_between_detections_becomes_a_smooth_curve_through_both_ends
     truth = np.column_stack([10.0 * np.arange(8), np.full(8, 50.0)])        # 10 px per frame along u
     xy = truth.copy(); xy[3:6] = [[99, 99], [99, 99], [99, 99]]            # the predictions were wrong
     fake, run = _tracker([d, d, d, pr, pr, pr, d, d], xy)
-    _fill(fake, 6)
+    assert _fill(fake, 6) == []                                            # waits for the frame after
+    assert _fill(fake, 7) == [3, 4, 5]
     assert list(run.status[3:6, 0, 0]) == [S["interpolated"]] * 3
     assert np.allclose(run.xy[3:6, 0, 0], truth[3:6], atol=1e-6)           # constant velocity is exact
     assert np.allclose(run.xy[[2, 6], 0, 0], truth[[2, 6]])                 # the detections are untouched
@@ -37,17 +38,35 @@ def test_gaps_that_are_too_long_or_open_or_lost_are_left_alone():
     d, pr, lost = S["detected"], S["predicted"], S["lost"]
     xy = np.column_stack([np.arange(20.0), np.zeros(20)])
     fake, run = _tracker([d] + [pr] * 13 + [d] * 6, xy, fill_gap_frames=12)
-    _fill(fake, 14)
+    _fill(fake, 15)
     assert (run.status[1:14, 0, 0] == pr).all()                             # 13 > 12 frames
     fake, run = _tracker([pr, pr, d, d], xy[:4])
-    _fill(fake, 2)
+    _fill(fake, 3)
     assert (run.status[:2, 0, 0] == pr).all()                               # no detection before the gap
     fake, run = _tracker([d, lost, d], xy[:3])
-    _fill(fake, 2)
+    _fill(fake, 2, last=True)
     assert run.status[1, 0, 0] == lost                                      # a lost paw is not invented
     fake, run = _tracker([d, S["remapped"], d], xy[:3], fill_remapped=False)
-    _fill(fake, 2)
+    _fill(fake, 2, last=True)
     assert run.status[1, 0, 0] == S["remapped"]
     fake, run = _tracker([d, S["remapped"], d], xy[:3])
-    _fill(fake, 2)
-    assert run.status[1, 0, 0] == S["interpolated"]
+    _fill(fake, 2, last=True)
+    assert run.status[1, 0, 0] == S["interpolated"]                        # the trial's last frame
+
+
+def test_the_end_velocity_comes_from_the_frame_after_the_gap():
+    """A swing paw reappears decelerating to land: the chord's mean speed there overshoots."""
+    d, pr = S["detected"], S["predicted"]
+    s = np.linspace(0.0, 1.0, 11)
+    u = 200.0 * s ** 3 * (10 - 15 * s + 6 * s * s)                         # a minimum-jerk swing, 200 px
+    u = np.concatenate([[0.0, 0.0], u, [200.0, 200.0]])                    # at rest before and after
+    xy = np.column_stack([u, np.zeros_like(u)])
+    status = [d] * 3 + [pr] * 9 + [d] * 3                                  # frames 3-11 hidden
+    fake, run = _tracker(status, xy.copy())
+    _fill(fake, 13)
+    err_after = np.abs(run.xy[3:12, 0, 0, 0] - u[3:12]).max()
+    xy_chord = xy.copy(); xy_chord[13:] = np.nan                           # no frame after: chord velocity
+    fake, run = _tracker(status[:13], xy_chord[:13])
+    _fill(fake, 12, last=True)
+    err_chord = np.abs(run.xy[3:12, 0, 0, 0] - u[3:12]).max()
+    assert err_after < 0.7 * err_chord, (err_after, err_chord)
