@@ -42,7 +42,8 @@ class TrackParams:
     spline_history: int = 50
     spline_gate_px: float | None = None  # a type II window moves at most this far from the filter's
     spline_tau: float = 12.0
-    spline_max_rms: float = 12.0       # px: a worse template fit is not used (4 and 8: more major errors, sim seeds 10-15)
+    spline_max_rms: float = 6.0        # px: a worse template fit is not used (12: 59 minor errors on sim seeds
+    #                                    0-2 and 10-13, 6: 49; no major error either way since the lateral reference)
     gate_mm: float = 30.0            # a pair farther than this from the 3D prediction is rejected
     gate_growth_mm: float = 3.0        # the gate widens by this per frame a paw has been coasting
     pred_tol_mm: float = 10.0          # 3D distance to the prediction, scale in the pair cost
