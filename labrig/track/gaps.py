@@ -18,6 +18,7 @@ import numpy as np
 from labrig.tracks import STATUS
 
 SEEN = (STATUS["detected"], STATUS["corrected"])
+TRACKED = SEEN + (STATUS["interpolated"],)
 
 
 def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap: int, gap_kinds,
@@ -43,11 +44,13 @@ def _velocity_before(xy, status, a, c, p, default, n_diff: int = 3):
     """Median of up to n_diff frame-to-frame steps of the seen track ending at frame a.
 
     One step of a detected track carries its jitter (a few px) into the curve's
-    tangent, multiplied by the gap's length; the median of three does not.
+    tangent, multiplied by the gap's length; the median of three does not. Steps
+    from an interpolated frame count (a paw at swing onset often reappears for a
+    frame between two gaps; the chord's mean speed would start the curve too fast).
     """
     steps = []
     for k in range(a, max(0, a - n_diff), -1):
-        if status[k - 1, c, p] not in SEEN:
+        if status[k - 1, c, p] not in TRACKED:     # an earlier gap's curve is the best estimate there
             break
         steps.append(xy[k, c, p].astype(float) - xy[k - 1, c, p])
     return np.median(steps, axis=0) if steps else default

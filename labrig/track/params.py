@@ -40,6 +40,8 @@ class TrackParams:
     collision_hysteresis: float = 50.0
     start_frame_collision: int = 20
     spline_history: int = 50
+    far_paw_px: float | None = 8.0     # full: a candidate this near the other side's paw's projection is dropped
+    spline_follow_px: float | None = None  # type II: a pair detection re-anchors the spline, one this far off drops it
     spline_gate_px: float | None = None  # a type II window moves at most this far from the filter's
     spline_tau: float = 12.0
     spline_max_rms: float = 6.0        # px: a worse template fit is not used (12: 59 minor errors on sim seeds
@@ -64,6 +66,7 @@ class TrackParams:
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     fill_gap_frames: int = 12          # a paw predicted for at most this many frames, then seen: interpolate
     fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
+    smooth_window: int = 5             # full: frames of the local quadratic over finished 2D tracks (0: off)
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     type3_other_mm: float = 8.0
     # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.
@@ -91,6 +94,8 @@ class TrackParams:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")
         if self.paw_point not in ("centre", "tip"):
             raise TrackingError(f"paw_point must be 'centre' or 'tip', got {self.paw_point!r}")
+        if self.smooth_window not in (0, 1) and (self.smooth_window < 3 or self.smooth_window % 2 == 0):
+            raise TrackingError("smooth_window must be 0 (off) or odd and >= 3")
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
             raise TrackingError("median_ksize must be odd and >= 1")
         for name in ("weights_front", "weights_hind"):

@@ -83,7 +83,7 @@ class TrackingSession:
     def finish(self) -> TrackingRun:
         tr, run = self._tr, self._tr.run
         if self.next_frame > self.start:
-            tr.flush_gaps(self.next_frame - 1)
+            tr.finish_run(self.next_frame - 1, self.start)
         run.note = self.note
         run.runtime_s = float(self._clock() - self._t0)
         run.params = {**self.params.to_dict(), "first_frame": self.first_frame,

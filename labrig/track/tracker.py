@@ -25,12 +25,13 @@ from labrig.errors import TrackingError
 from labrig.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track import features as ft
-from labrig.track.detect import EMPTY, detect, reference_colour
+from labrig.track.detect import EMPTY, Candidates, detect, reference_colour
 from labrig.track.fusion import adjust_weights
 from labrig.track.gaps import fill_gap
 from labrig.track.init import Points, check_complete
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
+from labrig.track.smooth import smooth_tracks
 from labrig.track.superpixels import make_superpixels
 from labrig.track.tracker_collisions import CollisionMixin
 
@@ -69,6 +70,7 @@ class _Tracker(CollisionMixin):
         self.lat = {}                                      # full: lateral (world Y) reference per paw, mm
         self.lat_on = method == "full" and params.lateral_tol_mm is not None
         self.io_s = 0.0
+        self._smoothed_to = 0                              # full: frames before this are smoothed (finish_run)
         self._gap_kinds = (S["predicted"], S["remapped"]) if params.fill_remapped else (S["predicted"],)
 
     # -- helpers ---------------------------------------------------------------------------------
@@ -254,6 +256,8 @@ class _Tracker(CollisionMixin):
                     cands[c, p] = detect(self.crop_fn(c, n), centre[c, p], self.ref0[c, p], self.prev[c, p], w,
                                          params=P, superpixels=self.sp, size=self.src.size,
                                          forward=self.forward[c], n_segments=nseg)
+            if self.method == "full" and self.p.far_paw_px is not None:
+                self._drop_far_paws(n, cams, (pf, ph), cands, centre, pred3)
             if three_d:
                 ctx = {}
                 for p in (pf, ph):
@@ -276,6 +280,8 @@ class _Tracker(CollisionMixin):
                 for p in (pf, ph):
                     self._resolve2d(n, cams, p, cands, centre, given)
             self._check_swap(n, cams, pf, ph)
+            if self.method == "full":
+                self._follow_splines(n, cams, pf, ph)
             if self.method == "full" and self.p.fill_gap_frames > 0:     # the ablations stay the paper's
                 for p in (pf, ph):
                     filled = set()
@@ -285,9 +291,28 @@ class _Tracker(CollisionMixin):
                     self._reconstruct_filled(sorted(filled), cams, p)
         self._finish_frame(n)
 
-    def flush_gaps(self, n):
+    def finish_run(self, n, start):
+        """After the last tracked frame n (method full): the last gaps, then smoothing from ``start``."""
+        if self.method != "full":
+            return
+        self._flush_gaps(n)
+        start = max(start, self._smoothed_to)              # a second finish does not smooth twice
+        self._smoothed_to = n + 1
+        if self.p.smooth_window >= 3:
+            changed = smooth_tracks(self.run.xy, self.run.status, self.p.smooth_window, start=start)
+            ok = (S["detected"], S["corrected"], S["interpolated"])
+            for side, cams in self.pairs.items():
+                for p in self.side_paws[side]:
+                    for f in np.flatnonzero(changed[:, cams, p].any(axis=1)):
+                        if all(self.run.status[f, c, p] in ok for c in cams):
+                            xyz = self._xyz_from(cams, list(self.run.xy[f, cams, p].astype(float)), None)
+                            if np.all(np.isfinite(xyz)):
+                                self.run.xyz[f, p] = xyz
+                        self._errors(f, cams, p)
+
+    def _flush_gaps(self, n):
         """At the last tracked frame n: fill the gaps a detection at n itself ends (no frame after)."""
-        if self.method != "full" or self.p.fill_gap_frames <= 0 or n < 1:
+        if self.p.fill_gap_frames <= 0 or n < 1:
             return
         for side, cams in self.pairs.items():
             for p in self.side_paws[side]:
@@ -296,6 +321,38 @@ class _Tracker(CollisionMixin):
                     filled.update(fill_gap(self.run.xy, self.run.status, n, c, p, self.p.fill_gap_frames,
                                            self._gap_kinds, last=True))
                 self._reconstruct_filled(sorted(filled), cams, p)
+
+    def _drop_far_paws(self, n, cams, paws, cands, centre, pred3):
+        """Drop candidates that are the other side's paws seen under the body.
+
+        A paw hidden behind the chest leaves the far side's paw, visible under the
+        belly, as the best blob of its colour in the window. Paired with the pair
+        camera's (right) view of the paw it reconstructs at a plausible point, so
+        the 3D rules do not see it; in the image it sits where the far paw's own
+        filter projects. A candidate within ``far_paw_px`` of a far paw's projected
+        prediction, and nearer to it than to this paw's, is not this paw.
+        """
+        g = self.p.far_paw_px
+        pos = []                       # this frame's 3D where that side is done already, else the prediction
+        for q in range(4):
+            if q not in paws:
+                x = self.run.xyz[n, q].astype(float)
+                x = x if np.all(np.isfinite(x)) else pred3[q]
+                if np.all(np.isfinite(x)):
+                    pos.append(x)
+        for c in cams:
+            if not pos:
+                break
+            fuv = project(self.L[c], np.array(pos))
+            for p in paws:
+                cd = cands[c, p]
+                if cd is None or not cd.n:
+                    continue
+                d_far = np.linalg.norm(cd.uv[:, None] - fuv[None], axis=-1).min(axis=1)
+                d_own = np.linalg.norm(cd.uv - centre[c, p], axis=1)
+                keep = ~((d_far < g) & (d_far < d_own))
+                if not keep.all():
+                    cands[c, p] = Candidates(cd.uv[keep], cd.score[keep], cd.colour[keep])
 
     def _reconstruct_filled(self, frames, cams, p):
         """3D of paw p at frames where gap filling left both cameras with a seen or interpolated point."""
@@ -426,12 +483,17 @@ class _Tracker(CollisionMixin):
                         if run.status[n, c, p] == S["predicted"]:
                             run.status[n, c, p] = S["lost"]; run.xy[n, c, p] = np.nan
                     run.xyz[n, p] = np.nan
-                xyz = run.xyz[n, p].astype(float)
-                if not np.all(np.isfinite(xyz)):
-                    continue
-                own = [c for c in cams if run.status[n, c, p] in (S["detected"], S["corrected"])]
-                if own:
-                    e = np.linalg.norm(project(self.L[own], xyz) - run.xy[n, own, p], axis=-1)
-                    run.reproj[n, p, own] = e
-                    if len(own) >= 2:
-                        run.residual[n, p] = np.sqrt(np.sum(e ** 2) / (2 * len(own) - 3))
+                self._errors(n, cams, p)
+
+    def _errors(self, n, cams, p):
+        """DLT residual and per-camera reprojection error of paw p at frame n (from run.xyz and run.xy)."""
+        run = self.run
+        xyz = run.xyz[n, p].astype(float)
+        if not np.all(np.isfinite(xyz)):
+            return
+        own = [c for c in cams if run.status[n, c, p] in (S["detected"], S["corrected"])]
+        if own:
+            e = np.linalg.norm(project(self.L[own], xyz) - run.xy[n, own, p], axis=-1)
+            run.reproj[n, p, own] = e
+            if len(own) >= 2:
+                run.residual[n, p] = np.sqrt(np.sum(e ** 2) / (2 * len(own) - 3))

@@ -8,12 +8,15 @@ use the tracker's state (run, filters, templates, parameters).
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from labrig.calibrate.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front
 from labrig.track import collisions as col
 from labrig.track.splines import fit_best
+from labrig.tracks import STATUS
 
 
 class CollisionMixin:
@@ -122,6 +125,39 @@ class CollisionMixin:
                         sp = centre[c, p] + d * (g / r)
                     centre[c, p] = sp
         return now
+
+    def _follow_splines(self, n, cams, pf, ph):
+        """Type II: a spline that a seen paw contradicts is dropped, one it confirms is re-anchored.
+
+        The fit at the collision's start fixes the stride phase from about one stride
+        of history; a phase a few frames early predicts the lift-off before it happens,
+        and the spline then runs away from the paw for the rest of the collision. While
+        the collision lasts, a paw seen in both cameras (a pair, status detected) re-
+        anchors its spline at the detection (the spline keeps its shape, the continuity
+        offset restarts there); a detection farther than ``spline_follow_px`` from the
+        spline says the phase is wrong, and the filter leads again (event spline_dropped).
+        """
+        g = self.p.spline_follow_px
+        if g is None:
+            return
+        for p in (pf, ph):
+            if not all(self.run.status[n, c, p] == STATUS["detected"] for c in cams):
+                continue
+            for c in cams:
+                if (c, p) not in self.spline:
+                    continue
+                sf, end = self.spline[c, p]
+                at = self.run.xy[n, c, p].astype(float)
+                sp = sf.predict(n - end)[0]
+                if float(np.hypot(*(at - sp))) > g:
+                    del self.spline[c, p]
+                    self.run.events.append(dict(frame=n, camera=self.src.camera_names[c], kind="spline_dropped",
+                                                paws=[PAWS[p]], detail={"px": float(np.hypot(*(at - sp)))}))
+                    continue
+                moved = dataclasses.replace(sf, t_last=sf.t_last + (n - end), off_u=0.0, off_v=0.0)
+                base = moved.predict(0)[0]
+                self.spline[c, p] = (dataclasses.replace(moved, off_u=float(at[0] - base[0]),
+                                                         off_v=float(at[1] - base[1])), n)
 
     def _check_swap(self, n, cams, pf, ph):
         if self.method == "slic2d":

@@ -137,3 +137,30 @@ def test_fit_best_picks_the_template_whose_stride_shape_matches():
     assert fit_best(slow, u, v).template.name == "slow"    # a single template is a bank of one
     with pytest.raises(TrackingError):
         fit_best([], u, v)
+
+
+def test_a_type2_spline_is_re_anchored_by_a_seen_paw_and_dropped_when_contradicted():
+    from labrig.track.pipeline import TrackingSession
+    from labrig.tracks import STATUS
+    rig = SynthRig(n_frames=24)
+    tr = TrackingSession(rig, rig.init_csv(), method="full", templates=None,
+                         params={"spline_follow_px": 20.0})._tr
+    T = _template(); su, sv = T.splines()
+    t = np.arange(60); ph = (0.2 + 1.1 * t / T.K) % 1
+    sf = fit(T, 300 + su(ph), 400 + sv(ph))
+    n, end = 10, 7
+    tr.spline[0, 0] = (sf, end)
+    tr.run.status[n, [0, 1], 0] = STATUS["detected"]
+    seen = sf.predict(n - end)[0] + [6.0, -4.0]                      # near the spline: it follows
+    tr.run.xy[n, 0, 0] = seen
+    tr._follow_splines(n, [0, 1], 0, 1)
+    sf2, end2 = tr.spline[0, 0]
+    assert end2 == n and sf2.predict(0)[0] == pytest.approx(seen, abs=1e-3)
+    step_old = sf.predict(n - end + 1)[0] - sf.predict(n - end)[0]
+    step_new = sf2.predict(1)[0] - sf2.predict(0)[0]
+    assert np.abs(step_new - step_old).max() < 1.0                  # same shape, continued from the paw
+    tr.run.xy[n + 1, 0, 0] = sf2.predict(1)[0] + [45.0, 0.0]        # the paw is not where the phase says
+    tr.run.status[n + 1, [0, 1], 0] = STATUS["detected"]
+    tr._follow_splines(n + 1, [0, 1], 0, 1)
+    assert (0, 0) not in tr.spline
+    assert tr.run.events[-1]["kind"] == "spline_dropped"
