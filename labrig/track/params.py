@@ -41,8 +41,8 @@ class TrackParams:
     start_frame_collision: int = 20
     spline_history: int = 50
     far_paw_px: float | None = 8.0     # full: a candidate this near the other side's paw's projection is dropped
-    spline_follow_px: float | None = None  # type II: a pair detection re-anchors the spline, one this far off drops it
-    spline_gate_px: float | None = None  # a type II window moves at most this far from the filter's
+    spline_follow_px: float | None = None  # type II: a pair re-anchors the spline, one this far off drops it
+    #                                    (off: 20 px gave 50 minor errors against 44 on sim seeds 0-2, 10-12)
     spline_tau: float = 12.0
     spline_max_rms: float = 6.0        # px: a worse template fit is not used (12: 59 minor errors on sim seeds
     #                                    0-2 and 10-13, 6: 49; no major error either way since the lateral reference)

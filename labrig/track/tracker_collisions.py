@@ -114,16 +114,7 @@ class CollisionMixin:
             for p in (pf, ph):
                 if (c, p) in self.spline:
                     fitres, end = self.spline[c, p]
-                    sp = fitres.predict(n - end)[0]
-                    g = self.p.spline_gate_px
-                    d = sp - centre[c, p]
-                    r = float(np.hypot(*d))
-                    if g is not None and r > g:
-                        # a stride template fitted to one stride can be a few frames out of
-                        # phase (lift-off predicted early): keep the filter's prediction in
-                        # the search window, moved towards the spline's by at most g px
-                        sp = centre[c, p] + d * (g / r)
-                    centre[c, p] = sp
+                    centre[c, p] = fitres.predict(n - end)[0]
         return now
 
     def _follow_splines(self, n, cams, pf, ph):

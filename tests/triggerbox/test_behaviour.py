@@ -46,6 +46,9 @@ def count_rx(backend, cmd: bytes = b"S0") -> int:
     return len(backend.rx_commands(cmd)) if backend.observable else 0
 
 
+S0_LATENCY_S = 1e-3     # device time from a command's last byte to its execution, at most
+
+
 def last_s0(backend) -> float:
     return last_rx(backend, b"S0")
 
@@ -163,7 +166,10 @@ def test_s0_s1_s2_semantics(backend):
     if backend.observable:
         edges = backend.edges()
         s0 = last_s0(backend)
-        assert edges[-1][1] == 0 and not rising_after(edges, s0), "D9 is low and quiet after S0"
+        # s0 is when the command's last byte reached the UART; the main loop executes it
+        # within a few tens of us (up to a packet's transmission): a pulse the timer started
+        # in that window is not one after S0, the next one (4 ms later at 250 Hz) would be
+        assert edges[-1][1] == 0 and not rising_after(edges, s0 + S0_LATENCY_S), "D9 is low and quiet after S0"
         n1 = count_rx(backend, b"S1")
         box.start()
         s1 = last_rx(backend, b"S1", n1)
