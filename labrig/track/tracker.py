@@ -11,6 +11,10 @@ fitted spline and the fusion weights to Algorithm 4's (copies), and a paw
 seen again after a short gap is interpolated back over it (labrig.track.gaps).
 Corrections (rows of later frames) replace detections at their frame and
 re-seed the filters. A run can resume from a saved run at ``from_frame``.
+Also in ``full``: a lateral (world Y) reference per paw gates pairs, anchors
+one-camera views and holds the 3D filter (a side camera cannot see depth);
+candidates on the other side's paws are dropped; at the end the 2D tracks are
+smoothed (labrig.track.smooth) and their 3D recomputed.
 """
 from __future__ import annotations
 
