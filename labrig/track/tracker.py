@@ -29,20 +29,20 @@ from labrig.errors import TrackingError
 from labrig.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track import features as ft
-from labrig.track.detect import EMPTY, Candidates, detect, reference_colour
+from labrig.track.detect import EMPTY, detect, reference_colour
 from labrig.track.fusion import adjust_weights
-from labrig.track.gaps import fill_gap
 from labrig.track.init import Points, check_complete
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
-from labrig.track.smooth import smooth_tracks
 from labrig.track.superpixels import make_superpixels
 from labrig.track.tracker_collisions import CollisionMixin
+from labrig.track.tracker_post import PostMixin
+from labrig.track.tracker_priors import PriorsMixin
 
 S = STATUS
 
 
-class _Tracker(CollisionMixin):
+class _Tracker(CollisionMixin, PriorsMixin, PostMixin):
     def __init__(self, src, method, params: TrackParams, templates):
         if src.calibration is None:
             raise TrackingError("the trial has no calibration: attach one (labrig calibrate) before tracking")
@@ -94,34 +94,6 @@ class _Tracker(CollisionMixin):
         if len(cams) == 1 and prior is not None and np.all(np.isfinite(prior)):
             return col.ray_point(self.L[cams[0]], uvs[0], prior)
         return np.full(3, np.nan)
-
-    def _lateral(self, p):
-        """(y_ref, tol) of paw p for the lateral gate, or None when it is off."""
-        return (self.lat[p], self.p.lateral_tol_mm) if self.lat_on and p in self.lat else None
-
-    def _anchored(self, p, xyz):
-        """A prior for a one-camera view: xyz with its lateral coordinate at the paw's reference.
-
-        A side camera's ray runs mostly across the belt (world Y): the point on it nearest
-        a prior whose Y has drifted drifts with it, and the filter then runs away along
-        the ray. The paw's lateral position changes slowly; its reference anchors the depth.
-        """
-        if not self.lat_on or p not in self.lat or xyz is None or not np.all(np.isfinite(xyz)):
-            return xyz
-        out = np.array(xyz, float)
-        out[1] = self.lat[p]
-        return out
-
-    def _hold_lateral(self, p):
-        """Keep paw p's filter within the lateral tolerance of its reference (no lateral run-away)."""
-        lat = self._lateral(p)
-        kf = self.kf3[p]
-        if lat is None or not kf.initialised:
-            return
-        y, tol = lat
-        if abs(kf.x[1] - y) > tol:
-            kf.x[1] = y + np.clip(kf.x[1] - y, -tol, tol)
-            kf.x[4] = 0.0
 
     # -- initialisation / resume -----------------------------------------------------------------
     def initialise(self, init: Points, first: int):
@@ -286,86 +258,9 @@ class _Tracker(CollisionMixin):
             self._check_swap(n, cams, pf, ph)
             if self.method == "full":
                 self._follow_splines(n, cams, pf, ph)
-            if self.method == "full" and self.p.fill_gap_frames > 0:     # the ablations stay the paper's
-                for p in (pf, ph):
-                    filled = set()
-                    for c in cams:
-                        filled.update(fill_gap(self.run.xy, self.run.status, n, c, p,
-                                               self.p.fill_gap_frames, self._gap_kinds))
-                    self._reconstruct_filled(sorted(filled), cams, p)
+            if self.method == "full":                                    # the ablations stay the paper's
+                self._fill_gaps(n, cams, (pf, ph))
         self._finish_frame(n)
-
-    def finish_run(self, n, start):
-        """After the last tracked frame n (method full): the last gaps, then smoothing from ``start``."""
-        if self.method != "full":
-            return
-        self._flush_gaps(n)
-        start = max(start, self._smoothed_to)              # a second finish does not smooth twice
-        self._smoothed_to = n + 1
-        if self.p.smooth_window >= 3:
-            changed = smooth_tracks(self.run.xy, self.run.status, self.p.smooth_window, start=start)
-            ok = (S["detected"], S["corrected"], S["interpolated"])
-            for side, cams in self.pairs.items():
-                for p in self.side_paws[side]:
-                    for f in np.flatnonzero(changed[:, cams, p].any(axis=1)):
-                        if all(self.run.status[f, c, p] in ok for c in cams):
-                            xyz = self._xyz_from(cams, list(self.run.xy[f, cams, p].astype(float)), None)
-                            if np.all(np.isfinite(xyz)):
-                                self.run.xyz[f, p] = xyz
-                        self._errors(f, cams, p)
-
-    def _flush_gaps(self, n):
-        """At the last tracked frame n: fill the gaps a detection at n itself ends (no frame after)."""
-        if self.p.fill_gap_frames <= 0 or n < 1:
-            return
-        for side, cams in self.pairs.items():
-            for p in self.side_paws[side]:
-                filled = set()
-                for c in cams:
-                    filled.update(fill_gap(self.run.xy, self.run.status, n, c, p, self.p.fill_gap_frames,
-                                           self._gap_kinds, last=True))
-                self._reconstruct_filled(sorted(filled), cams, p)
-
-    def _drop_far_paws(self, n, cams, paws, cands, centre, pred3):
-        """Drop candidates that are the other side's paws seen under the body.
-
-        A paw hidden behind the chest leaves the far side's paw, visible under the
-        belly, as the best blob of its colour in the window. Paired with the pair
-        camera's (right) view of the paw it reconstructs at a plausible point, so
-        the 3D rules do not see it; in the image it sits where the far paw's own
-        filter projects. A candidate within ``far_paw_px`` of a far paw's projected
-        prediction, and nearer to it than to this paw's, is not this paw.
-        """
-        g = self.p.far_paw_px
-        pos = []                       # this frame's 3D where that side is done already, else the prediction
-        for q in range(4):
-            if q not in paws:
-                x = self.run.xyz[n, q].astype(float)
-                x = x if np.all(np.isfinite(x)) else pred3[q]
-                if np.all(np.isfinite(x)):
-                    pos.append(x)
-        for c in cams:
-            if not pos:
-                break
-            fuv = project(self.L[c], np.array(pos))
-            for p in paws:
-                cd = cands[c, p]
-                if cd is None or not cd.n:
-                    continue
-                d_far = np.linalg.norm(cd.uv[:, None] - fuv[None], axis=-1).min(axis=1)
-                d_own = np.linalg.norm(cd.uv - centre[c, p], axis=1)
-                keep = ~((d_far < g) & (d_far < d_own))
-                if not keep.all():
-                    cands[c, p] = Candidates(cd.uv[keep], cd.score[keep], cd.colour[keep])
-
-    def _reconstruct_filled(self, frames, cams, p):
-        """3D of paw p at frames where gap filling left both cameras with a seen or interpolated point."""
-        ok = (S["detected"], S["corrected"], S["interpolated"])
-        for f in frames:
-            if all(self.run.status[f, c, p] in ok for c in cams):
-                xyz = self._xyz_from(cams, list(self.run.xy[f, cams, p].astype(float)), None)
-                if np.all(np.isfinite(xyz)):
-                    self.run.xyz[f, p] = xyz
 
     def _accept(self, n, c, p, cand, k, status=S["detected"]):
         self.run.xy[n, c, p] = cand.uv[k]
