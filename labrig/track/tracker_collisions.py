@@ -57,9 +57,15 @@ class CollisionMixin:
 
     def _fit_history(self, c, p, end, max_rms):
         """(SplineFit, last history frame) of camera c's track of paw p before frame end, or None."""
-        hist = self.run.xy[max(0, end - self.p.spline_history):end, c, p].astype(float)
+        a = max(0, end - self.p.spline_history)
+        hist = self.run.xy[a:end, c, p].astype(float)
         good = np.all(np.isfinite(hist), axis=1)
         k = len(good) - (np.argmin(good[::-1]) if not good.all() else len(good))
+        # a correction says the track before it was wrong (the paw was lost): the
+        # history starts at the latest one (the init frames are corrections too)
+        fixed = np.flatnonzero(self.run.status[a:end, c, p] == STATUS["corrected"])
+        if len(fixed):
+            k = max(k, int(fixed[-1]))
         hist = hist[k:]
         if self.templates is None or len(hist) < 16:
             return None

@@ -164,3 +164,24 @@ def test_a_type2_spline_is_re_anchored_by_a_seen_paw_and_dropped_when_contradict
     tr._follow_splines(n + 1, [0, 1], 0, 1)
     assert (0, 0) not in tr.spline
     assert tr.run.events[-1]["kind"] == "spline_dropped"
+
+
+def test_the_spline_history_starts_at_the_latest_correction(monkeypatch):
+    from labrig.track import tracker_collisions
+    from labrig.track.pipeline import TrackingSession
+    from labrig.tracks import STATUS
+    rig = SynthRig(n_frames=24)
+    tr = TrackingSession(rig, rig.init_csv(), method="full")._tr
+    seen = []
+    real = tracker_collisions.fit_best
+    monkeypatch.setattr(tracker_collisions, "fit_best", lambda tpl, u, v, **kw: seen.append(len(u)) or real(tpl, u, v, **kw))
+    t = np.arange(60.0)
+    tr.run = tr.run.__class__.empty(60, 4, method="full", camera_names=tr.run.camera_names, labrig_version="t")
+    tr.run.xy[:, 0, 0] = np.column_stack([300 + 40 * np.sin(t / 6), 400 + 10 * np.cos(t / 6)])
+    tr.run.status[:, 0, 0] = STATUS["detected"]
+    tr._fit_history(0, 0, 60, 100.0)
+    tr.run.status[35, 0, 0] = STATUS["corrected"]                 # the paw was lost before frame 35
+    tr._fit_history(0, 0, 60, 100.0)
+    tr.run.status[50, 0, 0] = STATUS["corrected"]
+    assert tr._fit_history(0, 0, 60, 100.0) is None                # 10 frames: too short to fit
+    assert seen == [50, 25]
