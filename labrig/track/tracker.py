@@ -256,9 +256,8 @@ class _Tracker(CollisionMixin, PriorsMixin, PostMixin):
                 for p in (pf, ph):
                     self._resolve2d(n, cams, p, cands, centre, given)
             self._check_swap(n, cams, pf, ph)
-            if self.method == "full":
-                self._follow_splines(n, cams, pf, ph)
             if self.method == "full":                                    # the ablations stay the paper's
+                self._follow_splines(n, cams, pf, ph)
                 self._fill_gaps(n, cams, (pf, ph))
         self._finish_frame(n)
 
