@@ -23,12 +23,12 @@ import dataclasses
 import errno
 import os
 import socket
-import sys
 import time
 from pathlib import Path
 from typing import Callable
 
 from labrig.errors import ConfigError, LabrigError, TrackingError
+from labrig.progress import Progress
 from labrig.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
 
 LOCK_SUFFIX = ".tracking.lock"
@@ -305,20 +305,12 @@ def _run_dask(todo, workers, scheduler, track_fn, options, report) -> None:
 
 
 # ---------------------------------------------------------------- CLI glue (used by `labrig track DIR`)
-def progress_bar(stream=None, width: int = 30, clock=time.monotonic) -> Callable:
-    """A progress(done, total, result) callback drawing a one-line bar with an ETA on stderr."""
-    stream = stream or sys.stderr
-    t0 = clock()
+def progress_bar(stream=None, enabled: bool = True) -> Callable:
+    """A progress(done, total, result) callback (labrig.progress: a bar on a terminal, lines in logs)."""
+    bar = Progress("trials", stream=stream, enabled=enabled)
 
     def cb(done: int, total: int, r: TrialResult) -> None:
-        k = int(width * done / max(total, 1))
-        el = clock() - t0
-        eta = el / done * (total - done) if done else 0.0
-        stream.write(f"\r[{'#' * k}{'.' * (width - k)}] {done}/{total}  {Path(r.path).name}: {r.outcome}"
-                     f"  eta {eta:5.0f} s   ")
-        if done == total:
-            stream.write("\n")
-        stream.flush()
+        bar(done, total, f"{Path(r.path).name}: {r.outcome}")
     return cb
 
 
@@ -328,7 +320,7 @@ def run_batch(args, options: dict | None = None, track_fn=None) -> int:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
     init = getattr(args, "init", None)
     rep = track_session(getattr(args, "session_dir", None) or args.trial, init_for=init, workers=args.workers,
-                        scheduler=args.scheduler, dask=args.dask, progress=progress_bar(), track_fn=track_fn,
+                        scheduler=args.scheduler, dask=args.dask, progress=progress_bar(enabled=not getattr(args, "quiet", False)), track_fn=track_fn,
                         options=options, init_pattern=args.init_pattern)
     print(f"{len(rep.results)} trials: {rep.count('tracked')} tracked, {rep.count('skipped')} skipped "
           f"(already tracked or locked), {rep.count('failed')} failed in {rep.seconds:.1f} s"

@@ -13,7 +13,6 @@ nothing else of the ground truth reaches the pipeline.
 from __future__ import annotations
 
 import datetime as _dt
-import sys
 import threading
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from labrig.conventions import PAWS, paw_side
+from labrig.progress import PhasedProgress, Progress
 
 N_SEED_MARKERS = 6
 
@@ -29,21 +29,9 @@ def _say(msg: str) -> None:
     print(msg, flush=True)
 
 
-def _bar(label: str):
-    """A progress bar on stderr that redraws only when it grows (quiet in logs)."""
-    last = [-1]
-
-    def cb(done, total):
-        filled = int(30 * done / max(1, total))
-        if filled == last[0] and done < total:
-            return
-        last[0] = filled
-        sys.stderr.write(f"\r  {label:9s} [{'#' * filled}{'.' * (30 - filled)}] {done}/{total}")
-        if done >= total:
-            sys.stderr.write("\n")
-            last[0] = -1
-        sys.stderr.flush()
-    return cb
+def _bar(label: str) -> Progress:
+    """The demo's progress display (labrig.progress: a bar on a terminal, plain lines in logs)."""
+    return Progress(f"  {label}")
 
 
 def seed_clicks(marker_uv: np.ndarray, visible: np.ndarray, rng, n: int = N_SEED_MARKERS,
@@ -103,13 +91,11 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     meta = TrialMeta(subject="mouse01", session=session, trial=f"demo{stamp}", rig=cfg.rig_name,
                      operator="demo", note=f"labrig demo, sim seed {seed}")
     _say(f"[2/5] recording {frames} frames: emulated triggerbox (exactly {frames} pulses) -> 4 sim cameras")
-    phase_bars = {}
-
-    def rec_progress(p):
-        phase_bars.setdefault(p.phase, _bar(p.phase))(p.done, p.total)
+    rec_progress = PhasedProgress(prefix="  ")
 
     with open_rig(cfg, sim_source=sim, prerender=frames) as rig:
         summary = rig.recorder().record(meta, frames, progress=rec_progress, cancel=threading.Event())
+    rec_progress.close()
     for line in summary.format().splitlines():
         _say("      " + line)
     trial = Path(summary.path)

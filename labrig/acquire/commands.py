@@ -12,6 +12,8 @@ import datetime as _dt
 import sys
 import threading
 
+from labrig.progress import PhasedProgress
+
 
 def register(subparsers) -> None:
     """Add this area's sub-commands to the labrig parser."""
@@ -35,30 +37,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_record)
 
 
-class ProgressBar:
-    """A one-line text progress bar; the stream is looked up when the bar is made
-    (not when this module is imported), so a redirected sys.stderr is honoured."""
-
-    def __init__(self, stream=None, width: int = 30):
-        self.stream = stream if stream is not None else sys.stderr
-        self.width, self.last = width, None
-
-    def __call__(self, p) -> None:
-        filled = int(self.width * p.done / max(1, p.total))
-        line = f"\r{p.phase:8s} [{'#' * filled}{'.' * (self.width - filled)}] {p.done}/{p.total}"
-        if line != self.last:
-            if self.last is not None and not self.last.startswith(f"\r{p.phase:8s}"):
-                self.stream.write("\n")
-            self.stream.write(line)
-            self.stream.flush()
-            self.last = line
-
-    def done(self) -> None:
-        if self.last is not None:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def run_record(args) -> int:
     from labrig.acquire.rig import open_rig
     from labrig.config import load_config
@@ -80,10 +58,10 @@ def run_record(args) -> int:
                      operator=args.operator if args.operator is not None else cfg.operator, note=args.note)
     where = "simulated rig" if cfg.is_simulated else f"rig {cfg.rig_name}"
     print(f"recording {args.frames} frames from {len(cfg.cameras)} cameras on the {where}", file=sys.stderr)
-    bar = ProgressBar()
+    bar = PhasedProgress(enabled=not getattr(args, "quiet", False))
     with open_rig(cfg, prerender=args.prerender) as rig:
         summary = rig.recorder(save_mode=args.save_mode).record(
             meta, args.frames, rate_hz=args.rate, progress=bar, cancel=threading.Event())
-    bar.done()
+    bar.close()
     print(summary.format())
     return 0 if summary.complete else 1

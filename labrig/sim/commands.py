@@ -1,10 +1,10 @@
 """CLI sub-commands of labrig.sim (registered by labrig.cli): ``labrig sim -o DIR``."""
 from __future__ import annotations
 
-import sys
 
 from labrig.conventions import BAYER_PATTERNS
 from labrig.errors import ConfigError
+from labrig.progress import progress_for
 
 
 def register(subparsers) -> None:
@@ -30,7 +30,6 @@ def register(subparsers) -> None:
     g.add_argument("--images", action="store_true", help="also write per-camera folders of Bayer PNG frames")
     g.add_argument("--video", action="store_true", help="also write per-camera MJPG .avi colour videos")
     p.add_argument("--list-events", action="store_true", help="print every event episode (also in DIR/events.csv)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=run_sim)
 
 
@@ -42,14 +41,10 @@ def run_sim(args) -> int:
     rig = SimRig(seed=args.seed, n_frames=args.frames, rate_hz=args.rate, bayer=args.bayer, noise=args.noise,
                  motion_blur=args.motion_blur, distortion=args.distortion)
 
-    def progress(done, total):
-        if not args.quiet and (done % 40 == 0 or done == total):
-            print(f"\rrendering {done}/{total} frames", end="", file=sys.stderr, flush=True)
+    progress = progress_for(args, "rendering")
 
     res = export_trial(rig, args.out, trial=not args.no_trial, store=args.store, images=args.images,
                        video=args.video, progress=progress)
-    if not args.quiet:
-        print(file=sys.stderr)
     counts = rig.truth.event_counts()
     print(f"wrote {res['dir']}")
     if "trial" in res:

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from labrig.errors import TrackingError
+from labrig.progress import progress_for
 
 
 def register(subparsers) -> None:
@@ -83,13 +83,11 @@ def _track(args) -> int:
     elif not args.init:
         raise TrackingError("--init INIT.csv is required (or --from-frame to resume a saved run)")
 
-    def progress(done, total):
-        if done % 50 == 0 or done == total:
-            print(f"\rframe {done}/{total}", end="", file=sys.stderr, flush=True)
+    progress = progress_for(args, "tracking")
 
     run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
                       from_run=prior, from_frame=args.from_frame, progress=progress)
-    print(file=sys.stderr)
+    progress.close()
     name = write_tracking_run(args.trial, run)
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
     print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
