@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from labrig.conventions import PAWS
-from labrig.errors import TrackingError, TrialFileError
+from labrig.errors import ConfigError, TrackingError, TrialFileError
 from labrig.export.dlc import write_dlc
 from labrig.export.dltdv import write_dltdv
 from labrig.export.gait import STANCE, SWING, write_gait
@@ -19,7 +19,10 @@ from labrig.export.overlay import write_overlay
 from labrig.export.tidy import write_tidy
 from labrig.trial import list_tracking_runs, open_trial, read_tracking_run
 
-FORMATS = ("tidy", "dltdv", "dlc", "gait", "video")
+FORMATS = ("tidy", "dltdv", "dlc", "gait", "overlay", "video", "sleap", "nwb")
+"""Every export format (README "Commands"); ``all`` is every one of them."""
+WHOLE_TRIAL = ("tidy", "dltdv", "dlc", "video", "sleap", "nwb")
+"""Formats that always hold every frame (row / video frame k = trial row k): no --frames."""
 
 
 def _write_gait_csv(phase_path: Path, xyz: np.ndarray, rate_hz: float) -> Path:
@@ -35,26 +38,29 @@ def _write_gait_csv(phase_path: Path, xyz: np.ndarray, rate_hz: float) -> Path:
 
 def export_run(run, fmt: str, out_dir: str | Path, *, reader=None, calibration=None, rate_hz: float | None = None,
                source: str = "", camera="montage", frames: slice | None = None, scale: float | None = None,
-               fps: float = 25.0, prefix: str = "", progress=None) -> list[Path]:
+               fps: float = 25.0, prefix: str = "", progress=None, trial_stem: str = "", codec: str | None = None,
+               trial_path: str | Path | None = None, nwb: dict | None = None) -> list[Path]:
     """Write *run* in format *fmt* into *out_dir*; returns the files written.
 
-    ``reader`` (an open TrialReader) is needed for ``video``; ``rate_hz`` for
-    ``gait``; ``calibration`` for the DLTdv coefficients.
+    ``reader`` (an open TrialReader) is needed for ``overlay``, ``video``,
+    ``sleap`` and ``nwb``; ``rate_hz`` for ``gait``; ``calibration`` for the
+    DLTdv coefficients; ``trial_stem`` names the videos and the files that
+    refer to them (``<trial>_<camera>.mp4``, DLC's ``<video stem><scorer>.h5``).
     """
     if fmt not in FORMATS:
-        raise TrackingError(f"unknown export format {fmt!r}; expected one of {', '.join(FORMATS)}")
+        raise ConfigError(f"unknown export format {fmt!r}; expected one of {', '.join(FORMATS)}")
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise TrackingError(f"output {out} exists and is not a directory")
     if frames is not None and not len(range(len(run.xy))[frames]):
-        raise TrackingError(f"frames {frames.start}:{frames.stop} select no frame of this "
+        raise ConfigError(f"frames {frames.start}:{frames.stop} select no frame of this "
                             f"{len(run.xy)}-frame run")
     if fmt == "tidy":
         return write_tidy(run, out, source=source)
     if fmt == "dltdv":
         return write_dltdv(run, out, calibration=calibration, prefix=prefix, source=source)
     if fmt == "dlc":
-        return write_dlc(run, out, source=source)
+        return write_dlc(run, out, trial_stem=trial_stem, source=source)
     if fmt == "gait":
         if rate_hz is None:
             raise TrackingError("the gait diagram needs the frame rate (rate_hz)")
@@ -75,7 +81,23 @@ def export_run(run, fmt: str, out_dir: str | Path, *, reader=None, calibration=N
         (out / "README.txt").write_text("\n".join(text) + "\n")
         return [png, csv, out / "README.txt"]
     if reader is None:
-        raise TrackingError("the overlay video needs the trial's frames (an open trial reader)")
+        raise TrackingError(f"the {fmt} export needs the trial's frames (an open trial reader)")
+    if fmt in ("video", "sleap", "nwb"):
+        from labrig.export.video import DEFAULT_CODEC, write_videos
+        codec = codec or DEFAULT_CODEC
+        stem = trial_stem or Path(reader.path).stem
+        videos = existing_videos(reader, out, stem, codec)
+        written = [] if videos and fmt != "video" else write_videos(reader, out, trial_stem=stem, codec=codec,
+                                                                     progress=progress)
+        videos = videos if not written else written
+        if fmt == "video":
+            return written + [out / "VIDEOS.txt"]
+        if fmt == "sleap":
+            from labrig.export.sleap import write_sleap
+            return written + write_sleap(run, reader, videos, out / f"{stem}.slp", source=source)
+        from labrig.export.nwb import write_nwb
+        return written + write_nwb(run, reader, videos, out / f"{stem}.nwb", calibration=calibration,
+                                   trial_path=trial_path or reader.path, source=source, **(nwb or {}))
     label = "montage" if camera in (None, "montage") else str(camera)
     path, _ = write_overlay(reader, run, out / f"overlay_{label}.avi", camera=camera, frames=frames,
                             scale=scale, fps=fps, progress=progress)
@@ -92,4 +114,12 @@ def export_trial(path: str | Path, fmt: str, out_dir: str | Path, *, run: str | 
     tracking = read_tracking_run(path, name)
     with open_trial(path) as reader:
         return export_run(tracking, fmt, out_dir, reader=reader, calibration=reader.calibration,
-                          rate_hz=reader.rate_hz, source=f"{Path(path).name} {name}", **options)
+                          rate_hz=reader.rate_hz, source=f"{Path(path).name} {name}",
+                          trial_stem=options.pop("trial_stem", None) or Path(path).stem, trial_path=path, **options)
+
+
+def existing_videos(reader, out: Path, stem: str, codec: str) -> list[Path]:
+    """The plain videos of this trial already in *out* (all cameras), else []."""
+    from labrig.export.video import video_name
+    paths = [out / video_name(stem, c.name, codec) for c in reader.cameras]
+    return paths if all(p.is_file() and p.stat().st_size > 0 for p in paths) else []

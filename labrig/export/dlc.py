@@ -2,8 +2,10 @@
 
 Columns are a 3-level MultiIndex (scorer, bodyparts, coords) with coords
 x, y, likelihood; the index is the frame number. Files per camera:
-``<camera>_<scorer>.csv`` (3 header rows, as DLC's CSV) and, when PyTables
-is installed, ``<camera>_<scorer>.h5`` with key ``df_with_missing``.
+``<trial>_<camera><scorer>.h5`` with key ``df_with_missing`` (PyTables) and
+the same as ``.csv`` (3 header rows, as DLC's CSV): ``<video stem><scorer>``,
+the name DLC's ``find_analyzed_data`` looks for beside the plain videos
+``<trial>_<camera>.mp4`` of :mod:`labrig.export.video`.
 Pixels: 0-based, upper-left origin, as DLC's.
 
 labrig's fusion score is not a probability, so ``likelihood`` is a fixed
@@ -21,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from labrig.conventions import PAWS
-from labrig.errors import TrackingError
+from labrig.errors import ConfigError, TrackingError
 from labrig.export.tidy import camera_names
 from labrig.tracks import STATUS, TrackingRun
 
@@ -60,39 +62,53 @@ def have_pytables() -> bool:
     return importlib.util.find_spec("tables") is not None
 
 
-def write_dlc(run: TrackingRun, out_dir: str | Path, *, scorer: str | None = None,
-              hdf5: bool | None = None, source: str = "") -> list[Path]:
-    """Write one DLC-style table per camera; HDF5 too when PyTables is available.
+def default_scorer(run: TrackingRun) -> str:
+    """``DLC_labrig_<method>``: DLC scorer names start with DLC (its legacy lookup swaps DLC for DeepCut)."""
+    return f"DLC_labrig_{run.method}"
 
-    ``hdf5=None`` writes HDF5 when possible; ``hdf5=True`` without PyTables
-    raises a clear error; ``hdf5=False`` writes CSV only.
+
+def table_stem(video_stem: str, scorer: str) -> str:
+    """``<video stem><scorer>``: the name DLC's find_analyzed_data looks for beside a video."""
+    return f"{video_stem}{scorer}"
+
+
+def write_dlc(run: TrackingRun, out_dir: str | Path, *, scorer: str | None = None, trial_stem: str = "",
+              hdf5: bool = True, source: str = "") -> list[Path]:
+    """Write one DLC table per camera as ``<video stem><scorer>.h5`` (and .csv).
+
+    The video stem is ``<trial_stem>_<camera>`` (the plain videos of
+    :mod:`labrig.export.video`; just ``<camera>`` without a trial stem), so
+    DLC's own lookup (``<video stem><scorer>.h5`` beside the video) finds the
+    tables. HDF5 (key ``df_with_missing``, as DLC writes it) needs PyTables,
+    a labrig dependency; without it a clear error says what to install, and
+    ``hdf5=False`` writes the CSVs only.
     """
     out = Path(out_dir)
+    scorer = scorer or default_scorer(run)
+    if hdf5 and not have_pytables():
+        raise ConfigError("DeepLabCut .h5 tables need PyTables: pip install tables "
+                          "(a labrig dependency; it is missing from this environment)")
     out.mkdir(parents=True, exist_ok=True)
-    scorer = scorer or f"labrig_{run.method}"
-    can_hdf = have_pytables()
-    if hdf5 and not can_hdf:
-        raise TrackingError("HDF5 DLC tables need PyTables: pip install tables (or export CSV only)")
-    use_hdf = can_hdf if hdf5 is None else bool(hdf5)
     paths = []
     for c, name in enumerate(camera_names(run)):
         df = dlc_table(run, c, scorer)
-        p = out / f"{name}_{scorer}.csv"
+        stem = table_stem(f"{trial_stem}_{name}" if trial_stem else name, scorer)
+        p = out / f"{stem}.csv"
         df.to_csv(p)
         paths.append(p)
-        if use_hdf:
-            h = out / f"{name}_{scorer}.h5"
+        if hdf5:
+            h = out / f"{stem}.h5"
             df.to_hdf(h, key=HDF_KEY, mode="w", format="table")
             paths.append(h)
-    note = ("HDF5 written (key df_with_missing)." if use_hdf else
-            "HDF5 not written: PyTables is not installed (pip install tables); CSV only." if not can_hdf else
-            "HDF5 not written (CSV only was asked for).")
-    readme = out / "README.txt"
+    video = f"{trial_stem}_<camera>" if trial_stem else "<camera>"
+    readme = out / "README_dlc.txt"
     readme.write_text(
-        "labrig -> DeepLabCut-style tables\n=================================\n"
-        f"one table per camera: <camera>_{scorer}.csv (3 header rows: scorer, bodyparts, coords)\n"
-        f"{note}\n"
-        "index: frame (0-based, = trigger pulse); x, y: pixels, 0-based, upper-left origin\n"
+        "labrig -> DeepLabCut tables\n===========================\n"
+        f"one table per camera: {video}{scorer}.h5 (key {HDF_KEY}) and .csv (3 header rows:\n"
+        "scorer, bodyparts, coords), named as DLC's lookup finds them beside the video\n"
+        f"{video}.mp4 (labrig export --format video into the same folder)\n"
+        + ("" if hdf5 else "HDF5 not written (CSV only was asked for).\n")
+        + "index: frame (0-based, = trigger pulse = video frame); x, y: pixels, 0-based, upper-left origin\n"
         "likelihood is a fixed confidence per tracking status, not a network output:\n"
         + "".join(f"  {k}: {v}\n" for k, v in LIKELIHOOD.items())
         + "  (0 and NaN x, y where there is no position)\n"

@@ -90,8 +90,11 @@ def frame_rgb(cam: int, frame: int) -> np.ndarray:
 
 
 def make_trial(path, n_frames: int = 30, calib: RigCalibration | None = None, missing=((3, 20),),
-               session: str = "s1", trial: str = "t1"):
-    """A small complete trial file with calibration; *missing* (cam, frame) pairs marked as gaps."""
+               session: str = "s1", trial: str = "t1", clock: dict | None = None):
+    """A small complete trial file with calibration; *missing* (cam, frame) pairs marked as gaps.
+
+    *clock*: a triggerbox clock fit to store (gain, offset, first_pulse_phase; valid).
+    """
     calib = calib or calibration()
     cams = [CameraSpec(n, W, H, bayer=None, side=s) for n, s in zip(calib.camera_names, DEFAULT_CAMERA_SIDES)]
     w = TrialWriter.create(path, cameras=cams, n_frames=n_frames, rate_hz=RATE,
@@ -104,4 +107,6 @@ def make_trial(path, n_frames: int = 30, calib: RigCalibration | None = None, mi
                 w.mark_missing(c, f)
             else:
                 w.write_frame(c, f, rgb=frame_rgb(c, f), pulse=f)
+    if clock is not None:
+        w.set_clock(np.zeros((0, 4)), {"valid": True, **clock})
     return w.close()

@@ -9,8 +9,8 @@ import pytest
 
 from labrig.calibrate.dlt import project, reconstruct
 from labrig.conventions import PAWS
-from labrig.errors import TrackingError
-from labrig.export.dlc import HDF_KEY, LIKELIHOOD, dlc_table, have_pytables, read_dlc_csv, write_dlc
+from labrig.errors import ConfigError, TrackingError
+from labrig.export.dlc import HDF_KEY, LIKELIHOOD, dlc_table, read_dlc_csv, write_dlc
 from labrig.export.dltdv import write_dltdv, xypts_header
 from labrig.export.tidy import write_tidy
 from labrig.tracks import STATUS
@@ -112,7 +112,7 @@ def test_dltdv_without_calibration_and_camera_mismatch(tmp_path, run, calib):
 def test_dlc_tables_read_back(tmp_path, run):
     paths = write_dlc(run, tmp_path, scorer="labrigTest")
     csvs = sorted(p for p in paths if p.suffix == ".csv")
-    assert [p.name for p in csvs] == [f"cam{i}_labrigTest.csv" for i in range(1, 5)]
+    assert [p.name for p in csvs] == [f"cam{i}labrigTest.csv" for i in range(1, 5)]
     head = csvs[0].read_text().splitlines()[:3]
     assert head[0].startswith("scorer,labrigTest") and head[1].startswith("bodyparts,front_right,front_right")
     assert head[2].startswith("coords,x,y,likelihood,x,y,likelihood")
@@ -127,17 +127,20 @@ def test_dlc_tables_read_back(tmp_path, run):
     assert sub["likelihood"][0] == LIKELIHOOD["detected"]
     pd.testing.assert_frame_equal(df, dlc_table(run, 2, "labrigTest"), check_dtype=False,
                                   check_index_type=False)
-    readme = (tmp_path / "README.txt").read_text()
-    if have_pytables():
-        h5 = [p for p in paths if p.suffix == ".h5"]
-        assert len(h5) == 4
-        back = pd.read_hdf(h5[2], HDF_KEY)
-        np.testing.assert_allclose(back.to_numpy(), df.to_numpy(), equal_nan=True)
-    else:
-        assert not any(p.suffix == ".h5" for p in paths)
-        assert "PyTables is not installed" in readme
-        with pytest.raises(TrackingError, match="pip install tables"):
-            write_dlc(run, tmp_path / "x", hdf5=True)
+    h5 = [p for p in paths if p.suffix == ".h5"]
+    assert [p.name for p in h5] == [f"cam{i}labrigTest.h5" for i in range(1, 5)]
+    back = pd.read_hdf(h5[2], HDF_KEY)
+    np.testing.assert_allclose(back.to_numpy(), df.to_numpy(), equal_nan=True)
+    named = write_dlc(run, tmp_path / "n", trial_stem="m1_t1")
+    assert (tmp_path / "n" / "m1_t1_cam2DLC_labrig_full.h5") in named
+
+
+def test_dlc_h5_without_pytables_says_what_to_install(tmp_path, run, monkeypatch):
+    import labrig.export.dlc as dlc
+    monkeypatch.setattr(dlc, "have_pytables", lambda: False)
+    with pytest.raises(ConfigError, match="pip install tables"):
+        write_dlc(run, tmp_path / "x")
+    assert [p.suffix for p in write_dlc(run, tmp_path / "y", hdf5=False)].count(".h5") == 0
 
 
 def test_dlc_likelihood_by_status(run):
