@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 from labrig.errors import ConfigError
+from labrig.progress import progress_for
 
 
 def register(sub) -> None:
@@ -33,12 +34,22 @@ def register(sub) -> None:
     p.add_argument("-o", "--out", required=True, type=Path, help="output trial file (.h5)")
     p.add_argument("--bayer", choices=["RGGB", "BGGR", "GRBG", "GBRG"], default=None,
                    help="the frames are raw Bayer mosaics of this pattern")
-    p.add_argument("--rate", type=float, default=250.0, help="frame rate in Hz (default 250)")
+    p.add_argument("--rate", type=float, default=None,
+                   help="frame rate in Hz (default: the videos' own rate; 250 for image folders); a video "
+                        "whose rate disagrees is reported")
     p.add_argument("--names", default=None, help="comma-separated camera names (default cam1..camN)")
     p.add_argument("--config", type=Path, default=None, help="take camera names and sides from this rig.toml")
     p.add_argument("--dlt", type=Path, default=None, help="DLT coefficients CSV (11 rows x N cameras)")
     p.add_argument("--dlt-origin", choices=["upper-left", "lower-left"], default=None,
-                   help="image origin of the --dlt file (required with --dlt)")
+                   help="image origin of the --dlt file (with --dlt, unless --dlt-convention is given)")
+    p.add_argument("--dlt-pixel-base", type=int, choices=(0, 1), default=0,
+                   help="pixel base of the --dlt file (1 for MATLAB tools; default 0)")
+    p.add_argument("--dlt-convention", choices=("labrig", "dltdv8", "dltdv7", "argus", "paper"), default=None,
+                   help="named convention of the --dlt file instead of --dlt-origin/--dlt-pixel-base: dltdv8 "
+                        "(u = x+1, v = y+1), dltdv7 (u = x+1, v = H-y), argus and paper (u = x, v = H-y)")
+    p.add_argument("--mirror", default=None, metavar="CAMS",
+                   help="cameras seen through a mirror / stored mirrored relative to the --dlt coefficients "
+                        "(e.g. cam3,cam4 for the paper's data): their coefficients are mirrored (u' = W-1-u)")
     p.add_argument("--allow-gaps", action="store_true", help="import unequal frame counts, marking gaps")
     p.add_argument("--subject", default="imported")
     p.add_argument("--session", default="imported")
@@ -103,39 +114,49 @@ def _import(args) -> int:
     if args.names:
         names = [n.strip() for n in args.names.split(",")]
     calibration = None
+    if args.mirror and not args.dlt:
+        raise ConfigError("--mirror converts the --dlt coefficients; give --dlt too")
     if args.dlt:
-        if not args.dlt_origin:
-            raise ConfigError("--dlt needs --dlt-origin upper-left|lower-left (the file's image origin)")
+        if not args.dlt_origin and not args.dlt_convention:
+            raise ConfigError("--dlt needs --dlt-origin upper-left|lower-left or --dlt-convention NAME "
+                              "(the file's pixel convention)")
+        if args.dlt_origin and args.dlt_convention:
+            raise ConfigError("give --dlt-origin/--dlt-pixel-base or --dlt-convention, not both")
         calibration = _read_dlt_for_import(args, names)
     meta = TrialMeta(subject=args.subject, session=args.session, trial=args.out.stem, rig="import")
-    last = [0]
-
-    def progress(done, total):
-        pct = int(100 * done / total)
-        if pct != last[0]:
-            last[0] = pct
-            print(f"\rimporting {done}/{total} frames ({pct}%)", end="", file=sys.stderr, flush=True)
-
-    path = import_recording(args.out, args.sources, camera_names=names, sides=sides, bayer=args.bayer,
-                            rate_hz=args.rate, meta=meta, allow_gaps=args.allow_gaps,
-                            calibration=calibration, progress=progress)
-    print(file=sys.stderr)
+    progress = progress_for(args, "importing")
+    try:
+        path = import_recording(args.out, args.sources, camera_names=names, sides=sides, bayer=args.bayer,
+                                rate_hz=args.rate, meta=meta, allow_gaps=args.allow_gaps,
+                                calibration=calibration, progress=progress)
+    finally:
+        progress.close()
     from labrig.catalogue import describe
     print(describe(path))
     return 0
 
 
 def _read_dlt_for_import(args, names):
-    from labrig.calibrate.io import read_dlt_csv
+    from labrig.calibrate.io import apply_mirror, convention, read_dlt_csv
     from labrig.calibrate.model import RigCalibration
     from labrig.importer import FrameSource
     first = FrameSource(args.sources[0])
-    coefs = read_dlt_csv(args.dlt, origin=args.dlt_origin, image_height=first.height)
+    if args.dlt_convention:
+        origin, base, v_base = convention(args.dlt_convention)
+        how = f"{args.dlt_convention} convention"
+    else:
+        origin, base, v_base = args.dlt_origin, args.dlt_pixel_base, args.dlt_pixel_base
+        how = f"{origin} origin, {base}-based pixels"
+    coefs = read_dlt_csv(args.dlt, origin=origin, height=first.height, pixel_base=base, v_base=v_base)
     n = coefs.shape[0]
     if n != len(args.sources):
         raise ConfigError(f"{args.dlt} has {n} cameras but {len(args.sources)} sources were given")
-    return RigCalibration(coefs=coefs, camera_names=names or [f"cam{i + 1}" for i in range(n)],
-                          image_size=(first.width, first.height), source=f"imported from {args.dlt}")
+    cam_names = names or [f"cam{i + 1}" for i in range(n)]
+    mirror = [m for m in (args.mirror or "").split(",") if m.strip()]
+    coefs = apply_mirror(coefs, cam_names, mirror, first.width)
+    return RigCalibration(coefs=coefs, camera_names=cam_names, image_size=(first.width, first.height),
+                          source=f"imported from {args.dlt} ({how}"
+                                 + (f"; mirrored u' = W-1-u for {', '.join(mirror)}" if mirror else "") + ")")
 
 
 def _demo(args) -> int:

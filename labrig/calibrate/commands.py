@@ -20,6 +20,7 @@ from labrig.errors import CalibrationError, ConfigError
 # the command functions import what they use. Same tuple as labrig.calibrate.io.ORIGINS
 # (a test keeps them equal).
 ORIGINS = ("upper-left", "lower-left")
+CONVENTION_NAMES = ("labrig", "dltdv8", "dltdv7", "argus", "paper")   # = labrig.calibrate.io.CONVENTIONS keys
 
 
 def register(subparsers) -> None:
@@ -56,8 +57,14 @@ def register(subparsers) -> None:
 
     i = sub.add_parser("import", help="make a calibration directory from another tool's DLT CSV")
     i.add_argument("source", type=Path)
-    i.add_argument("--origin", choices=ORIGINS, required=True)
+    i.add_argument("--origin", choices=ORIGINS, help="image origin of the CSV (or give --convention)")
     i.add_argument("--pixel-base", type=int, default=0, choices=(0, 1))
+    i.add_argument("--convention", choices=CONVENTION_NAMES,
+                   help="named pixel convention instead of --origin/--pixel-base: labrig, dltdv8 (x+1, y+1), "
+                        "dltdv7 (x+1, H-y), argus (x, H-y), paper (x, H-y)")
+    i.add_argument("--mirror", default=None, metavar="CAMS",
+                   help="cameras whose images are mirrored relative to the coefficients (mirror views), e.g. "
+                        "cam3,cam4: their coefficients are converted to the images as stored (u' = W-1-u)")
     i.add_argument("--size", required=True, help="image size WxH, e.g. 2048x700")
     i.add_argument("--names", help="comma-separated camera names (default cam1..camN)")
     i.add_argument("--object", type=Path, help="object file the coefficients were made with (optional)")
@@ -165,23 +172,35 @@ def _cmd_convert(args) -> int:
 
 
 def _cmd_import(args) -> int:
-    from labrig.calibrate.io import read_dlt_csv, read_object_csv, write_dlt_csv
+    from labrig.calibrate.io import apply_mirror, convention, read_dlt_csv, read_object_csv, write_dlt_csv
     from labrig.calibrate.model import RigCalibration
 
     w, h = parse_size(args.size)
-    coefs = read_dlt_csv(args.source, args.origin, h, args.pixel_base)
+    if args.convention:
+        if args.origin:
+            raise ConfigError("give --convention or --origin/--pixel-base, not both")
+        origin, base, v_base = convention(args.convention)
+    elif args.origin:
+        origin, base, v_base = args.origin, args.pixel_base, args.pixel_base
+    else:
+        raise ConfigError("say which convention the CSV uses: --origin upper-left|lower-left or --convention NAME")
+    coefs = read_dlt_csv(args.source, origin, h, base, v_base)
     names = args.names.split(",") if args.names else [f"cam{i + 1}" for i in range(len(coefs))]
     if len(names) != len(coefs):
         raise ConfigError(f"{len(names)} names for {len(coefs)} cameras in {args.source}")
+    mirror = [m for m in (args.mirror or "").split(",") if m.strip()]
+    coefs = apply_mirror(coefs, names, mirror, w)
     obj = read_object_csv(args.object) if args.object else None
+    how = f"{args.convention} convention" if args.convention else f"{origin} origin, {base}-based pixels"
     cal = RigCalibration(coefs=coefs, camera_names=names, image_size=(w, h), object_points=obj,
-                         source=f"imported from {args.source} ({args.origin} origin, "
-                                f"{args.pixel_base}-based pixels)")
+                         source=f"imported from {args.source} ({how}"
+                                + (f"; mirrored u' = W-1-u for {', '.join(mirror)}" if mirror else "") + ")")
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     write_dlt_csv(out / "DLTcoefs.csv", cal.coefs, "upper-left", h, camera_names=names)
     (out / "calibration.json").write_text(cal.to_json())
-    print(f"wrote {out}/DLTcoefs.csv (upper-left origin, 0-based) and calibration.json")
+    print(f"wrote {out}/DLTcoefs.csv (upper-left origin, 0-based) and calibration.json"
+          + (f"; {', '.join(mirror)} mirrored" if mirror else ""))
     return 0
 
 

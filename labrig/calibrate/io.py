@@ -9,6 +9,10 @@ Other tools disagree, so every conversion happens here and is explicit:
   pixels, x, y labrig's 0-based pixels), which is what the paper's code did
   with H = 700. Converting coefficients is an involution:
   L5..L7 -> H*L9..L11 - L5..L7, L8 -> H - L8.
+* named conventions (:data:`CONVENTIONS`): labrig, dltdv8 (x + 1, y + 1),
+  dltdv7 (exactly u = x + 1, v = H - y), argus and the paper's code
+  (x, H - y); ``mirror_u`` converts a camera's coefficients to its
+  left-right mirrored image (u' = W - 1 - u) for mirror views.
 * ``pixel_base``: MATLAB tools (DLTdv, easyWand) number pixels from 1.
   ``pixel_base=b`` adds b to both coordinates *after* the origin choice:
   upper-left (x + b, y + b), lower-left (x + b, H - y + b).
@@ -61,19 +65,82 @@ def shift_pixels(coefs: np.ndarray, du: float, dv: float) -> np.ndarray:
     return L
 
 
-def to_labrig(coefs: np.ndarray, origin: str, height: float | None, pixel_base: int = 0) -> np.ndarray:
-    """Coefficients in a foreign convention -> labrig's (upper-left, 0-based)."""
+def to_labrig(coefs: np.ndarray, origin: str, height: float | None, pixel_base: int = 0,
+              v_base: int | None = None) -> np.ndarray:
+    """Coefficients in a foreign convention -> labrig's (upper-left, 0-based).
+
+    ``pixel_base`` is added to u, and to v unless ``v_base`` says otherwise
+    (DLTdv7: u = x + 1 but v = H - y, i.e. pixel_base=1, v_base=0).
+    """
     _check_origin(origin)
-    L = shift_pixels(coefs, -pixel_base, -pixel_base) if pixel_base else np.array(coefs, dtype=float)
+    bu, bv = pixel_base, pixel_base if v_base is None else v_base
+    L = shift_pixels(coefs, -bu, -bv) if (bu or bv) else np.array(coefs, dtype=float)
     return flip_origin(L, height) if origin == "lower-left" else L
 
 
-def from_labrig(coefs: np.ndarray, origin: str, height: float | None, pixel_base: int = 0) -> np.ndarray:
+def from_labrig(coefs: np.ndarray, origin: str, height: float | None, pixel_base: int = 0,
+                v_base: int | None = None) -> np.ndarray:
     """labrig coefficients -> a foreign convention (inverse of :func:`to_labrig`)."""
     L = np.array(coefs, dtype=float)
     if _check_origin(origin) == "lower-left":
         L = flip_origin(L, height)
-    return shift_pixels(L, pixel_base, pixel_base) if pixel_base else L
+    bu, bv = pixel_base, pixel_base if v_base is None else v_base
+    return shift_pixels(L, bu, bv) if (bu or bv) else L
+
+
+CONVENTIONS: dict[str, tuple[str, int, int, str]] = {
+    "labrig": ("upper-left", 0, 0, "u = x, v = y"),
+    "dltdv8": ("upper-left", 1, 1, "u = x + 1, v = y + 1 (DLTdv8 / easyWand: MATLAB pixels, image upper-left)"),
+    "dltdv7": ("lower-left", 1, 0, "u = x + 1, v = H - y (DLTdv7 and older: 1-based, image flipped; exact)"),
+    "argus": ("lower-left", 0, 0, "u = x, v = H - y (argus: lower-left origin; its pixel base is not settled "
+                                  "by data, 0 assumed)"),
+    "paper": ("lower-left", 0, 0, "u = x, v = H - y with H = 700 (the paper's public code; its cameras 3-4 "
+                                  "are mirror views: add --mirror cam3,cam4 for its videos)"),
+}
+"""Named pixel conventions of DLT coefficient files: (origin, u base, v base, definition).
+x, y are labrig's 0-based upper-left pixel centres, H the image height."""
+
+
+def convention(name: str) -> tuple[str, int, int]:
+    """(origin, pixel_base, v_base) of a named convention (see CONVENTIONS)."""
+    key = name.lower()
+    if key not in CONVENTIONS:
+        raise CalibrationError(f"unknown pixel convention {name!r}; expected one of {', '.join(CONVENTIONS)}")
+    o, bu, bv, _ = CONVENTIONS[key]
+    return o, bu, bv
+
+
+def mirror_u(coefs: np.ndarray, width: float) -> np.ndarray:
+    """Coefficients for the left-right mirrored image: u' = (width - 1) - u (0-based pixel centres).
+
+    For a camera whose stored frames are mirrored relative to its coefficients
+    (a view through a mirror, as cameras 3-4 of the paper's public data, or
+    frames flipped on save): the result projects into the frames as stored.
+    Its own inverse. L1..L3 -> (W-1) L9..L11 - L1..L3, L4 -> (W-1) - L4.
+    """
+    if width is None or not np.isfinite(width) or width <= 0:
+        raise CalibrationError(f"mirroring coefficients needs the image width, got {width!r}")
+    L = np.array(coefs, dtype=float)
+    w1 = float(width) - 1.0
+    L[..., 0:3] = w1 * L[..., 8:11] - L[..., 0:3]
+    L[..., 3] = w1 - L[..., 3]
+    return L
+
+
+def apply_mirror(coefs: np.ndarray, camera_names: list[str], mirror: list[str] | None,
+                 width: float) -> np.ndarray:
+    """Mirror (:func:`mirror_u`) the cameras named (or numbered 1..N) in *mirror*; others unchanged."""
+    L = np.array(coefs, dtype=float)
+    for m in mirror or []:
+        m = m.strip()
+        if m in camera_names:
+            c = camera_names.index(m)
+        elif m.isdigit() and 1 <= int(m) <= len(camera_names):
+            c = int(m) - 1
+        else:
+            raise CalibrationError(f"--mirror {m!r}: no such camera (have {', '.join(camera_names)})")
+        L[c] = mirror_u(L[c], width)
+    return L
 
 
 def _sidecar(path: Path) -> Path:
@@ -81,26 +148,28 @@ def _sidecar(path: Path) -> Path:
 
 
 def write_dlt_csv(path, coefs: np.ndarray, origin: str, height: float | None = None,
-                  pixel_base: int = 0, camera_names: list[str] | None = None) -> Path:
+                  pixel_base: int = 0, camera_names: list[str] | None = None, v_base: int | None = None) -> Path:
     """Write labrig (C, 11) coefficients as an 11 x C CSV in the given convention."""
     path = Path(path)
     L = np.atleast_2d(np.asarray(coefs, dtype=float))
-    out = from_labrig(L, origin, height, pixel_base)
+    out = from_labrig(L, origin, height, pixel_base, v_base)
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         for row in out.T:
             w.writerow([repr(float(v)) for v in row])
     side = {"format": "DLT coefficients, 11 rows (L1..L11) x cameras, no header",
             "origin": origin, "pixel_base": pixel_base, "image_height": height,
-            "definition": "upper-left: u = x + b, v = y + b; lower-left: u = x + b, v = H - y + b "
-                          "(x, y 0-based labrig pixels, H = image_height, b = pixel_base)",
+            "v_base": pixel_base if v_base is None else v_base,
+            "definition": "upper-left: u = x + b, v = y + bv; lower-left: u = x + b, v = H - y + bv "
+                          "(x, y 0-based labrig pixels, H = image_height, b = pixel_base, bv = v_base)",
             "camera_names": camera_names}
     _sidecar(path).write_text(json.dumps(side, indent=1))
     return path
 
 
-def read_dlt_csv(path, origin: str, height: float | None = None, pixel_base: int = 0) -> np.ndarray:
-    """(C, 11) labrig coefficients from an 11 x C CSV written in ``origin``."""
+def read_dlt_csv(path, origin: str, height: float | None = None, pixel_base: int = 0,
+                 v_base: int | None = None) -> np.ndarray:
+    """(C, 11) labrig coefficients from an 11 x C CSV written in ``origin`` (see :func:`to_labrig`)."""
     path = Path(path)
     _check_origin(origin)
     try:
@@ -120,11 +189,14 @@ def read_dlt_csv(path, origin: str, height: float | None = None, pixel_base: int
     side = _sidecar(path)
     if side.exists():
         meta = json.loads(side.read_text())
-        if meta.get("origin") != origin or int(meta.get("pixel_base", 0)) != pixel_base:
+        want_v = pixel_base if v_base is None else v_base
+        if meta.get("origin") != origin or int(meta.get("pixel_base", 0)) != pixel_base \
+                or int(meta.get("v_base", meta.get("pixel_base", 0))) != want_v:
             raise CalibrationError(
                 f"{path}: its sidecar says origin={meta.get('origin')}, pixel_base={meta.get('pixel_base')}, "
-                f"but origin={origin}, pixel_base={pixel_base} was asked for")
-    return to_labrig(L, origin, height, pixel_base)
+                f"v_base={meta.get('v_base', meta.get('pixel_base'))}, but origin={origin}, "
+                f"pixel_base={pixel_base}, v_base={want_v} was asked for")
+    return to_labrig(L, origin, height, pixel_base, v_base)
 
 
 def read_object_csv(path) -> np.ndarray:

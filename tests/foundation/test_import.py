@@ -116,7 +116,7 @@ def test_cli_import_info_ls(tmp_path):
     assert p.returncode == 0 and p.stdout.splitlines()[0].startswith("subject,session,trial")
     assert "untracked" in p.stdout
     p = run("info", str(tmp_path / "nope.h5"))
-    assert p.returncode == 2 and "no such trial file" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 1 and "no such trial file" in p.stderr and "Traceback" not in p.stderr   # data error
 
 
 def test_failed_import_says_where_its_frames_are(tmp_path):
@@ -150,3 +150,178 @@ def test_ls_table_is_left_aligned_and_lists_gaps(tmp_path):
     assert lines[0].startswith("trial            problems")
     assert lines[1].startswith("t1               incomplete (camera")
     assert lines[2] == "long-trial-name"
+
+
+# ---------------------------------------------------------------- issue 16: --dlt, conventions, rates, grey, 16-bit
+from labrig.calibrate.dlt import camera_matrix_from_dlt, dlt_from_camera_matrix, project  # noqa: E402
+from labrig.cli import main  # noqa: E402
+from tests.export import synth  # noqa: E402
+
+W, H = 64, 48
+
+
+def _cal():
+    """synth's four cameras rescaled to the 64x48 frames of these tests (labrig pixels)."""
+    S = np.diag([W / synth.W, H / synth.H, 1.0])
+    return np.stack([dlt_from_camera_matrix(S @ camera_matrix_from_dlt(L)) for L in synth.calibration().coefs])
+
+
+def _foreign(coefs, A):
+    """Coefficients for pixels (u', v', 1) ~ A (x, y, 1): built from the camera matrix, not labrig.calibrate.io."""
+    return np.stack([dlt_from_camera_matrix(A @ camera_matrix_from_dlt(L)) for L in coefs])
+
+
+def _write_csv(path, coefs):
+    np.savetxt(path, np.asarray(coefs).T, delimiter=",", fmt="%.17g")   # no sidecar: a foreign tool's file
+    return path
+
+
+FLIP_1 = lambda bu, bv: np.array([[1, 0, bu], [0, -1, H + bv], [0, 0, 1.0]])   # lower-left: u = x+bu, v = H-y+bv
+UL = lambda bu, bv: np.array([[1, 0, bu], [0, 1, bv], [0, 0, 1.0]])
+
+
+def _same_projection(a, b, atol=1e-6):
+    pts = np.array([[0.0, 0, 5], [20, -8, 2], [-25, 10, 9]])
+    np.testing.assert_allclose(project(a, pts), project(b, pts), atol=atol)
+
+
+@pytest.mark.parametrize("args, A", [
+    (["--dlt-origin", "upper-left"], UL(0, 0)),
+    (["--dlt-origin", "upper-left", "--dlt-pixel-base", "1"], UL(1, 1)),
+    (["--dlt-origin", "lower-left"], FLIP_1(0, 0)),
+    (["--dlt-origin", "lower-left", "--dlt-pixel-base", "1"], FLIP_1(1, 1)),
+    (["--dlt-convention", "dltdv8"], UL(1, 1)),
+    (["--dlt-convention", "dltdv7"], FLIP_1(1, 0)),      # exactly u = x + 1, v = H - y
+    (["--dlt-convention", "argus"], FLIP_1(0, 0)),
+    (["--dlt-convention", "paper"], FLIP_1(0, 0)),
+])
+def test_cli_import_dlt_every_origin_and_pixel_base(tmp_path, args, A):
+    srcs = [str(_png_folder(tmp_path / f"c{c}", c, 3)) for c in range(4)]
+    truth = _cal()
+    dlt = _write_csv(tmp_path / "coefs.csv", _foreign(truth, A))
+    out = tmp_path / "t.h5"
+    assert main(["import", *srcs, "-o", str(out), "--rate", "100", "--dlt", str(dlt), *args, "-q"]) == 0
+    with open_trial(out) as r:
+        _same_projection(r.calibration.coefs, truth)
+        assert r.calibration.image_size == (W, H)
+
+
+def test_dltdv7_convention_is_exact():
+    from labrig.calibrate.io import from_labrig, convention
+    truth = _cal()
+    d7 = from_labrig(truth, *convention("dltdv7")[:1], H, *convention("dltdv7")[1:])
+    pts = np.array([[3.0, -4, 6], [10, 2, 1]])
+    uv, uv7 = project(truth, pts), project(d7, pts)
+    np.testing.assert_allclose(uv7[..., 0], uv[..., 0] + 1, atol=1e-9)
+    np.testing.assert_allclose(uv7[..., 1], H - uv[..., 1], atol=1e-9)
+
+
+def test_cli_import_mirror_views(tmp_path):
+    srcs = [str(_png_folder(tmp_path / f"c{c}", c, 3)) for c in range(4)]
+    truth = _cal()
+    # the file's coefficients are for un-mirrored images; the frames of cam3 and cam4 are stored mirrored
+    dlt = _write_csv(tmp_path / "coefs.csv", _foreign(truth, FLIP_1(0, 0)))
+    out = tmp_path / "t.h5"
+    assert main(["import", *srcs, "-o", str(out), "--dlt", str(dlt), "--dlt-convention", "paper",
+                 "--mirror", "cam3,cam4", "-q"]) == 0
+    mirror = np.array([[-1, 0, W - 1], [0, 1, 0], [0, 0, 1.0]])
+    with open_trial(out) as r:
+        _same_projection(r.calibration.coefs[:2], truth[:2])
+        _same_projection(r.calibration.coefs[2:], _foreign(truth[2:], mirror))
+        assert "mirrored" in r.calibration.source
+    assert main(["import", *srcs, "-o", str(tmp_path / "x.h5"), "--mirror", "cam3"]) == 2   # needs --dlt
+    assert main(["import", *srcs, "-o", str(tmp_path / "y.h5"), "--dlt", str(dlt), "--dlt-convention", "paper",
+                 "--mirror", "cam9"]) == 1
+
+
+def test_calibrate_import_convention_and_mirror(tmp_path):
+    import json
+    truth = _cal()
+    src = _write_csv(tmp_path / "dv7.csv", _foreign(truth, FLIP_1(1, 0)))
+    out = tmp_path / "cal"
+    assert main(["calibrate", "import", str(src), "--convention", "dltdv7", "--size", f"{W}x{H}",
+                 "--mirror", "4", "-o", str(out)]) == 0
+    coefs = np.array(json.loads((out / "calibration.json").read_text())["coefs"])
+    _same_projection(coefs[:3], truth[:3])
+    _same_projection(coefs[3:], _foreign(truth[3:], np.array([[-1, 0, W - 1], [0, 1, 0], [0, 0, 1.0]])))
+    assert main(["calibrate", "import", str(src), "--size", f"{W}x{H}", "-o", str(out)]) == 2   # no convention
+
+
+def _video(path, n, fps, c=0, fourcc="MJPG"):
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, (W, H))
+    for i in range(n):
+        vw.write(cv2.cvtColor(_img(i, c), cv2.COLOR_RGB2BGR))
+    vw.release()
+    return path
+
+
+def test_import_uses_the_video_rate_and_reports_a_disagreement(tmp_path, caplog):
+    vids = [_video(tmp_path / f"c{c}.avi", 5, 100, c) for c in range(2)]
+    with open_trial(import_recording(tmp_path / "a.h5", vids)) as r:
+        assert r.rate_hz == 100                         # was 250: the video's own rate was ignored
+    with caplog.at_level("WARNING", logger="labrig"):
+        out = import_recording(tmp_path / "b.h5", vids, rate_hz=250)
+    assert "disagrees with the video frame rate" in caplog.text and "100 fps" in caplog.text
+    with open_trial(out) as r:
+        assert r.rate_hz == 250 and any("disagrees" in n for n in r.summary["notes"])
+    odd = _video(tmp_path / "odd.avi", 5, 50, 1)
+    with pytest.raises(ImportDataError, match="different frame rates"):
+        import_recording(tmp_path / "c.h5", [vids[0], odd])
+
+
+def _grey_video(path, frames, fps=100):
+    import av
+    with av.open(str(path), "w") as cont:
+        st = cont.add_stream("ffv1", rate=fps)
+        st.width, st.height, st.pix_fmt = frames[0].shape[1], frames[0].shape[0], "gray"
+        for f in frames:
+            for pkt in st.encode(av.VideoFrame.from_ndarray(f, format="gray")):
+                cont.mux(pkt)
+        for pkt in st.encode():
+            cont.mux(pkt)
+    return path
+
+
+def test_raw_bayer_mosaic_in_a_grey_video_imports_with_bayer(tmp_path):
+    mos = [mosaic(_img(i, 1), "RGGB") for i in range(4)]
+    vid = _grey_video(tmp_path / "raw.mkv", mos)
+    out = import_recording(tmp_path / "b.h5", [vid], bayer="RGGB")    # was: "has colour frames"
+    with open_trial(out) as r:
+        assert r.has_raw(0) and r.rate_hz == 100
+        for i in range(4):
+            assert np.array_equal(r.raw(0, i), mos[i])
+
+
+def test_grey_video_imports_as_one_channel_per_pixel(tmp_path):
+    grey = [np.full((H, W), 30 * i, np.uint8) for i in range(3)]
+    from labrig.importer import FrameSource
+    src = FrameSource(_grey_video(tmp_path / "g.mkv", grey))
+    assert src.mono and src.n_frames == 3
+    assert [f.shape for f in src.frames()] == [(H, W)] * 3
+    with open_trial(import_recording(tmp_path / "g.h5", [src.path])) as r:
+        assert np.array_equal(r.rgb(0, 2)[..., 0], grey[2]) and np.array_equal(r.rgb(0, 2)[..., 2], grey[2])
+
+
+def test_16_bit_images_scale_by_their_bit_depth_with_a_message(tmp_path, caplog):
+    d = tmp_path / "p16"
+    d.mkdir()
+    data = [(np.arange(W * H).reshape(H, W) % 4096).astype(np.uint16) for _ in range(2)]   # 12-bit data
+    for i, a in enumerate(data):
+        cv2.imwrite(str(d / f"f{i}.png"), a)
+    with caplog.at_level("WARNING", logger="labrig"):
+        out = import_recording(tmp_path / "s.h5", [d], rate_hz=100)
+    assert "16-bit images" in caplog.text and ">> 4" in caplog.text     # was: >> 8 without a word
+    with open_trial(out) as r:
+        np.testing.assert_array_equal(r.rgb(0, 1)[..., 0], (data[1] >> 4).astype(np.uint8))
+        assert any("16-bit" in n for n in r.summary["notes"])
+
+
+def test_mixed_frame_sizes_warn(tmp_path, caplog):
+    a = _png_folder(tmp_path / "a", 0, 2)
+    b = tmp_path / "b"
+    b.mkdir()
+    for i in range(2):
+        cv2.imwrite(str(b / f"f{i}.png"), np.zeros((32, 40, 3), np.uint8))
+    with caplog.at_level("WARNING", logger="labrig"):
+        import_recording(tmp_path / "m.h5", [a, b], rate_hz=100)
+    assert "different frame sizes" in caplog.text and "cam2 40x32" in caplog.text
