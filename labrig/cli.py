@@ -33,7 +33,7 @@ from labrig.errors import ConfigError, LabrigError
 from labrig.logs import configure_logging
 from labrig.progress import PROGRESS_MARK
 
-logger = logging.getLogger(__name__)
+logger = logging.getLogger("labrig.cli")   # not __name__: it is "__main__" under python -m labrig.cli
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
