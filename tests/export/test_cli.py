@@ -46,3 +46,14 @@ def test_export_errors_are_one_line(tmp_path, capsys):
     assert main(["export", str(path), "--format", "tidy", "--frames", "0:2", "-o", str(tmp_path / "t")]) == 2
     assert "--frames applies to gait and overlay only" in capsys.readouterr().err
     assert main(["export", str(path), "--format", "video", "--frames", "0:2", "-o", str(tmp_path / "t")]) == 2
+
+
+def test_readme_command_table_shows_every_format():
+    from pathlib import Path
+
+    from labrig.export.api import FORMATS
+    from labrig.export.commands import FORMATS as CLI_FORMATS
+    assert CLI_FORMATS == FORMATS
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    for fmt in FORMATS + ("all",):
+        assert f"| `{fmt}` |" in readme, fmt
