@@ -164,3 +164,33 @@ def test_nwb_without_a_clock_model_uses_the_rate_and_says_so(tmp_path):
         s = io.read().processing["behavior"]["pose_cam1"].pose_estimation_series["front_right"]
         np.testing.assert_allclose(s.get_timestamps(), np.arange(10) / synth.RATE, atol=1e-12)
         assert "no triggerbox clock model" in s.description
+
+
+def test_anipose_reads_the_calibration_and_the_dlc_tables(tmp_path, trial):
+    # aniposelib pins opencv-contrib-python (it clashes with labrig's headless OpenCV) and its
+    # triangulation needs jax, so it is not a labrig[test] dependency: `pip install --no-deps
+    # aniposelib toml` makes this test run. aniposelib's own projection (cv2.projectPoints through
+    # its CameraGroup) of labrig's 3D must land on the DLC tables' 2D exactly as labrig's DLT
+    # reprojection does (the per-camera reprojection errors stored in the run).
+    pytest.importorskip("aniposelib", reason="pip install --no-deps aniposelib toml")
+    from aniposelib.cameras import CameraGroup
+
+    from labrig.calibrate.anipose import write_anipose_toml
+    path, run = trial
+    out = tmp_path / "ani"
+    export_trial(path, "dlc", out)
+    with open_trial(path) as r:
+        write_anipose_toml(out / "calibration.toml", r.calibration)
+    cgroup = CameraGroup.load(str(out / "calibration.toml"))
+    assert cgroup.get_names() == ["cam1", "cam2", "cam3", "cam4"]
+    xyz = run.xyz.astype(np.float64)
+    ok = np.isfinite(xyz[..., 0])
+    proj = cgroup.project(xyz[ok]).reshape(4, -1, 2)                              # (C, n, 2)
+    for c in range(4):
+        df = pd.read_hdf(out / f"m1_t1_cam{c + 1}DLC_labrig_full.h5", HDF_KEY)     # as anipose loads them
+        scorer = df.columns.get_level_values(0)[0]
+        xy = np.stack([df[scorer][paw][["x", "y"]].to_numpy() for paw in PAWS], axis=1)[ok]   # (n, 2)
+        err = np.linalg.norm(proj[c] - xy, axis=-1)
+        have = np.isfinite(err)
+        assert have.sum() > 0.8 * len(err)
+        np.testing.assert_allclose(err[have], run.reproj[..., c][ok][have], atol=1e-3)
