@@ -1,4 +1,4 @@
-"""Batch tracking throughput (labrig.batch) and export speed (labrig.export).
+"""Batch tracking throughput (labrig.track.batch) and export speed (labrig.export).
 
 Batch: a session of small simulated trials (SimRig at 640x220, a few tens of
 frames, trial files written with TrialWriter) tracked with the real tracker
@@ -25,7 +25,7 @@ from labrig.conventions import PAWS
 
 def _session(root: Path, n_trials: int, n_frames: int) -> None:
     from labrig.sim.rig import SimRig
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
     for k in range(n_trials):
         rig = SimRig(seed=k, n_frames=n_frames, width=640, height=220)
         cams = [CameraSpec(n, 640, 220, bayer=None, side=s) for n, s in zip(rig.camera_names, rig.sides)]
@@ -47,7 +47,7 @@ def _session(root: Path, n_trials: int, n_frames: int) -> None:
 
 
 def _batch_rows(quick: bool) -> list[dict]:
-    from labrig import batch
+    from labrig.track import batch
     n_trials, n_frames = (2, 15) if quick else (4, 60)
     rows, fps = [], {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,7 +79,7 @@ def _export_rows(quick: bool) -> list[dict]:
     from labrig.export.dltdv import write_dltdv
     from labrig.export.gait import write_gait
     from labrig.export.tidy import write_tidy
-    from labrig.tracks import TrackingRun
+    from labrig.store.tracks import TrackingRun
     F = 1000
     rng = np.random.default_rng(0)
     run = TrackingRun.empty(F, 4, camera_names=["cam1", "cam2", "cam3", "cam4"])

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project, reconstruct
+from labrig.geometry.dlt import dlt_from_camera_matrix, project, reconstruct
 from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from labrig.acquire.rig import open_rig
 from labrig.config import default_config
-from labrig.trial import TrialMeta
+from labrig.store.trial import TrialMeta
 
 PRERENDER = 8
 

@@ -93,7 +93,7 @@ def accuracy(seed: int, n_frames: int, methods=METHODS) -> dict:
 
 def stored_errors(run, truth, own, W, H, first) -> tuple[int, int]:
     """(wrong runs of >= 25 frames not ended by a correction, wrong runs ending by themselves) in a stored run."""
-    from labrig.tracks import STATUS
+    from labrig.store.tracks import STATUS
     long_runs = minor = 0
     for c, p in own:
         k = 0

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
 
 W, H = 2048, 700
 

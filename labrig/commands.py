@@ -73,13 +73,13 @@ def _config_check(args) -> int:
 
 
 def _info(args) -> int:
-    from labrig.catalogue import describe
+    from labrig.store.catalogue import describe
     print(describe(args.trial))
     return 0
 
 
 def _ls(args) -> int:
-    from labrig.catalogue import catalogue, format_table
+    from labrig.store.catalogue import catalogue, format_table
     from labrig.config import load_config
     data = args.data or load_config(args.config).data_dir
     df = catalogue(data)
@@ -93,8 +93,8 @@ def _ls(args) -> int:
 
 
 def _import(args) -> int:
-    from labrig.importer import import_recording
-    from labrig.trial import TrialMeta
+    from labrig.store.importer import import_recording
+    from labrig.store.trial import TrialMeta
     names = sides = None
     if args.config:
         from labrig.config import load_config
@@ -120,15 +120,15 @@ def _import(args) -> int:
                             rate_hz=args.rate, meta=meta, allow_gaps=args.allow_gaps,
                             calibration=calibration, progress=progress)
     print(file=sys.stderr)
-    from labrig.catalogue import describe
+    from labrig.store.catalogue import describe
     print(describe(path))
     return 0
 
 
 def _read_dlt_for_import(args, names):
     from labrig.calibrate.io import read_dlt_csv
-    from labrig.calibrate.model import RigCalibration
-    from labrig.importer import FrameSource
+    from labrig.geometry.calibration import RigCalibration
+    from labrig.store.importer import FrameSource
     first = FrameSource(args.sources[0])
     coefs = read_dlt_csv(args.dlt, origin=args.dlt_origin, image_height=first.height)
     n = coefs.shape[0]

@@ -75,10 +75,10 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     from labrig.calibrate.rig import calibrate_images
     from labrig.config import default_config
     from labrig.errors import ConfigError
-    from labrig.evaluate import accuracy
+    from labrig.track.evaluate import accuracy
     from labrig.sim.rig import SimRig
     from labrig.track.pipeline import track_trial
-    from labrig.trial import TrialMeta, attach_calibration, open_trial, write_tracking_run
+    from labrig.store.trial import TrialMeta, attach_calibration, open_trial, write_tracking_run
 
     if frames < 10:
         raise ConfigError(f"--frames must be at least 10, got {frames}")
@@ -165,7 +165,7 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
 
 def _dlt_error_px(coefs: np.ndarray, sim) -> float:
     """Median distance between the fitted and the true DLT projections of the paws' volume."""
-    from labrig.calibrate.dlt import project
+    from labrig.geometry.dlt import project
     pts = sim.truth.xyz.reshape(-1, 3)
     pts = pts[np.isfinite(pts).all(axis=1)]
     true = project(sim.calibration.coefs, pts)
@@ -174,8 +174,8 @@ def _dlt_error_px(coefs: np.ndarray, sim) -> float:
 
 
 def _status_counts(run) -> dict:
-    from labrig.evaluate import own_side_mask
-    from labrig.tracks import STATUS
+    from labrig.track.evaluate import own_side_mask
+    from labrig.store.tracks import STATUS
     own = own_side_mask(_sides(run))
     st = np.asarray(run.status)[:, own]
     return {name: int((st == code).sum()) for name, code in STATUS.items()}

@@ -1,10 +1,10 @@
-"""labrig.acquire: cameras (sim, ximea), debayer, the trial recorder and the live preview.
+"""labrig.acquire: cameras (sim, ximea), the trial recorder and the live preview.
 
 Public API (see docs/architecture.md, "Acquisition"):
 ``open_rig(config) -> Rig`` (box + cameras), ``Rig.recorder() -> Recorder``,
 ``Recorder.record(meta, n_frames, progress=, cancel=) -> TrialSummary``,
-``Preview``, ``labrig.acquire.debayer.debayer(raw, pattern)`` (import it from
-its module: the package attribute ``debayer`` is that submodule), ``Camera`` / ``Capabilities`` / ``FrameMeta``.
+``Preview``, ``Camera`` / ``Capabilities`` / ``FrameMeta``.
+Debayering is labrig.bayer (below every layer).
 """
 _EXPORTS = {
     "ROI": "camera", "Camera": "camera", "CameraSettings": "camera", "Capabilities": "camera",

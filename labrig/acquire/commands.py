@@ -63,7 +63,7 @@ def run_record(args) -> int:
     from labrig.acquire.rig import open_rig
     from labrig.config import load_config
     from labrig.errors import ConfigError
-    from labrig.trial import TrialMeta
+    from labrig.store.trial import TrialMeta
 
     cfg = load_config(args.config)
     updates = {}

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from labrig.acquire.debayer import half_size_rgb
+from labrig.bayer import half_size_rgb
 
 
 class Preview:

@@ -37,7 +37,7 @@ from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 
 @dataclasses.dataclass

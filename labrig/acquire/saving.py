@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from labrig.acquire.buffers import CameraBuffer
-from labrig.acquire.debayer import debayer
+from labrig.bayer import debayer
 from labrig.errors import LabrigError
 
 

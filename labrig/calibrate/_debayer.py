@@ -1,6 +1,6 @@
-"""Bayer -> RGB for calibration images, via the shared labrig.acquire.debayer.
+"""Bayer -> RGB for calibration images, via the shared labrig.bayer.
 
-The one Bayer-code mapping of labrig lives in labrig/acquire/debayer.py
+The one Bayer-code mapping of labrig lives in labrig/bayer.py
 (OpenCV names its codes by the 2x2 block at row 1, col 1, so an RGGB
 sensor is COLOR_BayerBG2RGB). This wrapper only turns its ValueError into
 the CalibrationError the calibration commands report.
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labrig.acquire.debayer import debayer as _shared_debayer
+from labrig.bayer import debayer as _shared_debayer
 from labrig.errors import CalibrationError
 
 

@@ -2,7 +2,7 @@
 
 anipose describes each camera as a pinhole (OpenCV conventions: 0-based
 pixels, upper-left origin, x_cam = R X + t, Rodrigues rotation vector),
-so each DLT is decomposed into K, R, t (labrig.calibrate.dlt.decompose_dlt).
+so each DLT is decomposed into K, R, t (labrig.geometry.dlt.decompose_dlt).
 Two things do not carry over and are reported by :func:`anipose_export_error`:
 the DLT's skew term (OpenCV's camera matrix has no skew, so it is dropped)
 and nothing else - distortion is written as zeros because a DLT has none.
@@ -15,8 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import decompose_dlt, project
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.dlt import decompose_dlt, project
+from labrig.geometry.calibration import RigCalibration
 
 
 def _pinhole(L):

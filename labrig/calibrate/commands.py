@@ -166,7 +166,7 @@ def _cmd_convert(args) -> int:
 
 def _cmd_import(args) -> int:
     from labrig.calibrate.io import read_dlt_csv, read_object_csv, write_dlt_csv
-    from labrig.calibrate.model import RigCalibration
+    from labrig.geometry.calibration import RigCalibration
 
     w, h = parse_size(args.size)
     coefs = read_dlt_csv(args.source, args.origin, h, args.pixel_base)
@@ -199,7 +199,7 @@ def _cmd_anipose(args) -> int:
 
 def _cmd_attach(args) -> int:
     from labrig.calibrate.report import load_caldir
-    from labrig.trial import attach_calibration
+    from labrig.store.trial import attach_calibration
 
     attach_calibration(args.trial, load_caldir(args.caldir))
     print(f"attached {args.caldir} to {args.trial}")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project
+from labrig.geometry.dlt import dlt_from_camera_matrix, project
 from labrig.errors import CalibrationError
 
 MIN_MARKERS = 6
@@ -241,7 +241,7 @@ def fit_pinhole_dlt(xyz: np.ndarray, uv: np.ndarray, image_size: tuple[int, int]
     """
     import cv2
 
-    from labrig.calibrate.dlt import decompose_dlt
+    from labrig.geometry.dlt import decompose_dlt
 
     X, x, _ = _pairs(xyz, uv, "pinhole fit")
     W, H = image_size

@@ -24,7 +24,7 @@ import dataclasses
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.calibrate.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt
 from labrig.errors import CalibrationError
 

@@ -20,9 +20,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import reconstruct
+from labrig.geometry.dlt import reconstruct
 from labrig.calibrate.io import write_atomic, write_dlt_csv, write_points_csv
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.errors import CalibrationError
 
 

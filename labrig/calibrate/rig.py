@@ -16,7 +16,7 @@ import numpy as np
 from labrig.calibrate._debayer import debayer
 from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual, validate_object_points
 from labrig.calibrate.markers import detect_balls, estimate_ball_colour, match_markers
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.errors import CalibrationError
 
 

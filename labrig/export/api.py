@@ -2,7 +2,7 @@
 
 Keeps the format modules free of trial-file I/O: they take a TrackingRun
 (and a calibration / reader where they need one); this module opens the
-trial through labrig.trial and picks the run.
+trial through labrig.store.trial and picks the run.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from labrig.export.dltdv import write_dltdv
 from labrig.export.gait import STANCE, SWING, write_gait
 from labrig.export.overlay import write_overlay
 from labrig.export.tidy import write_tidy
-from labrig.trial import list_tracking_runs, open_trial, read_tracking_run
+from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run
 
 FORMATS = ("tidy", "dltdv", "dlc", "gait", "video")
 

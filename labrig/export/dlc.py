@@ -23,7 +23,7 @@ import pandas as pd
 from labrig.conventions import PAWS
 from labrig.errors import TrackingError
 from labrig.export.tidy import camera_names
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 LIKELIHOOD = {"detected": 1.0, "corrected": 1.0, "predicted": 0.5, "remapped": 0.5, "interpolated": 0.5,
               "lost": 0.0, "missing_frame": 0.0}

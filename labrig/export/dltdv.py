@@ -27,7 +27,7 @@ from labrig.calibrate.io import shift_pixels, write_dlt_csv
 from labrig.conventions import PAWS
 from labrig.errors import TrackingError
 from labrig.export.tidy import camera_names
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 PIXEL_BASE = 1          # DLTdv8 / MATLAB
 ORIGIN = "upper-left"   # DLTdv8's default

@@ -20,10 +20,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.conventions import PAWS
 from labrig.errors import TrackingError
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 NONE, FILLED, HOLLOW = 0, 1, 2
 OWN = (STATUS["detected"], STATUS["predicted"], STATUS["corrected"])

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from labrig.conventions import PAWS
-from labrig.tracks import STATUS_NAMES, TrackingRun
+from labrig.store.tracks import STATUS_NAMES, TrackingRun
 
 COLUMNS_2D = ("frame", "camera", "paw", "x", "y", "status", "score")
 COLUMNS_3D = ("frame", "paw", "X", "Y", "Z", "residual")

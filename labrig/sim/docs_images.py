@@ -19,7 +19,7 @@ FRAME = 166
 
 
 def write(docs: Path) -> list[Path]:
-    from labrig.acquire.debayer import debayer
+    from labrig.bayer import debayer
     rig = SimRig(seed=0, n_frames=1000)
     docs.mkdir(parents=True, exist_ok=True)
     out = []

@@ -4,7 +4,7 @@ Why this module exists: ``labrig sim -o DIR`` (and anyone wanting files rather
 than the SimRig API) gets one folder holding everything a real session would
 produce plus the truth to score it with:
 
-    DIR/trial.h5                  the trial (labrig.trial.TrialWriter), exact DLT attached
+    DIR/trial.h5                  the trial (labrig.store.trial.TrialWriter), exact DLT attached
     DIR/truth.npz                 GroundTruth (xyz, uv, visible, events, stance, belt speed)
     DIR/events.csv                frame,kind,camera,paws,n_frames (one row per event episode)
     DIR/truth_points.csv          per frame: paw X,Y,Z and per camera u,v,visible
@@ -33,7 +33,7 @@ STORE_CHOICES = ("raw", "rgb", "both")
 
 
 def _debayer(raw: np.ndarray, pattern: str) -> np.ndarray:
-    from labrig.acquire.debayer import debayer      # the one place the OpenCV Bayer-code trap is handled
+    from labrig.bayer import debayer      # the one place the OpenCV Bayer-code trap is handled
     return debayer(raw, pattern)
 
 
@@ -73,7 +73,7 @@ def export_trial(rig: SimRig, out: str | Path, *, trial: bool = True, store: str
 
     writer = None
     if trial:
-        from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+        from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
         specs = [CameraSpec(name=n, width=rig.width, height=rig.height, bayer=rig.bayer, side=s, serial=f"SIM{c + 1}")
                  for c, (n, s) in enumerate(zip(rig.camera_names, rig.sides))]
         meta = TrialMeta(subject="simmouse", session=f"seed{rig.seed}", trial="001", rig="sim",

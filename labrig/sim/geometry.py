@@ -26,7 +26,7 @@ import dataclasses
 
 import numpy as np
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix
+from labrig.geometry.dlt import dlt_from_camera_matrix
 from labrig.conventions import DEFAULT_CAMERA_NAMES, DEFAULT_CAMERA_SIDES
 
 

@@ -23,7 +23,7 @@ import functools
 import cv2
 import numpy as np
 
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.errors import ConfigError
 from labrig.sim import lego
 from labrig.sim.gait import GaitConfig, simulate_motion
@@ -208,8 +208,8 @@ class SimRig:
 
     def render_recorded(self, c, f) -> np.ndarray:
         """(H, W, 3) u8: camera c's frame f as the recorder stores it - the noisy Bayer mosaic,
-        debayered by labrig.acquire.debayer (what tracking sees on a real rig)."""
-        from labrig.acquire.debayer import debayer
+        debayered by labrig.bayer (what tracking sees on a real rig)."""
+        from labrig.bayer import debayer
         return debayer(self.render_bayer(c, f), self.bayer)
 
     # ---- calibration object ------------------------------------------------------------------

@@ -23,7 +23,7 @@ import dataclasses
 
 import numpy as np
 
-from labrig.calibrate.dlt import reconstruct
+from labrig.geometry.dlt import reconstruct
 
 
 @dataclasses.dataclass

@@ -39,7 +39,7 @@ def register(subparsers) -> None:
                    help="templates per paw, one per group of stride lengths (default 1: the paper's one "
                         "template of regular strides; more measured worse on the simulated rig)")
     t.add_argument("--frames", type=int, default=1000, help="simulated frames (with --sim)")
-    from labrig.batch_args import add_batch_arguments
+    from labrig.track.batch_args import add_batch_arguments
     add_batch_arguments(p)
     p.set_defaults(func=_track)
 
@@ -68,10 +68,10 @@ def _track(args) -> int:
     if Path(args.trial).is_dir():
         if args.from_frame is not None or args.corrections:
             raise TrackingError("--from-frame and --corrections apply to one trial file, not a session directory")
-        from labrig.batch import run_batch
+        from labrig.track.batch import run_batch
         return run_batch(args, options={"method": args.method, "params": _params(args)})
     from labrig.track.pipeline import track_trial
-    from labrig.trial import read_tracking_run, write_tracking_run, list_tracking_runs
+    from labrig.store.trial import read_tracking_run, write_tracking_run, list_tracking_runs
     params = _params(args)
     prior = None
     if args.from_frame is not None:
@@ -113,7 +113,7 @@ def _template(a) -> int:
     else:
         if not a.rest:
             raise TrackingError("give tracked trial file(s) or --sim")
-        from labrig.trial import open_trial, read_tracking_run
+        from labrig.store.trial import open_trial, read_tracking_run
         sources = []
         for path in a.rest:
             run = read_tracking_run(path, a.run)

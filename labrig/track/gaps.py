@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 SEEN = (STATUS["detected"], STATUS["corrected"])
 TRACKED = SEEN + (STATUS["interpolated"],)

@@ -5,7 +5,7 @@ Accepts a trial path, a TrialReader, a SimRig or any frame source
 later frames count as corrections), and optionally a saved run to resume from
 at ``from_frame``. Progress is reported through ``progress(done, total)``;
 ``cancel()`` returning True stops early and the run's note says where. No I/O
-besides reading frames: storing the run is labrig.trial.write_tracking_run.
+besides reading frames: storing the run is labrig.store.trial.write_tracking_run.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from labrig.track.params import METHODS, TrackParams
 from labrig.track.source import as_source
 from labrig.track.templates import load_templates
 from labrig.track.tracker import _Tracker
-from labrig.tracks import TrackingRun
+from labrig.store.tracks import TrackingRun
 
 
 def _points(obj, src) -> Points | None:

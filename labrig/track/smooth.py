@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import savgol_filter
 
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 SMOOTHED = (STATUS["detected"], STATUS["interpolated"])
 

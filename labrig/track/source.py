@@ -57,7 +57,7 @@ class CallableSource:
 
 
 class TrialSource:
-    """Crops read from a trial file through labrig.trial's reader."""
+    """Crops read from a trial file through labrig.store.trial's reader."""
 
     def __init__(self, reader):
         self._r = reader
@@ -80,7 +80,7 @@ class TrialSource:
 def as_source(obj):
     """A frame source from a trial path, a TrialReader, a SimRig or a ready source."""
     if isinstance(obj, (str, os.PathLike)):
-        from labrig.trial import open_trial
+        from labrig.store.trial import open_trial
         try:
             return TrialSource(open_trial(obj))
         except LabrigError:

@@ -23,10 +23,10 @@ import time
 import numpy as np
 
 from labrig import __version__
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track import features as ft
 from labrig.track.detect import EMPTY, detect, reference_colour

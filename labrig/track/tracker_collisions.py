@@ -12,11 +12,11 @@ import dataclasses
 
 import numpy as np
 
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front
 from labrig.track import collisions as col
 from labrig.track.splines import fit_best
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 
 class CollisionMixin:

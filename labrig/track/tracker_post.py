@@ -12,7 +12,7 @@ import numpy as np
 
 from labrig.track.gaps import fill_gap
 from labrig.track.smooth import smooth_tracks
-from labrig.tracks import STATUS as S
+from labrig.store.tracks import STATUS as S
 
 
 class PostMixin:

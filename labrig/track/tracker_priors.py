@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.track.detect import Candidates
 
 

@@ -3,7 +3,7 @@ import numpy as np
 
 from labrig.acquire import rig as rig_mod
 from labrig.cli import main
-from labrig.trial import open_trial
+from labrig.store.trial import open_trial
 
 from .helpers import TinySource, frame_values, value
 

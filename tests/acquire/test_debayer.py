@@ -2,7 +2,7 @@ import cv2
 import numpy as np
 import pytest
 
-from labrig.acquire.debayer import OPENCV_CODES, debayer, half_size_rgb, mosaic, pattern_after_offset
+from labrig.bayer import OPENCV_CODES, debayer, half_size_rgb, mosaic, pattern_after_offset
 
 PATCHES = {"red": (200, 0, 0), "green": (0, 180, 0), "blue": (0, 0, 220), "yellow": (210, 190, 0),
            "white": (230, 230, 230)}

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from labrig.acquire.debayer import mosaic
+from labrig.bayer import mosaic
 from labrig.acquire.preview import Preview
 
 

@@ -8,7 +8,7 @@ from labrig.acquire.backends.sim import SimFaults
 from labrig.acquire.preview import Preview
 from labrig.acquire.rig import open_rig
 from labrig.errors import DiskSpaceError, RecordingError
-from labrig.trial import TrialMeta, TrialWriter, open_trial
+from labrig.store.trial import TrialMeta, TrialWriter, open_trial
 
 from .helpers import TinySource, frame_values, small_config, value
 
@@ -236,7 +236,7 @@ def test_box_without_exactly_n_is_refused_before_any_file(make_rig):
 
 
 def test_rig_calibration_is_attached_to_every_later_trial(tmp_path):
-    from labrig.calibrate.model import RigCalibration
+    from labrig.geometry.calibration import RigCalibration
     from .helpers import H, W
     caldir = tmp_path / "cal"
     coefs = np.tile(np.arange(1.0, 12.0), (2, 1))
@@ -256,7 +256,7 @@ def test_rig_calibration_is_attached_to_every_later_trial(tmp_path):
 
 
 def test_calibration_for_other_cameras_is_refused_before_any_file(tmp_path):
-    from labrig.calibrate.model import RigCalibration
+    from labrig.geometry.calibration import RigCalibration
     from .helpers import H, W
     caldir = tmp_path / "cal"
     caldir.mkdir()

@@ -6,7 +6,7 @@ import pytest
 
 from labrig.acquire.rig import open_rig
 from labrig.config import ROI, CameraConfig, default_config
-from labrig.trial import TrialMeta, open_trial
+from labrig.store.trial import TrialMeta, open_trial
 
 from . import fake_xiapi
 from .fake_box import FakeBox

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from labrig.errors import TrackingError
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 
 def column_tracker(reader, init, *, sleep: float = 0.0, fail_names=(), method: str = "fake"):

@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from labrig import batch
+from labrig.track import batch
 from labrig.errors import ConfigError
-from labrig.tracks import STATUS
-from labrig.trial import list_tracking_runs, read_tracking_run, write_tracking_run
+from labrig.store.tracks import STATUS
+from labrig.store.trial import list_tracking_runs, read_tracking_run, write_tracking_run
 from tests.batch.fakes import column_tracker
 from tests.export import synth
 
@@ -113,7 +113,7 @@ def test_interrupted_batch_resumes_without_half_runs(tmp_path):
     script = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(Path(__file__).parents[2])!r})
-        from labrig import batch
+        from labrig.track import batch
         from tests.batch.fakes import column_tracker
         def cb(d, t, r):
             print(d, r.outcome, flush=True)

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from labrig import batch
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, read_tracking_run
+from labrig.track import batch
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, read_tracking_run
 
 
 def test_batch_calls_the_real_tracker(tmp_path):
@@ -36,7 +36,7 @@ def test_batch_calls_the_real_tracker(tmp_path):
 
 def test_labrig_track_on_a_session_directory(tmp_path):
     from labrig.cli import main
-    from labrig.trial import list_tracking_runs
+    from labrig.store.trial import list_tracking_runs
     from tests.track.synth import SynthRig
     rig = SynthRig(n_frames=6)
     paths = []

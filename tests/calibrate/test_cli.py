@@ -5,9 +5,9 @@ import cv2
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project, reconstruct
+from labrig.geometry.dlt import dlt_from_camera_matrix, project, reconstruct
 from labrig.calibrate.io import read_dlt_csv, write_object_csv, write_points_csv
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.cli import main
 from tests.calibrate.synth import H, W, lego_object, mosaic_rggb, render_balls, rig_matrices
 
@@ -116,7 +116,7 @@ def test_manual_marking_fallback(inputs, tmp_path):
 
 
 def test_attach_to_a_trial(inputs, tmp_path):
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, open_trial
     out = tmp_path / "caldir"
     assert _calibrate(inputs, out) == 0
     w = TrialWriter.create(tmp_path / "t.h5", cameras=[CameraSpec("cam1", W, H), CameraSpec("cam2", W, H)],

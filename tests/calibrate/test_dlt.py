@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import camera_center, decompose_dlt, dlt_from_camera_matrix, project, reconstruct
+from labrig.geometry.dlt import camera_center, decompose_dlt, dlt_from_camera_matrix, project, reconstruct
 from tests.calibrate.synth import camera_matrix, lego_object, rig_matrices
 
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project
+from labrig.geometry.dlt import dlt_from_camera_matrix, project
 from labrig.calibrate.fit import (fit_dlt, fit_dlt_linear, fit_pinhole_dlt, leave_one_out, marker_errors,
                                   rms_residual, validate_object_points)
 from labrig.errors import CalibrationError

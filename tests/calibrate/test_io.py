@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from labrig.calibrate.anipose import anipose_export_error, anipose_toml
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project, reconstruct
+from labrig.geometry.dlt import dlt_from_camera_matrix, project, reconstruct
 from labrig.calibrate.io import (flip_origin, read_dlt_csv, read_object_csv, read_points_csv, shift_pixels,
                                  write_dlt_csv, write_object_csv, write_points_csv)
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.errors import CalibrationError
 from tests.calibrate.synth import H, W, lego_object, rig_matrices
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from labrig.calibrate._debayer import debayer
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project
+from labrig.geometry.dlt import dlt_from_camera_matrix, project
 from labrig.calibrate.markers import detect_balls, match_markers
 from labrig.errors import CalibrationError
 from tests.calibrate.synth import H, W, lego_object, mosaic_rggb, render_balls, rig_matrices

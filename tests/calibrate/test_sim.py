@@ -6,7 +6,7 @@ exact marker projections and its object file.
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual
 from labrig.calibrate.io import read_dlt_csv, read_object_csv, write_dlt_csv
 from labrig.calibrate.rig import calibrate_images

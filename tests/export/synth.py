@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project, reconstruct
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.dlt import dlt_from_camera_matrix, project, reconstruct
+from labrig.geometry.calibration import RigCalibration
 from labrig.conventions import DEFAULT_CAMERA_NAMES, DEFAULT_CAMERA_SIDES, PAWS
-from labrig.tracks import STATUS, TrackingRun
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+from labrig.store.tracks import STATUS, TrackingRun
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 
 W, H = 256, 96
 RATE = 250.0

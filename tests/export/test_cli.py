@@ -5,7 +5,7 @@ import cv2
 import pandas as pd
 
 from labrig.cli import main
-from labrig.trial import write_tracking_run
+from labrig.store.trial import write_tracking_run
 from tests.export import synth
 
 

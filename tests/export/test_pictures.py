@@ -9,8 +9,8 @@ from labrig.errors import TrackingError
 from labrig.export.gait import STANCE, SWING, UNKNOWN, COLORS_BGR, draw_gait_diagram, gait_summary, \
     stance_phases, write_gait
 from labrig.export.overlay import FILLED, HOLLOW, NONE, PAW_BGR, paw_marks, render_frame, write_overlay
-from labrig.tracks import STATUS
-from labrig.trial import open_trial, write_tracking_run
+from labrig.store.tracks import STATUS
+from labrig.store.trial import open_trial, write_tracking_run
 from tests.export import synth
 
 

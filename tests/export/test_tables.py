@@ -7,13 +7,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS
 from labrig.errors import TrackingError
 from labrig.export.dlc import HDF_KEY, LIKELIHOOD, dlc_table, have_pytables, read_dlc_csv, write_dlc
 from labrig.export.dltdv import write_dltdv, xypts_header
 from labrig.export.tidy import write_tidy
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 from tests.export import synth
 
 

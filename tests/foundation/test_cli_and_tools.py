@@ -2,7 +2,7 @@ import subprocess
 import sys
 
 from labrig.cli import build_parser
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 from tests.conftest import need_tools
 
 

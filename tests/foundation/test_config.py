@@ -64,6 +64,6 @@ def test_impossible_values_nan_and_exposure_longer_than_the_period(tmp_path):
 
 
 def test_default_toml_states_the_real_trial_layout():
-    from labrig.trial import TrialMeta, trial_path
+    from labrig.store.trial import TrialMeta, trial_path
     assert "<subject>/<session>/<rig>-<trial>.h5" in DEFAULT_TOML
     assert trial_path("/d", TrialMeta("s", "x", "t", "r")).name == "r-t.h5"

@@ -1,6 +1,6 @@
 import numpy as np
 
-from labrig.evaluate import accuracy, wrong_runs
+from labrig.track.evaluate import accuracy, wrong_runs
 
 SIDES = ["right", "right", "left", "left"]
 

@@ -5,10 +5,10 @@ import cv2
 import numpy as np
 import pytest
 
-from labrig.acquire.debayer import mosaic
+from labrig.bayer import mosaic
 from labrig.errors import ImportDataError
-from labrig.importer import import_recording, natural_key
-from labrig.trial import open_trial
+from labrig.store.importer import import_recording, natural_key
+from labrig.store.trial import open_trial
 
 
 def _img(i, c, h=48, w=64):
@@ -141,7 +141,7 @@ def test_default_sides_follow_the_convention(tmp_path):
 def test_ls_table_is_left_aligned_and_lists_gaps(tmp_path):
     import pandas as pd
 
-    from labrig.catalogue import _ranges, format_table
+    from labrig.store.catalogue import _ranges, format_table
     assert _ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8" and _ranges([]) == ""
     assert _ranges(list(range(0, 40, 2)), limit=3) == "0, 2, 4 (+17 more runs)"
     df = pd.DataFrame([{"trial": "t1", "problems": "incomplete (camera cam2 stopped delivering)"},

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from labrig.errors import ConfigError, DiskSpaceError, TrialFileError
-from labrig.trial import (CameraSpec, TrialMeta, TrialWriter, check_free_space, open_trial, trial_path,
+from labrig.store.trial import (CameraSpec, TrialMeta, TrialWriter, check_free_space, open_trial, trial_path,
                           validate)
 
 CAMS = [CameraSpec("cam1", 96, 64), CameraSpec("cam2", 96, 64, side="left")]
@@ -104,7 +104,7 @@ def test_corrupt_and_foreign_files_give_clear_errors(tmp_path):
 
 WRITER = textwrap.dedent("""
     import sys, time, numpy as np
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
     w = TrialWriter.create(sys.argv[1], cameras=[CameraSpec("cam1", 96, 64)], n_frames=1000,
                            rate_hz=250, meta=TrialMeta("m", "s", "t", "r"), store_raw=True)
     for i in range(1000):
@@ -166,15 +166,15 @@ def test_impossible_frame_rate_rejected(tmp_path, rate):
 
 
 def test_trial_api_is_one_import_path_and_its_modules_import_in_any_order():
-    """labrig.trial is split in three modules (layout, writer, reader); the documented
-    names stay importable from labrig.trial, and no import order makes a cycle."""
-    import labrig.trial as t
+    """labrig.store.trial is split in three modules (layout, writer, reader); the documented
+    names stay importable from labrig.store.trial, and no import order makes a cycle."""
+    import labrig.store.trial as t
     for name in ("CameraSpec", "TrialMeta", "TrialWriter", "TrialReader", "open_trial", "validate",
                  "attach_calibration", "list_tracking_runs", "read_tracking_run", "write_tracking_run",
                  "safe_name", "trial_path", "check_free_space", "estimate_trial_bytes", "PARTIAL_SUFFIX"):
         assert hasattr(t, name), name
-    for first in ("labrig.trial_read", "labrig.trial_layout", "labrig.trial"):
-        p = subprocess.run([sys.executable, "-c", f"import {first}; from labrig.trial import open_trial, TrialWriter"],
+    for first in ("labrig.store.reader", "labrig.store.layout", "labrig.store.trial"):
+        p = subprocess.run([sys.executable, "-c", f"import {first}; from labrig.store.trial import open_trial, TrialWriter"],
                            capture_output=True, text=True)
         assert p.returncode == 0, p.stderr
 
@@ -183,7 +183,7 @@ def test_damaged_trial_gives_clear_errors_and_ls_goes_on(tmp_path):
     """A file that opens but lost a dataset or has a broken calibration: TrialFileError
     naming the problem from the reader and `labrig info`; `labrig ls` lists it as damaged
     (it was an h5py KeyError traceback that stopped the whole listing)."""
-    from labrig.catalogue import catalogue, describe
+    from labrig.store.catalogue import catalogue, describe
     p = tmp_path / "t.h5"
     w = TrialWriter.create(p, cameras=CAMS, n_frames=2, rate_hz=250, meta=_meta())
     w.write_frame(0, 0, rgb=_frame(0))

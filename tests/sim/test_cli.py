@@ -32,7 +32,7 @@ def test_sim_command_writes_everything(tmp_path):
     assert (out / "calibration" / "lego_object.csv").read_text().startswith("x,y,z")
     assert (out / "events.csv").read_text().startswith("frame,kind,camera,paws")
 
-    from labrig.trial import open_trial
+    from labrig.store.trial import open_trial
     r = open_trial(out / "trial.h5")
     assert r.complete and r.n_frames == 3 and [c.name for c in r.cameras] == rig.camera_names
     np.testing.assert_array_equal(r.raw(0, 2), rig.render_bayer(0, 2))

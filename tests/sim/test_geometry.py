@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import DEFAULT_CAMERA_NAMES, DEFAULT_CAMERA_SIDES
 from labrig.sim.geometry import conic_value, default_cameras, ellipsoid_conics, look_at
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.sim import lego
 from labrig.sim.rig import SimRig
 

@@ -51,8 +51,8 @@ def test_noise_bank_checks_size_and_sigma():
 
 
 def test_team_debayer_recovers_the_scene(quiet_rig):
-    """End to end with labrig.acquire.debayer: the mosaic convention matches the debayer's."""
-    from labrig.acquire.debayer import debayer
+    """End to end with labrig.bayer: the mosaic convention matches the debayer's."""
+    from labrig.bayer import debayer
     rgb = quiet_rig.render_rgb(0, 50).astype(float)
     back = debayer(quiet_rig.render_bayer(0, 50), "RGGB").astype(float)
     mse = np.mean((rgb - back) ** 2)
@@ -62,7 +62,7 @@ def test_team_debayer_recovers_the_scene(quiet_rig):
 
 
 def test_tracking_a_sim_rig_sees_the_recorded_frames_not_the_clean_scene():
-    from labrig.acquire.debayer import debayer
+    from labrig.bayer import debayer
     from labrig.sim.rig import SimRig
     from labrig.track.source import as_source
     rig = SimRig(seed=3, n_frames=5, width=256, height=128)

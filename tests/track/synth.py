@@ -10,8 +10,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.dlt import dlt_from_camera_matrix, project
+from labrig.geometry.calibration import RigCalibration
 from labrig.conventions import PAWS
 
 PINK = (235, 110, 170)

@@ -3,8 +3,8 @@ import pytest
 
 from labrig.cli import main
 from labrig.track.templates import load_templates
-from labrig.tracks import STATUS
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, list_tracking_runs, read_tracking_run
+from labrig.store.tracks import STATUS
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, list_tracking_runs, read_tracking_run
 
 from .synth import SynthRig
 

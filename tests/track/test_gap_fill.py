@@ -4,7 +4,7 @@ import types
 import numpy as np
 
 from labrig.track.gaps import fill_gap
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 S = STATUS
 

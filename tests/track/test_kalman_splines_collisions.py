@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.errors import TrackingError
 from labrig.track import collisions as col
 from labrig.track.kalman import KalmanCV
@@ -141,7 +141,7 @@ def test_fit_best_picks_the_template_whose_stride_shape_matches():
 
 def test_a_type2_spline_is_re_anchored_by_a_seen_paw_and_dropped_when_contradicted():
     from labrig.track.pipeline import TrackingSession
-    from labrig.tracks import STATUS
+    from labrig.store.tracks import STATUS
     rig = SynthRig(n_frames=24)
     tr = TrackingSession(rig, rig.init_csv(), method="full", templates=None,
                          params={"spline_follow_px": 20.0})._tr
@@ -169,7 +169,7 @@ def test_a_type2_spline_is_re_anchored_by_a_seen_paw_and_dropped_when_contradict
 def test_the_spline_history_starts_at_the_latest_correction(monkeypatch):
     from labrig.track import tracker_collisions
     from labrig.track.pipeline import TrackingSession
-    from labrig.tracks import STATUS
+    from labrig.store.tracks import STATUS
     rig = SynthRig(n_frames=24)
     tr = TrackingSession(rig, rig.init_csv(), method="full")._tr
     seen = []

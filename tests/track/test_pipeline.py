@@ -5,7 +5,7 @@ from labrig.errors import TrackingError
 from labrig.track.pipeline import track_trial
 from labrig.track.source import CallableSource
 from labrig.track.templates import build_template
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 from .synth import SynthRig
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.track import collisions as col
 from labrig.track.pipeline import TrackingSession, track_trial
 

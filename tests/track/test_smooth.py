@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from labrig.track.smooth import smooth_tracks
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 S = STATUS
 

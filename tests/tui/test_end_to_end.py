@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from labrig.trial import list_tracking_runs, open_trial, read_tracking_run
+from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.calibrate import CalibrateScreen
 from labrig.tui.screens.record import RecordScreen
@@ -110,7 +110,7 @@ async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=Non
         cal, fits, _ = scr.result
         assert all(f.n_markers >= len(chosen) for f in fits)
         # the fitted DLT projects the object onto the true marker pixels (sim ground truth)
-        from labrig.calibrate.dlt import project
+        from labrig.geometry.dlt import project
         reproj = project(cal.coefs, sim.lego_points)           # (M, C, 2)
         err = np.hypot(*(reproj.transpose(1, 0, 2) - sim.marker_uv).transpose(2, 0, 1))
         assert np.median(err) < 2.0, err

@@ -6,7 +6,7 @@ import asyncio
 import pytest
 
 from labrig.acquire.backends.sim import SimFaults
-from labrig.trial import open_trial
+from labrig.store.trial import open_trial
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.record import RecordScreen
 from labrig.tui.widgets.errors import ErrorDialog

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from labrig.calibrate.io import write_object_csv
-from labrig.trial import write_tracking_run
+from labrig.store.trial import write_tracking_run
 from labrig.tui.app import LabrigApp
 
 from .conftest import H, W, small_config
@@ -54,8 +54,8 @@ BALLS_UV = [np.array([[60 + 1.9 * X + 0.4 * Y + 8 * c, 140 - 0.5 * Y - 1.8 * Z] 
 def store(tmp_path):
     """A data dir with one trial of synthetic frames and one tracking run (detected and remapped paws)."""
     from labrig.conventions import PAWS, paw_side
-    from labrig.tracks import STATUS, TrackingRun
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+    from labrig.store.tracks import STATUS, TrackingRun
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
     data = tmp_path / "data"
     cams = [CameraSpec(f"cam{c + 1}", W, H, None, SIDES[c]) for c in range(4)]
     meta = TrialMeta("m1", "2026-01-02", "001", "simrig", start_time="2026-01-02T10:00:00+00:00")

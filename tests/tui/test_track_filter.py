@@ -5,7 +5,7 @@ import asyncio
 
 import numpy as np
 
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.track import TrackScreen
 

@@ -118,7 +118,7 @@ def test_image_view_half_blocks_markers_and_click():
 
 
 def test_run_summary_counts_each_cameras_own_paws():
-    from labrig.tracks import STATUS, TrackingRun
+    from labrig.store.tracks import STATUS, TrackingRun
     from labrig.tui.screens.track import run_summary
     run = TrackingRun.empty(5, 4)                    # all 'lost', also the other side's (untracked) cells
     own = [[0, 1], [0, 1], [2, 3], [2, 3]]

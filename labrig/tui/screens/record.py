@@ -20,7 +20,7 @@ from textual.validation import ValidationResult, Validator
 from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Static
 
 from labrig.errors import ConfigError
-from labrig.trial import TrialMeta, safe_name, trial_path
+from labrig.store.trial import TrialMeta, safe_name, trial_path
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
 

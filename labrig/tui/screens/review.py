@@ -1,6 +1,6 @@
 """Review screen: a trial's frames with the tracked paws, stepping, playing, jumping, correcting, re-tracking.
 
-Frames are read with labrig.trial.open_trial; runs with read_tracking_run.
+Frames are read with labrig.store.trial.open_trial; runs with read_tracking_run.
 Paws are drawn filled where the camera saw them itself (detected, predicted,
 corrected) and hollow where the position was remapped from the other side's
 camera or interpolated over a short gap. Before a trial is tracked the same clicks place the initial paw
@@ -21,7 +21,7 @@ from textual.binding import Binding
 from textual.widgets import Input, Static
 
 from labrig.conventions import PAWS, paw_side
-from labrig.tracks import STATUS, STATUS_NAMES
+from labrig.store.tracks import STATUS, STATUS_NAMES
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.screens.review_edit import CorrectionsMixin
@@ -100,7 +100,7 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
     def reopen(self) -> None:
         """Reopen the trial after a write, keeping the run, frame and corrections shown."""
         try:
-            self.reader = core("labrig.trial", "open_trial", "reviewing")(self.path)
+            self.reader = core("labrig.store.trial", "open_trial", "reviewing")(self.path)
         except Exception as exc:
             self.app.show_error(exc, f"reopening {self.path}")
 
@@ -114,9 +114,9 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
             self.query_one("#frame", ImageView).caption = "no trial"
             return
         try:
-            open_trial = core("labrig.trial", "open_trial", "reviewing")
-            list_runs = core("labrig.trial", "list_tracking_runs", "reviewing")
-            read_run = core("labrig.trial", "read_tracking_run", "reviewing")
+            open_trial = core("labrig.store.trial", "open_trial", "reviewing")
+            list_runs = core("labrig.store.trial", "list_tracking_runs", "reviewing")
+            read_run = core("labrig.store.trial", "read_tracking_run", "reviewing")
             if self.reader is not None:
                 self.reader.close()
             self.reader = open_trial(path)

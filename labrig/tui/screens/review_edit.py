@@ -4,7 +4,7 @@ Kept apart from the viewing code (review.py). Placing a paw before the
 trial is tracked writes the init file (labrig.track.init.write_points);
 after tracking a click is a correction, ``track_trial(..., corrections=,
 from_run=, from_frame=)`` re-tracks forward from the first one in a thread
-worker, and labrig.trial.write_tracking_run stores the result as a new run
+worker, and labrig.store.trial.write_tracking_run stores the result as a new run
 whose parent is the run it corrects.
 """
 from __future__ import annotations
@@ -107,7 +107,7 @@ class CorrectionsMixin:
     @work(thread=True, exclusive=True, group="retrack", exit_on_error=False)
     def save_run_worker(self, path, run) -> None:
         try:
-            write = core("labrig.trial", "write_tracking_run", "saving the tracking run")
+            write = core("labrig.store.trial", "write_tracking_run", "saving the tracking run")
             name = write(path, run)
         except Exception as exc:
             self.fail(exc, "saving the tracking run")

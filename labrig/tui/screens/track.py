@@ -2,7 +2,7 @@
 
 Tracking is labrig.track.pipeline.track_trial in a thread worker (progress
 callback -> messages, cancel through a threading.Event); the run is stored
-with labrig.trial.write_tracking_run, never overwriting an older run. The
+with labrig.store.trial.write_tracking_run, never overwriting an older run. The
 initial paw positions are the trial's init file, ``<trial>.init.csv`` next
 to the trial (written from clicks on the Review screen).
 """
@@ -19,7 +19,7 @@ from textual.message import Message
 from textual.widgets import DataTable, Input, ProgressBar, Static
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
 
@@ -97,7 +97,7 @@ class TrackScreen(AreaScreen):
     def list_worker(self) -> None:
         app = self.app
         try:
-            catalogue = core("labrig.catalogue", "catalogue", "listing trials")
+            catalogue = core("labrig.store.catalogue", "catalogue", "listing trials")
             df = catalogue(app.data_dir) if Path(app.data_dir).exists() else None
         except Exception as exc:
             self.fail(exc, "listing the trials")
@@ -162,11 +162,11 @@ class TrackScreen(AreaScreen):
         """Show the latest run's summary of the highlighted trial."""
         app = self.app
         try:
-            runs = core("labrig.trial", "list_tracking_runs", "reading tracking runs")(path)
+            runs = core("labrig.store.trial", "list_tracking_runs", "reading tracking runs")(path)
             if not runs:
                 text = f"{Path(path).name}: not tracked yet"
             else:
-                run = core("labrig.trial", "read_tracking_run", "reading tracking runs")(path, runs[-1])
+                run = core("labrig.store.trial", "read_tracking_run", "reading tracking runs")(path, runs[-1])
                 text = f"{runs[-1]} ({run.method}): " + run_summary(run, camera_sides(app.config, run))
         except Exception as exc:          # an unreadable file shows as such, not as a dialog per keypress
             text = f"{Path(path).name}: cannot read its tracking runs: {exc}"
@@ -193,7 +193,7 @@ class TrackScreen(AreaScreen):
                 raise LookupError("no calibration: accept one on the Calibrate screen (3) or set "
                                   "calibration in rig.toml")
             load_caldir = core("labrig.calibrate.report", "load_caldir", "loading the calibration")
-            attach = core("labrig.trial", "attach_calibration", "attaching the calibration")
+            attach = core("labrig.store.trial", "attach_calibration", "attaching the calibration")
             attach(path, load_caldir(source))
         except Exception as exc:
             self.fail(exc, f"attaching a calibration to {Path(path).name}")
@@ -233,7 +233,7 @@ class TrackScreen(AreaScreen):
         result = None
         try:
             track_trial = core("labrig.track.pipeline", "track_trial", "tracking")
-            write_tracking_run = core("labrig.trial", "write_tracking_run", "storing the tracking run")
+            write_tracking_run = core("labrig.store.trial", "write_tracking_run", "storing the tracking run")
             TrackParams = core("labrig.track.params", "TrackParams", "tracking parameters")
             params = TrackParams.from_config(app.config.tracking)     # rig.toml [tracking] -> tracker names
             run = track_trial(path, str(init_path(path)), method=self.method, params=params,

@@ -1,5 +1,5 @@
 """Reading trial files: TrialReader / open_trial, validate, and the tracking-run
-and calibration groups of an existing trial (part of labrig.trial; import from there).
+and calibration groups of an existing trial (part of labrig.store.trial; import from there).
 
 A foreign or corrupt file raises TrialFileError with a message naming the
 problem, never an h5py traceback.
@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 
 from labrig.errors import CalibrationError, TrialFileError
-from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
+from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
                                  _write_calibration)
 
 def attach_calibration(path: str | Path, calibration) -> None:
@@ -62,7 +62,7 @@ def write_tracking_run(path: str | Path, run) -> str:
 
 
 def read_tracking_run(path: str | Path, name: str | None = None):
-    from labrig.tracks import TrackingRun
+    from labrig.store.tracks import TrackingRun
     with _open(path, "r") as f:
         g = f.get("tracking")
         if g is None or not len(g):
@@ -77,7 +77,7 @@ def read_tracking_run(path: str | Path, name: str | None = None):
 
 
 def _status_codes():
-    from labrig.tracks import STATUS
+    from labrig.store.tracks import STATUS
     return STATUS
 
 
@@ -168,7 +168,7 @@ class TrialReader:
         self._frame_ok(frame)
         g = self._cam(cam)
         if "rgb" not in g:
-            from labrig.acquire.debayer import debayer  # raw-only trial: debayer on read
+            from labrig.bayer import debayer  # raw-only trial: debayer on read
             return debayer(self.raw(cam, frame), str(g.attrs["bayer"]))
         return self._read(cam, "rgb", frame)
 
@@ -205,7 +205,7 @@ class TrialReader:
     def calibration(self):
         if "calibration" not in self._f:
             return None
-        from labrig.calibrate.model import RigCalibration
+        from labrig.geometry.calibration import RigCalibration
         try:
             return RigCalibration.from_json(self._f["calibration"].attrs["calibration_json"])
         except (KeyError, ValueError, TypeError, CalibrationError) as exc:

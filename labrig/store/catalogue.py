@@ -12,7 +12,7 @@ import pandas as pd
 
 from labrig.acquire.summary import ranges
 from labrig.errors import TrialFileError
-from labrig.trial import PARTIAL_SUFFIX, open_trial
+from labrig.store.trial import PARTIAL_SUFFIX, open_trial
 
 COLUMNS = ["subject", "session", "trial", "rig", "date", "frames", "cameras", "calibration",
            "tracking", "problems", "path"]

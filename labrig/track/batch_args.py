@@ -1,6 +1,6 @@
 """Command-line options of a batch over a session directory.
 
-Kept apart from labrig.batch so that building the ``labrig`` parser imports
+Kept apart from labrig.track.batch so that building the ``labrig`` parser imports
 nothing heavy (h5py, numpy): ``labrig --help`` stays instant.
 """
 from __future__ import annotations

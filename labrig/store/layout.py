@@ -1,10 +1,10 @@
-"""Shared pieces of the trial-file layout (see labrig.trial for the layout itself).
+"""Shared pieces of the trial-file layout (see labrig.store.trial for the layout itself).
 
 Names, schema constants, the CameraSpec / TrialMeta records, user-name and
 path rules, the free-disk check and the JSON encoding used by every
-attribute. Split out of labrig.trial so the writer (labrig.trial) and the
-reader (labrig.trial_read) share them without importing each other; import
-everything from labrig.trial.
+attribute. Split out of labrig.store.trial so the writer (labrig.store.trial) and the
+reader (labrig.store.reader) share them without importing each other; import
+everything from labrig.store.trial.
 """
 from __future__ import annotations
 

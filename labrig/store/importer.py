@@ -16,7 +16,7 @@ import numpy as np
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES
 from labrig.errors import ImportDataError, LabrigError
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 
 IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp"}
 
@@ -106,7 +106,7 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
                      meta: TrialMeta | None = None, allow_gaps: bool = False, calibration=None,
                      progress: Callable[[int, int], None] | None = None) -> Path:
     """Build a trial file from one video or image folder per camera; returns the trial path."""
-    from labrig.acquire.debayer import debayer
+    from labrig.bayer import debayer
     if not sources:
         raise ImportDataError("give one video or image folder per camera")
     srcs = [FrameSource(s) for s in sources]

@@ -1,7 +1,7 @@
 """The tracking result as data: :class:`TrackingRun` and the per-frame status codes.
 
 A tracking run is what the tracker (labrig.track) produces and what the trial
-file stores beside the raw frames (labrig.trial.write_tracking_run), the TUI
+file stores beside the raw frames (labrig.store.trial.write_tracking_run), the TUI
 shows and the exporters write. It is plain arrays plus metadata, no I/O.
 
 Shapes: F frames, C cameras, P = 4 paws in labrig.conventions.PAWS order.

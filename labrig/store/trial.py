@@ -47,11 +47,11 @@ import numpy as np
 from labrig import __version__
 from labrig.errors import DiskSpaceError, TrialFileError
 # The layout's shared pieces and the reader live in two sibling modules (this
-# one would be 650 lines otherwise); labrig.trial stays the one import path.
-from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
+# one would be 650 lines otherwise); labrig.store.trial stays the one import path.
+from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
                                  CameraSpec, TrialMeta, _json, _partial, _write_calibration, check_free_space,
                                  estimate_trial_bytes, safe_name, trial_path)
-from labrig.trial_read import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
+from labrig.store.reader import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
                                open_trial, read_tracking_run, validate, write_tracking_run)
 
 # ---------------------------------------------------------------- writer

@@ -8,7 +8,7 @@ scheduler address to scale out - the workers must see the same paths).
 
 Resumable: a trial that already has a readable tracking run is skipped; a
 trial is tracked completely in memory and stored at the end by
-labrig.trial.write_tracking_run, so an interrupted batch leaves no
+labrig.store.trial.write_tracking_run, so an interrupted batch leaves no
 half-tracked run (a group cut short while being written is not readable,
 hence not counted, and the trial is tracked again into a new run). A lock
 file ``<trial>.tracking.lock`` keeps two batches from writing one trial.
@@ -29,10 +29,10 @@ from pathlib import Path
 from typing import Callable
 
 from labrig.errors import ConfigError, LabrigError, TrackingError
-from labrig.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
 
 LOCK_SUFFIX = ".tracking.lock"
-from labrig.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
+from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
 
 
 @dataclasses.dataclass
