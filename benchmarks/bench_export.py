@@ -22,7 +22,7 @@ from labrig.sim.rig import SimRig
 
 
 def _frames(n: int) -> list[np.ndarray]:
-    from labrig.acquire.debayer import debayer
+    from labrig.bayer import debayer
     rig = SimRig(seed=0, n_frames=max(n, 10))
     return [debayer(rig.render_bayer(0, f), rig.bayer) for f in range(n)]
 

@@ -173,7 +173,7 @@ def _cmd_convert(args) -> int:
 
 def _cmd_import(args) -> int:
     from labrig.calibrate.io import apply_mirror, convention, read_dlt_csv, read_object_csv, write_dlt_csv
-    from labrig.calibrate.model import RigCalibration
+    from labrig.geometry.calibration import RigCalibration
 
     w, h = parse_size(args.size)
     if args.convention:
@@ -218,7 +218,7 @@ def _cmd_anipose(args) -> int:
 
 def _cmd_attach(args) -> int:
     from labrig.calibrate.report import load_caldir
-    from labrig.trial import attach_calibration
+    from labrig.store.trial import attach_calibration
 
     attach_calibration(args.trial, load_caldir(args.caldir))
     print(f"attached {args.caldir} to {args.trial}")

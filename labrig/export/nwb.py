@@ -37,12 +37,12 @@ from pathlib import Path
 import numpy as np
 
 from labrig import __version__
-from labrig.calibrate.dlt import decompose_dlt
+from labrig.geometry.dlt import decompose_dlt
 from labrig.conventions import PAWS
 from labrig.errors import CalibrationError, ConfigError, TrackingError
 from labrig.export.dlc import likelihood
 from labrig.export.sleap import EDGES
-from labrig.tracks import TrackingRun
+from labrig.store.tracks import TrackingRun
 
 logger = logging.getLogger(__name__)
 

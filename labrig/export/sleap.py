@@ -28,7 +28,7 @@ import numpy as np
 from labrig.conventions import PAWS
 from labrig.errors import ConfigError, TrackingError
 from labrig.export.dlc import likelihood
-from labrig.tracks import TrackingRun
+from labrig.store.tracks import TrackingRun
 
 logger = logging.getLogger(__name__)
 

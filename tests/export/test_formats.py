@@ -16,7 +16,7 @@ import sleap_io as sio
 from labrig.conventions import PAWS
 from labrig.export.api import export_trial
 from labrig.export.dlc import HDF_KEY, LIKELIHOOD
-from labrig.trial import open_trial, write_tracking_run
+from labrig.store.trial import open_trial, write_tracking_run
 from tests.export import synth
 
 N = 30
@@ -145,7 +145,7 @@ def test_nwb_reads_back_with_pynwb_and_passes_nwbinspector(tmp_path, trial):
         cam = nwb.devices["cam2"]
         with open_trial(path) as r:
             L = r.calibration.coefs[1]
-        from labrig.calibrate.dlt import camera_matrix_from_dlt
+        from labrig.geometry.dlt import camera_matrix_from_dlt
         P = cam.intrinsic_matrix[:] @ np.hstack([cam.rotation_matrix[:], cam.translation_vector[:][:, None]])
         P0 = camera_matrix_from_dlt(L)
         np.testing.assert_allclose(P / P[2, 3], P0 / P0[2, 3], rtol=1e-6, atol=1e-9)

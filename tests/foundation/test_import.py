@@ -5,10 +5,10 @@ import cv2
 import numpy as np
 import pytest
 
-from labrig.acquire.debayer import mosaic
+from labrig.bayer import mosaic
 from labrig.errors import ImportDataError
-from labrig.importer import import_recording, natural_key
-from labrig.trial import open_trial
+from labrig.store.importer import import_recording, natural_key
+from labrig.store.trial import open_trial
 
 
 def _img(i, c, h=48, w=64):
@@ -141,7 +141,7 @@ def test_default_sides_follow_the_convention(tmp_path):
 def test_ls_table_is_left_aligned_and_lists_gaps(tmp_path):
     import pandas as pd
 
-    from labrig.catalogue import _ranges, format_table
+    from labrig.store.catalogue import _ranges, format_table
     assert _ranges([0, 1, 2, 5, 7, 8]) == "0-2, 5, 7-8" and _ranges([]) == ""
     assert _ranges(list(range(0, 40, 2)), limit=3) == "0, 2, 4 (+17 more runs)"
     df = pd.DataFrame([{"trial": "t1", "problems": "incomplete (camera cam2 stopped delivering)"},
@@ -153,7 +153,7 @@ def test_ls_table_is_left_aligned_and_lists_gaps(tmp_path):
 
 
 # ---------------------------------------------------------------- issue 16: --dlt, conventions, rates, grey, 16-bit
-from labrig.calibrate.dlt import camera_matrix_from_dlt, dlt_from_camera_matrix, project  # noqa: E402
+from labrig.geometry.dlt import camera_matrix_from_dlt, dlt_from_camera_matrix, project  # noqa: E402
 from labrig.cli import main  # noqa: E402
 from tests.export import synth  # noqa: E402
 
@@ -294,7 +294,7 @@ def test_raw_bayer_mosaic_in_a_grey_video_imports_with_bayer(tmp_path):
 
 def test_grey_video_imports_as_one_channel_per_pixel(tmp_path):
     grey = [np.full((H, W), 30 * i, np.uint8) for i in range(3)]
-    from labrig.importer import FrameSource
+    from labrig.store.importer import FrameSource
     src = FrameSource(_grey_video(tmp_path / "g.mkv", grey))
     assert src.mono and src.n_frames == 3
     assert [f.shape for f in src.frames()] == [(H, W)] * 3

@@ -18,7 +18,7 @@ import numpy as np
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES
 from labrig.errors import ImportDataError, LabrigError
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 
 logger = logging.getLogger(__name__)
 DEFAULT_RATE_HZ = 250.0
@@ -177,7 +177,7 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
     disagrees with a video's is used and reported (log warning, summary).
     Cameras of different frame sizes are imported with a warning.
     """
-    from labrig.acquire.debayer import debayer
+    from labrig.bayer import debayer
     if not sources:
         raise ImportDataError("give one video or image folder per camera")
     srcs = [FrameSource(s) for s in sources]
