@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from labrig.errors import TrackingError
+from labrig.errors import ConfigError, TrackingError
 from labrig.progress import progress_for
 
 
@@ -50,9 +50,9 @@ def _params(args):
     try:
         overrides = json.loads(args.params) if args.params else {}
     except json.JSONDecodeError as exc:
-        raise TrackingError(f"--params is not valid JSON: {exc}") from exc
+        raise ConfigError(f"--params is not valid JSON: {exc}") from exc
     if not isinstance(overrides, dict):
-        raise TrackingError("--params must be a JSON object, e.g. '{\"superpixels\": \"skimage\"}'")
+        raise ConfigError("--params must be a JSON object, e.g. '{\"superpixels\": \"skimage\"}'")
     if getattr(args, "config", None):
         from labrig.config import load_config
         return TrackParams.from_config(load_config(args.config).tracking, **overrides)
@@ -63,11 +63,11 @@ def _track(args) -> int:
     if args.trial == "template":
         return _template(args)
     if args.rest:
-        raise TrackingError(f"unexpected arguments: {' '.join(args.rest)}")
+        raise ConfigError(f"unexpected arguments: {' '.join(args.rest)}")
     from pathlib import Path
     if Path(args.trial).is_dir():
         if args.from_frame is not None or args.corrections:
-            raise TrackingError("--from-frame and --corrections apply to one trial file, not a session directory")
+            raise ConfigError("--from-frame and --corrections apply to one trial file, not a session directory")
         from labrig.track.batch import run_batch
         return run_batch(args, options={"method": args.method, "params": _params(args)})
     from labrig.track.pipeline import track_trial
@@ -81,7 +81,7 @@ def _track(args) -> int:
         prior = read_tracking_run(args.trial)
         prior.params.setdefault("run_name", runs[-1])
     elif not args.init:
-        raise TrackingError("--init INIT.csv is required (or --from-frame to resume a saved run)")
+        raise ConfigError("--init INIT.csv is required (or --from-frame to resume a saved run)")
 
     progress = progress_for(args, "tracking")
 
@@ -96,9 +96,9 @@ def _track(args) -> int:
 
 def _template(a) -> int:
     if not a.output:
-        raise TrackingError("labrig track template needs -o OUT.npz")
+        raise ConfigError("labrig track template needs -o OUT.npz")
     if a.bins < 1:
-        raise TrackingError("--bins must be >= 1")
+        raise ConfigError("--bins must be >= 1")
     from labrig.conventions import PAWS
     from labrig.track.templates import build_bank, build_template, save_templates
     if a.sim:
@@ -110,7 +110,7 @@ def _template(a) -> int:
         what = f"simulated rig seed {', '.join(map(str, a.seed))} ground truth"
     else:
         if not a.rest:
-            raise TrackingError("give tracked trial file(s) or --sim")
+            raise ConfigError("give tracked trial file(s) or --sim")
         from labrig.store.trial import open_trial, read_tracking_run
         sources = []
         for path in a.rest:
@@ -121,7 +121,7 @@ def _template(a) -> int:
     for names, sides, uv in sources:
         c = names.index(a.camera) if a.camera in names else (int(a.camera) - 1 if a.camera.isdigit() else -1)
         if not 0 <= c < len(names):
-            raise TrackingError(f"no camera {a.camera}")
+            raise ConfigError(f"no camera {a.camera}")
         for kind in series:
             p = PAWS.index(f"{kind}_{sides[c]}")
             series[kind].append((uv[:, c, p, 0], uv[:, c, p, 1]))

@@ -32,7 +32,7 @@ def test_record_command(tmp_path, monkeypatch, capsys):
     out, err = capsys.readouterr()
     assert rc == 0, out + err
     assert "trial complete" in out and "left1: 40/40 frames" in out and "left2: 40/40 frames" in out
-    assert "capture  [" in err and "save     [" in err
+    assert "capture: 40/40 (100%)" in err and "save: 40/40 (100%)" in err   # plain lines: stderr is no terminal
     path = tmp_path / "data" / "m7" / "2024-05-01" / "rigA-t3.h5"
     with open_trial(path) as r:
         assert r.complete and [c.name for c in r.cameras] == ["left1", "left2"]
@@ -41,7 +41,7 @@ def test_record_command(tmp_path, monkeypatch, capsys):
     # the same trial again is refused, not overwritten
     rc = main(["record", "--config", str(tmp_path / "rig.toml"), "--subject", "m7", "--session", "2024-05-01",
                "--trial", "t3", "--frames", "40"])
-    assert rc == 2 and "already exists" in capsys.readouterr().err
+    assert rc == 1 and "already exists" in capsys.readouterr().err   # a data error
 
 
 def test_record_rejects_bad_names(tmp_path, monkeypatch, capsys):

@@ -66,12 +66,12 @@ def test_bad_inputs_give_one_line_errors(inputs, tmp_path, capsys):
     cv2.imwrite(str(small), np.zeros((600, 2048), np.uint8))
     rc = main(["calibrate", "--object", str(inputs / "obj.csv"), "--image", f"cam1={inputs / 'cam1.png'}",
                "--image", f"cam2={small}", "--points", str(inputs / "seeds.csv"), "-o", str(tmp_path / "x")])
-    assert rc == 2 and "image is 2048x600, expected 2048x700" in capsys.readouterr().err
+    assert rc == 1 and "image is 2048x600, expected 2048x700" in capsys.readouterr().err
     few = tmp_path / "few.csv"
     few.write_text("camera,marker,x,y\n" + "".join(f"cam1,{m + 1},{UV[0, m, 0]},{UV[0, m, 1]}\n" for m in range(5))
                    + "".join(f"cam2,{m + 1},{UV[1, m, 0]},{UV[1, m, 1]}\n" for m in range(8)))
     assert main(["calibrate", "--object", str(inputs / "obj.csv"), "--image", f"cam1={inputs / 'cam1.png'}",
-                 "--image", f"cam2={inputs / 'cam2.png'}", "--points", str(few), "-o", str(tmp_path / "y")]) == 2
+                 "--image", f"cam2={inputs / 'cam2.png'}", "--points", str(few), "-o", str(tmp_path / "y")]) == 1
     assert "camera cam1: only 5 markers marked" in capsys.readouterr().err
     assert main(["calibrate", "convert", str(inputs / "obj.csv"), "--to-origin", "lower-left", "-o", "z.csv"]) == 2
     assert "--origin" in capsys.readouterr().err
@@ -99,7 +99,7 @@ def test_bad_images_and_options_give_one_line_errors(inputs, tmp_path, capsys, c
                "--image", f"cam2={inputs / 'cam2.png'}", "--points", str(inputs / "seeds.csv"),
                "-o", str(tmp_path / "x"), *extra])
     err = capsys.readouterr().err
-    assert rc == 2 and message in err and "Traceback" not in err
+    assert rc == 1 and message in err and "Traceback" not in err
 
 
 def test_manual_marking_fallback(inputs, tmp_path):
@@ -126,7 +126,7 @@ def test_attach_to_a_trial(inputs, tmp_path):
     w = TrialWriter.create(tmp_path / "small.h5", cameras=[CameraSpec("cam1", 64, 32), CameraSpec("cam2", 64, 32)],
                            n_frames=2, rate_hz=250.0, meta=TrialMeta("m1", "s1", "t2", "rig"))
     small = w.close(complete=True)
-    assert main(["calibrate", "attach", str(small), str(out)]) == 2
+    assert main(["calibrate", "attach", str(small), str(out)]) == 1
     with open_trial(small) as r:
         assert r.calibration is None
     assert main(["calibrate", "attach", str(path), str(out)]) == 0

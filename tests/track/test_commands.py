@@ -50,9 +50,9 @@ def test_track_cli_errors_are_one_line(trial, capsys):
     assert main(["track", path]) == 2
     assert "--init" in capsys.readouterr().err
     bad = d / "bad.csv"; bad.write_text("camera,paw,frame,x,y\n1,front_right,0,9999,10\n")
-    assert main(["track", path, "--init", str(bad)]) == 2
+    assert main(["track", path, "--init", str(bad)]) == 1   # a data error
     assert "outside" in capsys.readouterr().err
-    assert main(["track", "template", path, "-o", str(d / "t.npz")]) == 2   # 30 frames: < 2 strides
+    assert main(["track", "template", path, "-o", str(d / "t.npz")]) == 1   # 30 frames: < 2 strides (data)
 
 
 def test_default_templates_ship_and_are_periodic():

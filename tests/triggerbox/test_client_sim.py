@@ -103,7 +103,7 @@ def test_cli_against_sim_and_a_port(capsys):
             rc, out = run_cli(capsys, *argv, "--port", pe.path, "--boot-wait", "0")
             assert rc == 0, out
     rc, out = run_cli(capsys, "info", "--port", "/dev/does-not-exist")
-    assert rc == 2 and "does not exist" in out
+    assert rc == 1 and "does not exist" in out   # a device error
 
 
 def test_cli_against_the_real_firmware_in_simavr(capsys, simavr_build):
