@@ -145,7 +145,10 @@ static void timer_stop(void) {
 }
 
 static void timer_start(void) {
-    if (running) return;
+    if (running) {             /* as v14: S1 applies the latest T= (its prescaler) while running too */
+        TCCR1B = tccr1b_run;
+        return;
+    }
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
         if (pulse_count == 0 && TCNT1 == 0) {
             force_outputs(1);  /* fresh start: D9 rises now, pulse 0 is the period starting here */
@@ -336,15 +339,22 @@ int main(void) {
     for (;;) {
         uint8_t avail = rx_available();
         if (name_window) {
-            /* arduino-udev: for 5 s after reset answer "N?" at 9600 baud. The first
-             * byte that is not part of "N?" (or a framing error: a 115200-baud host)
-             * ends the window early; bytes that were valid stay queued as commands. */
+            /* arduino-udev: for 5 s after reset answer "N?" and store "N=" name crc
+             * at 9600 baud. The first byte that is not part of "N?"/"N=" (or a framing
+             * error: a 115200-baud host) ends the window early; bytes that were valid
+             * stay queued as commands. */
             uint8_t end = rx_framing_error || now_ms() >= NAME_WINDOW_MS;
             if (!end && avail >= 1 && rx_peek(0) != 'N') end = 1;
-            if (!end && avail >= 2 && rx_peek(1) != '?') end = 1;
-            if (!end && avail >= 2) {
+            if (!end && avail >= 2 && rx_peek(1) != '?' && rx_peek(1) != '=') end = 1;
+            if (!end && avail >= 2 && rx_peek(1) == '?') {
                 rx_drop(2);
                 send_name();
+                continue;
+            }
+            if (!end && avail >= 12) {   /* N= name[8] crc[2]: stored like at 115200 */
+                for (uint8_t i = 0; i < 12; i++) cmd[i] = rx_peek(i);
+                rx_drop(12);
+                execute(cmd);
                 continue;
             }
             if (end) {

@@ -16,13 +16,20 @@ def pulses_emitted(box) -> int:
     return int(count - getattr(box, "first_pulse_count", 0))
 
 
-def diagnose_stall(box, camera: str, last: int, stall: float) -> str:
-    """The reason to give when *camera* delivered nothing for *stall* s after pulse *last*."""
+def diagnose_stall(box, camera: str, last: int, stall: float, n_pulses: int | None = None) -> str | None:
+    """The reason to give when *camera* delivered nothing for *stall* s after pulse *last*.
+
+    None when the box has already sent all *n_pulses*: the camera is not
+    stalled, the frames it did not deliver (e.g. the last one lost in
+    transport) are missing rows.
+    """
     try:
         emitted = pulses_emitted(box)
     except DeviceError as exc:
         return (f"the triggerbox stopped responding (unplugged?) after pulse {last}; "
                 f"no frames for {stall:.1f} s: {exc}")
+    if n_pulses is not None and emitted >= n_pulses:
+        return None
     if emitted <= last + 1:
         return f"the triggerbox stopped sending pulses after pulse {emitted - 1}"
     return (f"camera {camera} stopped delivering frames: none for {stall:.1f} s after pulse {last} "
@@ -30,10 +37,16 @@ def diagnose_stall(box, camera: str, last: int, stall: float) -> str:
 
 
 def report(box, port: str, n_pulses: int, clock_samples: int = 3) -> tuple[int | None, dict]:
-    """(pulses emitted or None when unreachable, settings dict for the trial file); adds clock samples."""
-    emitted = None
+    """(pulses emitted or None when unreachable, settings dict for the trial file); adds clock samples.
+
+    The first value is capped at *n_pulses*; ``settings["pulses_emitted_total"]``
+    keeps the box's own count, so pulses past N (a Straw Lab box stopped by
+    the host with S2) are recorded as ``extra_pulses``.
+    """
+    emitted = total = None
     try:
-        emitted = max(0, min(n_pulses, pulses_emitted(box)))
+        total = max(0, pulses_emitted(box))
+        emitted = min(n_pulses, total)
         for _ in range(clock_samples):
             box.sample_clock()
     except DeviceError:
@@ -42,5 +55,18 @@ def report(box, port: str, n_pulses: int, clock_samples: int = 3) -> tuple[int |
                 "extensions": getattr(box, "extensions", None), "rate_hz": float(box.rate_hz),
                 "prescaler": getattr(box, "prescaler", None), "icr1": getattr(box, "icr1", None),
                 "first_pulse_count": getattr(box, "first_pulse_count", None), "n_pulses": n_pulses,
-                "pulses_emitted": emitted, "emulated": getattr(box, "emulator", None) is not None}
+                "pulses_emitted": emitted, "pulses_emitted_total": total,
+                "extra_pulses": None if total is None else max(0, total - n_pulses),
+                "stop": "firmware (exactly N)" if getattr(box, "extensions", 0) else "host (S2 at pulse N)",
+                "emulated": getattr(box, "emulator", None) is not None}
     return emitted, settings
+
+
+def extra_pulse_warnings(settings: dict) -> list[str]:
+    """A summary line for pulses the box sent after the trial's N (kept out of every camera's rows)."""
+    extra = settings.get("extra_pulses")
+    if not extra:
+        return []
+    n = settings.get("n_pulses")
+    return [f"the triggerbox emitted {extra} pulse(s) after the trial's {n} ({settings.get('stop')}): "
+            f"pulses 0..{n - 1} are kept in every camera, frames of later pulses are not stored"]

@@ -32,7 +32,7 @@ import numpy as np
 from labrig.acquire import boxcheck
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import Camera
-from labrig.acquire.mapping import MappingEvent, PulseMapper
+from labrig.acquire.mapping import MappingEvent, PulseMapper, cross_check
 from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
@@ -116,9 +116,6 @@ class Recorder:
             self.box.query()
         except DeviceError as exc:
             raise RecordingError(f"the triggerbox does not answer: {exc}") from exc
-        if not getattr(self.box, "extensions", 1):
-            raise RecordingError("this triggerbox firmware (Straw Lab v14) cannot emit exactly N pulses, so "
-                                 "frame counts could differ between cameras; flash firmware/triggerbox from labrig")
         for p in (path, path.with_name(path.name + ".partial")):
             if p.exists():
                 raise RecordingError(f"{p} already exists: choose another trial name")
@@ -171,8 +168,7 @@ class Recorder:
         saver = Saver(writer, buffers, [c.bayer for c in self.cameras], store_rgb=store_rgb, store_raw=store_raw,
                       progress=lambda d, t: progress(Progress("save", d, t)),
                       on_error=lambda e: state.fault(f"saving failed, trial stopped: {e}"))
-        mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter,
-                               use_timestamps=c.capabilities.hardware_timestamps) for c in self.cameras]
+        mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter) for c in self.cameras]
         stall = self.stall_timeout_s or max(0.5, 25.0 / actual)
         threads = [threading.Thread(target=self._capture, name=f"capture-{c.name}",
                                     args=(i, c, buffers[i], mappers[i], state, saver, stall), daemon=True)
@@ -248,7 +244,10 @@ class Recorder:
                     if now > state.deadline:
                         return          # trial over: whatever did not come is missing
                     if now - (last_frame or state.pulses_started) > stall:
-                        state.fault(boxcheck.diagnose_stall(self.box, cam.name, mapper.last_index, stall), ci)
+                        reason = boxcheck.diagnose_stall(self.box, cam.name, mapper.last_index, stall, n)
+                        if reason is None:
+                            return      # the box sent all n pulses: what did not come is a missing row
+                        state.fault(reason, ci)
                         return
                     continue
                 except DeviceDisconnectedError as exc:
@@ -321,16 +320,18 @@ class Recorder:
     def _finish(self, writer, meta, n_frames, rate, buffers, mappers, state, saver, mode, capture_s,
                 store_rgb, store_raw) -> TrialSummary:
         emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
-        cams, warnings = [], list(state.warnings)
+        cams, warnings = [], list(state.warnings) + boxcheck.extra_pulse_warnings(settings)
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
             try:
                 counters = c.read_counters()
             except DeviceError as exc:
                 counters = {"error": str(exc)}
             got = np.flatnonzero(b.received)
+            timing, checks, mismatch = cross_check(c.name, m, b, counters, settings.get("pulses_emitted_total"))
+            warnings += checks
             cams.append(CameraSummary(c.name, n_frames, int(b.received.sum()), [int(k) for k in b.missing()],
-                                      counters, [e.to_dict() for e in m.events],
-                                      achieved_rate(got, b.cam_ts[got]), state.camera_errors.get(i, "")))
+                                      counters, [e.to_dict() for e in m.events] + [timing],
+                                      achieved_rate(got, b.cam_ts[got]), state.camera_errors.get(i, "") or mismatch))
             for key in ("transport_skipped", "api_skipped", "missed_triggers"):
                 if isinstance(counters.get(key), int) and counters[key]:
                     warnings.append(f"{c.name}: camera reports {counters[key]} {key.replace('_', ' ')}")

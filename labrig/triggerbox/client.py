@@ -10,9 +10,12 @@ Hardware surprises handled here:
 - opening the port resets an Uno (DTR): wait ``boot_wait`` then poll ``V?``
   every ``poll_interval`` until a version reply or ``handshake_timeout``
   (the Straw Lab firmware spends ~5 s in its 9600-baud name handshake first);
-- the Straw Lab firmware lacks the labrig additions: ``I?`` times out, so
-  exactly-N is refused with a clear error and the first electrical pulse is
-  assumed to be count phase 1 (override with ``first_pulse_count=``);
+- the Straw Lab firmware lacks the labrig additions: ``I?`` gets no reply
+  (asked again when a garbled reply came back, so one bad checksum does not
+  make a labrig box look like a Straw Lab one); then ``pulses(n)`` starts
+  with ``S1`` and a host thread sends ``S2`` once the count reaches n
+  (extra pulses are possible and reported), and the first electrical pulse
+  is assumed to be count phase 1 (override with ``first_pulse_count=``);
 - a SerialException/OSError means the device went away:
   DeviceDisconnectedError, then ``reconnect()`` reopens and restores the rate.
 """
@@ -24,6 +27,7 @@ import time
 from typing import Callable
 
 from labrig.errors import DeviceDisconnectedError, DeviceError, DeviceTimeoutError, ProtocolError
+from labrig.triggerbox import hoststop
 from labrig.triggerbox import protocol as p
 from labrig.triggerbox.clock import ClockModel
 from labrig.triggerbox.link import Link
@@ -53,6 +57,7 @@ class TriggerBox:
         self.running = True            # both firmwares boot running at 25 Hz
         self.last_error: BaseException | None = None
         self._first_override = first_pulse_count
+        self.host_stop: hoststop.HostStop | None = None
         self.clock = ClockModel(icr1=self.icr1, rtt_limit=rtt_limit, byte_time=byte_time)
         try:
             self._handshake()
@@ -78,7 +83,8 @@ class TriggerBox:
         from labrig.triggerbox.emulator import FirmwareEmulator
         if port == "sim":
             clock = kw.get("clock", time.monotonic)
-            emu = FirmwareEmulator(t0=clock(), flavor=kw.pop("flavor", "labrig"))
+            emu_kw = {k: kw.pop(k) for k in ("boot_delay", "name_window") if k in kw}
+            emu = FirmwareEmulator(t0=clock(), flavor=kw.pop("flavor", "labrig"), **emu_kw)
             runner = ports.RealTimeRunner(emu, clock)
 
             def reopen():                     # like a Uno: opening the port resets the firmware
@@ -131,14 +137,32 @@ class TriggerBox:
             raise ProtocolError(f"triggerbox firmware speaks protocol {pkt.value}, labrig needs {p.PROTOCOL_VERSION}")
         self.version = pkt.value
         self._link.connected = True
-        try:
-            info = self._transact(p.CMD_INFO, "I", None, timeout=min(self.timeout, 0.3), retries=0)
-            self.extensions, self.icr1, self.prescaler = info.value, info.count, info.tcnt
-        except DeviceTimeoutError:
+        info = self._query_info()
+        if info is None:
             self.extensions = 0                       # Straw Lab firmware: ignores I?
+        else:
+            self.extensions, self.icr1, self.prescaler = info.value, info.count, info.tcnt
         default_first = 0 if self.extensions else STRAWLAB_FIRST_PULSE
         self.clock.first_pulse_phase = float(default_first if self._first_override is None else self._first_override)
         self.clock.reset(self.icr1)
+
+    def _query_info(self, attempts: int = 4) -> p.Packet | None:
+        """The 'I' capabilities packet, or None when the firmware stays silent (Straw Lab v14).
+
+        Asked again after a garbled reply (bytes that failed the checksum) and
+        once after silence, so a single bad packet never decides the firmware.
+        """
+        silent = 0
+        for _ in range(attempts):
+            dropped = self._framer.dropped + self._framer.pending
+            try:
+                return self._transact(p.CMD_INFO, "I", None, timeout=min(self.timeout, 0.3), retries=0)
+            except DeviceTimeoutError:
+                if self._framer.dropped + self._framer.pending == dropped:
+                    silent += 1
+                    if silent >= 2:
+                        return None
+        return None
 
     # ---- link ------------------------------------------------------------------
     @property
@@ -256,18 +280,33 @@ class TriggerBox:
         self.start()
 
     def pulses(self, n: int, *, wait: bool = False, timeout: float | None = None) -> None:
-        """Emit exactly n pulses (labrig pulses 0..n-1) and stop. Needs the labrig firmware."""
+        """Emit labrig pulses 0..n-1 and stop.
+
+        labrig firmware: exactly n (``X=``, the timer stops itself). Straw Lab
+        v14: ``S1``, then a host thread sends ``S2`` right after pulse n-1's
+        falling edge (:mod:`labrig.triggerbox.hoststop`); a late ``S2`` lets
+        extra pulses out, which the caller sees in the count.
+        """
         if not isinstance(n, int) or not 0 < n <= 0xFFFFFFFF:
             raise ValueError(f"pulse count must be a positive int, got {n!r}")
+        target = int(n + self.first_pulse_count)
         if not self.extensions:
-            raise DeviceError("this triggerbox firmware (Straw Lab v14) cannot emit exactly N pulses; "
-                              "flash firmware/triggerbox from labrig")
-        with self._lock:
-            self.reset()
-            target = int(n + self.first_pulse_count)
-            key = next(self._keys)
-            self._transact(p.cmd_stop_after(target, key), "X", key, retries=0)
-            self.start()
+            self.host_stop = hoststop.HostStop(self, target)
+            with self._lock:
+                self.reset()
+                self.start()
+                self.host_stop.start()
+        else:
+            with self._lock:
+                self.reset()
+                box = {}
+
+                def fresh():
+                    box["key"] = next(self._keys)
+                    return p.cmd_stop_after(target, box["key"]), box["key"]
+                cmd, key = fresh()
+                self._transact(cmd, "X", key, resend=fresh)     # idempotent: resent after a bad reply
+                self.start()
         if wait:
             self.wait_done(n, timeout=timeout if timeout is not None else n / self.rate_hz + 2.0)
 
@@ -275,6 +314,12 @@ class TriggerBox:
         """Block until n pulses are out (poll P); returns the firmware count."""
         deadline = time.monotonic() + timeout
         target = int(n + self.first_pulse_count)
+        hs = self.host_stop
+        if hs is not None and hs.target == target:
+            if not hs.join(timeout):
+                raise DeviceTimeoutError(f"the host stop after {n} pulses did not finish within {timeout:.1f} s")
+            if hs.error is not None:
+                raise DeviceError(f"stopping the triggerbox after {n} pulses failed: {hs.error}") from hs.error
         while True:
             _, count, _, _ = self.query()
             if count >= target:
@@ -327,6 +372,8 @@ class TriggerBox:
         if self._link.closed:
             return
         self._clock_stop.set()
+        if self.host_stop is not None:
+            self.host_stop.cancel()
         if self._clock_thread is not None and self._clock_thread is not threading.current_thread():
             self._clock_thread.join(timeout=2.0)
         with self._lock:

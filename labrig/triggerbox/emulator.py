@@ -13,11 +13,16 @@ edge). Two flavours:
   pulse: electrical pulse k has phase k
   (``protocol.pulse_phase``) and its falling edge makes the count k + 1.
   Supports ``I?`` and ``X=`` (exactly-N). For ``name_window`` s after a reset
-  it answers the arduino-udev ``N?``; any other byte ends that window at once.
+  it answers the arduino-udev ``N?`` and stores ``N=`` (9600 baud on the
+  wire); any other byte ends that window at once.
 - ``"strawlab"`` (firmware v14 on silicon): a fresh start runs from TCNT1 = 0
   with D9 low, so the first compare match counts a pulse that never appeared:
-  the first electrical pulse has phase 1. Input during the ~5 s name-handshake
-  window after a reset is lost; unknown pairs are dropped two bytes at a time.
+  the first electrical pulse has phase 1. During the ~5 s name-handshake
+  window after a reset only ``N?`` / ``N=`` are served (arduino-udev), other
+  input is lost; unknown pairs are dropped two bytes at a time.
+
+Both: ``S1`` applies the latest ``T=`` (ICR1 and prescaler), also while
+running, as v14 does.
 
 Pulse listeners ``fn(index, t)`` are called at every electrical rising edge on
 D9, index 0-based since the last reset (``S0`` or power-on).
@@ -43,7 +48,7 @@ class FirmwareEmulator:
             raise ValueError(f"flavor must be 'labrig' or 'strawlab', got {flavor!r}")
         self.flavor = flavor
         self.boot_delay = (5.0 if flavor == "strawlab" else 0.0) if boot_delay is None else float(boot_delay)
-        self.name_window = float(name_window) if flavor == "labrig" else 0.0
+        self.name_window = float(name_window) if flavor == "labrig" else self.boot_delay
         self._eeprom_name = p.encode_name(name)
         self._listeners: list[PulseListener] = []
         self.edges: deque[tuple[float, int]] = deque(maxlen=record_edges)   # (t, level) of D9
@@ -187,22 +192,33 @@ class FirmwareEmulator:
     def handle(self, data: bytes, t: float) -> bytes:
         """Bytes arriving at time t; returns the reply bytes the firmware sends."""
         self.advance(t)
-        if t < self._boot_until:          # bootloader / 9600-baud name handshake: input lost
-            return b""
         if self._partial_since is not None and t - self._partial_since > CMD_TIMEOUT_S:
             del self._inbuf[:]            # a stalled multi-byte command is abandoned
         self._inbuf.extend(data)
         out = bytearray()
         while t < self._window_until and self._inbuf:
-            # arduino-udev window (labrig firmware): "N?" answered; any other byte ends it early
-            if self._inbuf[0] != ord("N") or (len(self._inbuf) >= 2 and self._inbuf[1] != ord("?")):
-                self._window_until = t
-            elif len(self._inbuf) >= 2:
-                del self._inbuf[:2]
+            # arduino-udev window at 9600 baud: "N?" answered, "N=" name crc stored; any other byte
+            # ends it early (labrig) or is lost (Straw Lab, whose window always lasts boot_delay)
+            buf = self._inbuf
+            if buf[0] != ord("N") or (len(buf) >= 2 and buf[1] not in b"?="):
+                if self.flavor == "labrig":
+                    self._window_until = t
+                else:
+                    del buf[:1]
+            elif len(buf) >= 2 and buf[1] == ord("?"):
+                del buf[:2]
                 out += self._name_reply()
+            elif len(buf) >= 12:
+                self._execute(bytes(buf[:12]), t)
+                self.rx_log.append((t, bytes(buf[:12])))
+                del buf[:12]
             else:
+                if self._partial_since is None:
+                    self._partial_since = t
                 break
         if t < self._window_until:
+            return bytes(out)
+        if t < self._boot_until:          # bootloader: input lost
             return bytes(out)
         while len(self._inbuf) >= 2:
             need = self._needed(self._inbuf[0], self._inbuf[1])
@@ -255,9 +271,11 @@ class FirmwareEmulator:
                 if self.flavor == "labrig":
                     self._set_level(0, t)      # S0 forces D9 low (FOC1A) in our firmware
             elif v == "1":
+                self._apply_prescaler_on_start()
                 if not self.running:
-                    self._apply_prescaler_on_start()
                     self._start(t)
+                else:                          # running: the latest T= (ICR1, prescaler) applies now
+                    self._seg_t, self._seg_tcnt, self._seg_done = t, self.tcnt, 0
             else:
                 self._stop()
             return b""

@@ -11,6 +11,14 @@ booleans), refuses values outside the real enumerations, and raises
 started, 45 acquisition stopped, 56 no devices found, 57 device locked,
 101 wrong parameter value, 121 not settable while acquiring).
 
+Driver queue and buffers as in xiAPI: frames wait in a queue of
+``buffers_queue_size`` buffers (default 4: ~16 ms at 250 Hz; its maximum is
+``acq_buffer_size`` / payload, so the buffer is enlarged first); a frame that
+finds the queue full is lost (``api_skipped``). With ``XI_BP_SAFE`` and a
+caller-set ``Image.bp`` / ``bp_size`` the "driver" writes the frame straight
+into that memory (one pass, no allocation); otherwise it allocates a fresh
+frame, and ``get_image_data_numpy`` copies it again, as the real module does.
+
 ``make_xiapi(devices)`` builds a fresh module object bound to a list of
 :class:`FakeDevice` (no global state); ``install(monkeypatch, module)`` puts
 it in ``sys.modules`` as ``xiapipy.xiapi``. A device is triggered with
@@ -18,6 +26,7 @@ it in ``sys.modules`` as ``xiapipy.xiapi``. A device is triggered with
 """
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import sys
 import threading
@@ -48,12 +57,15 @@ ENUMS = {
 NUMERIC = {"exposure": True, "gain": True, "width": True, "height": True, "offsetX": True, "offsetY": True,
            "imgdataformat": True, "trigger_source": True, "trigger_software": True, "trigger_selector": True,
            "gpi_selector": True, "gpi_mode": True, "buffer_policy": True, "acq_buffer_size": True,
-           "counter_selector": True, "counter_value": False, "cfa": False, "framerate": True}
+           "counter_selector": True, "counter_value": False, "cfa": False, "framerate": True,
+           "buffers_queue_size": True, "acq_transport_buffer_commit": True, "available_bandwidth": False}
+STRINGS = {"api_version", "drv_version"}          # read-only text parameters (get_<p>)
+PAYLOAD_OVERHEAD = 4096                           # bytes a queued buffer needs beyond the pixels
 BOOLEAN = {"recent_frame": True, "isexist": False}   # is_<p>; enable_/disable_ when settable
 NOT_WHILE_ACQUIRING = {"width", "height", "offsetX", "offsetY", "imgdataformat", "trigger_source",
                        "trigger_selector", "gpi_selector", "gpi_mode", "buffer_policy", "acq_buffer_size",
-                       "recent_frame"}
-ERROR_TEXT = {1: "Invalid handle", 10: "Timeout", 41: "Acquisition already started",
+                       "recent_frame", "buffers_queue_size", "acq_transport_buffer_commit"}
+ERROR_TEXT = {1: "Invalid handle", 10: "Timeout", 11: "Invalid arguments supplied", 41: "Acquisition already started",
               45: "Acquisition is stopped. It needs to be started to perform operation.",
               56: "No Devices Found", 57: "Resource (device) or function locked by mutex",
               100: "Unknown parameter", 101: "Wrong parameter value",
@@ -76,14 +88,21 @@ class FakeDevice:
     missed: frozenset = frozenset()
     unplug_at: int | None = None
     locked: bool = False
-    queue_frames: int = 200
+    ts_shift: dict = dataclasses.field(default_factory=dict)   # edge -> timestamp late (+) / early (-) (s)
+    ts_jitter_s: float = 0.0                                   # timestamps jitter uniformly by up to this (s)
+    seed: int = 0
+    bandwidth_mbps: int = 3200          # available_bandwidth: what a USB3 port gives (a USB2 port: ~300)
+    api_version: str = "4.28.00"
+    drv_version: str = "4.28.00"
 
     def __post_init__(self):
         w, h = self.sensor
         self.params = {"exposure": 1000, "gain": 0.0, "width": w, "height": h, "offsetX": 0, "offsetY": 0,
                        "imgdataformat": "XI_MONO8", "trigger_source": "XI_TRG_OFF", "trigger_software": 0,
                        "trigger_selector": "XI_TRG_SEL_FRAME_START", "gpi_selector": "XI_GPI_PORT1",
-                       "gpi_mode": "XI_GPI_OFF", "buffer_policy": "XI_BP_UNSAFE", "acq_buffer_size": 1 << 28,
+                       "gpi_mode": "XI_GPI_OFF", "buffer_policy": "XI_BP_UNSAFE", "acq_buffer_size": 64 << 20,
+                       "buffers_queue_size": 4, "acq_transport_buffer_commit": 16,
+                       "available_bandwidth": self.bandwidth_mbps,
                        "counter_selector": "XI_CNT_SEL_TRANSPORT_SKIPPED_FRAMES", "cfa": self.cfa,
                        "framerate": 100.0, "recent_frame": False, "isexist": True}
         self.calls: list[tuple] = []
@@ -96,13 +115,20 @@ class FakeDevice:
         self.counts = dict.fromkeys(COUNTER_KEYS.values(), 0)
         self.acq_nframe = 0
         self.nframe = 0
+        self.rng = np.random.default_rng(self.seed)
 
-    def pixels(self, k: int) -> np.ndarray:
-        """Frame content for the k-th accepted trigger: rows encode k so tests can check placement."""
+    def pixels(self, k: int, out: np.ndarray | None = None) -> np.ndarray:
+        """Frame content for the k-th accepted trigger (into *out* if given): rows encode k."""
         p = self.params
-        img = np.full((p["height"], p["width"]), k % 251, np.uint8)
-        img[0, :4] = np.frombuffer(np.uint32(k).tobytes(), np.uint8)
-        return img
+        if out is None:
+            out = np.empty((p["height"], p["width"]), np.uint8)
+        out.fill(k % 251)
+        out[0, :4] = np.frombuffer(np.uint32(k).tobytes(), np.uint8)
+        return out
+
+    @property
+    def payload(self) -> int:
+        return self.params["width"] * self.params["height"]
 
     def pulse(self, t: float) -> None:
         """A rising edge on the GPI port at camera time t (seconds)."""
@@ -129,10 +155,13 @@ class FakeDevice:
         if n in self.drop:
             self.counts["transport_skipped"] += 1
             return
-        if len(self.queue) >= self.queue_frames:
+        if len(self.queue) >= self.params["buffers_queue_size"]:
             self.counts["api_skipped"] += 1
             return
         self.counts["transport_transferred"] += 1
+        t = t + self.ts_shift.get(n, 0.0)
+        if self.ts_jitter_s:
+            t += float(self.rng.uniform(-self.ts_jitter_s, self.ts_jitter_s))
         self.queue.append((self.acq_nframe, t, n))
         self.cv.notify_all()
 
@@ -281,8 +310,15 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
             image.acq_nframe, image.nframe = acq, acq
             image.tsSec, image.tsUSec = int(t), int(round((t - int(t)) * 1e6))
             image.exposure_time_us, image.gain_db = p["exposure"], p["gain"]
-            image._data = d.pixels(n)
-            image.bp_size = image._data.nbytes
+            size = p["width"] * p["height"]
+            if p["buffer_policy"] == "XI_BP_SAFE" and image.bp:
+                if image.bp_size < size:
+                    raise Xi_error(11)
+                dst = np.ctypeslib.as_array((ctypes.c_uint8 * size).from_address(int(image.bp)))
+                image._data = d.pixels(n, dst.reshape(p["height"], p["width"]))
+            else:                             # the API's own memory, a fresh frame each time
+                image._data = d.pixels(n)
+                image.bp, image.bp_size = image._data.ctypes.data, size
 
         # -- parameters (real param names and types)
         def set_param(self, param, val):
@@ -296,6 +332,10 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
                 raise Xi_error(121)
             if base in ("width", "height", "offsetX", "offsetY"):
                 self._check_roi(d, base, int(val))
+            if base in ("buffers_queue_size", "acq_transport_buffer_commit", "acq_buffer_size"):
+                lo, hi = self.get_param(base + ":min"), self.get_param(base + ":max")
+                if not lo <= int(val) <= hi:
+                    raise Xi_error(101)
             if base == "trigger_software":
                 if not (d.acquiring and d.params["trigger_source"] == "XI_TRG_SOFTWARE"):
                     raise Xi_error(45 if not d.acquiring else 101)
@@ -318,6 +358,8 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
         def get_param(self, param, buffer_size=256):
             d = self._need()
             base, _, what = param.partition(":")
+            if base in STRINGS:
+                return getattr(d, base).encode()
             if base not in NUMERIC and base not in BOOLEAN:
                 raise RuntimeError("invalid parameter")
             w, h = d.sensor
@@ -327,7 +369,9 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
                       "height": (d.height_inc, h - d.params["offsetY"], d.height_inc),
                       "offsetX": (0, w - d.params["width"], d.width_inc),
                       "offsetY": (0, h - d.params["height"], d.height_inc),
-                      "exposure": (20, 1_000_000, 1), "gain": (-3.0, 24.0, 0.1)}
+                      "exposure": (20, 1_000_000, 1), "gain": (-3.0, 24.0, 0.1),
+                      "buffers_queue_size": (1, max(1, d.params["acq_buffer_size"] // (d.payload + PAYLOAD_OVERHEAD)), 1),
+                      "acq_transport_buffer_commit": (1, 64, 1), "acq_buffer_size": (1 << 20, (1 << 31) - 1, 1)}
             if what:
                 lo, hi, inc = limits.get(base, (0, 1 << 31, 1))
                 return {"min": lo, "max": hi, "inc": inc}[what]
@@ -365,6 +409,8 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
         _numeric(p, settable)
     for p, settable in BOOLEAN.items():
         _boolean(p, settable)
+    for p in STRINGS:
+        setattr(Camera, f"get_{p}", lambda self, p=p: self.get_param(p))
 
     mod.Xi_error, mod.Image, mod.Camera = Xi_error, Image, Camera
     return mod

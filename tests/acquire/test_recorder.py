@@ -78,14 +78,28 @@ def test_dropped_frames_are_holes_at_their_pulse(make_rig):
         assert np.array_equal(got[keep], expected(1, keep))       # pulse 7 stays at row 7: no shift
 
 
-def test_missed_trigger_is_placed_by_timestamps(make_rig):
+def test_missed_trigger_is_reported_by_counter_check_not_moved(make_rig):
+    """Counter first: a trigger the camera missed (counter did not advance) is not "repaired" from
+    timestamps; the box's pulse count exposes it and the timestamps say from which pulse on."""
     rig = make_rig(faults={"cam1": SimFaults(missed_triggers={10})})
     s = rig.recorder().record(meta(), N)
-    assert s.cameras[0].missing_pulses == [10]
-    assert [e["kind"] for e in s.cameras[0].events] == ["missed_trigger"]
+    assert s.cameras[0].missing_pulses == [N - 1]            # N - 1 frames in rows 0..N-2, by counter
+    assert f"counted {N - 1} triggers but the triggerbox emitted {N}" in s.cameras[0].error
+    assert any("missed" in w and "from pulse 10" in w for w in s.warnings)
+    check = [e for e in s.cameras[0].events if e["kind"] == "timestamp_cross_check"][0]
+    assert check["disagree_rows"][0] == 10 and check["n_disagree"] == N - 1 - 10
+    assert s.cameras[1].error == "" and s.cameras[1].missing_pulses == []
     with open_trial(s.path) as r:
         got = frame_values(r, 0)
-        assert got[11] == value(0, 11) and got[N - 1] == value(0, N - 1)
+        assert got[11] == value(0, 12)          # kept where its counter put it
+
+
+def test_last_frame_lost_is_a_missing_row_not_a_stall(make_rig):
+    rig = make_rig(faults={"cam1": SimFaults(drop={N - 1}), "cam2": SimFaults(drop={N - 1})})
+    s = rig.recorder(stall_timeout_s=0.3).record(meta(), N)
+    assert s.complete, s.reason
+    assert [c.missing_pulses for c in s.cameras] == [[N - 1], [N - 1]]
+    assert all(c.error == "" for c in s.cameras) and not any("stopped" in w for w in s.warnings)
 
 
 def test_camera_that_stops_delivering_ends_trial(make_rig):
@@ -227,12 +241,20 @@ def test_buffers_are_kept_between_trials_of_one_rig(make_rig):
     assert s.complete and rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].raw is first
 
 
-def test_box_without_exactly_n_is_refused_before_any_file(make_rig):
-    rig = make_rig()
-    rig.box.extensions = 0                    # what the Straw Lab v14 firmware reports
-    with pytest.raises(RecordingError, match="cannot emit exactly N pulses"):
-        rig.recorder().record(meta(), 10)
-    assert not list(rig.config.data_dir.rglob("*.h5*"))
+def test_straw_lab_box_records_with_host_stop(make_rig):
+    """An unmodified Straw Lab v14 box (no I?/X=, first electrical pulse at count phase 1): S1, S2 at N."""
+    from labrig.triggerbox.client import TriggerBox
+    box = TriggerBox.open("sim", flavor="strawlab", boot_delay=0.0, clock_interval=None)
+    rig = make_rig(box=box)
+    assert box.extensions == 0
+    s = rig.recorder().record(meta(), N)
+    assert s.complete, s.reason
+    assert [c.received for c in s.cameras] == [N, N] and all(c.error == "" for c in s.cameras)
+    with open_trial(s.path) as r:
+        assert np.array_equal(frame_values(r, 0), expected(0, range(N)))
+        tb = r.triggerbox_settings
+        assert tb["stop"].startswith("host") and tb["pulses_emitted_total"] == N + tb["extra_pulses"]
+    assert box.emulator.count >= N + 1 and not box.emulator.running
 
 
 def test_rig_calibration_is_attached_to_every_later_trial(tmp_path):

@@ -103,14 +103,32 @@ def test_cancel(make):
     assert all(not d.acquiring for d in devs)          # acquisition stopped on every camera
 
 
-def test_glitch_trigger_does_not_shift_frames(make, monkeypatch):
+def test_glitch_trigger_is_reported_and_located_never_hidden(make, monkeypatch):
+    """A stray edge advances the camera's counter: counter first keeps the frames where the counter puts
+    them (a timestamp guess could be wrong too), and the box's count and the timestamps expose it, at its pulse."""
     rig, devs = make()
     rig.box.glitch = {7: [1], N - 1: [0]}        # cam2 sees a double edge at pulse 7, cam1 after the last pulse
     s = rig.recorder().record(TrialMeta("m", "s", "t", "simrig"), N)
     assert [c.received for c in s.cameras] == [N, N]
-    assert "stray_frame" in [e["kind"] for e in s.cameras[1].events]
+    assert f"counted {N + 1} triggers but the triggerbox emitted {N}" in s.cameras[1].error
+    assert "stray edge" in s.cameras[1].error and "from pulse 8" in s.cameras[1].error
+    check = [e for e in s.cameras[1].events if e["kind"] == "timestamp_cross_check"][0]
+    assert check["disagree_rows"] == list(range(8, N))
+    assert "stray edge" in s.cameras[0].error and "extra_frame" in [e["kind"] for e in s.cameras[0].events]
     assert any("delivered a frame after the trial's last pulse" in w for w in s.warnings)
     with open_trial(s.path) as r:
-        v = centre_values(r, 1)
-        # device edges count the glitch (edge 8): it is dropped, and pulse k >= 8 (edge k + 1) stays at row k
-        assert v[:8] == list(range(8)) and v[8:] == [k + 1 for k in range(8, N)]
+        assert centre_values(r, 1) == list(range(N))      # row k holds the camera's k-th frame (edge k)
+
+
+def test_late_and_early_trigger_stamps_keep_every_frame_in_its_row(make):
+    """The reported failure: trigger stamps 1.5-2.6 ms late at 250 Hz (counter exact) gave wrong rows."""
+    late = {k: 1.5e-3 + 1.1e-3 * ((k * 37) % 11) / 10 for k in range(N)}
+    early = {k: -3.0e-3 for k in range(0, N, 7)}
+    rig, devs = make(d0={"ts_shift": late}, d1={"ts_shift": early, "ts_jitter_s": 3.9e-3, "drop": frozenset({13})})
+    s = rig.recorder().record(TrialMeta("m", "s", "t", "simrig"), N)
+    assert s.complete, s.reason
+    assert s.cameras[0].missing_pulses == [] and s.cameras[1].missing_pulses == [13]
+    assert all(c.error == "" for c in s.cameras)
+    with open_trial(s.path) as r:
+        assert centre_values(r, 0) == [k % 251 for k in range(N)]
+        assert centre_values(r, 1) == [None if k == 13 else k % 251 for k in range(N)]

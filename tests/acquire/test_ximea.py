@@ -37,8 +37,45 @@ def test_missing_driver_library(monkeypatch):
     def boom(name):
         raise OSError("libm3api.so.2: cannot open shared object file: No such file or directory")
     monkeypatch.setattr(xb.importlib, "import_module", boom)
-    with pytest.raises(VendorSDKMissingError, match="libm3api.so.2: cannot open"):
+    with pytest.raises(VendorSDKMissingError, match="libm3api.so.2: cannot open") as err:
         xb.load_xiapi()
+    msg = str(err.value)     # the package is there: say the driver is missing, not "pip install xiapipy"
+    assert "package is installed but XIMEA's driver library libm3api.so.2" in msg and "pip install" not in msg
+
+
+def test_absent_serial_lists_connected_cameras(bus):
+    with pytest.raises(DeviceNotFoundError, match="connected Ximea cameras: 31700151, 31700152"):
+        XimeaCamera("cam1", serial="99999999").open()
+
+
+def test_capture_sized_and_frames_go_straight_into_the_callers_row(bus):
+    """Queue/buffer/commit set before acquisition; each image lands in the preallocated row (no copy)."""
+    cam = opened()
+    cam.arm()
+    p, calls = bus[0].params, bus[0].calls
+    start = calls.index(("start_acquisition",))
+    assert p["buffers_queue_size"] == xb.QUEUE_FRAMES and p["acq_transport_buffer_commit"] == xb.TRANSPORT_COMMIT
+    assert p["buffer_policy"] == "XI_BP_SAFE"
+    for name in ("acq_buffer_size", "buffers_queue_size", "acq_transport_buffer_commit"):
+        assert max(i for i, c in enumerate(calls) if c[:2] == ("set", name)) < start
+    assert calls.index(("set", "acq_buffer_size", p["acq_buffer_size"])) < calls.index(
+        ("set", "buffers_queue_size", p["buffers_queue_size"]))      # the queue's maximum depends on it
+    rows = np.zeros((3, 48, 64), np.uint8)
+    for k in range(3):
+        bus[0].pulse(1.0 + k / 250)
+    img = cam._img
+    copies = []
+    real = type(img).get_image_data_numpy
+    type(img).get_image_data_numpy = lambda self, *a: copies.append(1) or real(self, *a)
+    try:
+        for k in range(3):
+            row = rows[k]
+            out, meta = cam.get_frame(out=row, timeout_s=0.5)
+            assert out is row and img.bp == row.ctypes.data
+    finally:
+        type(img).get_image_data_numpy = real
+    assert copies == [] and [int(rows[k, 5, 5]) for k in range(3)] == [0, 1, 2]
+    cam.stop()
 
 
 def test_configuration_uses_real_api_and_order(bus):

@@ -63,8 +63,10 @@ def test_strawlab_firmware_handshake_window_and_first_pulse_offset():
     with strawlab_box() as box:
         assert time.monotonic() - t0 >= 0.6      # no reply during the name-handshake window
         assert box.extensions == 0 and box.first_pulse_count == 1
-        with pytest.raises(DeviceError, match="exactly N"):
-            box.pulses(5)
+        box.set_rate(100)
+        box.pulses(5, wait=True, timeout=3.0)          # no X=: S1, then S2 from the host at pulse 5
+        assert box.emulator.edge_index >= 5 and not box.emulator.running
+        assert box.host_stop.final_count == box.query()[1] >= 5 + box.first_pulse_count
         box.set_rate(250)
         box.synchronize()
         time.sleep(0.05)

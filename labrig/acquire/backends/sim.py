@@ -9,7 +9,8 @@ when the host does not keep up, and a timeout from ``get_frame`` when no
 trigger comes. Faults can be injected (:class:`SimFaults`): frames lost in
 transport (counter advances), triggers the camera misses (counter does not
 advance), late delivery, a camera that goes silent, and a camera that is
-unplugged mid-trial.
+unplugged mid-trial; and timestamps that lie (late or early trigger stamps,
+jitter up to a whole period), which must never move a frame (counter first).
 
 The pulse listener runs in the emulator's thread, so it only queues
 (counter, pulse, time); pixels are produced in ``get_frame`` in the capture
@@ -53,6 +54,9 @@ class SimFaults:
     drop: frozenset[int] = frozenset()             # lost in transport: counter advances, no frame
     missed_triggers: frozenset[int] = frozenset()  # camera ignores the edge: counter does not advance
     late: dict[int, float] = dataclasses.field(default_factory=dict)  # pulse -> extra delay (s)
+    ts_shift: dict[int, float] = dataclasses.field(default_factory=dict)  # pulse -> timestamp late (+) / early (-) (s)
+    ts_jitter_s: float = 0.0                       # timestamps jitter uniformly by up to this much (s)
+    ts_seed: int = 0
     stop_after: int | None = None                  # from this pulse on, no frames (get_frame times out)
     disconnect_at: int | None = None               # at this pulse the camera is unplugged
 
@@ -98,6 +102,7 @@ class SimCamera(Camera):
         self._free_thread: threading.Thread | None = None
         self._free_running = False
         self._reset_counts()
+        self._rng = np.random.default_rng(self.faults.ts_seed)
         self._listening = False
         self.unplugged = False
 
@@ -181,7 +186,10 @@ class SimCamera(Camera):
                 return
             self.counts["transport_transferred"] += 1
             delay = f.late.get(n, 0.0)
-            self._queue.append(_Pending(self._counter, n, t, time.monotonic() + delay))
+            stamp = t + f.ts_shift.get(n, 0.0)
+            if f.ts_jitter_s:
+                stamp += float(self._rng.uniform(-f.ts_jitter_s, f.ts_jitter_s))
+            self._queue.append(_Pending(self._counter, n, stamp, time.monotonic() + delay))
             self._cv.notify_all()
 
     def _get_frame(self, out: np.ndarray, timeout_s: float) -> FrameMeta:

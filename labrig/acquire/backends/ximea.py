@@ -16,12 +16,23 @@ Rules from the vendor documentation (see ecosystem.md) applied here:
   for gap detection; ``tsSec``/``tsUSec`` is the camera timestamp.
 - After each trial the transport/API skipped-frame and missed-trigger counters
   are read with ``set_counter_selector`` + ``get_counter_value``.
+- Capture sized for hardware-triggered multi-camera capture (XIMEA's advice
+  for high frame rates, set before ``start_acquisition``): the acquisition
+  buffer (``acq_buffer_size``) is enlarged first, because the queue's maximum
+  depends on it, then ``buffers_queue_size`` is raised to ``queue_frames``
+  (clipped to its reported maximum: the driver's default of a few frames is
+  ~16 ms of slack at 250 Hz) and ``acq_transport_buffer_commit`` to 32 buffers
+  in flight; the buffer policy stays ``XI_BP_SAFE`` (never the unsafe one).
+- Each image goes straight into the caller's preallocated row: ``Image.bp`` /
+  ``bp_size`` point at it, so with ``XI_BP_SAFE`` the driver's one copy lands
+  there (no per-frame array, no ``get_image_data_numpy`` copy).
 ``get_image``'s timeout is in milliseconds (xiGetImage), whatever its docstring says.
 """
 from __future__ import annotations
 
 import dataclasses
 import importlib
+import logging
 import time
 from typing import Callable
 
@@ -31,9 +42,10 @@ from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMet
 from labrig.errors import (ConfigError, DeviceDisconnectedError, DeviceError, DeviceNotFoundError,
                            DeviceTimeoutError, VendorSDKMissingError)
 
-INSTALL_HINT = ("install the XIMEA Python API with `pip install 'labrig[ximea]'` (package xiapipy) and the "
-                "XIMEA Software Package for Linux, which provides the driver library libm3api.so.2 "
-                "(https://www.ximea.com/support/wiki/apis/XIMEA_Linux_Software_Package)")
+
+QUEUE_FRAMES = 128                 # driver queue: 0.5 s of slack at 250 Hz (184 MB for 2048x700 RAW8)
+TRANSPORT_COMMIT = 32              # USB requests in flight
+BUFFER_OVERHEAD = 4096             # bytes per queued buffer beyond the pixels (headers, alignment)
 
 XI_TIMEOUT, XI_ACQUISITION_ALREADY_UP, XI_ACQUISITION_STOPED = 10, 41, 45
 XI_NO_DEVICES_FOUND, XI_RESOURCE_OR_FUNCTION_LOCKED, XI_NOT_ENOUGH_BANDWIDTH = 56, 57, 111
@@ -45,20 +57,53 @@ COUNTERS = {
     "transport_transferred": "XI_CNT_SEL_TRANSPORT_TRANSFERRED_FRAMES",
     "missed_triggers": "XI_CNT_SEL_FRAME_MISSED_TRIGGER_DUETO_OVERLAP",
 }
+logger = logging.getLogger(__name__)
 TRIGGER_SOURCES = {"hardware": "XI_TRG_EDGE_RISING", "software": "XI_TRG_SOFTWARE", "free_run": "XI_TRG_OFF"}
 
 
+PACKAGE_HINT = "install the XIMEA Python API: `pip install 'labrig[ximea]'` (package xiapipy)"
+DRIVER_HINT = ("the Python package is installed but XIMEA's driver library libm3api.so.2 is not loadable: install "
+               "the XIMEA Software Package for Linux (https://www.ximea.com/support/wiki/apis/"
+               "XIMEA_Linux_Software_Package), which puts it in /usr/lib; pip cannot install it")
+
+
 def load_xiapi():
-    """The vendor module ``xiapi`` (xiapipy, or the older ``ximea`` package) or VendorSDKMissingError."""
-    problems = []
+    """The vendor module ``xiapi`` (xiapipy, or the older ``ximea`` package) or VendorSDKMissingError.
+
+    The message says what is really missing: the Python package (pip) or,
+    with the package present, XIMEA's C driver library (the Software Package).
+    """
+    problems, driver_missing = [], False
     for pkg in ("xiapipy", "ximea"):
         try:
             return importlib.import_module(f"{pkg}.xiapi")
         except ModuleNotFoundError as exc:
-            problems.append(f"{pkg}: not installed ({exc.name})")
+            if exc.name and exc.name.split(".")[0] == pkg:
+                problems.append(f"{pkg}: not installed")
+            else:
+                problems.append(f"{pkg}: needs module {exc.name}")
         except (ImportError, OSError) as exc:     # OSError: libm3api.so.2 missing or unloadable
+            driver_missing = True
             problems.append(f"{pkg}: {exc}")
-    raise VendorSDKMissingError("cannot use Ximea cameras: " + "; ".join(problems) + ". To fix: " + INSTALL_HINT)
+    fix = DRIVER_HINT if driver_missing else PACKAGE_HINT + (", and the XIMEA Software Package for Linux for its "
+                                                            "driver library libm3api.so.2")
+    raise VendorSDKMissingError("cannot use Ximea cameras: " + "; ".join(problems) + ". To fix: " + fix)
+
+
+def connected_serials(xi) -> list[str]:
+    """Serial numbers of the Ximea cameras the driver sees (empty when none or not enumerable)."""
+    out = []
+    try:
+        n = int(xi.Camera().get_number_devices())
+    except (xi.Xi_error, RuntimeError):
+        return out
+    for i in range(n):
+        try:
+            sn = xi.Camera(dev_id=i).get_device_info_string("device_sn")
+        except (xi.Xi_error, RuntimeError):
+            continue
+        out.append(sn.decode() if isinstance(sn, bytes) else str(sn))
+    return out
 
 
 class XimeaCamera(Camera):
@@ -68,7 +113,8 @@ class XimeaCamera(Camera):
                         skipped_frame_counters=True, max_rate_hz=1000.0)
 
     def __init__(self, name: str, *, serial: str = "", index: int | None = None, bayer: str = "RGGB",
-                 side: str = "right", gpi_port: int = 1, xiapi=None, clock: Callable[[], float] = time.time):
+                 side: str = "right", gpi_port: int = 1, xiapi=None, clock: Callable[[], float] = time.time,
+                 queue_frames: int = QUEUE_FRAMES):
         if not serial and index is None:
             index = 0
         super().__init__(name, bayer=bayer, side=side, serial=serial, clock=clock)
@@ -76,6 +122,8 @@ class XimeaCamera(Camera):
         self._xi = xiapi
         self._cam = None
         self._img = None
+        self.queue_frames = int(queue_frames)
+        self.capture_settings: dict = {}      # what the driver accepted at the last arm()
 
     # ---- SDK calls with error translation
     def _call(self, what: str, fn, *args, **kw):
@@ -111,7 +159,15 @@ class XimeaCamera(Camera):
         xi = self._xi
         if self.serial:
             cam = xi.Camera()
-            self._call("open_device_by_SN", cam.open_device_by_SN, str(self.serial))
+            try:
+                cam.open_device_by_SN(str(self.serial))
+            except xi.Xi_error as exc:
+                err = self._error("open_device_by_SN", exc)
+                if isinstance(err, DeviceNotFoundError):
+                    found = connected_serials(xi)
+                    err = DeviceNotFoundError(f"{err}; connected Ximea cameras: "
+                                              f"{', '.join(found) if found else 'none'}")
+                raise err from exc
         else:
             cam = xi.Camera(dev_id=int(self.index))
             self._call("open_device", cam.open_device)
@@ -178,10 +234,32 @@ class XimeaCamera(Camera):
     def _arm(self) -> None:
         if self._call("is_recent_frame", self._cam.is_recent_frame):
             raise DeviceError(f"camera {self.name}: recent_frame is enabled; refusing to record (it skips frames)")
+        self._size_capture()
         self._call("start_acquisition", self._cam.start_acquisition)
+
+    def _size_capture(self) -> None:
+        """Driver buffer, queue and transport commit for hardware-triggered capture (before acquiring)."""
+        cam, c = self._cam, self._call
+        payload = self.width * self.height + BUFFER_OVERHEAD
+        want = max(1, self.queue_frames)
+        size_max = int(c("get_acq_buffer_size_maximum", cam.get_acq_buffer_size_maximum))
+        size = min(size_max, max(int(c("get_acq_buffer_size", cam.get_acq_buffer_size)), payload * (want + 2)))
+        c("set_acq_buffer_size", cam.set_acq_buffer_size, size)
+        queue = min(want, int(c("get_buffers_queue_size_maximum", cam.get_buffers_queue_size_maximum)))
+        c("set_buffers_queue_size", cam.set_buffers_queue_size, queue)
+        commit = min(TRANSPORT_COMMIT, int(c("get_acq_transport_buffer_commit_maximum",
+                                             cam.get_acq_transport_buffer_commit_maximum)))
+        c("set_acq_transport_buffer_commit", cam.set_acq_transport_buffer_commit, commit)
+        self.capture_settings = {"acq_buffer_size": size, "buffers_queue_size": queue,
+                                 "acq_transport_buffer_commit": commit, "buffer_policy": "XI_BP_SAFE"}
+        if queue < want:
+            logger.warning("camera %s: driver queue %d frames (wanted %d): its maximum for this ROI", self.name,
+                           queue, want)
 
     def _get_frame(self, out: np.ndarray, timeout_s: float) -> FrameMeta:
         img = self._img
+        addr = out.ctypes.data
+        img.bp, img.bp_size = addr, out.nbytes          # XI_BP_SAFE: the driver copies into our row
         try:
             self._cam.get_image(img, timeout=max(1, int(round(timeout_s * 1000))))
         except self._xi.Xi_error as exc:
@@ -195,7 +273,8 @@ class XimeaCamera(Camera):
         if (img.width, img.height) != (self.width, self.height):
             raise DeviceError(f"camera {self.name}: got a {img.width}x{img.height} frame, expected "
                               f"{self.width}x{self.height}")
-        np.copyto(out, img.get_image_data_numpy())
+        if img.bp != addr:                               # the API used memory of its own after all
+            np.copyto(out, img.get_image_data_numpy())
         return FrameMeta(counter=int(img.acq_nframe), cam_timestamp=img.tsSec + img.tsUSec * 1e-6,
                          host_time=host, frame_number=int(img.nframe), width=int(img.width),
                          height=int(img.height))

@@ -1,0 +1,87 @@
+"""Stop a Straw Lab v14 box after N pulses from the host (the box itself cannot: no ``X=``).
+
+Why it exists: labs own boxes flashed with the Straw Lab firmware that their
+other software uses; labrig records with them unchanged. The box is started
+with ``S1``; this thread polls the pulse count (``P``) and predicts from
+(count, TCNT1) when the falling edge of the last wanted pulse happens, then
+sends ``S2`` just after it, inside the low gap before the next rising edge
+(3.5 ms at 250 Hz). The prediction takes the reply's arrival as the latch
+time (the latest it can be), so ``S2`` is never early; if it were (the count
+is short after ``S2``), the box is restarted with ``S1`` and stopped again.
+A late ``S2`` lets extra pulses out: the final count says how many, and the
+recorder keeps pulses 0..N-1 and records the rest in the trial summary.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+
+from labrig.errors import DeviceError
+from labrig.triggerbox import protocol as p
+
+logger = logging.getLogger(__name__)
+
+COARSE_S = 0.05        # farther than this from the last falling edge: sleep and ask again
+GUARD_S = 0.3e-3       # S2 this long after the predicted falling edge
+
+
+class HostStop:
+    """One host-timed stop: ``start()``, then ``join()``; ``final_count`` is the count after S2."""
+
+    def __init__(self, box, target: int) -> None:
+        self.box, self.target = box, int(target)
+        self.final_count: int | None = None
+        self.error: BaseException | None = None
+        self._cancel = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="triggerbox-hoststop", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def cancel(self) -> None:
+        self._cancel.set()
+
+    def join(self, timeout: float | None = None) -> bool:
+        self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    @property
+    def done(self) -> bool:
+        return self.final_count is not None or self.error is not None
+
+    def _fall_time(self, count: int, tcnt: int, recv: float) -> float:
+        """Host time of the falling edge that makes the count reach target."""
+        box = self.box
+        period = box.icr1 + 1
+        tick = box.prescaler / p.F_CPU
+        to_next = (p.OCR1A + 1 - tcnt) % period or period
+        return recv + (to_next + (self.target - count - 1) * period) * tick
+
+    def _run(self) -> None:
+        box = self.box
+        try:
+            while not self._cancel.is_set():
+                _, count, tcnt, recv = box.query()
+                if count >= self.target:
+                    box.stop()
+                else:
+                    wait = self._fall_time(count, tcnt, recv) - time.monotonic()
+                    if wait > COARSE_S:
+                        self._cancel.wait(min(wait - COARSE_S / 2, 0.5))
+                        continue
+                    time.sleep(max(0.0, wait + GUARD_S))
+                    box.stop()
+                _, count, _, _ = box.query()
+                if count >= self.target:
+                    self.final_count = count
+                    if count > self.target:
+                        logger.info("host stop: %d extra pulse(s) after pulse count %d", count - self.target,
+                                    self.target)
+                    return
+                logger.warning("host stop: S2 came before the last pulse (count %d < %d): restarting",
+                               count, self.target)
+                box.start()
+        except DeviceError as exc:
+            self.error = exc
+            logger.warning("host stop failed: %s", exc)
