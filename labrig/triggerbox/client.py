@@ -43,7 +43,7 @@ class TriggerBox:
                  boot_wait: float = 0.0, poll_interval: float = 1.0, handshake_timeout: float = 20.0,
                  clock_interval: float | None = 1.0, rtt_limit: float = 0.010,
                  first_pulse_count: float | None = None, byte_time: float = p.BYTE_TIME_S,
-                 on_close: Callable[[], None] | None = None) -> None:
+                 on_close: Callable[[], None] | None = None, use_extensions: bool = True) -> None:
         self._link = Link(port, timeout=timeout, retries=retries)
         self._factory, self.emulator = port_factory, emulator
         self._now, self.timeout = clock, float(timeout)
@@ -58,6 +58,7 @@ class TriggerBox:
         self.last_error: BaseException | None = None
         self._first_override = first_pulse_count
         self.host_stop: hoststop.HostStop | None = None
+        self.use_extensions = bool(use_extensions)   # False: drive any box as a Straw Lab v14 one
         self.clock = ClockModel(icr1=self.icr1, rtt_limit=rtt_limit, byte_time=byte_time)
         try:
             self._handshake()
@@ -137,7 +138,7 @@ class TriggerBox:
             raise ProtocolError(f"triggerbox firmware speaks protocol {pkt.value}, labrig needs {p.PROTOCOL_VERSION}")
         self.version = pkt.value
         self._link.connected = True
-        info = self._query_info()
+        info = self._query_info() if self.use_extensions else None
         if info is None:
             self.extensions = 0                       # Straw Lab firmware: ignores I?
         else:

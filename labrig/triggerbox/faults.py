@@ -17,6 +17,9 @@ class FaultyPort:
         self.inner = inner
         self._insert = bytearray()
         self._drops: list[tuple[int, int]] = []
+        self._flips: list[int] = []                 # stream positions whose byte is inverted
+        self._corrupt_headers: list[int] = []       # packet headers whose next packet gets a bad checksum
+        self._prev = -1
         self._pos = 0
         self._lock = threading.Lock()
 
@@ -31,6 +34,11 @@ class FaultyPort:
             start = self._pos + after
             self._drops.append((start, start + n))
 
+    def corrupt_packet(self, header: bytes, times: int = 1) -> None:
+        """Give the next *times* packets with this header a bad checksum (a bit error on the line)."""
+        with self._lock:
+            self._corrupt_headers += [header[0]] * times
+
     def read(self, size: int = 1) -> bytes:
         out = bytearray()
         with self._lock:
@@ -43,6 +51,13 @@ class FaultyPort:
                 break
             with self._lock:
                 for b in chunk:
+                    if b == 0x07 and self._prev in self._corrupt_headers:   # header, length: checksum in 8
+                        self._corrupt_headers.remove(self._prev)
+                        self._flips.append(self._pos + 8)
+                    self._prev = b
+                    if self._pos in self._flips:
+                        self._flips.remove(self._pos)
+                        b ^= 0xFF
                     if not any(s <= self._pos < e for s, e in self._drops):
                         out.append(b)
                     self._pos += 1

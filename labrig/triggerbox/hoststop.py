@@ -32,6 +32,8 @@ class HostStop:
     def __init__(self, box, target: int) -> None:
         self.box, self.target = box, int(target)
         self.final_count: int | None = None
+        self.restarts = 0                      # S2 that came too early (then S1 again)
+        self._first: tuple[float, float] | None = None    # (pulse phase, host time) of the first reply
         self.error: BaseException | None = None
         self._cancel = threading.Event()
         self._thread = threading.Thread(target=self._run, name="triggerbox-hoststop", daemon=True)
@@ -51,10 +53,19 @@ class HostStop:
         return self.final_count is not None or self.error is not None
 
     def _fall_time(self, count: int, tcnt: int, recv: float) -> float:
-        """Host time of the falling edge that makes the count reach target."""
+        """Host time of the falling edge that makes the count reach target.
+
+        The tick length is the nominal one, or the one the box's replies show
+        once they span 5 periods (a box, or an emulator, whose clock runs off).
+        """
         box = self.box
         period = box.icr1 + 1
         tick = box.prescaler / p.F_CPU
+        phase = count + tcnt / period
+        if self._first is None:
+            self._first = (phase, recv)
+        elif phase - self._first[0] > 5:
+            tick = (recv - self._first[1]) / ((phase - self._first[0]) * period)
         to_next = (p.OCR1A + 1 - tcnt) % period or period
         return recv + (to_next + (self.target - count - 1) * period) * tick
 
@@ -81,6 +92,7 @@ class HostStop:
                     return
                 logger.warning("host stop: S2 came before the last pulse (count %d < %d): restarting",
                                count, self.target)
+                self.restarts += 1
                 box.start()
         except DeviceError as exc:
             self.error = exc

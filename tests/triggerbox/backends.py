@@ -18,12 +18,16 @@ class PythonBackend:
     name = "python"
     observable = True      # edges and command times are visible
 
-    def __init__(self, **kw) -> None:
+    def __init__(self, flavor: str = "labrig", boot_delay: float | None = None, prepare=None, **kw) -> None:
         import time
-        self.emulator = FirmwareEmulator(t0=time.monotonic())
+        self.name = "python" if flavor == "labrig" else f"python-{flavor}"
+        self.emulator = FirmwareEmulator(flavor, t0=time.monotonic(), boot_delay=boot_delay)
         self.runner = RealTimeRunner(self.emulator)
-        self.box = TriggerBox(FaultyPort(EmulatorPort(self.runner)), emulator=self.emulator,
-                              on_close=self.runner.close, port_factory=self._replug, **{**FAST, **kw})
+        port = FaultyPort(EmulatorPort(self.runner))
+        if prepare is not None:
+            prepare(port)                  # faults or raw bytes before the host's handshake
+        self.box = TriggerBox(port, emulator=self.emulator, on_close=self.runner.close,
+                              port_factory=self._replug, **{**FAST, **kw})
 
     def _replug(self):
         self.runner.reset()               # opening the port resets an Uno
@@ -54,13 +58,15 @@ class SimavrBackend:
     name = "simavr"
     observable = True
 
-    def __init__(self, elf, harness, realtime: bool = False, speed: float = 1.0, **kw) -> None:
+    def __init__(self, elf, harness, realtime: bool = False, speed: float = 1.0, prepare=None, **kw) -> None:
         from labrig.triggerbox.simavr import SimavrHarness
         self._args = (elf, harness, realtime, speed)
         self.harness = SimavrHarness(elf, harness, realtime=realtime, speed=speed)
         try:
-            self.box = TriggerBox(FaultyPort(open_serial(self.harness.path)), port_factory=self._replug,
-                                  **{**FAST, **kw})
+            port = FaultyPort(open_serial(self.harness.path))
+            if prepare is not None:
+                prepare(port)
+            self.box = TriggerBox(port, port_factory=self._replug, **{**FAST, **kw})
         except Exception:
             self.harness.close()
             raise

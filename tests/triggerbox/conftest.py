@@ -19,6 +19,8 @@ def simavr_build():
 def make_backend(request, kind: str, **kw):
     if kind == "python":
         return PythonBackend(**kw)
+    if kind == "python-strawlab":              # the emulator's model of an unmodified Straw Lab v14 box
+        return PythonBackend(flavor="strawlab", **{"boot_delay": 0.0, **kw})
     if kind == "simavr":
         elf, harness = request.getfixturevalue("simavr_build")
         return SimavrBackend(elf, harness, **kw)
