@@ -3,6 +3,7 @@
     python benchmarks/run.py            # full figures (several minutes)
     python benchmarks/run.py --quick    # smaller sizes, same code paths
     python benchmarks/run.py --only trial,track
+    python benchmarks/run.py --only capture     # Ximea capture, 4 x 2048x700 at 250 Hz (xiapi double)
 
 Each benchmarks/bench_<name>.py exposes ``run(quick: bool) -> list[dict]`` with
 keys benchmark, value, unit, baseline, note. Speed targets are compared with a

@@ -114,6 +114,7 @@ class Camera(abc.ABC):
         w, h = self.CAPS.sensor_size
         self.settings = CameraSettings(ROI(0, 0, w, h))
         self.trigger_mode: TriggerMode = "hardware"
+        self.sensor_model: str | None = None    # model name for the sensor timing (e.g. "MQ022CG-CM")
 
     @property
     def capabilities(self) -> Capabilities:

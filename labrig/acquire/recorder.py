@@ -29,7 +29,7 @@ from typing import Callable
 
 import numpy as np
 
-from labrig.acquire import boxcheck
+from labrig.acquire import boxcheck, sensor_timing
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import Camera
 from labrig.acquire.mapping import MappingEvent, PulseMapper, cross_check
@@ -107,9 +107,7 @@ class Recorder:
                 raise RecordingError(f"camera {c.name} is {c.state}; it must be open and not acquiring")
             if not c.capabilities.hardware_trigger:
                 raise RecordingError(f"camera {c.name} cannot be hardware triggered")
-            if c.settings.exposure_us * 1e-6 >= 1.0 / rate_hz:
-                raise RecordingError(f"camera {c.name}: exposure {c.settings.exposure_us:.0f} us is not shorter "
-                                     f"than the pulse period {1e6 / rate_hz:.0f} us at {rate_hz} Hz")
+            sensor_timing.check_camera(c, rate_hz)      # exposure + readout of the ROI's lines < period
         if not getattr(self.box, "connected", False):
             raise RecordingError("the triggerbox is not connected")
         try:

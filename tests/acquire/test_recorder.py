@@ -217,8 +217,10 @@ def test_refusals(make_rig):
     rig = make_rig()
     with pytest.raises(RecordingError, match="positive integer"):
         rig.recorder().record(meta(), 0)
-    with pytest.raises(RecordingError, match="not shorter than the pulse period"):
+    with pytest.raises(RecordingError, match="not shorter than the pulse period|cannot take a frame at every"):
         rig.recorder().record(meta(), 10, rate_hz=1200.0)
+    with pytest.raises(RecordingError, match=r"exposure 1000 us \+ readout 257 us of 48 lines .* period 1111 us"):
+        rig.recorder().record(meta(), 10, rate_hz=900.0)   # exposure alone would pass (1000 < 1111 us)
     s = rig.recorder().record(meta(), 10)
     with pytest.raises(RecordingError, match="already exists"):
         rig.recorder().record(meta(), 10)

@@ -31,6 +31,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from labrig.acquire.sensor_timing import timing_for
 from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMeta, TriggerMode
 from labrig.errors import DeviceDisconnectedError, DeviceTimeoutError
 
@@ -101,6 +102,8 @@ class SimCamera(Camera):
         self._bank_key = None
         self._free_thread: threading.Thread | None = None
         self._free_running = False
+        self.sensor_model = "MQ022CG-CM"      # the paper's rig: xiQ MQ022 timing (missed triggers when too fast)
+        self._timing = timing_for(self.sensor_model)
         self._reset_counts()
         self._rng = np.random.default_rng(self.faults.ts_seed)
         self._listening = False
@@ -108,6 +111,7 @@ class SimCamera(Camera):
 
     def _reset_counts(self) -> None:
         self._seen = 0          # pulses seen since arm
+        self._busy_until = float("-inf")   # sensor exposing/reading out until this trigger time
         self._counter = 0       # acquisition counter (first frame = 1)
         self.counts = {"transport_skipped": 0, "api_skipped": 0, "missed_triggers": 0,
                        "transport_transferred": 0}
@@ -172,9 +176,11 @@ class SimCamera(Camera):
                 self.unplugged = True
                 self._cv.notify_all()
                 return
-            if n in f.missed_triggers:
-                self.counts["missed_triggers"] += 1
+            if n in f.missed_triggers or (self.trigger_mode == "hardware" and t < self._busy_until):
+                self.counts["missed_triggers"] += 1    # busy sensor: the counter does not advance
                 return
+            if self._timing is not None:
+                self._busy_until = t + self._timing.min_period_us(self.settings.exposure_us, self.height) * 1e-6
             self._counter += 1
             if n in f.drop:
                 self.counts["transport_skipped"] += 1

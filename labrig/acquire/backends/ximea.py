@@ -176,6 +176,11 @@ class XimeaCamera(Camera):
         self._cam = cam
         self._img = xi.Image()
         try:
+            name = cam.get_device_info_string("device_name")
+            self.sensor_model = name.decode() if isinstance(name, bytes) else str(name)
+        except xi.Xi_error:
+            self.sensor_model = None           # unknown model: only exposure < period is checked
+        try:
             self._setup(cam)
         except BaseException:
             self._cam = None
@@ -278,6 +283,19 @@ class XimeaCamera(Camera):
         return FrameMeta(counter=int(img.acq_nframe), cam_timestamp=img.tsSec + img.tsUSec * 1e-6,
                          host_time=host, frame_number=int(img.nframe), width=int(img.width),
                          height=int(img.height))
+
+    def driver_info(self) -> dict:
+        """Driver/API version and the USB bandwidth the driver reports (for ``labrig doctor``)."""
+        out = {"model": self.sensor_model}
+        for key, getter in (("api_version", "get_api_version"), ("drv_version", "get_drv_version"),
+                            ("available_bandwidth_mbps", "get_available_bandwidth")):
+            fn = getattr(self._cam, getter, None)
+            try:
+                v = fn() if fn is not None else None
+            except self._xi.Xi_error:
+                v = None
+            out[key] = v.decode() if isinstance(v, bytes) else v
+        return out
 
     def _still_there(self) -> bool:
         try:
