@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "labrig.sim.commands",        # sim
     "labrig.triggerbox.commands", # triggerbox
     "labrig.acquire.commands",    # record
+    "labrig.doctor.commands",     # doctor
     "labrig.calibrate.commands",  # calibrate
     "labrig.track.commands",      # track
     "labrig.export.commands",     # export (tidy, dltdv, dlc, gait, video)
