@@ -14,6 +14,7 @@ from textual.binding import Binding
 from textual.containers import Grid
 from textual.widgets import DataTable, Static
 
+from labrig.doctor.report import run_doctor
 from labrig.tui.rigstate import RigHandle
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.graphics import image_view
@@ -38,17 +39,20 @@ def box_status(box) -> str:
 class RigScreen(AreaScreen):
     AREA = "Rig"
     BINDINGS = [Binding("c", "connect", "Connect"), Binding("x", "disconnect", "Disconnect"),
-                Binding("l", "live", "Live view")]
+                Binding("l", "live", "Live view"), Binding("d", "doctor", "Doctor", show=False)]
     DEFAULT_CSS = """
     RigScreen #box { height: 2; padding: 0 1; }
     RigScreen #cams { height: 6; }
     RigScreen #previews { grid-size: 2 2; grid-gutter: 0 1; height: 1fr; }
+    RigScreen #doctor { height: 12; display: none; }
+    RigScreen #doctor.shown { display: block; }
     """
 
     def body(self) -> ComposeResult:
         yield Static(box_status(None), id="box")
         yield DataTable(id="cams", cursor_type="row", zebra_stripes=True)
         yield Static("", id="cam-missing", classes="missing")
+        yield DataTable(id="doctor", cursor_type="row", zebra_stripes=True)
         with Grid(id="previews"):
             for c in self.app.config.cameras:
                 yield image_view(self.app, id=f"preview-{c.name}")
@@ -85,6 +89,36 @@ class RigScreen(AreaScreen):
         app.call_from_thread(self.refresh_status)
         if app.live_preview:
             app.call_from_thread(app.toggle_live, True)
+
+    # ---- doctor (d): the checks of `labrig doctor`, with their fixes ---------------------
+    def action_doctor(self) -> None:
+        table = self.query_one("#doctor", DataTable)
+        table.add_class("shown")
+        table.clear(columns=True)
+        for col in ("check", "status", "detail / fix"):
+            table.add_column(col, key=col)
+        if self.app.rig is not None:
+            table.add_row("doctor", "-", "disconnect the rig first (x): the doctor opens the devices itself")
+            return
+        table.add_row("doctor", "...", "running the checks")
+        self.doctor_worker()
+
+    @work(thread=True, exclusive=True, group="doctor", exit_on_error=False)
+    def doctor_worker(self) -> None:
+        try:
+            checks = run_doctor(self.app.config, write_mb=64)
+        except Exception as exc:
+            self.fail(exc, "running the doctor")
+            return
+        self.app.call_from_thread(self.show_doctor, checks)
+
+    def show_doctor(self, checks) -> None:
+        table = self.query_one("#doctor", DataTable)
+        table.clear()
+        colour = {"ok": "green", "warn": "yellow", "fail": "b red", "skip": "dim"}
+        for c in checks:
+            text = c.detail + (f"  → fix: {c.fix}" if c.fix and c.status in ("warn", "fail") else "")
+            table.add_row(c.name, f"[{colour[c.status]}]{c.status.upper()}[/]", text)
 
     def action_live(self) -> None:
         """Start or stop the idle live preview (software triggers at display rate)."""
