@@ -295,6 +295,7 @@ class TriggerBox:
             self.host_stop = hoststop.HostStop(self, target)
             with self._lock:
                 self.reset()
+                self.query()             # a round trip: S0 has run (and forced D9 low) before S1
                 self.start()
                 self.host_stop.start()
         else:

@@ -189,8 +189,28 @@ class FirmwareEmulator:
     def _packet(self, header: str, value: int) -> bytes:
         return p.encode_packet(header, value, self.count, self.tcnt)
 
-    def handle(self, data: bytes, t: float) -> bytes:
-        """Bytes arriving at time t; returns the reply bytes the firmware sends."""
+    def uart_baud(self, t: float) -> int:
+        """The firmware's UART rate at time t: 9600 in the name window, then 115200."""
+        return 9600 if t < self._window_until else p.BAUD
+
+    def handle(self, data: bytes, t: float, baud: int | None = None) -> bytes:
+        """Bytes arriving at time t (sent at *baud*, None = always the right rate); returns the reply.
+
+        A byte sent at another rate than the UART's arrives garbled: in the
+        labrig firmware's name window that is a framing error, which ends the
+        window and drops what is queued; afterwards the byte is simply lost.
+        """
+        if baud is not None:
+            out = bytearray()
+            for b in data:
+                self.advance(t)
+                if baud != self.uart_baud(t):
+                    if self.flavor == "labrig" and t < self._window_until:
+                        self._window_until = t
+                        del self._inbuf[:]
+                    continue
+                out += self.handle(bytes([b]), t)
+            return bytes(out)
         self.advance(t)
         if self._partial_since is not None and t - self._partial_since > CMD_TIMEOUT_S:
             del self._inbuf[:]            # a stalled multi-byte command is abandoned

@@ -52,8 +52,8 @@ class HostStop:
     def done(self) -> bool:
         return self.final_count is not None or self.error is not None
 
-    def _fall_time(self, count: int, tcnt: int, recv: float) -> float:
-        """Host time of the falling edge that makes the count reach target.
+    def _fall_time(self, count: int, tcnt: int, recv: float, target: int) -> float:
+        """Host time of the falling edge that makes the count reach *target*.
 
         The tick length is the nominal one, or the one the box's replies show
         once they span 5 periods (a box, or an emulator, whose clock runs off).
@@ -67,32 +67,38 @@ class HostStop:
         elif phase - self._first[0] > 5:
             tick = (recv - self._first[1]) / ((phase - self._first[0]) * period)
         to_next = (p.OCR1A + 1 - tcnt) % period or period
-        return recv + (to_next + (self.target - count - 1) * period) * tick
+        return recv + (to_next + (target - count - 1) * period) * tick
 
     def _run(self) -> None:
         box = self.box
+        stop_at = self.target
         try:
             while not self._cancel.is_set():
                 _, count, tcnt, recv = box.query()
-                if count >= self.target:
-                    box.stop()
-                else:
-                    wait = self._fall_time(count, tcnt, recv) - time.monotonic()
+                if count < stop_at:
+                    wait = self._fall_time(count, tcnt, recv, stop_at) - time.monotonic()
                     if wait > COARSE_S:
                         self._cancel.wait(min(wait - COARSE_S / 2, 0.5))
                         continue
                     time.sleep(max(0.0, wait + GUARD_S))
-                    box.stop()
-                _, count, _, _ = box.query()
-                if count >= self.target:
+                box.stop()
+                _, count, tcnt, _ = box.query()
+                # stopped in the low gap: done. (TCNT1 = 0 is read as low: simavr reads 0 from a stopped
+                # timer; on silicon stopping exactly at BOTTOM is 1 tick in ICR1 + 1.)
+                if count >= stop_at and (tcnt > p.OCR1A or tcnt == 0):
                     self.final_count = count
                     if count > self.target:
                         logger.info("host stop: %d extra pulse(s) after pulse count %d", count - self.target,
                                     self.target)
                     return
-                logger.warning("host stop: S2 came before the last pulse (count %d < %d): restarting",
-                               count, self.target)
-                self.restarts += 1
+                if count >= stop_at:
+                    # stopped while a later pulse was high (S2 came late): let that pulse end, so it is
+                    # counted and D9 is low, then stop again
+                    stop_at = count + 1
+                else:
+                    self.restarts += 1
+                    logger.warning("host stop: S2 came before the last pulse (count %d < %d): restarting",
+                                   count, stop_at)
                 box.start()
         except DeviceError as exc:
             self.error = exc

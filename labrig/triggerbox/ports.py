@@ -44,10 +44,10 @@ class RealTimeRunner:
         self._thread = threading.Thread(target=self._run, name="triggerbox-emulator", daemon=True)
         self._thread.start()
 
-    def submit(self, data: bytes, due: float, reply: Callable[[bytes, float], None]) -> None:
-        """Deliver ``data`` to the firmware at time ``due``; ``reply(bytes, t)`` gets its answer."""
+    def submit(self, data: bytes, due: float, reply: Callable[[bytes, float], None], baud: int | None = None) -> None:
+        """Deliver ``data`` (sent at ``baud``) to the firmware at ``due``; ``reply(bytes, t)`` gets its answer."""
         with self._wake:
-            heapq.heappush(self._inputs, (due, self._seq, bytes(data), reply))
+            heapq.heappush(self._inputs, (due, self._seq, bytes(data), reply, baud))
             self._seq += 1
             self._wake.notify()
 
@@ -72,8 +72,8 @@ class RealTimeRunner:
                     now = self.clock()
                     replies = []
                     while self._inputs and self._inputs[0][0] <= now:
-                        due, _, data, reply = heapq.heappop(self._inputs)
-                        out = self.emulator.handle(data, due)
+                        due, _, data, reply, baud = heapq.heappop(self._inputs)
+                        out = self.emulator.handle(data, due, baud=baud)
                         if out:
                             replies.append((reply, out, due))
                     self.emulator.advance(now)
@@ -115,6 +115,7 @@ class EmulatorPort:
                  byte_time: float = p.BYTE_TIME_S, latency: float = 100e-6) -> None:
         self.runner, self.timeout = runner, timeout
         self.byte_time, self.latency = byte_time, latency
+        self.baudrate = p.BAUD              # the host's line rate (9600 for the arduino-udev name window)
         self._rx: list[tuple[float, bytes]] = []
         self._ready = bytearray()
         self._cond = threading.Condition()
@@ -154,7 +155,7 @@ class EmulatorPort:
         with self._cond:
             self._tx_free = max(self.runner.clock(), self._tx_free) + len(data) * self.byte_time
             due = self._tx_free + self.latency
-        self.runner.submit(bytes(data), due, self._on_reply)
+        self.runner.submit(bytes(data), due, self._on_reply, baud=self.baudrate)
         return len(data)
 
     def _collect(self, now: float) -> None:

@@ -18,6 +18,13 @@
  *   E <cycle> <level> <host CLOCK_MONOTONIC ns>     D9 edge
  *   R|T <cycle> <byte hex>                          UART byte (with -u)
  * Emulated time = cycle / 16e6 s.
+ *
+ * Baud rates are modelled on the way in: the host's rate is the pty's termios
+ * speed (what pyserial set), the MCU's comes from UBRR0/U2X0; a byte sent at
+ * a rate more than 5% off the MCU's arrives garbled (as 0x00, what a UART
+ * samples from a slower line), as on silicon - so a host talking 115200 into
+ * the 9600-baud name window loses its first bytes, and one talking 9600 after
+ * the switch loses them all.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -54,6 +61,8 @@ typedef struct {
     size_t npending, ipending;
     uint64_t t0_ns;
     avr_irq_t *uart_in;
+    int slave;
+    double host_baud;         /* pty speed when the pending bytes were read */
     int last_level;
 } harness_t;
 
@@ -96,6 +105,26 @@ static void on_d9(struct avr_irq_t *irq, uint32_t value, void *param) {
             (unsigned long long)mono_ns());
 }
 
+static double pty_baud(int fd) {
+    struct termios t;
+    if (tcgetattr(fd, &t) != 0) return 0;
+    switch (cfgetispeed(&t)) {
+    case B9600: return 9600;
+    case B19200: return 19200;
+    case B38400: return 38400;
+    case B57600: return 57600;
+    case B115200: return 115200;
+    case B230400: return 230400;
+    default: return 0;
+    }
+}
+
+static double mcu_baud(avr_t *avr) {      /* ATmega328P: UCSR0A 0xC0 (U2X0 = bit 1), UBRR0L 0xC4, UBRR0H 0xC5 */
+    unsigned ubrr = avr->data[0xC4] | ((avr->data[0xC5] & 0x0F) << 8);
+    int u2x = (avr->data[0xC0] >> 1) & 1;
+    return (double)F_CPU_HZ / ((u2x ? 8.0 : 16.0) * (ubrr + 1));
+}
+
 /* Every POLL_US of emulated time: move pty bytes into the UART, throttle if asked. */
 static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *param) {
     harness_t *h = param;
@@ -103,10 +132,14 @@ static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *pa
         ssize_t n = read(h->master, h->pending, sizeof h->pending);
         h->ipending = 0;
         h->npending = n > 0 ? (size_t)n : 0;
+        if (n > 0) h->host_baud = pty_baud(h->slave);
     }
     /* one byte per poll at most ~ 11.5 bytes/ms: a little above 115200 baud */
     if (h->xon && h->ipending < h->npending) {
         uint8_t b = h->pending[h->ipending++];
+        double mcu = mcu_baud(avr);
+        if (h->host_baud > 0 && mcu > 0 && (h->host_baud / mcu > 1.05 || mcu / h->host_baud > 1.05))
+            b = 0x00;         /* wrong baud rate: the UART samples garbage */
         if (h->log_uart) fprintf(h->out, "R %llu %02x\n", (unsigned long long)avr->cycle, b);
         avr_raise_irq(h->uart_in, b);
     }
@@ -186,6 +219,7 @@ int main(int argc, char **argv) {
         perror("harness: openpty");
         return 1;
     }
+    h.slave = slave;
     struct termios tio;
     tcgetattr(slave, &tio);
     cfmakeraw(&tio);

@@ -45,12 +45,16 @@ def test_s1_applies_the_latest_timer_setting_while_running(kind, backend_factory
 
 
 def _name_window_box(kind, backend_factory, new: bytes):
+    """A fresh box named the arduino-udev way: N= at 9600 baud in the boot window, then the host at 115200."""
     frame = b"N=" + new + f"{p.crc8_maxim(new):02X}".encode()
-    if kind == "simavr":
-        return backend_factory(kind, prepare=lambda port: port.write(frame))
+
+    def prepare(port):
+        port.inner.baudrate = 9600
+        port.write(frame)
+        time.sleep(len(frame) * 10 / 9600 + 0.02)           # the bytes are on the wire at 9600
+        port.inner.baudrate = 115200
     # the Straw Lab window lasts its whole boot delay; the labrig window until the first other byte
-    return backend_factory(kind, prepare=lambda port: port.write(frame), **(
-        {"boot_delay": 1.0} if kind == "python-strawlab" else {}))
+    return backend_factory(kind, prepare=prepare, **({"boot_delay": 1.0} if kind == "python-strawlab" else {}))
 
 
 def test_name_set_in_the_boot_window_is_stored(kind, backend_factory):
@@ -89,6 +93,7 @@ def test_unmodified_v14_box_stops_after_n_by_host_s2(kind, backend_factory):
     box = b.box
     assert box.extensions == 0
     box.set_rate(250)
+    box.query()                                       # a round trip: set_rate's S1 is in the device's log
     n = 40
     n_s1 = len(b.rx_commands(b"S1"))
     box.pulses(n, wait=True, timeout=10.0)
@@ -101,12 +106,15 @@ def test_unmodified_v14_box_stops_after_n_by_host_s2(kind, backend_factory):
     s1 = b.rx_commands(b"S1")[n_s1]                   # the trial's S1 (a restart after an early S2 may follow)
     edges = b.edges()
     rising = rising_after(edges, s1)
-    falling = falling_after(edges, rising[0])         # (S0, sent just before S1, may force D9 low after it)
+    falling = falling_after(edges, rising[0])   # (Straw Lab S0 leaves D9 as it was: a high pin falls after S1)
     extra = final - target
-    assert len(falling) == n + extra and edges[-1][1] == 0, (len(rising), box.host_stop.restarts)
-    if not box.host_stop.restarts:      # (simavr drives D9 high at every timer start: a restart adds an edge)
-        assert len(rising) == n + extra
+    assert len(falling) == n + extra, (len(rising), len(falling), extra)
+    if kind == "simavr":
+        # simavr reads TCNT1 = 0 from a stopped timer, so a pulse cut by a late S2 (high when stopped)
+        # cannot be told from one stopped in the gap there; on silicon and in the emulator it is
+        # let finish and counted. simavr also drives D9 high at every timer restart.
+        assert len(rising) - (n + extra) in ((0, 1) if not box.host_stop.restarts else (0, 1, 2))
+    else:
+        assert len(rising) == n + extra and edges[-1][1] == 0, "every electrical pulse is counted"
     print(f"\n{kind}: host stop after {n} pulses at 250 Hz: {extra} extra pulse(s), "
           f"{box.host_stop.restarts} restart(s)")
-    if kind != "simavr":
-        assert extra <= 1

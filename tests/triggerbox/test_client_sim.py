@@ -130,7 +130,7 @@ def test_firmware_name_window_in_simavr(simavr_build):
     from labrig.triggerbox.simavr import SimavrHarness
     elf, harness = simavr_build
     with SimavrHarness(elf, harness) as h:
-        s = serial.Serial(h.path, 115200, timeout=2.0)
+        s = serial.Serial(h.path, 9600, timeout=2.0)          # arduino-udev talks 9600 in the window
         try:
             s.write(b"N?")
             reply = s.read(9)
@@ -140,7 +140,13 @@ def test_firmware_name_window_in_simavr(simavr_build):
             reply += s.read(s.in_waiting)
             assert reply[:8] == b"labrig\0\0"
             assert reply[8:] == f"{p.crc8_maxim(reply[:8]):X}".encode()
-            s.write(b"V?")
-            assert p.decode_packet(s.read(10)).value == 14
+            s.baudrate = 115200          # a 115200 byte garbles at 9600 and ends the window: poll V? like hosts
+            for _ in range(20):
+                s.write(b"V?")
+                s.timeout = 0.2
+                got = s.read(10)
+                if len(got) == 10:
+                    break
+            assert p.decode_packet(got).value == 14
         finally:
             s.close()
