@@ -51,7 +51,8 @@ def _name_window_box(kind, backend_factory, new: bytes):
     def prepare(port):
         port.inner.baudrate = 9600
         port.write(frame)
-        time.sleep(len(frame) * 10 / 9600 + 0.02)           # the bytes are on the wire at 9600
+        # the bytes are on the wire at 9600 (simavr's harness samples the pty's speed when it reads them)
+        time.sleep(len(frame) * 10 / 9600 + (0.25 if kind == "simavr" else 0.02))
         port.inner.baudrate = 115200
     # the Straw Lab window lasts its whole boot delay; the labrig window until the first other byte
     return backend_factory(kind, prepare=prepare, **({"boot_delay": 1.0} if kind == "python-strawlab" else {}))
