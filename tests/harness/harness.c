@@ -21,7 +21,8 @@
  *
  * Baud rates are modelled on the way in: the host's rate is the pty's termios
  * speed (what pyserial set), the MCU's comes from UBRR0/U2X0; a byte sent at
- * a rate more than 5% off the MCU's arrives garbled (as 0x00, what a UART
+ * a rate more than 5% off the MCU's arrives garbled; bytes are paced at the
+ * host's rate (10 bit times each) (as 0x00, what a UART
  * samples from a slower line), as on silicon - so a host talking 115200 into
  * the 9600-baud name window loses its first bytes, and one talking 9600 after
  * the switch loses them all.
@@ -63,6 +64,7 @@ typedef struct {
     avr_irq_t *uart_in;
     int slave;
     double host_baud;         /* pty speed when the pending bytes were read */
+    avr_cycle_count_t next_feed;   /* a byte takes 10 bit times on the host's line */
     int last_level;
 } harness_t;
 
@@ -135,7 +137,8 @@ static avr_cycle_count_t poll_timer(avr_t *avr, avr_cycle_count_t when, void *pa
         if (n > 0) h->host_baud = pty_baud(h->slave);
     }
     /* one byte per poll at most ~ 11.5 bytes/ms: a little above 115200 baud */
-    if (h->xon && h->ipending < h->npending) {
+    if (h->xon && h->ipending < h->npending && avr->cycle >= h->next_feed) {
+        if (h->host_baud > 0) h->next_feed = avr->cycle + (avr_cycle_count_t)(10.0 * F_CPU_HZ / h->host_baud);
         uint8_t b = h->pending[h->ipending++];
         double mcu = mcu_baud(avr);
         if (h->host_baud > 0 && mcu > 0 && (h->host_baud / mcu > 1.05 || mcu / h->host_baud > 1.05))
