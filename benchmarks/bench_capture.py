@@ -55,6 +55,13 @@ class BaselineXimeaCamera(XimeaCamera):
                          height=int(img.height))
 
 
+class DefaultQueueXimeaCamera(XimeaCamera):
+    """Frames straight into the row, but the driver's default queue (to separate the two effects)."""
+
+    def _size_capture(self) -> None:
+        self.capture_settings = {}
+
+
 def _trial(cls, n: int, rows: np.ndarray) -> dict:
     devices = [FakeDevice(f"3170{i:04d}", sensor=(W, H)) for i in range(CAMS)]
     xi = make_xiapi(devices)
@@ -117,9 +124,13 @@ def run(quick: bool) -> list[dict]:
     rows = np.empty((CAMS, n, H, W), np.uint8)          # the trial buffers, pre-touched (as BufferPool does)
     rows.reshape(-1)[::4096] = 0
     base = _trial(BaselineXimeaCamera, n, rows)
+    mid = _trial(DefaultQueueXimeaCamera, n, rows)
     new = _trial(XimeaCamera, n, rows)
     total = CAMS * n
     return [
+        {"benchmark": "ximea capture: frames straight into the row, default queue (4)", "value": mid["dropped"],
+         "unit": f"of {total} dropped", "baseline": "",
+         "note": f"CPU {mid['cpu_ms_per_frame']:.3f} ms per frame: the queue, not the copy, loses frames"},
         {"benchmark": f"ximea capture {CAMS} x {W}x{H} at {RATE:g} Hz, {n} pulses: frames dropped",
          "value": new["dropped"], "unit": f"of {total}",
          "baseline": f"default queue (4), numpy copy: {base['dropped']} of {total}",
