@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from labrig.doctor.report import Check
-from labrig.trial_layout import CameraSpec, estimate_trial_bytes
+from labrig.store.layout import CameraSpec, estimate_trial_bytes
 from labrig.triggerbox import discovery
 
 
