@@ -59,6 +59,7 @@ class _TrialState:
         self.reason = ""
         self.camera_errors: dict[int, str] = {}
         self.warnings: list[str] = []
+        self.after_last: list[str] = []     # frames after pulse N-1 (expected when the box sent extra pulses)
         self.pulses_started: float | None = None
         self.pulses_requested = threading.Event()
         self.deadline = float("inf")
@@ -285,8 +286,8 @@ class Recorder:
         except DeviceError:
             return                       # timeout (the normal case) or the camera went away afterwards
         mapper.add(meta.counter, meta.cam_timestamp)     # records an extra_frame (or stray_frame) event
-        state.warn(f"camera {cam.name} delivered a frame after the trial's last pulse (counter {meta.counter}): "
-                   "a stray trigger may have shifted its frames; check its events")
+        state.after_last.append(f"camera {cam.name} delivered a frame after the trial's last pulse (counter "
+                                f"{meta.counter}): a stray trigger may have shifted its frames; check its events")
 
     def _wait(self, threads, buffers, mappers, n, state, cancel, progress, saver) -> None:
         last = None
@@ -319,6 +320,8 @@ class Recorder:
                 store_rgb, store_raw) -> TrialSummary:
         emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
         cams, warnings = [], list(state.warnings) + boxcheck.extra_pulse_warnings(settings)
+        if not settings.get("extra_pulses"):
+            warnings += state.after_last
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
             try:
                 counters = c.read_counters()

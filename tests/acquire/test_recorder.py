@@ -259,6 +259,26 @@ def test_straw_lab_box_records_with_host_stop(make_rig):
     assert box.emulator.count >= N + 1 and not box.emulator.running
 
 
+def test_straw_lab_box_extra_pulses_are_recorded_not_stored(make_rig, monkeypatch):
+    """A late host S2 (here forced 6 ms late: > one period at 250 Hz) lets extra pulses out: every camera
+    keeps exactly pulses 0..N-1, the extra ones are in the summary, and nothing is called a stray edge."""
+    from labrig.triggerbox import hoststop
+    from labrig.triggerbox.client import TriggerBox
+    monkeypatch.setattr(hoststop, "GUARD_S", 6e-3)
+    box = TriggerBox.open("sim", flavor="strawlab", boot_delay=0.0, clock_interval=None)
+    rig = make_rig(box=box)
+    s = rig.recorder().record(meta(), N)
+    assert s.complete, s.reason
+    assert [c.received for c in s.cameras] == [N, N] and all(c.error == "" for c in s.cameras)
+    assert any("extra_frame" == e["kind"] for e in s.cameras[0].events)
+    extra = [w for w in s.warnings if "pulse(s) after the trial's" in w]
+    assert len(extra) == 1 and f"pulses 0..{N - 1} are kept" in extra[0]
+    assert not any("stray" in w or "delivered a frame after" in w for w in s.warnings), s.warnings
+    with open_trial(s.path) as r:
+        assert np.array_equal(frame_values(r, 1), expected(1, range(N)))
+        assert r.triggerbox_settings["extra_pulses"] >= 1
+
+
 def test_rig_calibration_is_attached_to_every_later_trial(tmp_path):
     from labrig.geometry.calibration import RigCalibration
     from .helpers import H, W
