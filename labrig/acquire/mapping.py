@@ -54,7 +54,7 @@ class PulseMapper:
     timestamp: it is accepted for the record only.
     """
 
-    def __init__(self, n_pulses: int, rate_hz: float, first_counter: int = 1, **_ignored):
+    def __init__(self, n_pulses: int, rate_hz: float, first_counter: int = 1):
         if n_pulses <= 0:
             raise ValueError(f"n_pulses must be positive, got {n_pulses}")
         if not rate_hz > 0:
