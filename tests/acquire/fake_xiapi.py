@@ -193,6 +193,7 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
             self.exposure_time_us = 0
             self.gain_db = 0.0
             self._data = None
+            self._api_bp = None
 
         def get_image_data_raw(self):
             return self._data.tobytes()
@@ -311,7 +312,7 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
             image.tsSec, image.tsUSec = int(t), int(round((t - int(t)) * 1e6))
             image.exposure_time_us, image.gain_db = p["exposure"], p["gain"]
             size = p["width"] * p["height"]
-            if p["buffer_policy"] == "XI_BP_SAFE" and image.bp:
+            if p["buffer_policy"] == "XI_BP_SAFE" and image.bp and image.bp != image._api_bp:
                 if image.bp_size < size:
                     raise Xi_error(11)
                 dst = np.ctypeslib.as_array((ctypes.c_uint8 * size).from_address(int(image.bp)))
@@ -319,6 +320,7 @@ def make_xiapi(devices: list[FakeDevice]) -> types.ModuleType:
             else:                             # the API's own memory, a fresh frame each time
                 image._data = d.pixels(n)
                 image.bp, image.bp_size = image._data.ctypes.data, size
+                image._api_bp = image.bp          # the API's memory, not a caller's buffer
 
         # -- parameters (real param names and types)
         def set_param(self, param, val):
