@@ -10,6 +10,10 @@
   timing jitter on this shared machine is reported beside it).
 - Command round trip: P query -> reply, median and p99, for the in-process
   emulator, the emulator behind a pty, and the firmware in simavr behind a pty.
+- Host stop of an unmodified Straw Lab v14 box (emulator, Straw Lab flavour):
+  extra pulses after N over repeated 250 Hz trials (S2 timed from the box's
+  count); baseline: a naive host that polls the count and sends S2 when it
+  reaches N.
 """
 from __future__ import annotations
 
@@ -82,6 +86,33 @@ def _frequency_rows(h_cls, elf, harness):
                  "worst over 25/100/250/500 Hz, 20 periods from D9 edges in emulated time")]
 
 
+def _naive_stop(box, target: int) -> None:
+    while box.query()[1] < target:
+        time.sleep(0.002)
+    box.stop()
+
+
+def _host_stop_rows(trials: int, n: int = 100) -> list[dict]:
+    extra = {"timed": [], "naive": []}
+    with TriggerBox.open("sim", flavor="strawlab", boot_delay=0.0, clock_interval=None) as box:
+        box.set_rate(250)
+        target = n + int(box.first_pulse_count)
+        for _ in range(trials):
+            box.pulses(n, wait=True, timeout=5.0)
+            time.sleep(0.02)
+            extra["timed"].append(box.query()[1] - target)
+            box.reset()
+            box.query()
+            box.start()
+            _naive_stop(box, target)
+            time.sleep(0.02)
+            extra["naive"].append(box.query()[1] - target)
+    t, nv = np.array(extra["timed"]), np.array(extra["naive"])
+    return [_row(f"Straw Lab v14 box, host-timed S2 after {n} pulses at 250 Hz: extra pulses", t.mean(), "per trial",
+                 f"naive poll-then-S2: mean {nv.mean():.2f}, max {nv.max()}",
+                 f"max {t.max()} over {trials} trials (emulator, Straw Lab flavour); kept out of every camera's rows")]
+
+
 def run(quick: bool) -> list[dict]:
     rows = []
     seconds = 2.0 if quick else 8.0
@@ -101,6 +132,8 @@ def run(quick: bool) -> list[dict]:
                          "", f"max {err.max() * 1e3:.3f} ms over {len(err)} pulses, {clock.n_samples} samples, "
                          f"fit rms {clock.residual * 1e3:.3f} ms"))
         rows.append(_row("triggerbox clock prediction error max (python emulator)", err.max() * 1e3, "ms", "", ""))
+
+    rows += _host_stop_rows(5 if quick else 20)
 
     with PtyEmulator() as pe, TriggerBox.open(pe.path, **FAST) as box:
         rtt = _rtt(box, n_rtt)
