@@ -94,6 +94,27 @@ def test_missed_trigger_is_reported_by_counter_check_not_moved(make_rig):
         assert got[11] == value(0, 12)          # kept where its counter put it
 
 
+def test_lying_timestamps_never_move_a_frame_on_the_sim_rig(make_rig):
+    """Trigger stamps 1.5-2.6 ms late, early ones, jitter up to a whole period, counter gaps: every frame stays
+    in its counter row, and the cross-check reports the disagreements per frame."""
+    late = {k: 1.5e-3 + 1.1e-3 * ((k * 37) % 11) / 10 for k in range(N)}
+    early = {k: -3.5e-3 for k in range(3, N, 5)}
+    rig = make_rig(faults={"cam1": SimFaults(ts_shift=late, drop={7}),
+                           "cam2": SimFaults(ts_shift=early, ts_jitter_s=4.0e-3, ts_seed=3, drop={20, 21})})
+    s = rig.recorder().record(meta(), N)
+    assert s.complete, s.reason
+    assert s.cameras[0].missing_pulses == [7] and s.cameras[1].missing_pulses == [20, 21]
+    assert all(c.error == "" for c in s.cameras)
+    check = [e for e in s.cameras[1].events if e["kind"] == "timestamp_cross_check"][0]
+    assert check["n_disagree"] > 0 and len(check["offsets_periods"]) == N      # stored per frame
+    assert any("cam2: the timestamps of" in w and "stay in their counter rows" in w for w in s.warnings)
+    with open_trial(s.path) as r:
+        for c, gone in ((0, {7}), (1, {20, 21})):
+            got = frame_values(r, c)
+            keep = [k for k in range(N) if k not in gone]
+            assert np.array_equal(got[keep], expected(c, keep)) and all(got[k] == 0 for k in gone)
+
+
 def test_last_frame_lost_is_a_missing_row_not_a_stall(make_rig):
     rig = make_rig(faults={"cam1": SimFaults(drop={N - 1}), "cam2": SimFaults(drop={N - 1})})
     s = rig.recorder(stall_timeout_s=0.3).record(meta(), N)
