@@ -328,7 +328,9 @@ class Recorder:
             except DeviceError as exc:
                 counters = {"error": str(exc)}
             got = np.flatnonzero(b.received)
-            timing, checks, mismatch = cross_check(c.name, m, b, counters, settings.get("pulses_emitted_total"))
+            # a trial ended by a fault loses frames in flight: its counts are not compared with the box's
+            timing, checks, mismatch = cross_check(c.name, m, b, counters,
+                                                   None if state.reason else settings.get("pulses_emitted_total"))
             warnings += checks
             cams.append(CameraSummary(c.name, n_frames, int(b.received.sum()), [int(k) for k in b.missing()],
                                       counters, [e.to_dict() for e in m.events] + [timing],
