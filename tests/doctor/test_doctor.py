@@ -1,8 +1,6 @@
 """labrig doctor: runs on the simulated rig; on a broken config lists every problem, each with its fix."""
 import shutil
 
-import pytest
-
 from labrig import cli
 from labrig.config import ROI, CameraConfig, default_config
 from labrig.doctor import host

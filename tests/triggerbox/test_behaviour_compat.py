@@ -14,7 +14,6 @@ import time
 import pytest
 
 from labrig.triggerbox import protocol as p
-from labrig.triggerbox.ports import FaultyPort, open_serial
 from tests.triggerbox.backends import falling_after, rising_after
 from tests.triggerbox.test_behaviour import last_rx, wait_edges
 

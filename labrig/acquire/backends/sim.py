@@ -31,8 +31,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from labrig.acquire.sensor_timing import timing_for
 from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMeta, TriggerMode
+from labrig.acquire.sensor_timing import timing_for
 from labrig.errors import DeviceDisconnectedError, DeviceTimeoutError
 
 
