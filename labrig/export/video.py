@@ -7,12 +7,12 @@ frame rate. The encoder was chosen by measurement
 (``benchmarks/bench_export.py``; README "Exports"):
 
 * ``h264`` (default): H.264 (libx264, CRF 17, preset ultrafast, yuv420p)
-  in .mp4: visually lossless in luma, small (~1/130 of raw RGB), the fastest
-  H.264 setting (~30 frames/s/core at 2048x700), and read by every
+  in .mp4: visually lossless in luma, small (~1/260 of raw RGB), the fastest
+  H.264 setting (~22 frames/s/core at 2048x700), and read by every
   neighbouring tool (OpenCV/ffmpeg in DLC and SLEAP, MATLAB's VideoReader
-  in DLTdv8). Its 4:2:0 chroma halves colour resolution: PSNR ~36.5 dB
+  in DLTdv8). Its 4:2:0 chroma halves colour resolution: PSNR ~36.4 dB
   against the debayered RGB, the error sitting at colour edges;
-* ``h264-444``: H.264 4:4:4, CRF 12 (~40 dB, 1/190 of raw, ~7 frames/s/core),
+* ``h264-444``: H.264 4:4:4, CRF 12 (~39.7 dB, 1/250 of raw, ~7-8 frames/s/core),
   for colour-sensitive trackers; MATLAB on Windows may not decode 4:4:4;
 * ``ffv1``: FFV1 in .mkv, lossless (bit-exact RGB), ~1/2.6 of raw, slow
   (~4.5 frames/s/core); read by ffmpeg/OpenCV (DLC, SLEAP), not by MATLAB;
