@@ -10,8 +10,9 @@ Layout (schema ``labrig-trial`` version 1)::
                                      incomplete_reason, image_origin, pixel_base
     /config                   attrs: rig_config_json (snapshot of rig.toml as JSON)
     /cameras/<name>           attrs: index, width, height, bayer, side, serial
-        rgb       (F,H,W,3) u8  debayered frames, chunked (1,100,256,3) tiles
-        raw       (F,H,W)   u8  optional raw Bayer mosaic, contiguous
+        rgb       (F,H,W,3) u8  debayered frames, chunked (1,64,256,3) tiles
+        rgb_saved (F,)      u8  1 = the rgb row is written (0: debayer it from raw)
+        raw       (F,H,W)   u8  raw Bayer mosaic, contiguous (kept when attr keep_raw)
         missing   (F,)      u8  1 = no frame for this pulse (an explicit gap)
         pulse     (F,)      i64 trigger pulse number of row f (row f is pulse f)
         frame_counter (F,)  i64 camera acquisition counter (-1 = none)
@@ -26,56 +27,72 @@ Layout (schema ``labrig-trial`` version 1)::
 Rows are indexed by pulse number, so a dropped frame is a row flagged
 missing, never a shift of later frames.
 
-Nothing lost: the writer creates ``<name>.partial`` with every dataset
-allocated up front and all HDF5 metadata flushed, then closes the HDF5
-handle and writes frame bytes with ``os.pwrite`` at the datasets' file
-offsets. Frame writes therefore never change HDF5 metadata, and a writer
-killed with SIGKILL leaves a valid file whose written frames are readable
-(``complete`` stays false). ``close`` reopens the file, writes the final
-attributes, and links it to its final name without ever replacing a file.
+Nothing lost: the writer creates ``<name>.partial`` exclusively with every
+dataset allocated up front (4 KiB aligned), its disk space reserved and all
+HDF5 metadata flushed (labrig.trial_create), then closes the HDF5 handle and
+writes frame bytes with ``pwrite`` at the datasets' file offsets (O_DIRECT
+for whole aligned frames). Frame writes never change HDF5 metadata, so a
+writer killed with SIGKILL leaves a valid file whose written frames are
+readable (``complete`` stays false; a row's ``missing`` flag is cleared only
+after its pixels are down). The recorder writes raw frames during capture
+(``write_raw``) and debayers them from the file into ``rgb`` afterwards
+(``rgb_saved`` marks rows done; a reader debayers unsaved rows from raw).
+``close`` reopens the file, drops the raw frames when they are not kept,
+writes the final attributes and links it to its final name without ever
+replacing a file; ``close(final=False)`` keeps a resumable ``.partial``.
 """
 from __future__ import annotations
 
 import datetime as _dt
+import logging
 import os
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 
-from labrig import __version__
+from labrig.diskio import DirectFile, aligned_empty
 from labrig.errors import DiskSpaceError, TrialFileError
+from labrig.trial_create import allocate, claim, h5_file, is_enospc, offsets_of, remove_quietly
 # The layout's shared pieces and the reader live in two sibling modules (this
 # one would be 650 lines otherwise); labrig.trial stays the one import path.
 from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
                                  CameraSpec, TrialMeta, _json, _partial, _write_calibration, check_free_space,
-                                 estimate_trial_bytes, safe_name, trial_path)
+                                 estimate_trial_bytes, has_control, metadata_reserve, printable, safe_name,
+                                 trial_path)
 from labrig.trial_read import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
                                open_trial, read_tracking_run, validate, write_tracking_run)
 
+logger = logging.getLogger(__name__)
+
+
 # ---------------------------------------------------------------- writer
 class TrialWriter:
-    """Write one trial. Create with :meth:`create`; always :meth:`close` (or use ``with``)."""
+    """Write one trial. Create with :meth:`create` (or :meth:`resume`); always :meth:`close`."""
 
     def __init__(self, path: Path, partial: Path, cameras: list[CameraSpec], n_frames: int,
-                 offsets: dict, rgb_tiles: dict):
+                 offsets: dict, rgb_tiles: dict, keep_raw: bool):
         self.path, self.partial, self.cameras, self.n_frames = path, partial, cameras, n_frames
         self._offsets = offsets          # (cam, dataset) -> byte offset of a contiguous dataset
-        self._rgb_tiles = rgb_tiles      # cam -> (chunk offsets (F, T), tile origins, tile shape)
-        self._fd = os.open(partial, os.O_RDWR)
+        self._rgb_tiles = rgb_tiles      # cam -> (chunk offsets (F, T), tile origins, tile shape, whole)
+        self.keep_raw = keep_raw
+        self.file = DirectFile(partial)
         self._attrs: dict[str, Any] = {}
         self._groups: dict[str, dict] = {}
         self._clock = None
         self.frames_written = np.zeros(len(cameras), dtype=np.int64)
+        self.rgb_written = np.zeros(len(cameras), dtype=np.int64)
         self.bytes_written = 0
         self.closed = False
+        self.rate_hz = float("nan")
 
     # ---- creation
     @classmethod
     def create(cls, path: str | Path, *, cameras: list[CameraSpec], n_frames: int, rate_hz: float,
-               meta: TrialMeta, store_rgb: bool = True, store_raw: bool = False,
+               meta: TrialMeta, store_rgb: bool = True, store_raw: bool = False, capture_raw: bool = False,
                rig_config: dict | None = None, calibration=None, check_disk: bool = True) -> "TrialWriter":
+        """A new trial at *path* (first as ``<path>.partial``). *capture_raw*: raw frames are written
+        during capture and debayered from the file; they are dropped at close unless *store_raw*."""
         path = Path(path)
         partial = _partial(path)
         if n_frames <= 0:
@@ -92,71 +109,58 @@ class TrialWriter:
             raise TrialFileError(f"duplicate camera names {names}")
         for c in cameras:
             safe_name(c.name, "camera name")
-        for p in (path, partial):
-            if p.exists():
-                raise TrialFileError(f"{p} already exists: labrig never overwrites a trial")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if check_disk:
-            check_free_space(path.parent, estimate_trial_bytes(cameras, n_frames, store_rgb, store_raw))
-        offsets, tiles = {}, {}
+        if path.exists():
+            raise TrialFileError(f"{path} already exists: labrig never overwrites a trial")
         try:
-            with h5py.File(partial, "x", libver=("v110", "latest")) as f:
-                a = f.attrs
-                a.update({"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "labrig_version": __version__,
-                          "trial_id": meta.trial_id, "subject": meta.subject, "session": meta.session,
-                          "trial": meta.trial, "rig": meta.rig, "operator": meta.operator, "note": meta.note,
-                          "start_time": meta.start_time, "end_time": "", "n_frames": int(n_frames),
-                          "rate_hz": float(rate_hz), "rate_units": "Hz", "complete": False,
-                          "incomplete_reason": "writer did not finish (still recording, killed or crashed)",
-                          "image_origin": "upper-left", "pixel_base": 0,
-                          "coordinates": "x right, y down, 0-based pixel centres"})
-                f.create_group("config").attrs["rig_config_json"] = _json(rig_config or {})
-                f.create_group("triggerbox")
-                f.create_group("summary").attrs["summary_json"] = "{}"
-                f.create_group("tracking")
-                cams = f.create_group("cameras")
-                for i, c in enumerate(cameras):
-                    g = cams.create_group(c.name)
-                    g.attrs.update({"index": i, "width": c.width, "height": c.height,
-                                    "bayer": c.bayer or "", "side": c.side, "serial": c.serial})
-                    for name, (dt, fill, units) in _PER_FRAME.items():
-                        d = _contiguous(g, name, (n_frames,), dt)
-                        d[...] = fill
-                        d.attrs["units"] = units
-                        offsets[(i, name)] = d.id.get_offset()
-                    if store_raw:
-                        d = _contiguous(g, "raw", (n_frames, c.height, c.width), np.uint8)
-                        d.attrs.update({"units": "DN", "bayer_pattern": c.bayer or "",
-                                        "description": "raw sensor mosaic"})
-                        offsets[(i, "raw")] = d.id.get_offset()
-                    if store_rgb:
-                        d = _chunked(g, "rgb", (n_frames, c.height, c.width, 3), RGB_CHUNK)
-                        d.attrs.update({"units": "DN", "channel_order": "RGB",
-                                        "description": "debayered frames"})
-                        tiles[i] = _tile_table(d, n_frames, c.height, c.width)
-                if calibration is not None:
-                    _write_calibration(f, calibration)
-                f.flush()
-        except TrialFileError:
-            raise
+            path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            partial.unlink(missing_ok=True)
+            raise TrialFileError(f"cannot create the trial directory {path.parent}: {exc.strerror or exc}") from exc
+        need = estimate_trial_bytes(cameras, n_frames, store_rgb, store_raw, capture_raw)
+        if check_disk:
+            check_free_space(path.parent, need)
+        claim(partial)                       # from here on the partial is ours to clean up
+        try:
+            size = allocate(partial, cameras, n_frames, rate_hz, meta, store_rgb=store_rgb, store_raw=store_raw,
+                            capture_raw=capture_raw, rig_config=rig_config, calibration=calibration)
+            with h5_file(partial, "r") as f:
+                offsets, tiles = offsets_of(f, cameras, n_frames)
+            w = cls(path, partial, list(cameras), n_frames, offsets, tiles, keep_raw=store_raw)
+            try:
+                w.file.reserve(size + metadata_reserve(len(cameras), n_frames))
+            except BaseException:
+                w.file.close()
+                raise
+        except DiskSpaceError:
+            remove_quietly(partial)
+            raise
+        except BaseException as exc:
+            remove_quietly(partial)
+            if isinstance(exc, TrialFileError) or not isinstance(exc, Exception):
+                raise
+            if is_enospc(exc):
+                raise DiskSpaceError(f"disk full while creating {partial}") from exc
             raise TrialFileError(f"cannot create trial file {partial}: {exc}") from exc
-        w = cls(path, partial, list(cameras), n_frames, offsets, tiles)
         w.rate_hz = float(rate_hz)
+        return w
+
+    @classmethod
+    def resume(cls, partial: str | Path) -> "TrialWriter":
+        """Reopen an unfinished ``.partial`` trial to finish saving it (see labrig.acquire.saving)."""
+        partial = Path(partial)
+        if not partial.name.endswith(PARTIAL_SUFFIX):
+            raise TrialFileError(f"{partial} is not an unfinished trial (no {PARTIAL_SUFFIX} suffix)")
+        path = partial.with_name(partial.name[:-len(PARTIAL_SUFFIX)])
+        with TrialReader(partial) as r:
+            cameras, n = list(r.cameras), r.n_frames
+            keep_raw = bool(r._f.attrs.get("keep_raw", True))
+            offsets, tiles = offsets_of(r._f, cameras, n)
+            w = cls(path, partial, cameras, n, offsets, tiles, keep_raw)
+            w.rate_hz = r.rate_hz
         return w
 
     # ---- frames
     def _pwrite(self, data, offset: int) -> None:
-        try:
-            n = os.pwrite(self._fd, data, offset)
-        except OSError as exc:
-            if exc.errno == 28:  # ENOSPC
-                raise DiskSpaceError(f"disk full while writing {self.partial}") from exc
-            raise TrialFileError(f"write to {self.partial} failed: {exc}") from exc
-        if n != len(memoryview(data).cast("B")):
-            raise DiskSpaceError(f"short write to {self.partial} (disk full?)")
-        self.bytes_written += n
+        self.bytes_written += self.file.pwrite(data, offset)
 
     def _check(self, cam: int, frame: int) -> CameraSpec:
         if self.closed:
@@ -167,11 +171,71 @@ class TrialWriter:
             raise TrialFileError(f"frame {frame} outside 0..{self.n_frames - 1}")
         return self.cameras[cam]
 
+    def has_raw(self) -> bool:
+        return (0, "raw") in self._offsets
+
+    def has_rgb(self) -> bool:
+        return 0 in self._rgb_tiles
+
+    def write_raw(self, cam: int, frame: int, raw: np.ndarray, *, counter: int = -1,
+                  cam_timestamp: float = float("nan"), host_time: float = float("nan"),
+                  pulse: int | None = None) -> None:
+        """Raw pixels of one captured frame, then its record (the frame counts once the flag is down)."""
+        c = self._check(cam, frame)
+        if (cam, "raw") not in self._offsets:
+            raise TrialFileError("this trial file was created without raw frames")
+        if raw.shape != (c.height, c.width) or raw.dtype != np.uint8:
+            raise TrialFileError(f"raw frame {raw.shape} {raw.dtype} != {(c.height, c.width)} uint8 for {c.name}")
+        self._pwrite(raw, self._offsets[(cam, "raw")] + frame * raw.nbytes)
+        self._meta(cam, frame, 0, -1 if pulse is None else pulse, counter, cam_timestamp, host_time)
+        self.frames_written[cam] += 1
+
+    def read_raw(self, cam: int, frame: int, out: np.ndarray | None = None) -> np.ndarray:
+        c = self._check(cam, frame)
+        if out is None:
+            out = aligned_empty((c.height, c.width))
+        self.file.pread_into(out, self._offsets[(cam, "raw")] + frame * c.height * c.width)
+        return out
+
+    def write_rgb(self, cam: int, frame: int, rgb: np.ndarray, tiled: np.ndarray | None = None) -> None:
+        """RGB pixels of one frame into its chunks, then the row's rgb_saved flag.
+        *tiled*: an aligned scratch buffer of the frame's chunk bytes (one O_DIRECT write)."""
+        c = self._check(cam, frame)
+        if cam not in self._rgb_tiles:
+            raise TrialFileError("this trial file was created without RGB frames")
+        if rgb.shape != (c.height, c.width, 3):
+            raise TrialFileError(f"RGB frame shape {rgb.shape} != {(c.height, c.width, 3)} for {c.name}")
+        offsets, origins, (th, tw), whole = self._rgb_tiles[cam]
+        ny, nx = -(-c.height // th), -(-c.width // tw)
+        if whole:
+            if tiled is None or tiled.size != ny * nx * th * tw * 3:
+                tiled = aligned_empty((ny * nx * th * tw * 3,))
+            t = tiled.reshape(ny, nx, th, tw, 3)
+            if ny * th == c.height and nx * tw == c.width:
+                t[...] = rgb.reshape(ny, th, nx, tw, 3).transpose(0, 2, 1, 3, 4)
+            else:                                           # edge tiles: HDF5 stores full chunks
+                pad = np.zeros((ny * th, nx * tw, 3), np.uint8)
+                pad[:c.height, :c.width] = rgb
+                t[...] = pad.reshape(ny, th, nx, tw, 3).transpose(0, 2, 1, 3, 4)
+            self._pwrite(tiled, int(offsets[frame][0]))
+        else:
+            for off, (y, x) in zip(offsets[frame], origins):
+                tile = rgb[y:y + th, x:x + tw]
+                if tile.shape[:2] != (th, tw):
+                    pad = np.zeros((th, tw, 3), np.uint8)
+                    pad[:tile.shape[0], :tile.shape[1]] = tile
+                    tile = pad
+                self._pwrite(np.ascontiguousarray(tile), int(off))
+        self._pwrite(b"\x01", self._offsets[(cam, "rgb_saved")] + frame)
+        self.rgb_written[cam] += 1
+
     def write_frame(self, cam: int, frame: int, *, rgb=None, raw=None, counter: int = -1,
                     cam_timestamp: float = float("nan"), host_time: float = float("nan"),
                     pulse: int | None = None) -> None:
-        """Store one frame and its metadata at row *frame* (= its pulse number)."""
+        """Store one frame (RGB and/or raw) and its metadata at row *frame* (= its pulse number)."""
         c = self._check(cam, frame)
+        if raw is None and rgb is None:
+            raise TrialFileError("write_frame needs rgb and/or raw")
         if raw is not None:
             if (cam, "raw") not in self._offsets:
                 raise TrialFileError("this trial file was created without raw frames")
@@ -180,21 +244,7 @@ class TrialWriter:
                 raise TrialFileError(f"raw frame shape {raw.shape} != {(c.height, c.width)} for {c.name}")
             self._pwrite(raw, self._offsets[(cam, "raw")] + frame * raw.nbytes)
         if rgb is not None:
-            if cam not in self._rgb_tiles:
-                raise TrialFileError("this trial file was created without RGB frames")
-            rgb = np.asarray(rgb, dtype=np.uint8)
-            if rgb.shape != (c.height, c.width, 3):
-                raise TrialFileError(f"RGB frame shape {rgb.shape} != {(c.height, c.width, 3)} for {c.name}")
-            offsets, origins, (th, tw) = self._rgb_tiles[cam]
-            for off, (y, x) in zip(offsets[frame], origins):
-                tile = rgb[y:y + th, x:x + tw]
-                if tile.shape[:2] != (th, tw):   # edge tile: HDF5 stores full chunks
-                    pad = np.zeros((th, tw, 3), np.uint8)
-                    pad[:tile.shape[0], :tile.shape[1]] = tile
-                    tile = pad
-                self._pwrite(np.ascontiguousarray(tile), int(off))
-        if raw is None and rgb is None:
-            raise TrialFileError("write_frame needs rgb and/or raw")
+            self.write_rgb(cam, frame, np.asarray(rgb, dtype=np.uint8))
         self._meta(cam, frame, 0, -1 if pulse is None else pulse, counter, cam_timestamp, host_time)
         self.frames_written[cam] += 1
 
@@ -213,6 +263,9 @@ class TrialWriter:
         self._pwrite(bytes([missing]), o[(cam, "missing")] + frame)
 
     # ---- trial-level records (written at close)
+    def set_attrs(self, **attrs) -> None:
+        self._attrs.update(attrs)
+
     def set_triggerbox(self, settings: dict) -> None:
         self._groups.setdefault("triggerbox", {})["settings_json"] = _json(settings)
 
@@ -223,38 +276,54 @@ class TrialWriter:
         self._groups.setdefault("summary", {})["summary_json"] = _json(summary)
 
     def flush(self) -> None:
-        """Push written frames to the OS (they survive a killed process from here on)."""
-        os.fsync(self._fd)
+        """Push written frames to the disk (they survive a power cut from here on)."""
+        self.file.sync()
 
-    def close(self, complete: bool = True, reason: str = "") -> Path:
-        """Finish the file and rename it to its final name; returns that path."""
+    def close(self, complete: bool = True, reason: str = "", *, final: bool = True) -> Path:
+        """Finish the file; returns its path. *final*: drop unkept raw frames and rename the file to its
+        final name; otherwise it stays a resumable ``.partial`` (RGB not all saved)."""
         if self.closed:
-            return self.path
+            return self.path if final else self.partial
         self.closed = True
         try:
-            os.fsync(self._fd)
-        except OSError:
-            pass
-        os.close(self._fd)
+            self.file.sync()
+        except OSError as exc:
+            logger.warning("fsync of %s failed: %s", self.partial, exc)
+        self.file.close()
         try:
-            with h5py.File(self.partial, "r+") as f:
+            with h5_file(self.partial, "r+") as f:
+                if final and not self.keep_raw:
+                    for c in self.cameras:      # raw was only the capture path: debayered, so dropped
+                        g = f["cameras"][c.name]
+                        if "raw" in g and "rgb" in g:
+                            del g["raw"]
                 for g, attrs in self._groups.items():
                     f[g].attrs.update(attrs)
                 if self._clock is not None:
                     s, fit = self._clock
+                    if "clock_samples" in f["triggerbox"]:
+                        del f["triggerbox"]["clock_samples"]
                     d = f["triggerbox"].create_dataset("clock_samples", data=s)
                     d.attrs["columns"] = "send_time_s,pulse_count,fraction,recv_time_s"
                     f["triggerbox"].attrs["clock_fit_json"] = _json(fit)
+                f.attrs.update(self._attrs)
                 f.attrs["end_time"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
-                f.attrs["complete"] = bool(complete)
-                f.attrs["incomplete_reason"] = "" if complete else (reason or "incomplete")
-        except OSError as exc:
-            raise TrialFileError(
-                f"could not finalise {self.partial} (its frames are still in it): {exc}") from exc
+                f.attrs["complete"] = bool(complete and final)
+                f.attrs["incomplete_reason"] = "" if complete and final else (reason or "incomplete")
+        except Exception as exc:    # noqa: BLE001 - any HDF5 failure: the frames stay in the .partial
+            kind = DiskSpaceError if is_enospc(exc) else TrialFileError
+            raise kind(f"could not finalise {self.partial} (its frames are still in it): {exc}") from exc
+        if not final:
+            return self.partial
         try:
             os.link(self.partial, self.path)   # fails if the final name exists: never overwrite
         except FileExistsError as exc:
             raise TrialFileError(f"{self.path} appeared meanwhile; trial kept as {self.partial}") from exc
+        except OSError:                        # no hard links here (some network filesystems)
+            if self.path.exists():
+                raise TrialFileError(f"{self.path} appeared meanwhile; trial kept as {self.partial}") from None
+            os.rename(self.partial, self.path)
+            return self.path
         os.unlink(self.partial)
         return self.path
 
@@ -264,47 +333,3 @@ class TrialWriter:
     def __exit__(self, et, ev, tb):
         if not self.closed:
             self.close(complete=et is None, reason="" if et is None else f"{et.__name__}: {ev}")
-
-
-def _contiguous(g, name, shape, dtype):
-    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
-    dcpl.set_layout(h5py.h5d.CONTIGUOUS)
-    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
-    dcpl.set_fill_time(h5py.h5d.FILL_TIME_NEVER)
-    sid = h5py.h5s.create_simple(shape)
-    tid = h5py.h5t.py_create(np.dtype(dtype))
-    return h5py.Dataset(h5py.h5d.create(g.id, name.encode(), tid, sid, dcpl=dcpl))
-
-
-def _chunked(g, name, shape, chunk):
-    chunk = tuple(min(c, s) for c, s in zip(chunk, shape))
-    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
-    dcpl.set_chunk(chunk)
-    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
-    dcpl.set_fill_time(h5py.h5d.FILL_TIME_NEVER)
-    sid = h5py.h5s.create_simple(shape)
-    return h5py.Dataset(h5py.h5d.create(g.id, name.encode(), h5py.h5t.STD_U8LE, sid, dcpl=dcpl))
-
-
-def _tile_table(d, n_frames, h, w):
-    """File offsets of every RGB chunk: (offsets (F, T) int64, [(y, x)] tile origins, (th, tw)).
-
-    HDF5 allocates early chunks in index order, so offsets are normally linear in
-    the frame; that is verified on a sample and exact lookups are used otherwise.
-    """
-    _, th, tw, _ = d.chunks
-    ids = d.id
-    origins = [(y, x) for y in range(0, h, th) for x in range(0, w, tw)]
-
-    def lookup(k):
-        return np.array([ids.get_chunk_info_by_coord((k, y, x, 0)).byte_offset for y, x in origins],
-                        dtype=np.int64)
-
-    first = lookup(0)
-    stride = (lookup(1)[0] - first[0]) if n_frames > 1 else 0
-    offsets = first[None, :] + stride * np.arange(n_frames, dtype=np.int64)[:, None]
-    probe = sorted(set(np.linspace(0, n_frames - 1, min(n_frames, 16)).astype(int)))
-    if any(not np.array_equal(lookup(k), offsets[k]) for k in probe):
-        offsets = np.stack([lookup(k) for k in range(n_frames)])
-    return offsets, origins, (th, tw)
-

@@ -23,7 +23,7 @@ from labrig.errors import ConfigError, DiskSpaceError
 SCHEMA = "labrig-trial"
 SCHEMA_VERSION = 1
 PARTIAL_SUFFIX = ".partial"
-RGB_CHUNK = (1, 100, 256, 3)
+RGB_CHUNK = (1, 64, 256, 3)   # 48 KiB: a whole number of 4 KiB pages, so a frame is one aligned run
 _PER_FRAME = {  # name: (dtype, fill, units / meaning)
     "missing": (np.uint8, 1, "1 = no frame was received for this pulse"),
     "pulse": (np.int64, -1, "trigger pulse number (0 = first electrical pulse of the trial)"),
@@ -31,7 +31,8 @@ _PER_FRAME = {  # name: (dtype, fill, units / meaning)
     "camera_timestamp": (np.float64, np.nan, "s, camera clock"),
     "host_time": (np.float64, np.nan, "s since the Unix epoch, host receive time"),
 }
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_\-.]{0,63}$")
+_NAME_RE = re.compile(r"^[A-Za-z0-9](?:[A-Za-z0-9_\-.]{0,62}[A-Za-z0-9_\-])?$")
+_CONTROL_RE = re.compile(r"[\x00-\x1f\x7f-\x9f]")
 
 
 @dataclasses.dataclass
@@ -66,8 +67,17 @@ def safe_name(value: str, what: str) -> str:
     if not isinstance(value, str) or not _NAME_RE.match(value) or ".." in value:
         raise ConfigError(
             f"{what} {value!r} is not allowed: use 1-64 letters, digits, '_', '-' or '.', "
-            "starting with a letter or digit (no '/', no '..')")
+            "starting with a letter or digit and not ending with '.' (no '/', no '..')")
     return value
+
+
+def printable(value) -> str:
+    """*value* as text safe to print on a terminal: control characters (escape codes) shown escaped."""
+    return _CONTROL_RE.sub(lambda m: m.group(0).encode("unicode_escape").decode("ascii"), str(value))
+
+
+def has_control(value) -> bool:
+    return bool(_CONTROL_RE.search(str(value)))
 
 
 def trial_path(data_dir: str | Path, meta: TrialMeta) -> Path:
@@ -81,9 +91,32 @@ def trial_path(data_dir: str | Path, meta: TrialMeta) -> Path:
     return path
 
 
-def estimate_trial_bytes(cameras: list[CameraSpec], n_frames: int, store_rgb=True, store_raw=False) -> int:
-    per = sum(c.width * c.height * (3 * store_rgb + store_raw) for c in cameras)
-    return int(per * n_frames * 1.01) + (1 << 20)
+RESERVE_BYTES = 4 << 20          # room kept inside a new trial file for the metadata written at close
+
+
+def metadata_reserve(n_cameras: int, n_frames: int) -> int:
+    """Bytes reserved in the trial file for what closing adds (summary JSON, clock samples)."""
+    return RESERVE_BYTES + 64 * n_cameras * n_frames
+
+
+def rgb_frame_bytes(c: CameraSpec) -> int:
+    """Bytes of one RGB frame on disk, chunk padding included."""
+    th, tw = min(RGB_CHUNK[1], c.height), min(RGB_CHUNK[2], c.width)
+    return -(-c.height // th) * th * -(-c.width // tw) * tw * 3
+
+
+def estimate_trial_bytes(cameras: list[CameraSpec], n_frames: int, store_rgb=True, store_raw=False,
+                         capture_raw: bool = False) -> int:
+    """Bytes the trial file needs at its largest: RGB with its chunk padding, raw (kept, or
+    written during capture and dropped after debayering), per-frame records, 4 KiB alignment
+    and the HDF5 metadata plus the reserve kept for closing."""
+    per = 0
+    for c in cameras:
+        per += rgb_frame_bytes(c) if store_rgb else 0
+        per += c.width * c.height if (store_raw or capture_raw) else 0
+        per += 33 + store_rgb
+    align = 4096 * (len(_PER_FRAME) + 3) * len(cameras) + (4096 * n_frames * len(cameras) if store_rgb else 0)
+    return int(per * n_frames + align + metadata_reserve(len(cameras), n_frames) + (1 << 20))
 
 
 def check_free_space(path: str | Path, needed: int, margin: float = 1.05) -> int:

@@ -89,11 +89,19 @@ def _open(path: str | Path, mode: str) -> h5py.File:
     try:
         f = h5py.File(path, mode)
     except OSError as exc:
+        if "lock" in str(exc).lower():
+            raise TrialFileError(f"{path} is in use by another labrig process (it holds the file lock); "
+                                 "wait for it to finish") from exc
         raise TrialFileError(f"{path} is not a readable HDF5 file (corrupt or truncated?): {exc}") from exc
-    if f.attrs.get("schema") != SCHEMA:
+    try:
+        schema = f.attrs.get("schema")
+        v = int(f.attrs.get("schema_version", -1))
+    except (OSError, ValueError, TypeError, KeyError) as exc:
+        f.close()
+        raise TrialFileError(f"{path}: trial file is damaged (its attributes cannot be read: {exc})") from exc
+    if schema != SCHEMA:
         f.close()
         raise TrialFileError(f"{path} is an HDF5 file but not a labrig trial (no schema={SCHEMA!r} attribute)")
-    v = int(f.attrs.get("schema_version", -1))
     if v > SCHEMA_VERSION:
         f.close()
         raise TrialFileError(f"{path} uses trial schema v{v}; this labrig reads up to v{SCHEMA_VERSION}")
@@ -120,12 +128,26 @@ class TrialReader:
                                        bayer=str(groups[k].attrs["bayer"]) or None,
                                        side=str(groups[k].attrs["side"]), serial=str(groups[k].attrs["serial"]))
                             for k in order]
-        except (KeyError, ValueError) as exc:
+            self.partial = self.path.name.endswith(PARTIAL_SUFFIX)
+            self.complete = bool(a.get("complete", False)) and not self.partial
+            self.reason = "" if self.complete else str(a.get("incomplete_reason", "incomplete"))
+            self._check_shapes()
+        except (KeyError, ValueError, TypeError, OSError) as exc:
             self._f.close()
-            raise TrialFileError(f"{self.path}: trial file is damaged (missing {exc})") from exc
-        self.partial = self.path.name.endswith(PARTIAL_SUFFIX)
-        self.complete = bool(a.get("complete", False)) and not self.partial
-        self.reason = "" if self.complete else str(a.get("incomplete_reason", "incomplete"))
+            raise TrialFileError(f"{self.path}: trial file is damaged (missing or unreadable {exc})") from exc
+        except TrialFileError:
+            self._f.close()
+            raise
+        self._rgb_saved: dict[str, np.ndarray] = {}
+
+    def _check_shapes(self) -> None:
+        """Every per-frame dataset and frame array must have n_frames rows (else frames would be invented)."""
+        for c in self.cameras:
+            g = self._f["cameras"][c.name]
+            for name in (*_PER_FRAME, "rgb_saved", "rgb", "raw"):
+                if name in g and g[name].shape[:1] != (self.n_frames,):
+                    raise TrialFileError(f"{self.path}: trial file is damaged: n_frames is {self.n_frames} but "
+                                         f"{c.name}/{name} has {g[name].shape[0]} rows")
 
     @property
     def camera_names(self) -> list[str]:
@@ -164,20 +186,40 @@ class TrialReader:
     def has_raw(self, cam=0) -> bool:
         return "raw" in self._cam(cam)
 
+    def _rgb_row_saved(self, g, frame: int) -> bool:
+        """False when the rgb row is not written yet (saving unfinished) but raw frames are there."""
+        if "rgb" not in g:
+            return False
+        if "rgb_saved" not in g or "raw" not in g:
+            return True
+        saved = self._rgb_saved.get(g.name)
+        if saved is None or not saved[frame]:
+            saved = self._rgb_saved[g.name] = self._read(g.name.rsplit("/", 1)[-1], "rgb_saved").astype(bool)
+        return bool(saved[frame])
+
     def rgb(self, cam, frame: int) -> np.ndarray:
         self._frame_ok(frame)
         g = self._cam(cam)
-        if "rgb" not in g:
-            from labrig.acquire.debayer import debayer  # raw-only trial: debayer on read
-            return debayer(self.raw(cam, frame), str(g.attrs["bayer"]))
+        if not self._rgb_row_saved(g, frame):
+            from labrig.acquire.debayer import debayer  # raw only (or RGB not saved yet): debayer on read
+            bayer = str(g.attrs["bayer"])
+            raw = self.raw(cam, frame)
+            return debayer(raw, bayer) if bayer else np.repeat(raw[..., None], 3, axis=2)
         return self._read(cam, "rgb", frame)
 
     def crop(self, cam, frame: int, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
         self._frame_ok(frame)
         g = self._cam(cam)
-        if "rgb" not in g:
+        if not self._rgb_row_saved(g, frame):
             return self.rgb(cam, frame)[y0:y1, x0:x1]
         return self._read(cam, "rgb", (frame, slice(y0, y1), slice(x0, x1)))
+
+    def rgb_pending(self, cam) -> int:
+        """Frames present (not missing) whose RGB row is not saved yet (an unfinished save)."""
+        g = self._cam(cam)
+        if "rgb" not in g or "rgb_saved" not in g:
+            return 0
+        return int(((~self.missing(cam)) & ~self._read(cam, "rgb_saved").astype(bool)).sum())
 
     def raw(self, cam, frame: int) -> np.ndarray:
         self._frame_ok(frame)
@@ -211,21 +253,31 @@ class TrialReader:
         except (KeyError, ValueError, TypeError, CalibrationError) as exc:
             raise TrialFileError(f"{self.path}: the attached calibration is damaged: {exc}") from exc
 
+    def _json_attr(self, group: str, name: str) -> dict:
+        try:
+            text = self._f[group].attrs.get(name, "{}") if group in self._f else "{}"
+            out = json.loads(text)
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            raise TrialFileError(f"{self.path}: /{group} {name} is damaged: {exc}") from exc
+        if not isinstance(out, dict):
+            raise TrialFileError(f"{self.path}: /{group} {name} is damaged: not a JSON object")
+        return out
+
     @property
     def summary(self) -> dict:
-        return json.loads(self._f["summary"].attrs.get("summary_json", "{}"))
+        return self._json_attr("summary", "summary_json")
 
     @property
     def rig_config(self) -> dict:
-        return json.loads(self._f["config"].attrs.get("rig_config_json", "{}"))
+        return self._json_attr("config", "rig_config_json")
 
     @property
     def triggerbox_settings(self) -> dict:
-        return json.loads(self._f["triggerbox"].attrs.get("settings_json", "{}"))
+        return self._json_attr("triggerbox", "settings_json")
 
     @property
     def clock_fit(self) -> dict:
-        return json.loads(self._f["triggerbox"].attrs.get("clock_fit_json", "{}"))
+        return self._json_attr("triggerbox", "clock_fit_json")
 
     @property
     def clock_samples(self) -> np.ndarray:
