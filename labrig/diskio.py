@@ -12,6 +12,7 @@ probe the recorder (before arming) and ``labrig doctor`` use.
 from __future__ import annotations
 
 import errno
+import fcntl
 import logging
 import os
 import time
@@ -95,6 +96,14 @@ class DirectFile:
             if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS):
                 raise TrialFileError(f"cannot reserve disk space for {self.path}: {exc}") from exc
             logger.info("fallocate not supported on %s: disk space not reserved", self.path)
+
+    def lock(self) -> None:
+        """Mark the file as being written by this process (a POSIX record lock, released when the
+        process dies, so a killed recorder's file can be resumed and a live one cannot)."""
+        try:
+            fcntl.lockf(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            raise TrialFileError(f"{self.path} is being written by another labrig process") from exc
 
     def sync(self) -> None:
         os.fsync(self.fd)

@@ -46,6 +46,7 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import os
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,27 @@ from labrig.trial_read import (TrialReader, _open, attach_calibration, list_trac
                                open_trial, read_tracking_run, validate, write_tracking_run)
 
 logger = logging.getLogger(__name__)
+
+
+def find_partials(data_dir: str | Path) -> list[Path]:
+    """Unfinished trials (``*.h5.partial``) under *data_dir*: killed, or saving interrupted."""
+    root = Path(data_dir)
+    return sorted(root.rglob("*.h5" + PARTIAL_SUFFIX)) if root.is_dir() else []
+
+
+def partial_in_use(partial: str | Path) -> bool:
+    """True while a live process is writing *partial* (it holds the writer's lock)."""
+    try:
+        f = DirectFile(partial, direct=False)
+    except OSError:
+        return False
+    try:
+        f.lock()
+        return False
+    except TrialFileError:
+        return True
+    finally:
+        f.close()
 
 
 # ---------------------------------------------------------------- writer
@@ -85,6 +107,7 @@ class TrialWriter:
         self.bytes_written = 0
         self.closed = False
         self.rate_hz = float("nan")
+        self._count_lock = threading.Lock()
 
     # ---- creation
     @classmethod
@@ -126,6 +149,7 @@ class TrialWriter:
                 offsets, tiles = offsets_of(f, cameras, n_frames)
             w = cls(path, partial, list(cameras), n_frames, offsets, tiles, keep_raw=store_raw)
             try:
+                w.file.lock()
                 w.file.reserve(size + metadata_reserve(len(cameras), n_frames))
             except BaseException:
                 w.file.close()
@@ -160,7 +184,9 @@ class TrialWriter:
 
     # ---- frames
     def _pwrite(self, data, offset: int) -> None:
-        self.bytes_written += self.file.pwrite(data, offset)
+        n = self.file.pwrite(data, offset)
+        with self._count_lock:
+            self.bytes_written += n
 
     def _check(self, cam: int, frame: int) -> CameraSpec:
         if self.closed:
@@ -227,7 +253,8 @@ class TrialWriter:
                     tile = pad
                 self._pwrite(np.ascontiguousarray(tile), int(off))
         self._pwrite(b"\x01", self._offsets[(cam, "rgb_saved")] + frame)
-        self.rgb_written[cam] += 1
+        with self._count_lock:
+            self.rgb_written[cam] += 1
 
     def write_frame(self, cam: int, frame: int, *, rgb=None, raw=None, counter: int = -1,
                     cam_timestamp: float = float("nan"), host_time: float = float("nan"),

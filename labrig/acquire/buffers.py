@@ -1,18 +1,24 @@
-"""Preallocated, pre-touched RAM buffers for one trial (no allocation per frame).
+"""Per-camera trial records and a small ring of pre-touched, page-aligned frame slots.
 
-Why it exists: a 4-camera 1000-frame trial is 5.7 GB of raw frames arriving at
-1.43 GB/s, more than the page cache writes back; the robust design keeps the
-whole trial in RAM and writes it during and after the trial. On this kind of
-VM, memory is slow on first touch (~0.45 GB/s), so buffers are touched page by
-page before the trial and kept for the next trial of the same shape.
-Rows are indexed by pulse number, like the trial file: row k holds pulse k.
+Why it exists: frames go to the trial file while they are captured (see
+labrig.acquire.diskwriter), so RAM holds only the frames on their way to the
+disk, not the whole trial (5.7 GB for 4 x 1000 frames at 2048x700). A camera
+copies each frame into a free slot of its ring; the disk writer writes it
+with O_DIRECT (hence page-aligned slots) and gives the slot back. When the
+disk falls behind, the ring grows instead of making the capture wait, up to a
+memory budget; only past it does a capture thread wait for a slot. Memory on
+this kind of VM is slow on first touch (~0.45 GB/s), so slots are touched
+before the trial and kept for the next trial of the same shape.
+Rows of the records are indexed by pulse number, like the trial file.
 """
 from __future__ import annotations
 
 import os
+import threading
 
 import numpy as np
 
+from labrig.diskio import aligned_empty
 from labrig.errors import RecordingError
 
 PAGE = 4096
@@ -33,61 +39,107 @@ def available_memory() -> int | None:
         return None
 
 
-class CameraBuffer:
-    """Frames and per-frame metadata of one camera for one trial."""
+def _slot(height: int, width: int) -> np.ndarray:
+    s = aligned_empty((height, width))
+    s.reshape(-1)[::PAGE] = 0          # first touch now, not during the trial
+    return s
 
-    def __init__(self, n_frames: int, height: int, width: int):
+
+class FrameRing:
+    """Free frame slots of one camera. ``take`` never waits on the disk while the budget lasts."""
+
+    def __init__(self, height: int, width: int, n_slots: int):
+        self.frame_shape = (height, width)
+        self._free = [_slot(height, width) for _ in range(n_slots)]
+        self._cond = threading.Condition()
+        self.size = n_slots
+        self.budget = n_slots            # slots this trial may hold at most (set per trial)
+        self.grown = 0                   # slots added this trial because the disk fell behind
+        self.waits = 0                   # times a capture thread had to wait for a slot
+
+    def take(self, stop: threading.Event | None = None) -> np.ndarray:
+        with self._cond:
+            while True:
+                if self._free:
+                    return self._free.pop()
+                if self.size < self.budget:
+                    self.size += 1
+                    self.grown += 1
+                    return _slot(*self.frame_shape)
+                self.waits += 1
+                self._cond.wait(0.05)
+                if stop is not None and stop.is_set() and not self._free:
+                    return _slot(*self.frame_shape)   # the trial is ending: do not block its last frames
+
+    def give(self, slot: np.ndarray) -> None:
+        with self._cond:
+            self._free.append(slot)
+            self._cond.notify()
+
+
+class CameraBuffer:
+    """Per-pulse records of one camera for one trial, plus its frame ring."""
+
+    def __init__(self, n_frames: int, height: int, width: int, ring_slots: int = 16):
         if n_frames <= 0 or height <= 0 or width <= 0:
             raise ValueError(f"buffer needs positive sizes, got {n_frames} x {height} x {width}")
         self.shape = (n_frames, height, width)
-        self.raw = np.empty(self.shape, np.uint8)
-        self.raw.reshape(-1)[::PAGE] = 0          # first touch now, not during the trial
+        self.ring = FrameRing(height, width, ring_slots)
         self.scratch = np.zeros((height, width), np.uint8)   # for frames that belong to no row
-        self.received = np.zeros(n_frames, bool)
+        self.received = np.zeros(n_frames, bool)     # captured into RAM
+        self.written = np.zeros(n_frames, bool)      # pixels and record on disk
         self.counter = np.full(n_frames, -1, np.int64)
         self.cam_ts = np.full(n_frames, np.nan)
         self.host_t = np.full(n_frames, np.nan)
         self.n_received = 0
+        self.n_written = 0
 
     @property
-    def nbytes(self) -> int:
-        return self.raw.nbytes
+    def frame_bytes(self) -> int:
+        return self.shape[1] * self.shape[2]
 
-    def reset(self) -> None:
+    def reset(self, budget_slots: int) -> None:
         self.received[:] = False
+        self.written[:] = False
         self.counter[:] = -1
         self.cam_ts[:] = np.nan
         self.host_t[:] = np.nan
-        self.n_received = 0
+        self.n_received = self.n_written = 0
+        self.ring.budget = max(self.ring.size, budget_slots)
+        self.ring.grown = self.ring.waits = 0
 
     def store(self, k: int, counter: int, cam_ts: float, host_t: float) -> None:
-        """Record that row k now holds a frame (pixels must already be in raw[k])."""
+        """Record that pulse k's frame was captured (its pixels are in a ring slot on the way to disk)."""
         self.counter[k], self.cam_ts[k], self.host_t[k] = counter, cam_ts, host_t
-        self.received[k] = True      # last: the saver reads a row only once this is set
+        self.received[k] = True
         self.n_received += 1
 
     def missing(self) -> np.ndarray:
-        return np.flatnonzero(~self.received)
+        """Pulses with no frame on disk."""
+        return np.flatnonzero(~self.written)
 
 
 class BufferPool:
-    """Keeps camera buffers between trials (allocating and touching 5.7 GB takes ~13 s)."""
+    """Keeps camera rings between trials (allocating and touching slots is slow here)."""
 
-    def __init__(self, headroom: float = 1.10):
-        self.headroom = headroom
+    def __init__(self, ring_seconds: float = 0.25, min_slots: int = 8, memory_share: float = 0.5):
+        self.ring_seconds, self.min_slots, self.memory_share = ring_seconds, min_slots, memory_share
         self._buffers: dict[int, CameraBuffer] = {}
 
-    def get(self, shapes: list[tuple[int, int, int]]) -> list[CameraBuffer]:
+    def get(self, shapes: list[tuple[int, int, int]], rate_hz: float = 250.0) -> list[CameraBuffer]:
+        n_slots = [min(s[0], max(self.min_slots, int(self.ring_seconds * rate_hz))) for s in shapes]
         kept = {i: b for i, b in self._buffers.items() if i < len(shapes) and b.shape == shapes[i]}
-        need = sum(int(np.prod(s)) for i, s in enumerate(shapes) if i not in kept)
+        need = sum(n * s[1] * s[2] for i, (n, s) in enumerate(zip(n_slots, shapes)) if i not in kept)
         avail = available_memory()
-        if need and avail is not None and need * self.headroom > avail:
-            raise RecordingError(f"not enough RAM for the trial buffers: need {need / 1e9:.2f} GB, "
-                                 f"{avail / 1e9:.2f} GB available (record fewer frames or a smaller ROI)")
-        self._buffers = {i: kept.get(i) or CameraBuffer(*s) for i, s in enumerate(shapes)}
+        if need and avail is not None and need * 1.10 > avail:
+            raise RecordingError(f"not enough RAM for the frame rings: need {need / 1e9:.2f} GB, "
+                                 f"{avail / 1e9:.2f} GB available")
+        self._buffers = {i: kept.get(i) or CameraBuffer(*s, ring_slots=n) for i, (s, n)
+                         in enumerate(zip(shapes, n_slots))}
         out = [self._buffers[i] for i in range(len(shapes))]
-        for b in out:
-            b.reset()
+        share = (avail if avail is not None else 1 << 30) * self.memory_share / max(1, len(out))
+        for b in out:     # a ring may grow to its share of free RAM (or the whole trial) if the disk lags
+            b.reset(min(b.shape[0], int(share // b.frame_bytes)))
         return out
 
     def release(self) -> None:

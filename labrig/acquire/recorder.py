@@ -5,16 +5,21 @@ Order of a trial (each step is where other recorders' users lost frames):
 2. set every camera to hardware trigger and arm it (counters restart), and only
    then start exactly N pulses (``box.pulses(n)``, which resets the box so
    pulse 0 is the first edge after arming);
-3. one capture thread per camera copies frames into its preallocated,
-   pre-touched buffer row given by :class:`PulseMapper` (camera counter +
-   hardware timestamp), so a lost frame is a missing row, never a shift;
-4. a saver debayers rows into the trial file during the trial (when the data
-   rate is low enough) or right after it;
+3. one capture thread per camera copies each frame into a slot of its small
+   pre-touched ring, maps it to its pulse with :class:`PulseMapper` (camera
+   counter + hardware timestamp), so a lost frame is a missing row, never a
+   shift, and hands it to the disk writer thread, which writes it into the
+   trial file at once (O_DIRECT; labrig.acquire.diskwriter): a killed
+   recorder loses only the last few ms;
+4. a saver debayers rows from the file into RGB during the trial (when the
+   data rate is low enough) or right after it; an interrupted save leaves a
+   resumable ``.partial`` (labrig.acquire.saving.resume_save);
 5. the box's own pulse count, its clock model and raw clock samples, the
    cameras' skipped-frame counters and a :class:`TrialSummary` go in the file.
 Faults (a camera stalls or disconnects, the box goes away, the disk fills,
-cancel / Ctrl-C) end the trial: pulses stop, frames so far are saved, and the
-file is closed as incomplete with the reason.
+cancel / Ctrl-C / SIGTERM / SIGHUP via *cancel*) end the trial: pulses stop,
+every frame captured is kept, and the file is closed as incomplete with the
+reason.
 
 The API is blocking and thread-agnostic: the TUI calls ``record`` in a worker
 thread with a ``cancel`` Event and a ``progress`` callback.
@@ -30,14 +35,18 @@ from typing import Callable
 import numpy as np
 
 from labrig.acquire import boxcheck
-from labrig.acquire.buffers import BufferPool
+from labrig.acquire.buffers import BufferPool, available_memory
 from labrig.acquire.camera import Camera
+from labrig.acquire.diskwriter import DiskWriter
 from labrig.acquire.mapping import MappingEvent, PulseMapper
-from labrig.acquire.saving import Saver
+from labrig.acquire.saving import Saver, live_decider
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
+from labrig.diskio import measure_write_speed
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
 from labrig.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
+
+SPEED_CHECK_ABOVE = 100e6     # bytes/s of raw frames above which the disk's write speed is measured first
 
 
 @dataclasses.dataclass
@@ -91,6 +100,8 @@ class Recorder:
         self.preview, self.save_mode, self.stream_limit_mb_s = preview, save_mode, stream_limit_mb_s
         self.stall_timeout_s, self.writer_factory, self.clock = stall_timeout_s, writer_factory, clock
         self.pool = pool if pool is not None else BufferPool()   # share one pool to keep buffers across trials
+        self.speeds: dict[str, float] = {}     # measured disk write speed per directory (bytes/s)
+        self.pre_warnings: list[str] = []
 
     # ---------------------------------------------------------------- checks
     def specs(self) -> list[CameraSpec]:
@@ -122,7 +133,31 @@ class Recorder:
         for p in (path, path.with_name(path.name + ".partial")):
             if p.exists():
                 raise RecordingError(f"{p} already exists: choose another trial name")
-        check_free_space(path.parent, estimate_trial_bytes(self.specs(), n_frames, store_rgb, store_raw))
+        check_free_space(path.parent, estimate_trial_bytes(self.specs(), n_frames, store_rgb, store_raw,
+                                                           capture_raw=True))
+        self.pre_warnings = self.disk_check(path.parent, n_frames, rate_hz)
+
+    def disk_check(self, directory: Path, n_frames: int, rate_hz: float) -> list[str]:
+        """Measure the disk (once per directory) when the raw rate is high; raise RecordingError when
+        it cannot keep up and the backlog would not fit in RAM, warn when RAM absorbs it."""
+        need = sum(c.width * c.height for c in self.cameras) * rate_hz
+        if need < SPEED_CHECK_ABOVE:
+            return []
+        key = str(directory)
+        if key not in self.speeds:
+            self.speeds[key] = measure_write_speed(directory, nbytes=256 << 20)
+        speed = self.speeds[key]
+        if speed >= need * 1.1:
+            return []
+        total = need * n_frames / rate_hz
+        backlog = total * (1 - speed / (need * 1.1))
+        allowed = (available_memory() or 0) * self.pool.memory_share
+        msg = (f"the disk at {directory} writes {speed / 1e6:.0f} MB/s but this trial produces "
+               f"{need / 1e6:.0f} MB/s of raw frames")
+        if backlog > allowed:
+            raise RecordingError(f"{msg}; {backlog / 1e9:.1f} GB would queue in RAM ({allowed / 1e9:.1f} GB "
+                                 "allowed): lower the rate, the ROI or the frames, or record to a faster disk")
+        return [f"{msg}: about {backlog / 1e9:.1f} GB will queue in RAM until the disk catches up"]
 
     def rig_calibration(self):
         """The rig's current calibration (config ``calibration``), checked against the cameras, or None.
@@ -159,27 +194,35 @@ class Recorder:
         progress = progress or (lambda p: None)
         self.check(n_frames, rate_hz, path, store_rgb, store_raw)
         calibration = self.rig_calibration()
-        buffers = self.pool.get([(n_frames, c.height, c.width) for c in self.cameras])
+        buffers = self.pool.get([(n_frames, c.height, c.width) for c in self.cameras], rate_hz)
         actual = float(self.box.set_rate(rate_hz))
         writer = self.writer_factory(path, cameras=self.specs(), n_frames=n_frames, rate_hz=actual, meta=meta,
-                                     store_rgb=store_rgb, store_raw=store_raw,
+                                     store_rgb=store_rgb, store_raw=store_raw, capture_raw=True,
                                      rig_config=_config_dict(cfg), calibration=calibration, check_disk=False)
         state = _TrialState()
+        for w in self.pre_warnings:
+            state.warn(w)
         mb_s = sum(c.width * c.height for c in self.cameras) * actual / 1e6
         mode = self.save_mode if self.save_mode != "auto" else (
             "stream" if mb_s <= self.stream_limit_mb_s else "after")
-        saver = Saver(writer, buffers, [c.bayer for c in self.cameras], store_rgb=store_rgb, store_raw=store_raw,
-                      progress=lambda d, t: progress(Progress("save", d, t)),
-                      on_error=lambda e: state.fault(f"saving failed, trial stopped: {e}"))
+        disk = DiskWriter(writer, buffers, on_error=lambda e: state.fault(f"writing frames failed: {e}"))
+        last_index = [-1] * len(buffers)
+        finished = [threading.Event() for _ in buffers]
+        saver = Saver(writer, [c.bayer for c in self.cameras], live_decider(buffers, last_index, finished, disk),
+                      store_rgb=store_rgb, progress=lambda d, t: progress(Progress("save", d, t)),
+                      on_error=None)   # RGB can be made later: a saver failure does not stop the capture
+        saver.last_index, saver.finished = last_index, finished
         mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter,
                                use_timestamps=c.capabilities.hardware_timestamps) for c in self.cameras]
         stall = self.stall_timeout_s or max(0.5, 25.0 / actual)
         threads = [threading.Thread(target=self._capture, name=f"capture-{c.name}",
-                                    args=(i, c, buffers[i], mappers[i], state, saver, stall), daemon=True)
+                                    args=(i, c, buffers[i], mappers[i], state, saver, stall, disk), daemon=True)
                    for i, c in enumerate(self.cameras)]
         save_thread = None
         t_capture = time.perf_counter()
+        times: dict[str, float] = {}
         try:
+            disk.start()
             try:
                 # The box free-runs after boot: stop and zero it, and make sure (a round trip) that
                 # it has stopped before arming, or cameras count stray pulses as the trial's first.
@@ -208,9 +251,20 @@ class Recorder:
                 self._wait(threads, buffers, mappers, n_frames, state, cancel, progress, saver)
             finally:
                 self._stop_devices(state)
+                disk.finish()                      # every captured frame to disk before anything else
             capture_s = time.perf_counter() - t_capture
+            try:
+                writer.flush()
+            except OSError as exc:
+                state.fault(f"flushing the trial file failed: {exc}")
+            last_pulse = (state.pulses_started or time.monotonic()) + (n_frames - 1) / actual
+            times["raw_safe_s"] = time.monotonic() - last_pulse
             for ev in saver.finished:
                 ev.set()
+            # From here a cancel (a second Ctrl-C, SIGTERM...) stops the debayering only: the raw
+            # frames are all on disk and the file is left resumable.
+            cancel.clear()
+            saver.cancel = cancel
             try:
                 if save_thread is not None:
                     while save_thread.is_alive():
@@ -221,24 +275,27 @@ class Recorder:
                 saver.cancel.set()
                 if save_thread is not None:
                     save_thread.join()
-                state.fault("interrupted (Ctrl-C) while saving")
+            times["rgb_ready_s"] = time.monotonic() - last_pulse
             return self._finish(writer, meta, n_frames, actual, buffers, mappers, state, saver, mode,
-                                capture_s, store_rgb, store_raw)
+                                capture_s, store_rgb, store_raw, disk, times)
         except BaseException:
+            disk.finish(timeout=5.0)
             if not writer.closed:
-                writer.close(complete=False, reason=state.reason or "recorder failed")
+                writer.set_attrs(capture_complete=False, capture_reason=state.reason or "recorder failed")
+                writer.close(complete=False, reason=state.reason or "recorder failed", final=False)
             raise
 
     def _capture(self, ci: int, cam: Camera, buf, mapper: PulseMapper, state: _TrialState, saver: Saver,
-                 stall: float) -> None:
+                 stall: float, disk: DiskWriter) -> None:
         n = buf.shape[0]
         last_frame = None
+        slot = None
         try:
             while not state.stop.is_set():
-                k_exp = mapper.expected_next()
-                if k_exp >= n:
+                if mapper.expected_next() >= n:
                     return
-                slot = buf.raw[k_exp]
+                if slot is None:
+                    slot = buf.ring.take(state.stop)
                 try:
                     _, meta = cam.get_frame(out=slot, timeout_s=min(0.1, stall))
                 except DeviceTimeoutError:
@@ -267,18 +324,20 @@ class Recorder:
                 k = mapper.add(meta.counter, meta.cam_timestamp)
                 if k is None:
                     continue
-                if k != k_exp:
-                    buf.raw[k][...] = slot
                 buf.store(k, meta.counter, meta.cam_timestamp, meta.host_time)
                 saver.last_index[ci] = k
                 if self.preview is not None:
-                    self.preview.offer(ci, buf.raw[k], meta, k)
+                    self.preview.offer(ci, slot, meta, k)
+                disk.put(ci, k, slot)           # the disk writer owns the slot now
+                slot = None
                 if k == n - 1:
                     self._probe_extra(cam, mapper, state, buf.scratch)
                     return
         except Exception as exc:     # a bug must end the trial visibly, not hang it
             state.fault(f"capture thread of camera {cam.name} crashed: {exc!r}", ci)
         finally:
+            if slot is not None:
+                buf.ring.give(slot)
             saver.finished[ci].set()
 
     def _probe_extra(self, cam: Camera, mapper: PulseMapper, state: _TrialState, scratch) -> None:
@@ -298,7 +357,7 @@ class Recorder:
                 if t.ident is not None:
                     t.join(0.05)
             if cancel.is_set():
-                state.fault("cancelled by the user")
+                state.fault(getattr(cancel, "reason", "") or "cancelled by the user")
             received = tuple(b.n_received for b in buffers)
             # a pulse is missing in a camera once a later pulse's frame has been mapped there
             missing = tuple(max(0, m.last_index + 1 - r) for m, r in zip(mappers, received))
@@ -319,7 +378,7 @@ class Recorder:
                 state.camera_errors.setdefault(i, f"stop failed: {exc}")
 
     def _finish(self, writer, meta, n_frames, rate, buffers, mappers, state, saver, mode, capture_s,
-                store_rgb, store_raw) -> TrialSummary:
+                store_rgb, store_raw, disk, times) -> TrialSummary:
         emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
         cams, warnings = [], list(state.warnings)
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
@@ -327,38 +386,60 @@ class Recorder:
                 counters = c.read_counters()
             except DeviceError as exc:
                 counters = {"error": str(exc)}
-            got = np.flatnonzero(b.received)
-            cams.append(CameraSummary(c.name, n_frames, int(b.received.sum()), [int(k) for k in b.missing()],
+            got = np.flatnonzero(b.written)        # what is on disk is what the trial has
+            cams.append(CameraSummary(c.name, n_frames, int(b.written.sum()), [int(k) for k in b.missing()],
                                       counters, [e.to_dict() for e in m.events],
                                       achieved_rate(got, b.cam_ts[got]), state.camera_errors.get(i, "")))
+            lost = int(b.received.sum() - b.written.sum())
+            if lost:
+                warnings.append(f"{c.name}: {lost} captured frames could not be written: {disk.error}")
+            if b.ring.grown:
+                warnings.append(f"{c.name}: the disk fell behind; the frame ring grew by {b.ring.grown} frames")
             for key in ("transport_skipped", "api_skipped", "missed_triggers"):
                 if isinstance(counters.get(key), int) and counters[key]:
                     warnings.append(f"{c.name}: camera reports {counters[key]} {key.replace('_', ' ')}")
         rates = [c.achieved_rate_hz for c in cams if np.isfinite(c.achieved_rate_hz)]
         ach = float(np.median(rates)) if rates else float("nan")
-        ts = [(b.cam_ts[b.received], np.flatnonzero(b.received)) for b in buffers if b.received.any()]
+        ts = [(b.cam_ts[b.written], np.flatnonzero(b.written)) for b in buffers if b.written.any()]
         dur = float(np.median([(t[-1] - t[0]) + 1.0 / rate for t, _ in ts])) if ts else float("nan")
         reason = state.reason
+        if emitted is not None and emitted < n_frames and not reason:
+            reason = f"the triggerbox emitted only {emitted} of {n_frames} pulses"
+        capture_reason = reason
+        written = sum(int(b.written.sum()) for b in buffers)
+        pending = (written - int(writer.rgb_written.sum())) if store_rgb else 0
         if saver.error is not None:
-            reason = reason or f"saving failed: {saver.error}"
-            warnings.append(f"saving stopped at pulse {saver.next_row}: {saver.error}")
-        elif saver.next_row < n_frames:
-            reason = reason or "saving was interrupted"
+            warnings.append(f"saving RGB stopped at pulse {saver.next_row}: {saver.error}")
+        if pending:
+            why = f"saving failed: {saver.error}" if saver.error is not None else "saving interrupted"
+            reason = (f"{reason}; " if reason else "") + (
+                f"{why}: RGB for {pending} frames not made (raw frames kept; resume with "
+                "`labrig record --resume-save`)")
         complete = not reason
-        if emitted is not None and emitted < n_frames and complete:
-            complete, reason = False, f"the triggerbox emitted only {emitted} of {n_frames} pulses"
         summary = TrialSummary(writer.path, complete, reason, n_frames, rate, emitted, cams, ach, dur, capture_s,
-                               saver.seconds, mode, int(writer.bytes_written), saver.rgb_bytes, saver.raw_bytes,
-                               warnings)
+                               saver.seconds, mode, int(writer.bytes_written), saver.rgb_bytes,
+                               sum(int(b.written.sum()) * b.frame_bytes for b in buffers), warnings,
+                               raw_safe_s=times.get("raw_safe_s", float("nan")),
+                               rgb_ready_s=times.get("rgb_ready_s", float("nan")), rgb_pending=pending)
+        final = not pending
         try:
+            writer.set_attrs(capture_complete=not capture_reason, capture_reason=capture_reason)
             writer.set_triggerbox(settings)
             clock = getattr(self.box, "clock", None)
             if clock is not None:
                 writer.set_clock(clock.samples, dict(clock.fit))
+            if not final:
+                summary.path = writer.partial
             writer.set_summary(summary.to_dict())
         finally:
             t0 = time.perf_counter()
-            summary.path = writer.close(complete=complete, reason=reason)   # fsync: part of saving
+            try:
+                summary.path = writer.close(complete=complete, reason=reason, final=final)   # fsync: part of saving
+            except LabrigError as exc:
+                summary.path = writer.partial
+                summary.complete = False
+                summary.reason = f"{summary.reason}; " if summary.reason else ""
+                summary.reason += f"closing the file failed ({exc}); its frames are in {writer.partial}"
             summary.save_s += time.perf_counter() - t0
         return summary
 

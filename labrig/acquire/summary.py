@@ -66,6 +66,9 @@ class TrialSummary:
     rgb_bytes: int = 0
     raw_bytes: int = 0
     warnings: list[str] = dataclasses.field(default_factory=list)
+    raw_safe_s: float = float("nan")         # last pulse -> every raw frame on disk (fsynced)
+    rgb_ready_s: float = float("nan")        # last pulse -> every RGB row written
+    rgb_pending: int = 0                     # frames on disk whose RGB is not made yet (resumable)
 
     @property
     def frames_received(self) -> int:
@@ -100,10 +103,14 @@ class TrialSummary:
                  f"{self.n_frames} at {self.rate_hz:.3f} Hz; achieved {self.achieved_rate_hz:.3f} Hz "
                  f"over {self.duration_s:.3f} s",
                  f"  saved {self.bytes_written / 1e6:.1f} MB in {self.save_s:.2f} s ({self.save_mode}): "
-                 f"{self.save_mb_s_rgb:.0f} MB/s RGB, {self.save_mb_s_raw:.0f} MB/s raw"]
+                 f"{self.save_mb_s_rgb:.0f} MB/s RGB, {self.save_mb_s_raw:.0f} MB/s raw; raw frames safe "
+                 f"{self.raw_safe_s:.2f} s and RGB ready {self.rgb_ready_s:.2f} s after the last pulse"]
+        if self.rgb_pending:
+            lines.append(f"  RGB not made for {self.rgb_pending} frames (raw frames are on disk): "
+                         f"labrig record --resume-save {self.path}")
         for c in self.cameras:
             miss = ranges(c.missing_pulses)
-            lines.append(f"  {c.name}: {c.received}/{c.expected} frames"
+            lines.append(f"  {c.name}: {c.received}/{c.expected} frames on disk"
                          + (f", missing pulses {miss}" if miss else "")
                          + (f", skipped counters {c.counters}" if any(c.counters.get(k) for k in
                             ("transport_skipped", "api_skipped", "missed_triggers")) else "")

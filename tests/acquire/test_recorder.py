@@ -142,30 +142,55 @@ def test_full_disk_is_refused_before_arming(make_rig, monkeypatch):
 
 
 class FillingDisk:
-    """A TrialWriter whose disk fills after `room` frames."""
-    def __init__(self, inner, room):
-        self.inner, self.room = inner, room
+    """A TrialWriter whose disk fills after `room` raw frames (capture) or `room` RGB frames (saving)."""
+    def __init__(self, inner, room, at="rgb"):
+        self.inner, self.room, self.at = inner, room, at
 
-    def write_frame(self, *a, **kw):
-        if self.inner.frames_written.sum() >= self.room:
+    def write_raw(self, *a, **kw):
+        if self.at == "raw" and self.inner.frames_written.sum() >= self.room:
             raise DiskSpaceError(f"disk full while writing {self.inner.partial}")
-        self.inner.write_frame(*a, **kw)
+        self.inner.write_raw(*a, **kw)
+
+    def write_rgb(self, *a, **kw):
+        if self.at == "rgb" and self.inner.rgb_written.sum() >= self.room:
+            raise DiskSpaceError(f"disk full while writing {self.inner.partial}")
+        self.inner.write_rgb(*a, **kw)
 
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
 
 @pytest.mark.parametrize("mode", ["stream", "after"])
-def test_disk_full_during_saving(make_rig, mode):
+def test_disk_full_during_saving_keeps_every_frame_resumable(make_rig, mode):
+    """ENOSPC while debayering: every captured frame stays (raw), the file is closed as a
+    resumable .partial with the reason, and the summary says what is on disk."""
     rig = make_rig()
     rec = rig.recorder(save_mode=mode, writer_factory=lambda *a, **kw: FillingDisk(TrialWriter.create(*a, **kw), 30))
     s = rec.record(meta(), N)
-    assert not s.complete and "disk full" in s.reason
+    assert not s.complete and "disk full" in s.reason and "resume" in s.reason
+    assert [c.received for c in s.cameras] == [N, N] and s.rgb_pending == 2 * N - 30
+    assert s.path.name.endswith(".partial")
     with open_trial(s.path) as r:
         assert not r.complete and "disk full" in r.reason
-        saved = ~r.missing(0)
-        assert saved[:15].all() and saved.sum() + (~r.missing(1)).sum() == 30
-        assert np.array_equal(frame_values(r, 0)[:15], expected(0, range(15)))
+        assert (~r.missing(0)).all() and (~r.missing(1)).all()
+        for c in range(2):     # saved rows from rgb, the rest debayered from the raw frames on read
+            assert np.array_equal(frame_values(r, c), expected(c, range(N)))
+        assert r.rgb_pending(0) + r.rgb_pending(1) == 2 * N - 30
+
+
+def test_disk_full_during_capture_ends_the_trial_cleanly(make_rig):
+    rig = make_rig()
+    rec = rig.recorder(writer_factory=lambda *a, **kw: FillingDisk(TrialWriter.create(*a, **kw), 30, at="raw"))
+    s = rec.record(meta(), 400)
+    assert not s.complete and "disk full" in s.reason
+    assert sum(c.received for c in s.cameras) == 30 and s.rgb_pending == 0
+    with open_trial(s.path) as r:
+        assert not r.complete and "disk full" in r.reason
+        got = [int((~r.missing(c)).sum()) for c in range(2)]
+        assert got == [c.received for c in s.cameras]
+        for c in range(2):
+            rows = np.flatnonzero(~r.missing(c))
+            assert np.array_equal(frame_values(r, c)[rows], expected(c, rows))
 
 
 def test_cancel(make_rig):
@@ -222,9 +247,9 @@ def test_late_frames_within_the_stall_timeout_are_kept(make_rig):
 def test_buffers_are_kept_between_trials_of_one_rig(make_rig):
     rig = make_rig()
     rig.recorder().record(meta("a"), 20)
-    first = rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].raw
+    first = rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].ring
     s = rig.recorder().record(meta("b"), 20)
-    assert s.complete and rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].raw is first
+    assert s.complete and rig.pool.get([(20, c.height, c.width) for c in rig.cameras])[0].ring is first
 
 
 def test_box_without_exactly_n_is_refused_before_any_file(make_rig):
