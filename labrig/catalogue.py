@@ -12,7 +12,7 @@ import pandas as pd
 
 from labrig.acquire.summary import ranges
 from labrig.errors import TrialFileError
-from labrig.trial import PARTIAL_SUFFIX, open_trial
+from labrig.trial import PARTIAL_SUFFIX, open_trial, printable
 
 COLUMNS = ["subject", "session", "trial", "rig", "date", "frames", "cameras", "calibration",
            "tracking", "problems", "path"]
@@ -28,16 +28,20 @@ def find_trials(data_dir: str | Path) -> list[Path]:
     return sorted(files)
 
 
+_DAMAGE = (TrialFileError, OSError, ValueError, KeyError, TypeError, RuntimeError)   # h5py's ways to fail
+
+
 def trial_row(path: Path) -> dict:
     try:
         r = open_trial(path)
-    except TrialFileError as exc:
-        return {**{c: "" for c in COLUMNS}, "problems": f"unreadable: {exc}", "path": str(path)}
+    except _DAMAGE as exc:
+        return {**{c: "" for c in COLUMNS}, "problems": f"unreadable: {printable(exc)}", "path": str(path)}
     try:
         with r:
-            return _row(r, path)
-    except TrialFileError as exc:   # opens, but a dataset is missing or unreadable: list it, go on
-        return {**{c: "" for c in COLUMNS}, "problems": f"damaged: {exc}", "path": str(path)}
+            row = _row(r, path)
+    except _DAMAGE as exc:   # opens, but a dataset is missing or unreadable: list it, go on
+        return {**{c: "" for c in COLUMNS}, "problems": f"damaged: {printable(exc)}", "path": str(path)}
+    return {k: printable(v) if isinstance(v, str) else v for k, v in row.items()}
 
 
 def _row(r, path: Path) -> dict:
@@ -63,6 +67,24 @@ def describe(path: str | Path) -> str:
     """A human summary of one trial file (``labrig info``)."""
     r = open_trial(path)
     with r:
+        try:
+            return printable(_describe(r)).replace("\\n", "\n")
+        except _DAMAGE as exc:
+            if isinstance(exc, TrialFileError):
+                raise
+            raise TrialFileError(f"{path}: trial file is damaged: {exc}") from exc
+
+
+def _section(lines: list[str], label: str, fn) -> None:
+    """Append fn()'s lines; a damaged part is reported on its line, the rest still shown."""
+    try:
+        lines.extend(fn())
+    except _DAMAGE as exc:
+        lines.append(f"{label:10s} damaged: {exc}")
+
+
+def _describe(r) -> str:
+    if True:
         lines = [f"trial      {r.meta.trial_id}", f"file       {r.path}",
                  f"started    {r.meta.start_time}", f"frames     {r.n_frames} at {r.rate_hz:g} Hz "
                  f"({r.n_frames / r.rate_hz:.2f} s)",
@@ -79,22 +101,33 @@ def describe(path: str | Path) -> str:
                 gap = f"; missing pulses {_ranges(idx)}"
             lines.append(f"  {c.name:8s} {c.width}x{c.height} {c.bayer or 'colour':5s} side={c.side:5s} "
                          f"{stored:7s} frames {int((~miss).sum())}/{r.n_frames}{gap}")
-        cal = r.calibration
-        if cal is None:
-            lines.append("calibration none attached")
-        else:
+        for c in r.cameras:
+            pending = r.rgb_pending(c.name)
+            if pending:
+                lines.append(f"  {c.name:8s} RGB not made yet for {pending} frames (read from raw; "
+                             f"`labrig record --resume-save {r.path}`)")
+
+        def cal_lines():
+            cal = r.calibration
+            if cal is None:
+                return ["calibration none attached"]
             rms = "" if cal.rms is None else " rms " + ", ".join(f"{x:.2f}" for x in cal.rms) + " px"
-            lines.append(f"calibration {cal.created} ({cal.source or 'DLT'}){rms}")
-        fit = r.clock_fit
-        if fit:
-            lines.append("clock      " + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
-                                                 for k, v in fit.items() if not isinstance(v, (list, dict))))
+            return [f"calibration {cal.created} ({cal.source or 'DLT'}){rms}"]
+
+        def clock_lines():
+            fit = r.clock_fit
+            return ["clock      " + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
+                                              for k, v in fit.items() if not isinstance(v, (list, dict)))] if fit else []
+
+        def summary_lines():
+            s = r.summary
+            return ["summary    " + ", ".join(f"{k}={v}" for k, v in s.items()
+                                              if not isinstance(v, (list, dict)))[:300]] if s else []
+        _section(lines, "calibration", cal_lines)
+        _section(lines, "clock", clock_lines)
         runs = r.tracking_runs()
         lines.append(f"tracking   {', '.join(runs) if runs else 'none'}")
-        s = r.summary
-        if s:
-            lines.append("summary    " + ", ".join(f"{k}={v}" for k, v in s.items()
-                                                 if not isinstance(v, (list, dict)))[:300])
+        _section(lines, "summary", summary_lines)
     return "\n".join(lines)
 
 

@@ -64,8 +64,11 @@ def _config_init(args) -> int:
 
 
 def _config_check(args) -> int:
-    from labrig.config import load_config
+    from labrig.config import load_config, record_problems
     cfg = load_config(args.path)
+    problems = record_problems(cfg)
+    if problems:
+        raise ConfigError(f"{args.path}: valid, but `labrig record` would fail: " + "; ".join(problems))
     kind = "simulated rig" if cfg.is_simulated else "hardware rig"
     print(f"{args.path}: OK ({kind} {cfg.rig_name!r}, {len(cfg.cameras)} cameras, "
           f"triggerbox {cfg.triggerbox.port} at {cfg.triggerbox.rate_hz:g} Hz, data in {cfg.data_dir})")

@@ -7,11 +7,13 @@ path (unknown keys, wrong types, impossible values) as one ConfigError.
 """
 from __future__ import annotations
 
+import json
+import os
 import tomllib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator, model_validator
 
 from labrig.conventions import BAYER_PATTERNS, DEFAULT_CAMERA_NAMES, DEFAULT_CAMERA_SIDES, SENSOR_HEIGHT, SENSOR_WIDTH
 from labrig.errors import ConfigError
@@ -46,6 +48,14 @@ class CameraConfig(_Strict):
     gain_db: float = Field(0.0, ge=-10, le=48)
     bayer: Literal["RGGB", "BGGR", "GRBG", "GBRG"] = "RGGB"
     side: Literal["right", "left"] = "right"
+
+    @model_validator(mode="after")
+    def _roi_on_sensor(self):
+        r = self.roi
+        if self.backend == "sim" and (r.offset_x + r.width > SENSOR_WIDTH or r.offset_y + r.height > SENSOR_HEIGHT):
+            raise ValueError(f"roi {r.width}x{r.height} at ({r.offset_x}, {r.offset_y}) does not fit the "
+                             f"{SENSOR_WIDTH}x{SENSOR_HEIGHT} sensor")
+        return self
 
 
 class TriggerboxConfig(_Strict):
@@ -86,8 +96,15 @@ class RigConfig(_Strict):
     cameras: list[CameraConfig] = Field(default_factory=_default_cameras)
     calibration_object: Path | None = None   # Lego object CSV; None -> the shipped simulated one
     calibration: Path | None = None          # calibration dir (DLTcoefs.csv + calibration.json)
-    store_raw: bool = False
+    store_raw: StrictBool = False
     tracking: TrackingParams = Field(default_factory=TrackingParams)
+
+    @field_validator("operator")
+    @classmethod
+    def _printable(cls, v):
+        if any(ord(ch) < 32 or 127 <= ord(ch) < 160 for ch in v):
+            raise ValueError("contains control characters (terminal escape codes)")
+        return v
 
     @model_validator(mode="after")
     def _cameras_ok(self):
@@ -164,6 +181,31 @@ def load_config(path: str | Path | None) -> RigConfig:
         if v is not None and not Path(v).is_absolute():
             updates[key] = base / v
     return cfg.model_copy(update=updates)
+
+
+def record_problems(cfg: RigConfig) -> list[str]:
+    """What ``labrig record`` would fail on beyond the file's own validity: the data directory
+    (creatable and writable), the calibration (present and loadable)."""
+    problems = []
+    d = Path(cfg.data_dir)
+    probe = d
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        problems.append(f"data_dir {d}: {probe} is not a directory, so trials cannot be written there")
+    elif not os.access(probe, os.W_OK | os.X_OK):
+        problems.append(f"data_dir {d}: {probe} is not writable")
+    if cfg.calibration is not None:
+        c = Path(cfg.calibration)
+        f = c if c.is_file() else c / "calibration.json"
+        if not f.exists():
+            problems.append(f"calibration {c}: not a calibration directory (no calibration.json)")
+        else:
+            try:
+                json.loads(f.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, ValueError) as exc:
+                problems.append(f"calibration {f}: not readable JSON: {exc}")
+    return problems
 
 
 DEFAULT_TOML = """\

@@ -87,10 +87,18 @@ def _track(args) -> int:
         if done % 50 == 0 or done == total:
             print(f"\rframe {done}/{total}", end="", file=sys.stderr, flush=True)
 
-    run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
-                      from_run=prior, from_frame=args.from_frame, progress=progress)
-    print(file=sys.stderr)
-    name = write_tracking_run(args.trial, run)
+    from labrig.batch import LOCK_SUFFIX, _lock
+    lock = _lock(Path(args.trial))       # before any work: a second run on this trial refuses at once
+    if lock is None:
+        raise TrackingError(f"another labrig run holds {args.trial} (lock {args.trial}{LOCK_SUFFIX}); "
+                            "wait for it to finish")
+    try:
+        run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
+                          from_run=prior, from_frame=args.from_frame, progress=progress)
+        print(file=sys.stderr)
+        name = write_tracking_run(args.trial, run)
+    finally:
+        lock.unlink(missing_ok=True)
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
     print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
     return 0
