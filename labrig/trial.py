@@ -10,7 +10,7 @@ Layout (schema ``labrig-trial`` version 1)::
                                      incomplete_reason, image_origin, pixel_base
     /config                   attrs: rig_config_json (snapshot of rig.toml as JSON)
     /cameras/<name>           attrs: index, width, height, bayer, side, serial
-        rgb       (F,H,W,3) u8  debayered frames, chunked (1,64,256,3) tiles
+        rgb       (F,H,W,3) u8  debayered frames, chunked in full-width bands of 16 rows
         rgb_saved (F,)      u8  1 = the rgb row is written (0: debayer it from raw)
         raw       (F,H,W)   u8  raw Bayer mosaic, contiguous (kept when attr keep_raw)
         missing   (F,)      u8  1 = no frame for this pulse (an explicit gap)
@@ -223,35 +223,45 @@ class TrialWriter:
         self.file.pread_into(out, self._offsets[(cam, "raw")] + frame * c.height * c.width)
         return out
 
+    def rgb_buffer(self, cam: int) -> tuple[np.ndarray, np.ndarray]:
+        """(aligned chunk buffer, its (H, W, 3) view): debayer into the view, then write_rgb(view, buffer)
+        writes the frame without copying (full-width chunks)."""
+        c = self.cameras[cam]
+        _, origins, (th, tw), _ = self._rgb_tiles[cam]
+        tiled = aligned_empty((len(origins) * th * tw * 3,))
+        if tw == c.width:
+            tiled[c.height * c.width * 3:] = 0
+            return tiled, tiled[:c.height * c.width * 3].reshape(c.height, c.width, 3)
+        return tiled, np.empty((c.height, c.width, 3), np.uint8)
+
     def write_rgb(self, cam: int, frame: int, rgb: np.ndarray, tiled: np.ndarray | None = None) -> None:
-        """RGB pixels of one frame into its chunks, then the row's rgb_saved flag.
-        *tiled*: an aligned scratch buffer of the frame's chunk bytes (one O_DIRECT write)."""
+        """RGB pixels of one frame into its chunks (one aligned write per run of chunks on disk),
+        then the row's rgb_saved flag. *tiled*: a scratch buffer from :meth:`rgb_buffer`."""
         c = self._check(cam, frame)
         if cam not in self._rgb_tiles:
             raise TrialFileError("this trial file was created without RGB frames")
         if rgb.shape != (c.height, c.width, 3):
             raise TrialFileError(f"RGB frame shape {rgb.shape} != {(c.height, c.width, 3)} for {c.name}")
-        offsets, origins, (th, tw), whole = self._rgb_tiles[cam]
+        offsets, origins, (th, tw), _ = self._rgb_tiles[cam]
         ny, nx = -(-c.height // th), -(-c.width // tw)
-        if whole:
-            if tiled is None or tiled.size != ny * nx * th * tw * 3:
-                tiled = aligned_empty((ny * nx * th * tw * 3,))
-            t = tiled.reshape(ny, nx, th, tw, 3)
-            if ny * th == c.height and nx * tw == c.width:
-                t[...] = rgb.reshape(ny, th, nx, tw, 3).transpose(0, 2, 1, 3, 4)
-            else:                                           # edge tiles: HDF5 stores full chunks
-                pad = np.zeros((ny * th, nx * tw, 3), np.uint8)
-                pad[:c.height, :c.width] = rgb
-                t[...] = pad.reshape(ny, th, nx, tw, 3).transpose(0, 2, 1, 3, 4)
-            self._pwrite(tiled, int(offsets[frame][0]))
-        else:
-            for off, (y, x) in zip(offsets[frame], origins):
-                tile = rgb[y:y + th, x:x + tw]
-                if tile.shape[:2] != (th, tw):
-                    pad = np.zeros((th, tw, 3), np.uint8)
-                    pad[:tile.shape[0], :tile.shape[1]] = tile
-                    tile = pad
-                self._pwrite(np.ascontiguousarray(tile), int(off))
+        chunk = th * tw * 3
+        if tiled is None or tiled.size != ny * nx * chunk:
+            tiled = aligned_empty((ny * nx * chunk,))
+        t = tiled.reshape(ny, nx, th, tw, 3)
+        if nx == 1 and np.shares_memory(rgb, tiled):
+            pass                                        # debayered in place into the chunk buffer
+        elif nx == 1:
+            tiled.reshape(ny * th, tw, 3)[:c.height] = rgb
+        elif ny * th == c.height and nx * tw == c.width:
+            t[...] = rgb.reshape(ny, th, nx, tw, 3).transpose(0, 2, 1, 3, 4)
+        else:                                           # edge tiles: HDF5 stores full chunks
+            pad = np.zeros((ny * th, nx * tw, 3), np.uint8)
+            pad[:c.height, :c.width] = rgb
+            t[...] = pad.reshape(ny, th, nx, tw, 3).transpose(0, 2, 1, 3, 4)
+        offs = offsets[frame]
+        cuts = np.flatnonzero(np.diff(offs) != chunk) + 1      # runs of chunks that follow each other on disk
+        for i0, i1 in zip(np.r_[0, cuts], np.r_[cuts, len(offs)]):
+            self._pwrite(tiled[i0 * chunk:i1 * chunk], int(offs[i0]))
         self._pwrite(b"\x01", self._offsets[(cam, "rgb_saved")] + frame)
         with self._count_lock:
             self.rgb_written[cam] += 1

@@ -23,7 +23,7 @@ from labrig.errors import ConfigError, DiskSpaceError
 SCHEMA = "labrig-trial"
 SCHEMA_VERSION = 1
 PARTIAL_SUFFIX = ".partial"
-RGB_CHUNK = (1, 64, 256, 3)   # 48 KiB: a whole number of 4 KiB pages, so a frame is one aligned run
+RGB_CHUNK = (1, 16, 2048, 3)  # full-width row bands: a frame is its rows in order (no reshuffle); 96 KiB = 24 pages
 _PER_FRAME = {  # name: (dtype, fill, units / meaning)
     "missing": (np.uint8, 1, "1 = no frame was received for this pulse"),
     "pulse": (np.int64, -1, "trigger pulse number (0 = first electrical pulse of the trial)"),

@@ -58,16 +58,17 @@ class Saver:
         if getattr(loc, "cam", None) != cam:
             c = self.writer.cameras[cam]
             loc.cam, loc.raw = cam, aligned_empty((c.height, c.width))
-            loc.rgb = np.empty((c.height, c.width, 3), np.uint8)
-            loc.tiled = None
+            loc.tiled, loc.rgb = self.writer.rgb_buffer(cam)
         return loc
 
     def _save_one(self, c: int, k: int) -> None:
         s = self._scratch(c)
         raw = self.writer.read_raw(c, k, s.raw)
-        rgb = debayer(raw, self.bayers[c], out=s.rgb) if self.bayers[c] else np.repeat(raw[..., None], 3, axis=2)
-        if s.tiled is None:
-            s.tiled = _tiled_scratch(self.writer, c)
+        if self.bayers[c]:
+            rgb = debayer(raw, self.bayers[c], out=s.rgb)
+        else:
+            s.rgb[...] = raw[..., None]
+            rgb = s.rgb
         self.writer.write_rgb(c, k, rgb, tiled=s.tiled)
         with self._lock:
             self.rows_saved += 1
@@ -119,14 +120,6 @@ class Saver:
             self.next_row = row
             if self.progress is not None:
                 self.progress(row, self.n_frames)
-
-
-def _tiled_scratch(writer: TrialWriter, cam: int):
-    tiles = writer._rgb_tiles.get(cam)
-    if tiles is None or not tiles[3]:
-        return None
-    offsets, origins, (th, tw), _ = tiles
-    return aligned_empty((len(origins) * th * tw * 3,))
 
 
 def live_decider(buffers, last_index: list[int], finished: list[threading.Event], disk) -> Callable[[int, int], str]:
