@@ -145,15 +145,22 @@ class FillingDisk:
     """A TrialWriter whose disk fills after `room` raw frames (capture) or `room` RGB frames (saving)."""
     def __init__(self, inner, room, at="rgb"):
         self.inner, self.room, self.at = inner, room, at
+        self.lock, self.n = threading.Lock(), 0      # two saver threads write RGB at once
+
+    def _room(self):
+        with self.lock:
+            self.n += 1
+            if self.n > self.room:
+                raise DiskSpaceError(f"disk full while writing {self.inner.partial}")
 
     def write_raw(self, *a, **kw):
-        if self.at == "raw" and self.inner.frames_written.sum() >= self.room:
-            raise DiskSpaceError(f"disk full while writing {self.inner.partial}")
+        if self.at == "raw":
+            self._room()
         self.inner.write_raw(*a, **kw)
 
     def write_rgb(self, *a, **kw):
-        if self.at == "rgb" and self.inner.rgb_written.sum() >= self.room:
-            raise DiskSpaceError(f"disk full while writing {self.inner.partial}")
+        if self.at == "rgb":
+            self._room()
         self.inner.write_rgb(*a, **kw)
 
     def __getattr__(self, name):

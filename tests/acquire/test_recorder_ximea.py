@@ -98,7 +98,7 @@ def test_cancel(make):
     rig, devs = make()
     cancel = threading.Event()
     s = rig.recorder().record(TrialMeta("m", "s", "t", "simrig"), 400, cancel=cancel,
-                              progress=lambda p: p.done >= 10 and cancel.set())
+                              progress=lambda p: p.phase == "capture" and p.done >= 10 and cancel.set())
     assert not s.complete and s.reason == "cancelled by the user"
     assert all(not d.acquiring for d in devs)          # acquisition stopped on every camera
 
