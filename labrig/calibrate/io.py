@@ -104,8 +104,8 @@ def read_dlt_csv(path, origin: str, height: float | None = None, pixel_base: int
     path = Path(path)
     _check_origin(origin)
     try:
-        rows = [r for r in csv.reader(open(path, newline="")) if any(c.strip() for c in r)]
-    except OSError as exc:
+        rows = [r for r in csv.reader(open(path, newline="", encoding="utf-8")) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise CalibrationError(f"cannot read DLT coefficients {path}: {exc}") from exc
     if len(rows) != 11:
         raise CalibrationError(f"{path}: a DLT coefficient file has 11 rows, found {len(rows)}")
@@ -136,8 +136,8 @@ def read_object_csv(path) -> np.ndarray:
     """
     path = Path(path)
     try:
-        rows = [r for r in csv.reader(open(path, newline="")) if any(c.strip() for c in r)]
-    except OSError as exc:
+        rows = [r for r in csv.reader(open(path, newline="", encoding="utf-8")) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise CalibrationError(f"cannot read calibration object {path}: {exc}") from exc
     if not rows:
         raise CalibrationError(f"{path}: calibration object file is empty")
@@ -178,8 +178,8 @@ def read_points_csv(path, camera_names: list[str], n_markers: int) -> np.ndarray
     """
     path = Path(path)
     try:
-        rows = [r for r in csv.reader(open(path, newline="")) if any(c.strip() for c in r)]
-    except OSError as exc:
+        rows = [r for r in csv.reader(open(path, newline="", encoding="utf-8")) if any(c.strip() for c in r)]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise CalibrationError(f"cannot read marked points {path}: {exc}") from exc
     if rows and [c.strip().lower() for c in rows[0]] == ["camera", "marker", "x", "y"]:
         rows = rows[1:]

@@ -49,6 +49,10 @@ def export_run(run, fmt: str, out_dir: str | Path, *, reader=None, calibration=N
     if frames is not None and not len(range(len(run.xy))[frames]):
         raise TrackingError(f"frames {frames.start}:{frames.stop} select no frame of this "
                             f"{len(run.xy)}-frame run")
+    if fmt in ("dltdv", "gait") and not np.isfinite(run.xyz).any():
+        raise TrackingError(f"this tracking run has no 3D points (xyz is all NaN: tracked without a "
+                            f"calibration?); {fmt} needs them: attach a calibration and track again, or "
+                            "export --format tidy / dlc for the 2D points")
     if fmt == "tidy":
         return write_tidy(run, out, source=source)
     if fmt == "dltdv":

@@ -25,6 +25,9 @@ def _run(args) -> int:
                           "frame (row = frame number)")
     trial = Path(args.trial)
     out = Path(args.output) if args.output else trial.parent / f"{trial.stem}_export"
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        raise ConfigError(f"output directory {out} already has files; labrig does not overwrite outputs: "
+                          "choose another -o or use --force")
     opts = {"frames": _frames(args.frames)}
     for fmt in formats:
         extra = dict(opts)
@@ -57,4 +60,5 @@ def register(subparsers) -> None:
     p.add_argument("--camera", default="montage", help="video: 'montage' (2x2) or a camera name / number")
     p.add_argument("--scale", type=float, default=None, help="video: image scale (default 0.5 montage, 1 single)")
     p.add_argument("--fps", type=float, default=25.0, help="video: playback frame rate (default 25)")
+    p.add_argument("--force", action="store_true", help="write into an output directory that already has files")
     p.set_defaults(func=_run)

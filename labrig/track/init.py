@@ -65,8 +65,11 @@ def read_points(src, camera_names, camera_sides, size, n_frames: int | None = No
     that (x, y) lies inside the image of size (W, H).
     """
     if isinstance(src, (str, os.PathLike)) and os.path.exists(src):
-        with open(src, newline="") as fh:
-            text = fh.read()
+        try:
+            with open(src, newline="", encoding="utf-8") as fh:
+                text = fh.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise TrackingError(f"cannot read init file {src}: not a text CSV ({exc})") from exc
     elif isinstance(src, str) and "," in src:
         text = src
     elif hasattr(src, "read"):
@@ -101,7 +104,11 @@ def read_points(src, camera_names, camera_sides, size, n_frames: int | None = No
         if not (np.isfinite(x) and np.isfinite(y) and 0 <= x <= W - 1 and 0 <= y <= H - 1):
             raise TrackingError(f"line {line}: position ({x}, {y}) of {paw} in {camera_names[cam]} "
                                 f"is outside the {W}x{H} image")
-        out[(frame, cam, PAWS.index(paw))] = (x, y)
+        key = (frame, cam, PAWS.index(paw))
+        if key in out and out[key] != (x, y):
+            raise TrackingError(f"line {line}: {paw} in {camera_names[cam]} at frame {frame} is given twice "
+                                f"with different positions {out[key]} and {(x, y)}")
+        out[key] = (x, y)
     return Points(out)
 
 
