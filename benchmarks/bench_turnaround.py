@@ -23,8 +23,8 @@ import numpy as np
 
 from labrig.acquire.rig import open_rig
 from labrig.config import default_config
-from labrig.diskio import measure_write_speed
-from labrig.trial import TrialMeta, open_trial
+from labrig.store.diskio import measure_write_speed
+from labrig.store.trial import TrialMeta, open_trial
 
 PRERENDER = 8
 

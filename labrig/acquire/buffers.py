@@ -18,7 +18,7 @@ import threading
 
 import numpy as np
 
-from labrig.diskio import aligned_empty
+from labrig.store.diskio import aligned_empty
 from labrig.errors import RecordingError
 
 PAGE = 4096

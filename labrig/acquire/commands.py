@@ -135,7 +135,7 @@ class _P:
 
 def _check_args(args) -> None:
     from labrig.errors import ConfigError
-    from labrig.trial import has_control
+    from labrig.store.trial import has_control
     if args.frames <= 0:
         raise ConfigError(f"--frames must be a positive integer, got {args.frames}")
     if args.prerender is not None and args.prerender <= 0:
@@ -168,7 +168,7 @@ def run_record(args) -> int:
     from labrig.acquire.rig import open_rig
     from labrig.acquire.saving import resume_save
     from labrig.errors import ConfigError
-    from labrig.trial import TrialMeta, find_partials, partial_in_use
+    from labrig.store.trial import TrialMeta, find_partials, partial_in_use
 
     stop = Stop()
     old = install_signal_handlers(stop)

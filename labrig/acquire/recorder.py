@@ -41,10 +41,10 @@ from labrig.acquire.diskwriter import DiskWriter
 from labrig.acquire.mapping import MappingEvent, PulseMapper
 from labrig.acquire.saving import Saver, live_decider
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
-from labrig.diskio import measure_write_speed
+from labrig.store.diskio import measure_write_speed
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 SPEED_CHECK_ABOVE = 100e6     # bytes/s of raw frames above which the disk's write speed is measured first
 

@@ -24,10 +24,10 @@ from typing import Callable
 
 import numpy as np
 
-from labrig.acquire.debayer import debayer
-from labrig.diskio import aligned_empty
+from labrig.bayer import debayer
+from labrig.store.diskio import aligned_empty
 from labrig.errors import LabrigError, TrialFileError
-from labrig.trial import PARTIAL_SUFFIX, TrialReader, TrialWriter, find_partials  # noqa: F401
+from labrig.store.trial import PARTIAL_SUFFIX, TrialReader, TrialWriter, find_partials  # noqa: F401
 
 logger = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from labrig.errors import DiskSpaceError, TrialFileError
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, estimate_trial_bytes, open_trial
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, estimate_trial_bytes, open_trial
 
 ROOT = Path(__file__).resolve().parents[2]
 

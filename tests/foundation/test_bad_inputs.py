@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from labrig.cli import main
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, write_tracking_run
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, write_tracking_run
 from tests.export import synth
 
 LEGO = Path(__file__).resolve().parents[2] / "labrig" / "data" / "lego_object.csv"

@@ -29,7 +29,7 @@ missing, never a shift of later frames.
 
 Nothing lost: the writer creates ``<name>.partial`` exclusively with every
 dataset allocated up front (4 KiB aligned), its disk space reserved and all
-HDF5 metadata flushed (labrig.trial_create), then closes the HDF5 handle and
+HDF5 metadata flushed (labrig.store.create), then closes the HDF5 handle and
 writes frame bytes with ``pwrite`` at the datasets' file offsets (O_DIRECT
 for whole aligned frames). Frame writes never change HDF5 metadata, so a
 writer killed with SIGKILL leaves a valid file whose written frames are
@@ -52,16 +52,16 @@ from typing import Any
 
 import numpy as np
 
-from labrig.diskio import DirectFile, aligned_empty
+from labrig.store.diskio import DirectFile, aligned_empty
 from labrig.errors import DiskSpaceError, TrialFileError
-from labrig.trial_create import allocate, claim, h5_file, is_enospc, offsets_of, remove_quietly
+from labrig.store.create import allocate, claim, h5_file, is_enospc, offsets_of, remove_quietly
 # The layout's shared pieces and the reader live in two sibling modules (this
-# one would be 650 lines otherwise); labrig.trial stays the one import path.
-from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
+# one would be 650 lines otherwise); labrig.store.trial stays the one import path.
+from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
                                  CameraSpec, TrialMeta, _json, _partial, _write_calibration, check_free_space,
                                  estimate_trial_bytes, has_control, metadata_reserve, printable, safe_name,
                                  trial_path)
-from labrig.trial_read import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
+from labrig.store.reader import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
                                open_trial, read_tracking_run, validate, write_tracking_run)
 
 logger = logging.getLogger(__name__)

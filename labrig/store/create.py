@@ -22,9 +22,9 @@ import h5py
 import numpy as np
 
 from labrig import __version__
-from labrig.diskio import ALIGN
+from labrig.store.diskio import ALIGN
 from labrig.errors import DiskSpaceError, TrialFileError
-from labrig.trial_layout import (_PER_FRAME, RGB_CHUNK, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
+from labrig.store.layout import (_PER_FRAME, RGB_CHUNK, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
                                  _write_calibration, metadata_reserve)  # noqa: F401
 
 def h5_file(path: Path, mode: str) -> h5py.File:
