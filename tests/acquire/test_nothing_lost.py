@@ -31,7 +31,7 @@ def _config(tmp_path, n_cams=2, width=128, height=96, rate=250.0):
 
 
 def _start(tmp_path, *args):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1"}
     return subprocess.Popen([sys.executable, "-m", "labrig.cli", "record", "-c", str(_config(tmp_path)),
                              "-s", "m", "-t", "t1", "--session", "s", "--prerender", "8", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=tmp_path)
@@ -54,7 +54,7 @@ def _wait_for(proc, phase: str, done: int, timeout: float = 60.0) -> int:
                 if n >= done:
                     return n
                 break
-    raise AssertionError(f"never saw {phase} >= {done}: {buf[-500:]!r}")
+    raise AssertionError(f"never saw {phase} >= {done} (exit code {proc.poll()}): {buf[-500:]!r}")
 
 
 def _partial(tmp_path) -> Path:
@@ -76,7 +76,7 @@ def test_sigkill_during_capture_keeps_every_written_frame_and_resumes(tmp_path):
             assert np.array_equal(r.counters(c)[rows], rows + 1)
             assert all(r.raw(c, int(k)).any() for k in rows[::17])
             assert r.rgb(c, int(rows[-1])).shape == (96, 128, 3)   # readable before resuming
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1"}
     out = subprocess.run([sys.executable, "-m", "labrig.cli", "record", "--resume-save", str(p)],
                          capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 1 and "killed or crashed during capture" in out.stdout, out.stderr
@@ -108,7 +108,7 @@ def test_signals_end_the_trial_like_ctrl_c(tmp_path, sig, why):
 
 def test_interrupt_while_saving_leaves_a_resumable_file_and_a_true_summary(tmp_path):
     cfg = _config(tmp_path, n_cams=1, width=2048, height=700, rate=100.0)
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "labrig.cli", "record", "-c", str(cfg), "-s", "m", "-t", "t1",
                              "--session", "s", "--prerender", "4", "-n", "200", "--save-mode", "after"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=tmp_path)

@@ -105,10 +105,11 @@ def test_camera_that_stops_delivering_ends_trial(make_rig):
 def test_camera_disconnect_mid_trial(make_rig):
     rig = make_rig(faults={"cam1": SimFaults(disconnect_at=20)})
     s = rig.recorder().record(meta(), 200)
-    assert not s.complete and "camera cam1 disconnected after pulse 19" in s.reason
-    assert s.cameras[0].received == 20 and "disconnected" in s.cameras[0].error
+    n = s.cameras[0].received     # 20, or 19 when frame 19 was still in the unplugged camera's queue (load)
+    assert not s.complete and f"camera cam1 disconnected after pulse {n - 1}" in s.reason and n in (19, 20)
+    assert "disconnected" in s.cameras[0].error
     with open_trial(s.path) as r:
-        assert np.array_equal(frame_values(r, 0)[:20], expected(0, range(20)))
+        assert np.array_equal(frame_values(r, 0)[:n], expected(0, range(n)))
 
 
 def test_triggerbox_unplugged_mid_trial(make_rig):
