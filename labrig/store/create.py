@@ -31,6 +31,7 @@ def h5_file(path: Path, mode: str) -> h5py.File:
     """Open or create a trial HDF5 file with the trial's format (1.8 superblock, 4 KiB alignment)."""
     fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
     fapl.set_alignment(ALIGN, ALIGN)
+    fapl.set_meta_block_size(1 << 20)    # metadata in one early block, so the raw frames end the file
     fapl.set_libver_bounds(h5py.h5f.LIBVER_V18, h5py.h5f.LIBVER_V18)
     if mode == "w":
         fid = h5py.h5f.create(str(path).encode(), h5py.h5f.ACC_TRUNC, fapl=fapl)

@@ -330,7 +330,8 @@ class TrialWriter:
         try:
             with h5_file(self.partial, "r+") as f:
                 if final and not self.keep_raw:
-                    for c in self.cameras:      # raw was only the capture path: debayered, so dropped
+                    for c in reversed(self.cameras):   # last-allocated first: each freed block ends the file
+                        # (raw was only the capture path: debayered, so dropped; the file shrinks)
                         g = f["cameras"][c.name]
                         if "raw" in g and "rgb" in g:
                             del g["raw"]
