@@ -138,25 +138,23 @@ def chunked(g, name, shape, chunk):
 def tile_table(d, n_frames, h, w):
     """File offsets of every RGB chunk: (offsets (F, T) int64, [(y, x)] tile origins, (th, tw), whole).
 
-    HDF5 allocates early chunks in index order, so offsets are normally linear
-    in the frame; that is verified on a sample and exact lookups are used
-    otherwise. *whole* is True when each frame's tiles are one run of bytes in
-    tile order (then a frame is one write).
+    Read in one pass over the chunk index. *whole* is True when each frame's
+    tiles are one run of bytes in tile order (then a frame is one write);
+    writers split a frame into runs of consecutive chunks anyway.
     """
     _, th, tw, _ = d.chunks
     ids = d.id
     origins = [(y, x) for y in range(0, h, th) for x in range(0, w, tw)]
 
-    def lookup(k):
-        return np.array([ids.get_chunk_info_by_coord((k, y, x, 0)).byte_offset for y, x in origins],
-                        dtype=np.int64)
+    ny, nx = -(-h // th), -(-w // tw)
+    offsets = np.full((n_frames, ny * nx), -1, np.int64)
 
-    first = lookup(0)
-    stride = (lookup(1)[0] - first[0]) if n_frames > 1 else 0
-    offsets = first[None, :] + stride * np.arange(n_frames, dtype=np.int64)[:, None]
-    probe = sorted(set(np.linspace(0, n_frames - 1, min(n_frames, 16)).astype(int)))
-    if any(not np.array_equal(lookup(k), offsets[k]) for k in probe):
-        offsets = np.stack([lookup(k) for k in range(n_frames)])
+    def visit(info):      # one pass over the chunk index (a lookup per chunk is far slower)
+        k, y, x, _ = info.chunk_offset
+        offsets[k, (y // th) * nx + x // tw] = info.byte_offset
+    ids.chunk_iter(visit)
+    if (offsets < 0).any():
+        raise TrialFileError(f"{ids.name!r}: RGB chunks missing from the chunk index (damaged file)")
     chunk_bytes = th * tw * 3
     whole = bool(np.all(offsets - offsets[:, :1] == np.arange(len(origins)) * chunk_bytes))
     return offsets, origins, (th, tw), whole
