@@ -71,6 +71,13 @@ class FrameRing:
                 if stop is not None and stop.is_set() and not self._free:
                     return _slot(*self.frame_shape)   # the trial is ending: do not block its last frames
 
+    def reserve(self, n_slots: int) -> None:
+        """Hold at least *n_slots* touched slots (before a trial)."""
+        with self._cond:
+            while self.size < n_slots:
+                self._free.append(_slot(*self.frame_shape))
+                self.size += 1
+
     def give(self, slot: np.ndarray) -> None:
         with self._cond:
             self._free.append(slot)
@@ -126,8 +133,13 @@ class BufferPool:
         self.ring_seconds, self.min_slots, self.memory_share = ring_seconds, min_slots, memory_share
         self._buffers: dict[int, CameraBuffer] = {}
 
-    def get(self, shapes: list[tuple[int, int, int]], rate_hz: float = 250.0) -> list[CameraBuffer]:
-        n_slots = [min(s[0], max(self.min_slots, int(self.ring_seconds * rate_hz))) for s in shapes]
+    def get(self, shapes: list[tuple[int, int, int]], rate_hz: float = 250.0,
+            backlog_frames: int = 0) -> list[CameraBuffer]:
+        """Rings for a trial; *backlog_frames*: frames per camera expected to wait for a slow disk,
+        allocated and touched now (growing a ring during the trial costs first-touch time that the
+        capture threads do not have)."""
+        n_slots = [min(s[0], max(self.min_slots, int(self.ring_seconds * rate_hz), backlog_frames))
+                   for s in shapes]
         kept = {i: b for i, b in self._buffers.items() if i < len(shapes) and b.shape == shapes[i]}
         need = sum(n * s[1] * s[2] for i, (n, s) in enumerate(zip(n_slots, shapes)) if i not in kept)
         avail = available_memory()
@@ -136,6 +148,8 @@ class BufferPool:
                                  f"{avail / 1e9:.2f} GB available")
         self._buffers = {i: kept.get(i) or CameraBuffer(*s, ring_slots=n) for i, (s, n)
                          in enumerate(zip(shapes, n_slots))}
+        for b, n in zip(self._buffers.values(), n_slots):
+            b.ring.reserve(n)
         out = [self._buffers[i] for i in range(len(shapes))]
         share = (avail if avail is not None else 1 << 30) * self.memory_share / max(1, len(out))
         for b in out:     # a ring may grow to its share of free RAM (or the whole trial) if the disk lags

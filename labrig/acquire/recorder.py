@@ -102,6 +102,7 @@ class Recorder:
         self.pool = pool if pool is not None else BufferPool()   # share one pool to keep buffers across trials
         self.speeds: dict[str, float] = {}     # measured disk write speed per directory (bytes/s)
         self.pre_warnings: list[str] = []
+        self.backlog_frames = 0                # frames per camera expected to queue for the disk
 
     # ---------------------------------------------------------------- checks
     def specs(self) -> list[CameraSpec]:
@@ -135,6 +136,7 @@ class Recorder:
                 raise RecordingError(f"{p} already exists: choose another trial name")
         check_free_space(path.parent, estimate_trial_bytes(self.specs(), n_frames, store_rgb, store_raw,
                                                            capture_raw=True))
+        self.backlog_frames = 0
         self.pre_warnings = self.disk_check(path.parent, n_frames, rate_hz)
 
     def disk_check(self, directory: Path, n_frames: int, rate_hz: float) -> list[str]:
@@ -151,6 +153,7 @@ class Recorder:
             return []
         total = need * n_frames / rate_hz
         backlog = total * (1 - speed / (need * 1.1))
+        self.backlog_frames = min(n_frames, int(n_frames * backlog / total * 1.1) + 16)
         allowed = (available_memory() or 0) * self.pool.memory_share
         msg = (f"the disk at {directory} writes {speed / 1e6:.0f} MB/s but this trial produces "
                f"{need / 1e6:.0f} MB/s of raw frames")
@@ -194,7 +197,8 @@ class Recorder:
         progress = progress or (lambda p: None)
         self.check(n_frames, rate_hz, path, store_rgb, store_raw)
         calibration = self.rig_calibration()
-        buffers = self.pool.get([(n_frames, c.height, c.width) for c in self.cameras], rate_hz)
+        buffers = self.pool.get([(n_frames, c.height, c.width) for c in self.cameras], rate_hz,
+                                backlog_frames=self.backlog_frames)
         actual = float(self.box.set_rate(rate_hz))
         writer = self.writer_factory(path, cameras=self.specs(), n_frames=n_frames, rate_hz=actual, meta=meta,
                                      store_rgb=store_rgb, store_raw=store_raw, capture_raw=True,
