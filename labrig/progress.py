@@ -72,8 +72,7 @@ class Progress:
                 text += f"  {note}"
             logger.info(text, extra={PROGRESS_MARK: True})
             if self.enabled and not self.tty:
-                self.stream.write(text + "\n")
-                self.stream.flush()
+                self._write(text + "\n")
             while self._next_pct <= pct:
                 self._next_pct += self.step
         if self.enabled and self.tty and (at_end or now - self._last_draw >= self.interval_s):
@@ -83,22 +82,29 @@ class Progress:
                 line += f"  eta {_fmt_s(eta)}"
             if note:
                 line += f"  {note}"
-            self.stream.write(line + "\x1b[K")
-            self._open = True
+            self._open = self._write(line + "\x1b[K")
             self._last_draw = now
             if at_end:
                 self.close()
-            else:
-                self.stream.flush()
         if at_end:
             self._finished = True
 
     def close(self) -> None:
         """End the bar's line (call when the work stops early, e.g. on an error)."""
         if self._open:
-            self.stream.write("\n")
-            self.stream.flush()
+            self._write("\n")
             self._open = False
+
+    def _write(self, text: str) -> bool:
+        """Write and flush; a terminal that went away (SIGHUP, a closed pipe) silences the bar
+        instead of ending the work it reports on."""
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+            return True
+        except (OSError, ValueError):
+            self.enabled = False
+            return False
 
 
 def progress_for(args, label: str) -> Progress:

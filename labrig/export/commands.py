@@ -41,6 +41,9 @@ def _run(args) -> int:
                           "frame (row / video frame = frame number)")
     trial = Path(args.trial)
     out = Path(args.output) if args.output else trial.parent / f"{trial.stem}_export"
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        raise ConfigError(f"output directory {out} already has files; labrig does not overwrite outputs: "
+                          "choose another -o or use --force")
     for fmt in formats:
         if args.format == "all" and _missing_packages(fmt):
             logger.warning("skipping %s: needs %s (pip install 'labrig[%s]')", fmt,
@@ -89,4 +92,5 @@ def register(subparsers) -> None:
     g.add_argument("--lab", default=None)
     g.add_argument("--institution", default=None)
     g.add_argument("--experimenter", default=None, help="default: the trial's operator")
+    p.add_argument("--force", action="store_true", help="write into an output directory that already has files")
     p.set_defaults(func=_run)

@@ -85,10 +85,19 @@ def _track(args) -> int:
 
     progress = progress_for(args, "tracking")
 
-    run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
-                      from_run=prior, from_frame=args.from_frame, progress=progress)
-    progress.close()
-    name = write_tracking_run(args.trial, run)
+    from labrig.track.batch import LOCK_SUFFIX, _lock
+    lock = _lock(Path(args.trial))       # before any work: a second run on this trial refuses at once
+    if lock is None:
+        raise TrackingError(f"another labrig run holds {args.trial} (lock {args.trial}{LOCK_SUFFIX}); "
+                            "wait for it to finish")
+    try:
+        run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
+                          from_run=prior, from_frame=args.from_frame, progress=progress)
+        progress.close()
+        name = write_tracking_run(args.trial, run)
+    finally:
+        progress.close()
+        lock.unlink(missing_ok=True)
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
     print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
     return 0
