@@ -18,6 +18,7 @@ import numpy as np
 
 from labrig.acquire.rig import open_rig
 from labrig.config import default_config
+from labrig.sim.backend import scene_for_config
 from labrig.store.trial import TrialMeta
 
 PRERENDER = 8
@@ -48,7 +49,7 @@ def run(quick: bool) -> list[dict]:
         est = 4 * n * 2048 * 700 * 3
         t_before = _plain_write(d / "plain.bin", est, block)   # same bytes as the RGB trial, before it
         (d / "plain.bin").unlink()
-        with open_rig(cfg, prerender=PRERENDER, scene_frames=PRERENDER) as rig:
+        with open_rig(cfg, sim_source=scene_for_config(cfg, scene_frames=PRERENDER), prerender=PRERENDER) as rig:
             rec = rig.recorder()
             t0 = time.perf_counter()
             rec.pool.get([(n, c.height, c.width) for c in rig.cameras])   # allocate + first touch

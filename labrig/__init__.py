@@ -1,5 +1,6 @@
 """labrig: acquisition, DLT calibration and 3D paw tracking for rodent treadmill rigs."""
-from importlib.metadata import PackageNotFoundError, version as _version
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
     __version__ = _version("labrig")

@@ -128,8 +128,8 @@ def _import(args) -> int:
 def _read_dlt_for_import(args, names):
     from labrig.calibrate.io import read_dlt_csv
     from labrig.geometry.calibration import RigCalibration
-    from labrig.store.importer import FrameSource
-    first = FrameSource(args.sources[0])
+    from labrig.store.importer import ImportSource
+    first = ImportSource(args.sources[0])
     coefs = read_dlt_csv(args.dlt, origin=args.dlt_origin, image_height=first.height)
     n = coefs.shape[0]
     if n != len(args.sources):

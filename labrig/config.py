@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from labrig.conventions import BAYER_PATTERNS, DEFAULT_CAMERA_NAMES, DEFAULT_CAMERA_SIDES, SENSOR_HEIGHT, SENSOR_WIDTH
+from labrig.conventions import DEFAULT_CAMERA_NAMES, DEFAULT_CAMERA_SIDES, SENSOR_HEIGHT, SENSOR_WIDTH
 from labrig.errors import ConfigError
 
 

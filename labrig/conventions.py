@@ -10,6 +10,8 @@ X along the treadmill in the running direction, Y across the belt
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 PAWS: tuple[str, ...] = ("front_right", "hind_right", "front_left", "hind_left")
 """Paw order everywhere (arrays, files, DLTdv pt1..pt4)."""
 
@@ -37,3 +39,20 @@ def paw_side(paw: str) -> str:
 
 def paw_is_front(paw: str) -> bool:
     return paw.startswith("front_")
+
+
+def ranges(indices: Iterable[int]) -> str:
+    """[0, 1, 2, 5, 7, 8] -> "0-2,5,7-8": how labrig writes a list of pulse numbers
+    (trial summaries, `labrig record`, `labrig ls`)."""
+    idx = sorted(int(i) for i in indices)
+    if not idx:
+        return ""
+    parts, start, prev = [], idx[0], idx[0]
+    for i in idx[1:] + [None]:
+        if i is not None and i == prev + 1:
+            prev = i
+            continue
+        parts.append(str(start) if start == prev else f"{start}-{prev}")
+        if i is not None:
+            start = prev = i
+    return ",".join(parts)

@@ -81,7 +81,11 @@ def run_record(args) -> int:
     where = "simulated rig" if cfg.is_simulated else f"rig {cfg.rig_name}"
     print(f"recording {args.frames} frames from {len(cfg.cameras)} cameras on the {where}", file=sys.stderr)
     bar = ProgressBar()
-    with open_rig(cfg, prerender=args.prerender) as rig:
+    # the CLI injects the simulator (the core does not import it); imported here, not at
+    # the top: building the `labrig` parser must not import the simulator and OpenCV
+    from labrig.sim.backend import needs_scene, scene_for_config
+    sim_source = scene_for_config(cfg) if needs_scene(cfg) else None
+    with open_rig(cfg, sim_source=sim_source, prerender=args.prerender) as rig:
         summary = rig.recorder(save_mode=args.save_mode).record(
             meta, args.frames, rate_hz=args.rate, progress=bar, cancel=threading.Event())
     bar.done()

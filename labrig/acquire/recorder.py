@@ -37,6 +37,8 @@ from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
+from labrig.protocols import TriggerSource
+from labrig.store.caldir import load_caldir
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 
@@ -79,7 +81,7 @@ class _TrialState:
 class Recorder:
     """Records trials from *cameras* (opened, configured) triggered by *box* (a TriggerBox)."""
 
-    def __init__(self, config, box, cameras: list[Camera], *, preview=None, save_mode: str = "auto",
+    def __init__(self, config, box: TriggerSource, cameras: list[Camera], *, preview=None, save_mode: str = "auto",
                  stream_limit_mb_s: float = 150.0, stall_timeout_s: float | None = None,
                  writer_factory: Callable = TrialWriter.create, pool: BufferPool | None = None,
                  clock: Callable[[], float] = time.time):
@@ -133,7 +135,6 @@ class Recorder:
         caldir = getattr(self.config, "calibration", None)
         if caldir is None:
             return None
-        from labrig.calibrate.report import load_caldir
         try:
             cal = load_caldir(caldir)
         except LabrigError as exc:

@@ -2,8 +2,8 @@
 
 Why it exists: the CLI, the TUI and the benchmark all need "open my rig";
 this is the one place that turns a RigConfig into open, configured devices,
-including the simulated rig (triggerbox emulator + SimRig cameras) when no
-hardware is configured. Ximea cameras are imported only when configured.
+including simulated cameras (triggerbox emulator + a scene the caller injects,
+see labrig.sim.backend). Ximea cameras are imported only when configured.
 """
 from __future__ import annotations
 
@@ -44,20 +44,13 @@ class Rig:
         self.close()
 
 
-def _sim_source(config, sim_cams, seed: int, scene_frames: int):
-    from labrig.sim.rig import SimRig      # imported here: heavy, and only for simulated cameras
-    bayers = {c.bayer for c in sim_cams}
-    if len(bayers) > 1:
-        raise ConfigError(f"simulated cameras must share one Bayer pattern, got {sorted(bayers)}")
-    width = max(c.roi.offset_x + c.roi.width for c in sim_cams)
-    height = max(c.roi.offset_y + c.roi.height for c in sim_cams)
-    return SimRig(seed=seed, n_frames=scene_frames, rate_hz=config.triggerbox.rate_hz, bayer=bayers.pop(),
-                  width=width, height=height)
-
-
 def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, prerender: int | None = None,
-             queue_frames: int | None | str = "auto", seed: int = 0, scene_frames: int = 1000) -> Rig:
+             queue_frames: int | None | str = "auto") -> Rig:
     """Open the triggerbox (unless *box* is given) and every camera of *config*, configured from it.
+
+    *sim_source* is the scene that simulated cameras film (a FrameSource, e.g.
+    ``labrig.sim.backend.scene_for_config(config)``); it is required when the
+    config has sim cameras: the core does not import the simulator, the caller injects it.
 
     *faults* maps a camera name to a :class:`SimFaults` (sim cameras only);
     *prerender* makes sim cameras render that many frames at arm() and replay them;
@@ -80,7 +73,10 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
         if sim_cams:
             if box.emulator is None:
                 raise ConfigError("simulated cameras need the simulated triggerbox (triggerbox.port = \"sim\")")
-            rig.sim = sim_source if sim_source is not None else _sim_source(config, sim_cams, seed, scene_frames)
+            if sim_source is None:
+                raise ConfigError("simulated cameras need a simulated scene: pass sim_source="
+                                  "labrig.sim.backend.scene_for_config(config) to open_rig")
+            rig.sim = sim_source
         for i, cc in enumerate(config.cameras):
             if cc.backend == "sim":
                 from labrig.acquire.backends.sim import SimCamera

@@ -13,21 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def ranges(indices) -> str:
-    """[0, 1, 2, 5, 7, 8] -> "0-2,5,7-8" (compact list of pulse numbers)."""
-    idx = sorted(int(i) for i in indices)
-    if not idx:
-        return ""
-    parts, start, prev = [], idx[0], idx[0]
-    for i in idx[1:] + [None]:
-        if i is not None and i == prev + 1:
-            prev = i
-            continue
-        parts.append(str(start) if start == prev else f"{start}-{prev}")
-        if i is not None:
-            start = prev = i
-    return ",".join(parts)
+from labrig.conventions import ranges  # noqa: F401 (re-exported)
 
 
 @dataclasses.dataclass

@@ -24,6 +24,7 @@ from labrig.geometry.dlt import reconstruct
 from labrig.calibrate.io import write_atomic, write_dlt_csv, write_points_csv
 from labrig.geometry.calibration import RigCalibration
 from labrig.errors import CalibrationError
+from labrig.store.caldir import CALIBRATION_FILE, load_caldir  # noqa: F401 (load_caldir re-exported)
 
 
 def marker_3d_errors(cal: RigCalibration, uv: np.ndarray) -> np.ndarray:
@@ -101,7 +102,7 @@ def save_caldir(caldir, cal: RigCalibration, fits, images: dict | None = None) -
         raise CalibrationError(f"cannot create calibration directory {caldir}: {exc}") from exc
     write_dlt_csv(caldir / "DLTcoefs.csv", cal.coefs, origin="upper-left",
                   height=cal.image_size[1], camera_names=cal.camera_names)
-    write_atomic(caldir / "calibration.json", cal.to_json())
+    write_atomic(caldir / CALIBRATION_FILE, cal.to_json())
     write_points_csv(caldir / "points.csv", np.array([f.uv for f in fits]), cal.camera_names)
     write_atomic(caldir / "report.txt", text_report(cal, fits))
     for f in fits:
@@ -110,12 +111,3 @@ def save_caldir(caldir, cal: RigCalibration, fits, images: dict | None = None) -
         if not cv2.imwrite(str(caldir / f"report_{f.name}.png"), png):
             raise CalibrationError(f"could not write {caldir / f'report_{f.name}.png'}")
     return caldir
-
-
-def load_caldir(caldir) -> RigCalibration:
-    """The RigCalibration stored in CALDIR/calibration.json (or given that file itself)."""
-    p = Path(caldir)
-    p = p if p.is_file() else p / "calibration.json"
-    if not p.exists():
-        raise CalibrationError(f"{caldir} is not a calibration directory (no calibration.json)")
-    return RigCalibration.from_json(p.read_text())

@@ -21,7 +21,6 @@ import cv2
 import numpy as np
 
 from labrig.geometry.dlt import project
-from labrig.conventions import PAWS
 from labrig.errors import TrackingError
 from labrig.store.tracks import STATUS, TrackingRun
 

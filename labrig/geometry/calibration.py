@@ -22,7 +22,7 @@ class RigCalibration:
     camera_names: list[str]
     image_size: tuple[int, int]            # (width, height) in pixels
     created: str = dataclasses.field(
-        default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+        default_factory=lambda: _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
     object_points: np.ndarray | None = None   # (M, 3) mm, marker-id order
     rms: np.ndarray | None = None             # (C,) px RMS reprojection residual per camera
     marker_residuals: np.ndarray | None = None  # (C, M) px, NaN where not visible
@@ -44,7 +44,7 @@ class RigCalibration:
 
     @property
     def n_cameras(self) -> int:
-        return self.coefs.shape[0]
+        return int(self.coefs.shape[0])
 
     def index(self, camera: str | int) -> int:
         """Index of a camera given its name, or its 1-based number as int/str."""
@@ -58,7 +58,7 @@ class RigCalibration:
             raise CalibrationError(f"calibration has no camera {camera!r}")
         return i
 
-    def subset(self, cameras: list[str]) -> "RigCalibration":
+    def subset(self, cameras: list[str]) -> RigCalibration:
         idx = [self.index(c) for c in cameras]
         return dataclasses.replace(
             self, coefs=self.coefs[idx], camera_names=[self.camera_names[i] for i in idx],
@@ -76,7 +76,7 @@ class RigCalibration:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict) -> "RigCalibration":
+    def from_dict(cls, d: dict) -> RigCalibration:
         try:
             kw = {k: d[k] for k in ("coefs", "camera_names", "image_size")}
         except KeyError as exc:
@@ -95,7 +95,7 @@ class RigCalibration:
         return json.dumps(self.to_dict(), indent=1, allow_nan=True)
 
     @classmethod
-    def from_json(cls, text: str) -> "RigCalibration":
+    def from_json(cls, text: str) -> RigCalibration:
         try:
             return cls.from_dict(json.loads(text))
         except json.JSONDecodeError as exc:

@@ -10,6 +10,7 @@ to image coordinates in labrig's convention (0-based, upper-left origin):
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import rq
 
 from labrig.errors import CalibrationError
 
@@ -71,7 +72,7 @@ def project(L: np.ndarray, xyz: np.ndarray) -> np.ndarray:
     return out[..., 0, :] if single else out
 
 
-def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2):
+def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Least-squares 3D reconstruction from any cameras that see each point.
 
     L: (C, 11); uv: (..., C, 2) with NaN where a camera does not see the point.
@@ -120,7 +121,7 @@ def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2):
     return xyz.reshape(*lead, 3), residual.reshape(lead), reproj.reshape(*lead, C)
 
 
-def decompose_dlt(L: np.ndarray):
+def decompose_dlt(L: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Split one camera's (11,) DLT into intrinsics and pose: P ~ K [R | t].
 
     Returns (K (3,3) with K[2,2] = 1 and positive focal lengths, R (3,3) a
@@ -130,8 +131,6 @@ def decompose_dlt(L: np.ndarray):
     of freedom than a pinhole camera with square-axis pixels.
     RQ decomposition of the left 3x3 block (scipy.linalg.rq).
     """
-    from scipy.linalg import rq
-
     P = camera_matrix_from_dlt(L)
     M = P[:, :3]
     if abs(np.linalg.det(M)) < 1e-12 * np.abs(M).max() ** 3:

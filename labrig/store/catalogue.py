@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from labrig.acquire.summary import ranges
+from labrig.conventions import ranges
 from labrig.errors import TrialFileError
 from labrig.store.trial import PARTIAL_SUFFIX, open_trial
 

@@ -8,8 +8,8 @@ as RGB) or raw Bayer mosaics (``bayer=`` debayers them, raw kept too).
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Callable, Iterator
 
 import cv2
 import numpy as np
@@ -33,7 +33,7 @@ def list_images(folder: Path) -> list[Path]:
     return sorted(files, key=lambda p: natural_key(p.name))
 
 
-class FrameSource:
+class ImportSource:
     """Frames of one camera from a video or an image folder, as 8-bit arrays (RGB or mono)."""
 
     def __init__(self, path: str | Path):
@@ -109,7 +109,7 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
     from labrig.bayer import debayer
     if not sources:
         raise ImportDataError("give one video or image folder per camera")
-    srcs = [FrameSource(s) for s in sources]
+    srcs = [ImportSource(s) for s in sources]
     names = camera_names or [f"cam{i + 1}" for i in range(len(srcs))]
     if len(names) != len(srcs):
         raise ImportDataError(f"{len(names)} camera names for {len(srcs)} sources")
@@ -161,3 +161,6 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
         raise
     gaps = [n for n, c in zip(names, counts) if c < n_frames]
     return w.close(complete=not gaps, reason=f"frames missing at the end in {', '.join(gaps)}" if gaps else "")
+
+
+FrameSource = ImportSource   # the old name, kept for one release (not the tracker's or the simulator's source)

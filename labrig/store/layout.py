@@ -53,7 +53,7 @@ class TrialMeta:
     operator: str = ""
     note: str = ""
     start_time: str = dataclasses.field(
-        default_factory=lambda: _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds"))
+        default_factory=lambda: _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds"))
 
     @property
     def trial_id(self) -> str:

@@ -7,14 +7,24 @@ problem, never an h5py traceback.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from labrig.errors import CalibrationError, TrialFileError
-from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
-                                 _write_calibration)
+from labrig.store.layout import (
+    _PER_FRAME,
+    PARTIAL_SUFFIX,
+    SCHEMA,
+    SCHEMA_VERSION,
+    CameraSpec,
+    TrialMeta,
+    _json,
+    _write_calibration,
+)
+
 
 def attach_calibration(path: str | Path, calibration) -> None:
     """Attach or replace the calibration of an existing trial file."""
@@ -245,8 +255,8 @@ class TrialReader:
         self.close()
 
 
-def open_trial(path: str | Path) -> TrialReader:
-    return TrialReader(path)
+def open_trial(path: str | os.PathLike[str]) -> TrialReader:
+    return TrialReader(Path(path))
 
 
 def validate(path: str | Path) -> list[str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ STATUS_NAMES: dict[int, str] = {v: k for k, v in STATUS.items()}
 
 
 def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
 @dataclasses.dataclass
@@ -72,7 +73,7 @@ class TrackingRun:
         self.events = list(self.events)
 
     @classmethod
-    def empty(cls, n_frames: int, n_cameras: int, **meta) -> "TrackingRun":
+    def empty(cls, n_frames: int, n_cameras: int, **meta: Any) -> TrackingRun:
         """A run with no positions yet (all NaN, status lost)."""
         P = len(PAWS)
         return cls(xy=np.full((n_frames, n_cameras, P, 2), np.nan, np.float32),
@@ -84,11 +85,11 @@ class TrackingRun:
 
     @property
     def n_frames(self) -> int:
-        return self.xy.shape[0]
+        return int(self.xy.shape[0])
 
     @property
     def n_cameras(self) -> int:
-        return self.xy.shape[1]
+        return int(self.xy.shape[1])
 
     def status_counts(self) -> dict[str, int]:
         """How many (frame, camera, paw) cells have each status."""

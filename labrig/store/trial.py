@@ -46,13 +46,36 @@ import numpy as np
 
 from labrig import __version__
 from labrig.errors import DiskSpaceError, TrialFileError
+
 # The layout's shared pieces and the reader live in two sibling modules (this
 # one would be 650 lines otherwise); labrig.store.trial stays the one import path.
-from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
-                                 CameraSpec, TrialMeta, _json, _partial, _write_calibration, check_free_space,
-                                 estimate_trial_bytes, safe_name, trial_path)
-from labrig.store.reader import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
-                               open_trial, read_tracking_run, validate, write_tracking_run)
+from labrig.store.layout import (  # noqa: F401
+    _PER_FRAME,
+    PARTIAL_SUFFIX,
+    RGB_CHUNK,
+    SCHEMA,
+    SCHEMA_VERSION,
+    CameraSpec,
+    TrialMeta,
+    _json,
+    _partial,
+    _write_calibration,
+    check_free_space,
+    estimate_trial_bytes,
+    safe_name,
+    trial_path,
+)
+from labrig.store.reader import (  # noqa: F401
+    TrialReader,
+    _open,
+    attach_calibration,
+    list_tracking_runs,
+    open_trial,
+    read_tracking_run,
+    validate,
+    write_tracking_run,
+)
+
 
 # ---------------------------------------------------------------- writer
 class TrialWriter:
@@ -75,7 +98,7 @@ class TrialWriter:
     @classmethod
     def create(cls, path: str | Path, *, cameras: list[CameraSpec], n_frames: int, rate_hz: float,
                meta: TrialMeta, store_rgb: bool = True, store_raw: bool = False,
-               rig_config: dict | None = None, calibration=None, check_disk: bool = True) -> "TrialWriter":
+               rig_config: dict | None = None, calibration=None, check_disk: bool = True) -> TrialWriter:
         path = Path(path)
         partial = _partial(path)
         if n_frames <= 0:
@@ -245,7 +268,7 @@ class TrialWriter:
                     d = f["triggerbox"].create_dataset("clock_samples", data=s)
                     d.attrs["columns"] = "send_time_s,pulse_count,fraction,recv_time_s"
                     f["triggerbox"].attrs["clock_fit_json"] = _json(fit)
-                f.attrs["end_time"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+                f.attrs["end_time"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds")
                 f.attrs["complete"] = bool(complete)
                 f.attrs["incomplete_reason"] = "" if complete else (reason or "incomplete")
         except OSError as exc:

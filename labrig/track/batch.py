@@ -30,9 +30,9 @@ from typing import Callable
 
 from labrig.errors import ConfigError, LabrigError, TrackingError
 from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
 
 LOCK_SUFFIX = ".tracking.lock"
-from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
 
 
 @dataclasses.dataclass
@@ -330,9 +330,10 @@ def run_batch(args, options: dict | None = None, track_fn=None) -> int:
     rep = track_session(getattr(args, "session_dir", None) or args.trial, init_for=init, workers=args.workers,
                         scheduler=args.scheduler, dask=args.dask, progress=progress_bar(), track_fn=track_fn,
                         options=options, init_pattern=args.init_pattern)
-    print(f"{len(rep.results)} trials: {rep.count('tracked')} tracked, {rep.count('skipped')} skipped "
-          f"(already tracked or locked), {rep.count('failed')} failed in {rep.seconds:.1f} s"
-          + (f" ({rep.trials_per_hour():.0f} trials/h)" if rep.count("tracked") else ""))
+    summary = (f"{len(rep.results)} trials: {rep.count('tracked')} tracked, {rep.count('skipped')} skipped "
+               f"(already tracked or locked), {rep.count('failed')} failed in {rep.seconds:.1f} s"
+               + (f" ({rep.trials_per_hour():.0f} trials/h)" if rep.count("tracked") else ""))
+    print(summary)  # noqa: T201 (run_batch is the `labrig track DIR` handler: this is its output)
     for r in rep.failed:
-        print(f"  FAILED {r.path}: {r.message}")
+        print(f"  FAILED {r.path}: {r.message}")  # noqa: T201
     return 1 if rep.failed else 0

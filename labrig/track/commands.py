@@ -8,7 +8,6 @@ which is how the default pair in labrig/track/data was made).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 

@@ -14,6 +14,8 @@ import numpy as np
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES
 from labrig.errors import LabrigError, TrackingError
+from labrig.protocols import TrackingSource
+from labrig.store.trial import open_trial
 
 
 class CallableSource:
@@ -77,17 +79,17 @@ class TrialSource:
         return np.asarray(self._r.crop(cam, frame, y0, y1, x0, x1))
 
 
-def as_source(obj):
-    """A frame source from a trial path, a TrialReader, a SimRig or a ready source."""
+def as_source(obj) -> TrackingSource:
+    """A tracking source (labrig.protocols.TrackingSource) from a trial path, a TrialReader,
+    a SimRig or a ready source."""
     if isinstance(obj, (str, os.PathLike)):
-        from labrig.store.trial import open_trial
         try:
             return TrialSource(open_trial(obj))
         except LabrigError:
             raise
         except Exception as exc:  # h5py/OSError from a foreign file
             raise TrackingError(f"cannot open trial {obj}: {exc}") from exc
-    if hasattr(obj, "crop") and hasattr(obj, "camera_sides"):
+    if isinstance(obj, TrackingSource):
         return obj
     render = getattr(obj, "render_recorded", None) or getattr(obj, "render_rgb", None)
     if render is not None and hasattr(obj, "calibration"):

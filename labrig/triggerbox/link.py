@@ -15,11 +15,12 @@ import time
 import serial
 
 from labrig.errors import DeviceDisconnectedError, DeviceError, DeviceTimeoutError
+from labrig.protocols import SerialPort
 from labrig.triggerbox import protocol as p
 
 
 class Link:
-    def __init__(self, port, *, timeout: float, retries: int) -> None:
+    def __init__(self, port: SerialPort, *, timeout: float, retries: int) -> None:
         self.port, self.timeout, self.retries = port, float(timeout), int(retries)
         self.lock = threading.RLock()
         self.framer = p.PacketFramer()

@@ -8,7 +8,6 @@ Python emulator exposes: ``edges()`` -> [(t, level)], ``rx_commands(b"S0")``
 """
 from __future__ import annotations
 
-import os
 import subprocess
 import tempfile
 import time
@@ -38,7 +37,8 @@ class SimavrHarness:
                  speed: float = 1.0, startup_timeout: float = 10.0) -> None:
         self._dir = tempfile.TemporaryDirectory(prefix="labrig-simavr-")
         self.record_path = Path(self._dir.name) / "records.txt"
-        cmd = [str(harness), "-u", "-o", str(self.record_path)] + (["-r", "-s", repr(float(speed))] if realtime else []) + [str(elf)]
+        cmd = ([str(harness), "-u", "-o", str(self.record_path)]
+               + (["-r", "-s", repr(float(speed))] if realtime else []) + [str(elf)])
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.path = ""
         deadline = time.monotonic() + startup_timeout

@@ -12,7 +12,14 @@ from __future__ import annotations
 import threading
 
 from labrig.errors import LabrigError
+from labrig.sim.backend import needs_scene, scene_for_config
 from labrig.tui.core import core
+
+
+def _scene(config):
+    """The simulated scene for the config's sim cameras (the TUI injects the simulator), or None."""
+    return scene_for_config(config) if needs_scene(config) else None
+
 
 ACQUIRE_RIG = ("labrig.acquire.rig", "labrig.acquire")
 
@@ -36,7 +43,7 @@ class RigHandle:
     @classmethod
     def open(cls, config, factory=None, **kw) -> "RigHandle":
         open_rig = factory or core(ACQUIRE_RIG, "open_rig", "opening the rig")
-        rig = open_rig(config)
+        rig = open_rig(config) if factory else open_rig(config, sim_source=_scene(config))
         try:
             rig.box.set_rate(config.triggerbox.rate_hz)     # show the trial rate, not the boot rate
             return cls(rig, **kw)

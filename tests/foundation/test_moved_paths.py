@@ -19,8 +19,9 @@ def test_old_path_is_the_new_module(old):
 
 def test_old_from_imports_keep_working():
     from labrig.calibrate.model import RigCalibration as Old
-    from labrig.geometry.calibration import RigCalibration
     from labrig.trial import open_trial as old_open
+
+    from labrig.geometry.calibration import RigCalibration
     from labrig.store.trial import open_trial
     assert Old is RigCalibration and old_open is open_trial
 

@@ -26,25 +26,18 @@ import collections
 import dataclasses
 import threading
 import time
-from typing import Callable, Protocol
+from typing import Callable
 
 import numpy as np
 
 from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMeta, TriggerMode
 from labrig.errors import DeviceDisconnectedError, DeviceTimeoutError
+from labrig.protocols import PulseListenerSource, SceneSource
 
 
-class FrameSource(Protocol):
-    width: int
-    height: int
-
-    def render_bayer(self, c: int, f: int) -> np.ndarray: ...
-
-
-class PulseSource(Protocol):
-    def add_pulse_listener(self, fn: Callable[[int, float], None]) -> None: ...
-
-    def remove_pulse_listener(self, fn: Callable[[int, float], None]) -> None: ...
+# the seams, defined once in labrig.protocols (old names kept for one release)
+FrameSource = SceneSource
+PulseSource = PulseListenerSource
 
 
 @dataclasses.dataclass
