@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-WRONG_PX = 15.0
-MAJOR_FRAMES = 25
+from labrig.track.evaluate import MAJOR_FRAMES, WRONG_PX, count_error_runs, is_wrong
+
 METHODS = ("full", "slic3d", "slic2d")
 PAPER = {"full": (2.54, 5.29), "slic3d": (11.43, 10.29), "slic2d": (13.23, 8.06)}
 
@@ -92,24 +92,21 @@ def accuracy(seed: int, n_frames: int, methods=METHODS) -> dict:
 
 
 def stored_errors(run, truth, own, W, H, first) -> tuple[int, int]:
-    """(wrong runs of >= 25 frames not ended by a correction, wrong runs ending by themselves) in a stored run."""
+    """(wrong runs of >= 25 frames not ended by a correction, wrong runs ending by themselves) in a stored run.
+
+    Counted by labrig.track.evaluate.count_error_runs, the definition `labrig demo` uses too; a run
+    still open at the end is not counted here (the tracking loop counted it if it reached 25 frames).
+    """
     from labrig.store.tracks import STATUS
     long_runs = minor = 0
     for c, p in own:
-        k = 0
-        for n in range(first, run.xy.shape[0]):
-            tu, tv = truth.uv[n, c, p]
-            if not (0 <= tu < W and 0 <= tv < H):
-                continue
-            if not float(np.hypot(*(run.xy[n, c, p] - truth.uv[n, c, p]))) <= WRONG_PX:
-                k += 1
-                continue
-            if k and run.status[n, c, p] != STATUS["corrected"]:     # ended by itself
-                if k < MAJOR_FRAMES:
-                    minor += 1
-                else:
-                    long_runs += 1
-            k = 0                 # a run still open at the end: counted while tracking if it reached 25
+        tu, tv = truth.uv[first:, c, p, 0], truth.uv[first:, c, p, 1]
+        scored = (tu >= 0) & (tu < W) & (tv >= 0) & (tv < H)
+        wrong = is_wrong(np.hypot(*(run.xy[first:, c, p] - truth.uv[first:, c, p]).T))
+        corrected = run.status[first:, c, p] == STATUS["corrected"]
+        n_minor, n_major = count_error_runs(wrong, scored, corrected, unfinished="ignore")
+        minor += n_minor
+        long_runs += n_major
     return long_runs, minor
 
 

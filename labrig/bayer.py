@@ -3,8 +3,7 @@
 OpenCV names its Bayer conversion codes after the 2x2 block that starts at
 the *second* row and column, not the sensor's top-left block. An RGGB sensor
 (top-left R G / G B) therefore needs ``COLOR_BayerBG2RGB``; using
-``COLOR_BayerRG2RGB`` silently swaps red and blue (see
-docs/../shared/reference/performance-floors.md). :data:`OPENCV_CODES` is the
+``COLOR_BayerRG2RGB`` silently swaps red and blue. :data:`OPENCV_CODES` is the
 only place that mapping lives; ``tests/acquire/test_debayer.py`` checks it
 against a known colour target.
 

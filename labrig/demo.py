@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from labrig.conventions import PAWS, paw_side
+from labrig.conventions import PAWS, default_camera_sides, paw_side
 
 N_SEED_MARKERS = 6
 
@@ -147,7 +147,7 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
          f"tracking/{name} in the trial file")
     with open_trial(trial) as r:
         assert r.tracking_runs()  # noqa: S101 - written just above
-    acc = accuracy(run.xy, run.xyz, truth.uv, truth.xyz, sim.sides)
+    acc = accuracy(run.xy, run.xyz, truth.uv, truth.xyz, sim.sides, image_size=(sim.width, sim.height))
     _say("      accuracy vs ground truth, with no manual corrections (a lost paw stays lost; the benchmark "
          "corrects at truth after each major error): " + acc.format())
     stat = _status_counts(run)
@@ -182,8 +182,7 @@ def _status_counts(run) -> dict:
 
 
 def _sides(run) -> list[str]:
-    from labrig.conventions import DEFAULT_CAMERA_SIDES
-    return list(DEFAULT_CAMERA_SIDES[:len(run.camera_names)])
+    return default_camera_sides(len(run.camera_names))
 
 
 def _export(trial: Path, outdir: Path) -> list[Path]:

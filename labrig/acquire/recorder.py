@@ -21,6 +21,7 @@ thread with a ``cancel`` Event and a ``progress`` callback.
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 import threading
 import time
@@ -40,6 +41,8 @@ from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutEr
 from labrig.protocols import TriggerSource
 from labrig.store.caldir import load_caldir
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
+
+logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -75,6 +78,7 @@ class _TrialState:
                 self.camera_errors.setdefault(cam, reason)
             if not self.reason:
                 self.reason = reason
+        logger.warning("trial fault%s: %s", "" if cam is None else f" (camera {cam + 1})", reason)
         self.stop.set()
 
 
@@ -165,6 +169,8 @@ class Recorder:
         writer = self.writer_factory(path, cameras=self.specs(), n_frames=n_frames, rate_hz=actual, meta=meta,
                                      store_rgb=store_rgb, store_raw=store_raw,
                                      rig_config=_config_dict(cfg), calibration=calibration, check_disk=False)
+        logger.info("recording %d frames at %.4f Hz from %d cameras into %s", n_frames, actual,
+                    len(self.cameras), writer.path)
         state = _TrialState()
         mb_s = sum(c.width * c.height for c in self.cameras) * actual / 1e6
         mode = self.save_mode if self.save_mode != "auto" else (
@@ -361,6 +367,10 @@ class Recorder:
             t0 = time.perf_counter()
             summary.path = writer.close(complete=complete, reason=reason)   # fsync: part of saving
             summary.save_s += time.perf_counter() - t0
+        if complete:
+            logger.info("trial complete: %s", summary.path)
+        else:
+            logger.warning("trial incomplete (%s): %s", reason, summary.path)
         return summary
 
 

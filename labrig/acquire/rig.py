@@ -7,12 +7,15 @@ see labrig.sim.backend). Ximea cameras are imported only when configured.
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import ROI, Camera, CameraSettings
 from labrig.acquire.recorder import Recorder
 from labrig.errors import ConfigError, LabrigError
+
+logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass

@@ -1,7 +1,10 @@
 """The rig calibration: what a DLT calibration of a camera setup is, as data.
 
 A :class:`RigCalibration` is what the recorder attaches to every trial and
-what the tracker reconstructs with. Coefficients are always held in labrig's
+what the tracker reconstructs with: the cameras' DLT coefficients, names,
+image size and the side of the animal each camera sees, with the geometry a
+rig needs (``project``, ``reconstruct``, ``pairs``, ``cameras_on``; in the
+manner of aniposelib's CameraGroup). Coefficients are always held in labrig's
 convention (0-based pixels, upper-left origin); other conventions are
 converted at the CSV boundary (labrig.calibrate.io).
 """
@@ -13,7 +16,9 @@ import json
 
 import numpy as np
 
+from labrig.conventions import SIDES, default_camera_sides
 from labrig.errors import CalibrationError
+from labrig.geometry import dlt
 
 
 @dataclasses.dataclass
@@ -28,6 +33,7 @@ class RigCalibration:
     marker_residuals: np.ndarray | None = None  # (C, M) px, NaN where not visible
     source: str = ""                          # free text: how it was made
     origin: str = "upper-left"                # always upper-left inside labrig
+    sides: list[str] | None = None            # side each camera sees; None: labrig's default order
 
     def __post_init__(self) -> None:
         self.coefs = np.asarray(self.coefs, dtype=float)
@@ -41,6 +47,10 @@ class RigCalibration:
         if self.origin != "upper-left":
             raise CalibrationError("RigCalibration holds upper-left coefficients; convert at import")
         self.image_size = (int(self.image_size[0]), int(self.image_size[1]))
+        self.sides = default_camera_sides(self.n_cameras) if self.sides is None else list(self.sides)
+        if len(self.sides) != self.n_cameras or any(s not in SIDES for s in self.sides):
+            raise CalibrationError(f"camera sides {self.sides} must be one of {SIDES} per camera "
+                                   f"({self.n_cameras} cameras)")
 
     @property
     def n_cameras(self) -> int:
@@ -62,14 +72,43 @@ class RigCalibration:
         idx = [self.index(c) for c in cameras]
         return dataclasses.replace(
             self, coefs=self.coefs[idx], camera_names=[self.camera_names[i] for i in idx],
+            sides=[self.camera_sides[i] for i in idx],
             rms=None if self.rms is None else self.rms[idx],
             marker_residuals=None if self.marker_residuals is None else self.marker_residuals[idx])
+
+    # --- geometry of the rig
+    @property
+    def camera_sides(self) -> list[str]:
+        """The side of the animal each camera sees (the one place code reads it from)."""
+        return list(self.sides or default_camera_sides(self.n_cameras))
+
+    def cameras_on(self, side: str) -> list[int]:
+        """Indices of the cameras that see *side* ("right" or "left")."""
+        if side not in SIDES:
+            raise CalibrationError(f"unknown side {side!r}; expected one of {SIDES}")
+        return [i for i, s in enumerate(self.camera_sides) if s == side]
+
+    def pairs(self) -> list[tuple[int, int]]:
+        """Camera pairs that see the same side (the stereo pairs a paw is reconstructed from)."""
+        out = []
+        for side in SIDES:
+            cams = self.cameras_on(side)
+            out += [(a, b) for k, a in enumerate(cams) for b in cams[k + 1:]]
+        return out
+
+    def project(self, xyz: np.ndarray) -> np.ndarray:
+        """World points (..., 3) mm -> pixels (..., C, 2) in every camera."""
+        return dlt.project(self.coefs, xyz)
+
+    def reconstruct(self, uv: np.ndarray, min_cameras: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixels (..., C, 2), NaN where unseen -> (xyz (..., 3), residual (...,), reprojection error (..., C))."""
+        return dlt.reconstruct(self.coefs, uv, min_cameras=min_cameras)
 
     # --- plain-dict form, used by the HDF5 trial layout and calibration.json ---
     def to_dict(self) -> dict:
         d = {"coefs": self.coefs.tolist(), "camera_names": list(self.camera_names),
              "image_size": list(self.image_size), "created": self.created,
-             "source": self.source, "origin": self.origin, "pixel_base": 0}
+             "source": self.source, "origin": self.origin, "pixel_base": 0, "sides": self.camera_sides}
         for k in ("object_points", "rms", "marker_residuals"):
             v = getattr(self, k)
             d[k] = None if v is None else np.asarray(v, dtype=float).tolist()
@@ -81,7 +120,7 @@ class RigCalibration:
             kw = {k: d[k] for k in ("coefs", "camera_names", "image_size")}
         except KeyError as exc:
             raise CalibrationError(f"calibration record lacks field {exc.args[0]!r}") from exc
-        for k in ("created", "source"):
+        for k in ("created", "source", "sides"):
             if d.get(k) is not None:
                 kw[k] = d[k]
         for k in ("object_points", "rms", "marker_residuals"):

@@ -12,20 +12,19 @@ import pandas as pd
 
 from labrig.conventions import ranges
 from labrig.errors import TrialFileError
-from labrig.store.trial import PARTIAL_SUFFIX, open_trial
+from labrig.store import layout
+from labrig.store.trial import open_trial
 
 COLUMNS = ["subject", "session", "trial", "rig", "date", "frames", "cameras", "calibration",
            "tracking", "problems", "path"]
 
 
 def find_trials(data_dir: str | Path) -> list[Path]:
-    root = Path(data_dir)
-    if not root.exists():
-        raise TrialFileError(f"data directory {root} does not exist")
-    if root.is_file():
-        return [root]
-    files = list(root.rglob("*.h5")) + list(root.rglob("*.h5" + PARTIAL_SUFFIX))
-    return sorted(files)
+    """Every trial file under *data_dir*, partial ones included (what `labrig ls` lists)."""
+    try:
+        return layout.find_trials(data_dir, partial=True)
+    except TrialFileError as exc:
+        raise TrialFileError(f"data directory {exc}") from None
 
 
 def trial_row(path: Path) -> dict:

@@ -14,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from labrig.conventions import DEFAULT_CAMERA_SIDES
+from labrig.conventions import default_camera_sides
 from labrig.errors import ImportDataError, LabrigError
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 
@@ -114,8 +114,7 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
     if len(names) != len(srcs):
         raise ImportDataError(f"{len(names)} camera names for {len(srcs)} sources")
     if sides is None:   # labrig's convention: cameras 1 and 2 see the right side, 3 and 4 the left
-        sides = list(DEFAULT_CAMERA_SIDES[:len(srcs)]) if len(srcs) <= len(DEFAULT_CAMERA_SIDES) else \
-            ["right" if i < (len(srcs) + 1) // 2 else "left" for i in range(len(srcs))]
+        sides = default_camera_sides(len(srcs))
     if len(sides) != len(srcs):
         raise ImportDataError(f"{len(sides)} camera sides for {len(srcs)} sources")
     counts = [s.n_frames for s in srcs]

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from labrig.errors import ConfigError, DiskSpaceError
+from labrig.errors import ConfigError, DiskSpaceError, TrialFileError
 
 SCHEMA = "labrig-trial"
 SCHEMA_VERSION = 1
@@ -61,6 +61,23 @@ class TrialMeta:
 
 
 # ---------------------------------------------------------------- paths, disk
+def find_trials(root: str | Path, *, partial: bool = False) -> list[Path]:
+    """The trial files under *root* (or *root* itself when it is a file), sorted.
+
+    Trial files are ``*.h5``; with *partial*, also ``*.h5.partial`` (a trial being
+    recorded, or cut short: `labrig ls` lists them, the batch tracker does not).
+    """
+    root = Path(root)
+    if not root.exists():
+        raise TrialFileError(f"{root} does not exist")
+    if root.is_file():
+        return [root]
+    files = [p for p in root.rglob("*.h5") if p.is_file()]
+    if partial:
+        files += [p for p in root.rglob("*.h5" + PARTIAL_SUFFIX) if p.is_file()]
+    return sorted(files)
+
+
 def safe_name(value: str, what: str) -> str:
     """A user-typed name (subject, session, trial, rig) that cannot escape the data dir."""
     if not isinstance(value, str) or not _NAME_RE.match(value) or ".." in value:

@@ -19,6 +19,7 @@ signature), which is how the tests run batches without the real tracker.
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 import errno
 import os
@@ -28,9 +29,13 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from labrig.conventions import init_path
 from labrig.errors import ConfigError, LabrigError, TrackingError
+from labrig.store import layout
 from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
 from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
+
+logger = logging.getLogger(__name__)
 
 LOCK_SUFFIX = ".tracking.lock"
 
@@ -67,7 +72,7 @@ def find_trials(session_dir: str | Path) -> list[Path]:
     root = Path(session_dir)
     if not root.is_dir():
         raise ConfigError(f"session directory {root} does not exist or is not a directory")
-    return sorted(p for p in root.rglob("*.h5") if p.is_file())
+    return layout.find_trials(root)
 
 
 def tracked_run(path: str | Path) -> str | None:
@@ -99,7 +104,7 @@ def init_finder(init_for=None, pattern: str = DEFAULT_INIT_PATTERN) -> Callable[
         raise ConfigError(f"init pattern {pattern!r} must contain {{stem}}")
 
     def find(trial: Path) -> Path | None:
-        for cand in (trial.with_name(pattern.format(stem=trial.stem)), trial.with_name("init.csv")):
+        for cand in (init_path(trial, pattern), trial.with_name("init.csv")):
             if cand.is_file():
                 return cand
         return None
@@ -193,13 +198,16 @@ def track_one(path: str | Path, init: str | Path | None, track_fn=None, options:
             name = write_tracking_run(path, run)
         finally:
             lock.unlink(missing_ok=True)
+        logger.info("tracked %s: stored %s in %.1f s", path, name, clock() - t0)
         return TrialResult(str(path), "tracked", name, "", clock() - t0)
     except LabrigError as exc:
         if _busy(exc):
             return TrialResult(str(path), "skipped", "", "busy: open for writing in another process")
         hint = "" if init is not None else " (no init file found for it)"
+        logger.warning("tracking %s failed: %s%s", path, exc, hint)
         return TrialResult(str(path), "failed", "", f"{exc}{hint}", clock() - t0)
     except Exception as exc:  # noqa: BLE001 - one broken trial must not stop the batch; reported per trial
+        logger.exception("tracking %s crashed", path)
         return TrialResult(str(path), "failed", "", f"{type(exc).__name__}: {exc}", clock() - t0)
 
 

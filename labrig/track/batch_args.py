@@ -5,7 +5,9 @@ nothing heavy (h5py, numpy): ``labrig --help`` stays instant.
 """
 from __future__ import annotations
 
-DEFAULT_INIT_PATTERN = "{stem}.init.csv"
+from labrig.conventions import INIT_PATTERN
+
+DEFAULT_INIT_PATTERN = INIT_PATTERN   # the one init-file path rule is labrig.conventions.init_path
 
 
 def add_batch_arguments(parser) -> None:

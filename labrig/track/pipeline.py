@@ -9,6 +9,7 @@ besides reading frames: storing the run is labrig.store.trial.write_tracking_run
 """
 from __future__ import annotations
 
+import logging
 import time
 
 from labrig.errors import TrackingError
@@ -18,6 +19,8 @@ from labrig.track.source import as_source
 from labrig.track.templates import load_templates
 from labrig.track.tracker import _Tracker
 from labrig.store.tracks import TrackingRun
+
+logger = logging.getLogger(__name__)
 
 
 def _points(obj, src) -> Points | None:
@@ -113,6 +116,9 @@ def track_trial(path_or_source, init, *, method: str = "full", params: TrackPara
                           first_frame=first_frame, clock=clock)
     n_all = ses.source.n_frames
     end = n_all if last_frame is None else min(n_all, int(last_frame) + 1)
+    start = ses.next_frame
+    logger.info("tracking frames %d-%d of %d cameras (%s)", start, end - 1,
+                len(ses.source.camera_names), method)
     while ses.next_frame < end:
         if cancel is not None and cancel():
             ses.note = f"cancelled at frame {ses.next_frame}"
@@ -120,4 +126,6 @@ def track_trial(path_or_source, init, *, method: str = "full", params: TrackPara
         ses.step()
         if progress is not None:
             progress(ses.next_frame, end)
-    return ses.finish()
+    run = ses.finish()
+    logger.info("tracked %d frames%s", ses.next_frame - start, f" ({ses.note})" if ses.note else "")
+    return run

@@ -12,7 +12,7 @@ import os
 
 import numpy as np
 
-from labrig.conventions import DEFAULT_CAMERA_SIDES
+from labrig.conventions import default_camera_sides
 from labrig.errors import LabrigError, TrackingError
 from labrig.protocols import TrackingSource
 from labrig.store.trial import open_trial
@@ -30,7 +30,7 @@ class CallableSource:
         if not names:
             raise TrackingError("a frame source needs camera names (or a calibration that has them)")
         self.camera_names = list(names)
-        self.camera_sides = list(camera_sides or DEFAULT_CAMERA_SIDES[:len(self.camera_names)])
+        self.camera_sides = list(camera_sides or default_camera_sides(len(self.camera_names)))
         if size is None:
             if calibration is None:
                 raise TrackingError("a frame source needs the image size (or a calibration that has it)")

@@ -18,6 +18,7 @@ Hardware surprises handled here:
 """
 from __future__ import annotations
 
+import logging
 import itertools
 import threading
 import time
@@ -27,6 +28,8 @@ from labrig.errors import DeviceDisconnectedError, DeviceError, DeviceTimeoutErr
 from labrig.triggerbox import protocol as p
 from labrig.triggerbox.clock import ClockModel
 from labrig.triggerbox.link import Link
+
+logger = logging.getLogger(__name__)
 
 STRAWLAB_FIRST_PULSE = 1    # phase of the first electrical pulse on the Straw Lab firmware (see README)
 
@@ -139,6 +142,8 @@ class TriggerBox:
         default_first = 0 if self.extensions else STRAWLAB_FIRST_PULSE
         self.clock.first_pulse_phase = float(default_first if self._first_override is None else self._first_override)
         self.clock.reset(self.icr1)
+        logger.info("triggerbox connected: protocol %s, %s firmware", self.version,
+                    "labrig" if self.extensions else "Straw Lab")
 
     # ---- link ------------------------------------------------------------------
     @property
@@ -224,6 +229,7 @@ class TriggerBox:
                 self._write(p.CMD_START)
             self.prescaler, self.icr1 = prescaler, icr1
             self.clock.reset(icr1)
+        logger.debug("rate %.4f Hz asked, %.4f Hz set (prescaler %d, ICR1 %d)", hz, actual, prescaler, icr1)
         return actual
 
     @property
@@ -268,6 +274,7 @@ class TriggerBox:
             key = next(self._keys)
             self._transact(p.cmd_stop_after(target, key), "X", key, retries=0)
             self.start()
+        logger.info("emitting exactly %d pulses at %.4f Hz", n, self.rate_hz)
         if wait:
             self.wait_done(n, timeout=timeout if timeout is not None else n / self.rate_hz + 2.0)
 
@@ -308,6 +315,7 @@ class TriggerBox:
         """Reopen the port (after an unplug), redo the handshake, restore the rate (and running state)."""
         if self._factory is None:
             raise DeviceError("this triggerbox port cannot be reopened (no port factory)")
+        logger.warning("triggerbox: reopening the port and redoing the handshake")
         with self._lock:
             was_running, prescaler, icr1 = self.running, self.prescaler, self.icr1
             try:

@@ -5,7 +5,7 @@ talks to their SDK. ``xiapipy`` loads ``libm3api.so.2`` at import time, so it
 is imported only when a Ximea camera is opened, and a missing package or
 driver becomes a :class:`VendorSDKMissingError` saying what to install.
 
-Rules from the vendor documentation (see ecosystem.md) applied here:
+Rules from the vendor documentation (the xiAPI manual and xiapipy's docstrings) applied here:
 - RAW8 output; the CFA reported by the camera must match the configured pattern.
 - ROI offsets stay even (Bayer phase) and sizes are multiples of the camera's
   increments; offsets are zeroed before the size changes, then set.
@@ -20,6 +20,7 @@ Rules from the vendor documentation (see ecosystem.md) applied here:
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 import importlib
 import time
@@ -30,6 +31,8 @@ import numpy as np
 from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMeta, TriggerMode
 from labrig.errors import (ConfigError, DeviceDisconnectedError, DeviceError, DeviceNotFoundError,
                            DeviceTimeoutError, VendorSDKMissingError)
+
+logger = logging.getLogger(__name__)
 
 INSTALL_HINT = ("install the XIMEA Python API with `pip install 'labrig[ximea]'` (package xiapipy) and the "
                 "XIMEA Software Package for Linux, which provides the driver library libm3api.so.2 "
@@ -85,7 +88,7 @@ class XimeaCamera(Camera):
             raise self._error(what, exc) from exc
 
     def _error(self, what: str, exc: Exception) -> DeviceError:
-        """The labrig error for an Xi_error, by its status code (see ecosystem.md)."""
+        """The labrig error for an Xi_error, by its status code (xiAPI's XI_RETURN codes)."""
         status = getattr(exc, "status", None)
         msg = f"camera {self.name} ({self._ident()}): {what} failed: {exc}"
         if status == XI_TIMEOUT:

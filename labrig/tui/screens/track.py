@@ -18,16 +18,10 @@ from textual.binding import Binding
 from textual.message import Message
 from textual.widgets import DataTable, Input, ProgressBar, Static
 
-from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
+from labrig.conventions import PAWS, default_camera_sides, init_path, paw_side  # noqa: F401 (init_path re-exported)
 from labrig.store.tracks import STATUS
 from labrig.tui.core import core
 from labrig.tui.screens.base import AreaScreen
-
-
-def init_path(trial: str | Path) -> Path:
-    """Where the TUI keeps a trial's initial paw positions: ``<trial>.init.csv``."""
-    p = Path(trial)
-    return p.with_name(p.name.split(".h5")[0] + ".init.csv")
 
 
 def run_summary(run, sides) -> str:
@@ -265,4 +259,5 @@ def camera_sides(config, run) -> list[str]:
     """The side of each camera of ``run``, from the rig config (by name), else labrig's default order."""
     by_name = {c.name: c.side for c in config.cameras}
     names = run.camera_names or [c.name for c in config.cameras][:run.n_cameras]
-    return [by_name.get(n, DEFAULT_CAMERA_SIDES[i % len(DEFAULT_CAMERA_SIDES)]) for i, n in enumerate(names)]
+    default = default_camera_sides(len(names))
+    return [by_name.get(n, default[i]) for i, n in enumerate(names)]
