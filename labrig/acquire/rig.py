@@ -3,17 +3,20 @@
 Why it exists: the CLI, the TUI and the benchmark all need "open my rig";
 this is the one place that turns a RigConfig into open, configured devices,
 including simulated cameras (triggerbox emulator + a scene the caller injects,
-see labrig.sim.backend). Ximea cameras are imported only when configured.
+see labrig.sim.backend). The Ximea SDK (xiapipy) loads only when a Ximea camera opens.
 """
 from __future__ import annotations
 
 import logging
 import dataclasses
 
+from labrig.acquire.backends.sim import SimCamera
+from labrig.acquire.backends.ximea import XimeaCamera  # xiapipy itself loads when a Ximea camera opens
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import ROI, Camera, CameraSettings
 from labrig.acquire.recorder import Recorder
 from labrig.errors import ConfigError, LabrigError
+from labrig.triggerbox.client import TriggerBox
 
 logger = logging.getLogger(__name__)
 
@@ -62,7 +65,6 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
     """
     if queue_frames == "auto":
         queue_frames = 64 if prerender else None
-    from labrig.triggerbox.client import TriggerBox
     faults = faults or {}
     own_box = box is None
     if own_box:
@@ -82,12 +84,10 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
             rig.sim = sim_source
         for i, cc in enumerate(config.cameras):
             if cc.backend == "sim":
-                from labrig.acquire.backends.sim import SimCamera
                 cam = SimCamera(cc.name, i, rig.sim, box.emulator, bayer=cc.bayer, side=cc.side,
                                 serial=cc.serial, faults=faults.get(cc.name), prerender=prerender,
                                 queue_frames=queue_frames)
             else:
-                from labrig.acquire.backends.ximea import XimeaCamera
                 cam = XimeaCamera(cc.name, serial=cc.serial, index=cc.index, bayer=cc.bayer, side=cc.side)
             cameras.append(cam)
             cam.open()
@@ -99,4 +99,6 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
         if own_box:
             box.close()
         raise
+    logger.info("rig %s open: %d cameras (%s)", getattr(config, "rig_name", ""), len(cameras),
+                ", ".join(f"{c.name}:{cc.backend}" for c, cc in zip(cameras, config.cameras)))
     return rig

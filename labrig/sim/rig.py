@@ -23,8 +23,9 @@ import functools
 import cv2
 import numpy as np
 
-from labrig.geometry.calibration import RigCalibration
+from labrig.bayer import debayer
 from labrig.errors import ConfigError
+from labrig.geometry.calibration import RigCalibration
 from labrig.sim import lego
 from labrig.sim.gait import GaitConfig, simulate_motion
 from labrig.sim.geometry import default_cameras, ellipsoid_conics, undistort_maps
@@ -209,7 +210,6 @@ class SimRig:
     def render_recorded(self, c, f) -> np.ndarray:
         """(H, W, 3) u8: camera c's frame f as the recorder stores it - the noisy Bayer mosaic,
         debayered by labrig.bayer (what tracking sees on a real rig)."""
-        from labrig.bayer import debayer
         return debayer(self.render_bayer(c, f), self.bayer)
 
     # ---- calibration object ------------------------------------------------------------------

@@ -14,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from labrig.bayer import debayer
 from labrig.conventions import default_camera_sides
 from labrig.errors import ImportDataError, LabrigError
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
@@ -106,7 +107,6 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
                      meta: TrialMeta | None = None, allow_gaps: bool = False, calibration=None,
                      progress: Callable[[int, int], None] | None = None) -> Path:
     """Build a trial file from one video or image folder per camera; returns the trial path."""
-    from labrig.bayer import debayer
     if not sources:
         raise ImportDataError("give one video or image folder per camera")
     srcs = [ImportSource(s) for s in sources]

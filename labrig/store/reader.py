@@ -13,7 +13,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from labrig.bayer import debayer
 from labrig.errors import CalibrationError, TrialFileError
+from labrig.geometry.calibration import RigCalibration
 from labrig.store.layout import (
     _PER_FRAME,
     PARTIAL_SUFFIX,
@@ -24,6 +26,7 @@ from labrig.store.layout import (
     _json,
     _write_calibration,
 )
+from labrig.store.tracks import STATUS, TrackingRun
 
 
 def attach_calibration(path: str | Path, calibration) -> None:
@@ -72,7 +75,6 @@ def write_tracking_run(path: str | Path, run) -> str:
 
 
 def read_tracking_run(path: str | Path, name: str | None = None):
-    from labrig.store.tracks import TrackingRun
     with _open(path, "r") as f:
         g = f.get("tracking")
         if g is None or not len(g):
@@ -87,7 +89,6 @@ def read_tracking_run(path: str | Path, name: str | None = None):
 
 
 def _status_codes():
-    from labrig.store.tracks import STATUS
     return STATUS
 
 
@@ -178,7 +179,6 @@ class TrialReader:
         self._frame_ok(frame)
         g = self._cam(cam)
         if "rgb" not in g:
-            from labrig.bayer import debayer  # raw-only trial: debayer on read
             return debayer(self.raw(cam, frame), str(g.attrs["bayer"]))
         return self._read(cam, "rgb", frame)
 
@@ -215,7 +215,6 @@ class TrialReader:
     def calibration(self):
         if "calibration" not in self._f:
             return None
-        from labrig.geometry.calibration import RigCalibration
         try:
             return RigCalibration.from_json(self._f["calibration"].attrs["calibration_json"])
         except (KeyError, ValueError, TypeError, CalibrationError) as exc:

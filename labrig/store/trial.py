@@ -36,7 +36,6 @@ attributes, and links it to its final name without ever replacing a file.
 """
 from __future__ import annotations
 
-import logging
 import datetime as _dt
 import os
 from pathlib import Path
@@ -76,8 +75,6 @@ from labrig.store.reader import (  # noqa: F401
     validate,
     write_tracking_run,
 )
-
-logger = logging.getLogger(__name__)
 
 
 # ---------------------------------------------------------------- writer

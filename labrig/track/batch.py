@@ -168,6 +168,8 @@ def _resolve(track_fn):
     if track_fn is not None:
         return track_fn
     try:
+        # lazy on purpose: the tracker compiles numba kernels at import; a batch given its
+        # own track_fn (tests, a custom tracker) and the Dask client process never need it
         from labrig.track.pipeline import track_trial
     except ImportError as exc:
         raise TrackingError(f"the tracker (labrig.track.pipeline) cannot be imported: {exc}") from exc

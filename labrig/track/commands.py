@@ -67,6 +67,7 @@ def _track(args) -> int:
     if Path(args.trial).is_dir():
         if args.from_frame is not None or args.corrections:
             raise TrackingError("--from-frame and --corrections apply to one trial file, not a session directory")
+        # CLI handler: imported when the command runs, not when the parser is built
         from labrig.track.batch import run_batch
         return run_batch(args, options={"method": args.method, "params": _params(args)})
     from labrig.track.pipeline import track_trial

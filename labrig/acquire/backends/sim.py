@@ -22,7 +22,6 @@ A bounded queue models the driver's buffer (``api_skipped`` when it overflows).
 """
 from __future__ import annotations
 
-import logging
 import collections
 import dataclasses
 import threading
@@ -34,8 +33,6 @@ import numpy as np
 from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMeta, TriggerMode
 from labrig.errors import DeviceDisconnectedError, DeviceTimeoutError
 from labrig.protocols import PulseListenerSource, SceneSource
-
-logger = logging.getLogger(__name__)
 
 
 # the seams, defined once in labrig.protocols (old names kept for one release)

@@ -192,6 +192,7 @@ class XimeaCamera(Camera):
                 raise DeviceTimeoutError(f"camera {self.name}: no frame within {timeout_s:.3f} s "
                                          "(no trigger on GPI?)") from exc
             if not self._still_there():
+                logger.warning("camera %s (%s) disconnected: %s", self.name, self._ident(), exc)
                 raise DeviceDisconnectedError(f"camera {self.name} ({self._ident()}) disconnected: {exc}") from exc
             raise self._error("get_image", exc) from exc
         host = self.clock()
