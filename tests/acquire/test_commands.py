@@ -1,8 +1,8 @@
 """`labrig record` end to end on the simulated rig (tiny frames so it is fast)."""
 import numpy as np
 
-from labrig.acquire import rig as rig_mod
 from labrig.cli import main
+from labrig.sim import backend as sim_backend
 from labrig.store.trial import open_trial
 
 from .helpers import TinySource, frame_values, value
@@ -26,7 +26,7 @@ roi = { offset_x = 0, offset_y = 0, width = 64, height = 48 }
 
 def test_record_command(tmp_path, monkeypatch, capsys):
     (tmp_path / "rig.toml").write_text(TOML)
-    monkeypatch.setattr(rig_mod, "_sim_source", lambda *a, **k: TinySource())
+    monkeypatch.setattr(sim_backend, "scene_for_config", lambda *a, **k: TinySource())
     rc = main(["record", "--config", str(tmp_path / "rig.toml"), "--subject", "m7", "--session", "2024-05-01",
                "--trial", "t3", "--frames", "40", "--raw"])
     out, err = capsys.readouterr()
@@ -46,6 +46,6 @@ def test_record_command(tmp_path, monkeypatch, capsys):
 
 def test_record_rejects_bad_names(tmp_path, monkeypatch, capsys):
     (tmp_path / "rig.toml").write_text(TOML)
-    monkeypatch.setattr(rig_mod, "_sim_source", lambda *a, **k: TinySource())
+    monkeypatch.setattr(sim_backend, "scene_for_config", lambda *a, **k: TinySource())
     rc = main(["record", "--config", str(tmp_path / "rig.toml"), "--subject", "../etc", "--trial", "t", "--frames", "5"])
     assert rc == 2 and "subject" in capsys.readouterr().err
