@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from labrig.errors import ConfigError, DiskSpaceError, TrialFileError
-from labrig.store.trial import (CameraSpec, TrialMeta, TrialWriter, check_free_space, open_trial, trial_path,
-                          validate)
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, open_trial, trial_path, validate
 
 CAMS = [CameraSpec("cam1", 96, 64), CameraSpec("cam2", 96, 64, side="left")]
 
