@@ -22,3 +22,23 @@ def test_major_minor_and_errors():
     assert (acc.major, acc.minor, acc.frames, acc.track_frames) == (1, 1, F, 8 * F)
     assert acc.major_per_1000 == 10.0 and acc.minor_per_1000 == 10.0
     assert np.isclose(acc.median_px, np.sqrt(2)) and np.isclose(acc.median_mm, np.sqrt(12))
+
+
+def test_count_error_runs_is_the_one_definition():
+    """Runs shorter than 25 frames that end by themselves are minor, 25 or more major; unscored
+    frames neither extend nor end a run; a run ended by a user correction is not counted."""
+    from labrig.track.evaluate import count_error_runs
+    w = np.zeros(100, bool)
+    w[5:29] = True                      # 24 frames, ends: minor
+    w[40:65] = True                     # 25 frames, ends: major
+    w[90:] = True                       # open at the end
+    assert count_error_runs(w) == (1, 2)
+    assert count_error_runs(w, unfinished="ignore") == (1, 1)
+    scored = np.ones(100, bool)
+    scored[29] = False                  # the right frame after the first run is not scored...
+    w2 = w.copy()
+    w2[30] = True                       # ...so the run goes on to 25 frames: major
+    assert count_error_runs(w2, scored, unfinished="ignore") == (0, 2)
+    corrected = np.zeros(100, bool)
+    corrected[65] = True                # the 25-frame run was ended by a correction
+    assert count_error_runs(w, corrected=corrected, unfinished="ignore") == (1, 0)
