@@ -25,6 +25,7 @@ from labrig.acquire.rig import open_rig
 from labrig.config import default_config
 from labrig.store.diskio import measure_write_speed
 from labrig.store.trial import TrialMeta, open_trial
+from labrig.sim.backend import scene_for_config
 
 PRERENDER = 8
 
@@ -63,7 +64,7 @@ def run(quick: bool) -> list[dict]:
         d = Path(d)
         plain = measure_write_speed(d, nbytes=1 << 30)
         cfg = default_config().model_copy(update={"data_dir": d / "data"})
-        with open_rig(cfg, prerender=PRERENDER, scene_frames=PRERENDER) as rig:
+        with open_rig(cfg, sim_source=scene_for_config(cfg, scene_frames=PRERENDER), prerender=PRERENDER) as rig:
             s = rig.recorder(save_mode="after").record(TrialMeta("bench", "bench", f"n{n}", cfg.rig_name), n)
             rgb_size = s.path.stat().st_size
             with open_trial(s.path) as r:

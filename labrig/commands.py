@@ -142,8 +142,8 @@ def _import(args) -> int:
 def _read_dlt_for_import(args, names):
     from labrig.calibrate.io import apply_mirror, convention, read_dlt_csv
     from labrig.geometry.calibration import RigCalibration
-    from labrig.store.importer import FrameSource
-    first = FrameSource(args.sources[0])
+    from labrig.store.importer import ImportSource
+    first = ImportSource(args.sources[0])
     if args.dlt_convention:
         origin, base, v_base = convention(args.dlt_convention)
         how = f"{args.dlt_convention} convention"

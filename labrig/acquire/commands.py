@@ -162,8 +162,12 @@ def run_record(args) -> int:
         where = "simulated rig" if cfg.is_simulated else f"rig {cfg.rig_name}"
         _say(f"recording {args.frames} frames from {len(cfg.cameras)} cameras on the {where}", sys.stderr)
         bar = PhasedProgress(enabled=not getattr(args, "quiet", False))
+        # the CLI injects the simulator (the core does not import it); imported here, not at
+        # the top: building the `labrig` parser must not import the simulator and OpenCV
+        from labrig.sim.backend import needs_scene, scene_for_config
+        sim_source = scene_for_config(cfg) if needs_scene(cfg) else None
         try:
-            with open_rig(cfg, prerender=args.prerender) as rig:
+            with open_rig(cfg, sim_source=sim_source, prerender=args.prerender) as rig:
                 summary = rig.recorder(save_mode=args.save_mode).record(
                     meta, args.frames, progress=bar, cancel=stop)
         finally:

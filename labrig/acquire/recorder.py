@@ -26,6 +26,7 @@ thread with a ``cancel`` Event and a ``progress`` callback.
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 import threading
 import time
@@ -44,9 +45,12 @@ from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.store.diskio import measure_write_speed
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
+from labrig.protocols import TriggerSource
+from labrig.store.caldir import load_caldir
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 SPEED_CHECK_ABOVE = 100e6     # bytes/s of raw frames above which the disk's write speed is measured first
+logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -83,13 +87,14 @@ class _TrialState:
                 self.camera_errors.setdefault(cam, reason)
             if not self.reason:
                 self.reason = reason
+        logger.warning("trial fault%s: %s", "" if cam is None else f" (camera {cam + 1})", reason)
         self.stop.set()
 
 
 class Recorder:
     """Records trials from *cameras* (opened, configured) triggered by *box* (a TriggerBox)."""
 
-    def __init__(self, config, box, cameras: list[Camera], *, preview=None, save_mode: str = "auto",
+    def __init__(self, config, box: TriggerSource, cameras: list[Camera], *, preview=None, save_mode: str = "auto",
                  stream_limit_mb_s: float = 150.0, stall_timeout_s: float | None = None,
                  writer_factory: Callable = TrialWriter.create, pool: BufferPool | None = None,
                  clock: Callable[[], float] = time.time):
@@ -167,7 +172,6 @@ class Recorder:
         caldir = getattr(self.config, "calibration", None)
         if caldir is None:
             return None
-        from labrig.calibrate.report import load_caldir
         try:
             cal = load_caldir(caldir)
         except LabrigError as exc:
@@ -199,6 +203,8 @@ class Recorder:
         writer = self.writer_factory(path, cameras=self.specs(), n_frames=n_frames, rate_hz=actual, meta=meta,
                                      store_rgb=store_rgb, store_raw=store_raw, capture_raw=True,
                                      rig_config=_config_dict(cfg), calibration=calibration, check_disk=False)
+        logger.info("recording %d frames at %.4f Hz from %d cameras into %s", n_frames, actual,
+                    len(self.cameras), writer.path)
         state = _TrialState()
         for w in self.pre_warnings:
             state.warn(w)
@@ -449,6 +455,10 @@ class Recorder:
                 summary.reason = f"{summary.reason}; " if summary.reason else ""
                 summary.reason += f"closing the file failed ({exc}); its frames are in {writer.partial}"
             summary.save_s += time.perf_counter() - t0
+        if complete:
+            logger.info("trial complete: %s", summary.path)
+        else:
+            logger.warning("trial incomplete (%s): %s", reason, summary.path)
         return summary
 
 

@@ -2,17 +2,23 @@
 
 Why it exists: the CLI, the TUI and the benchmark all need "open my rig";
 this is the one place that turns a RigConfig into open, configured devices,
-including the simulated rig (triggerbox emulator + SimRig cameras) when no
-hardware is configured. Ximea cameras are imported only when configured.
+including simulated cameras (triggerbox emulator + a scene the caller injects,
+see labrig.sim.backend). The Ximea SDK (xiapipy) loads only when a Ximea camera opens.
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 
+from labrig.acquire.backends.sim import SimCamera
+from labrig.acquire.backends.ximea import XimeaCamera  # xiapipy itself loads when a Ximea camera opens
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import ROI, Camera, CameraSettings
 from labrig.acquire.recorder import Recorder
 from labrig.errors import ConfigError, LabrigError
+from labrig.triggerbox.client import TriggerBox
+
+logger = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -44,20 +50,13 @@ class Rig:
         self.close()
 
 
-def _sim_source(config, sim_cams, seed: int, scene_frames: int):
-    from labrig.sim.rig import SimRig      # imported here: heavy, and only for simulated cameras
-    bayers = {c.bayer for c in sim_cams}
-    if len(bayers) > 1:
-        raise ConfigError(f"simulated cameras must share one Bayer pattern, got {sorted(bayers)}")
-    width = max(c.roi.offset_x + c.roi.width for c in sim_cams)
-    height = max(c.roi.offset_y + c.roi.height for c in sim_cams)
-    return SimRig(seed=seed, n_frames=scene_frames, rate_hz=config.triggerbox.rate_hz, bayer=bayers.pop(),
-                  width=width, height=height)
-
-
 def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, prerender: int | None = None,
-             queue_frames: int | None | str = "auto", seed: int = 0, scene_frames: int = 1000) -> Rig:
+             queue_frames: int | None | str = "auto") -> Rig:
     """Open the triggerbox (unless *box* is given) and every camera of *config*, configured from it.
+
+    *sim_source* is the scene that simulated cameras film (a FrameSource, e.g.
+    ``labrig.sim.backend.scene_for_config(config)``); it is required when the
+    config has sim cameras: the core does not import the simulator, the caller injects it.
 
     *faults* maps a camera name to a :class:`SimFaults` (sim cameras only);
     *prerender* makes sim cameras render that many frames at arm() and replay them;
@@ -66,7 +65,6 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
     """
     if queue_frames == "auto":
         queue_frames = 64 if prerender else None
-    from labrig.triggerbox.client import TriggerBox
     faults = faults or {}
     own_box = box is None
     if own_box:
@@ -80,15 +78,16 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
         if sim_cams:
             if box.emulator is None:
                 raise ConfigError("simulated cameras need the simulated triggerbox (triggerbox.port = \"sim\")")
-            rig.sim = sim_source if sim_source is not None else _sim_source(config, sim_cams, seed, scene_frames)
+            if sim_source is None:
+                raise ConfigError("simulated cameras need a simulated scene: pass sim_source="
+                                  "labrig.sim.backend.scene_for_config(config) to open_rig")
+            rig.sim = sim_source
         for i, cc in enumerate(config.cameras):
             if cc.backend == "sim":
-                from labrig.acquire.backends.sim import SimCamera
                 cam = SimCamera(cc.name, i, rig.sim, box.emulator, bayer=cc.bayer, side=cc.side,
                                 serial=cc.serial, faults=faults.get(cc.name), prerender=prerender,
                                 queue_frames=queue_frames)
             else:
-                from labrig.acquire.backends.ximea import XimeaCamera
                 cam = XimeaCamera(cc.name, serial=cc.serial, index=cc.index, bayer=cc.bayer, side=cc.side)
             cameras.append(cam)
             cam.open()
@@ -100,4 +99,6 @@ def open_rig(config, *, box=None, sim_source=None, faults: dict | None = None, p
         if own_box:
             box.close()
         raise
+    logger.info("rig %s open: %d cameras (%s)", getattr(config, "rig_name", ""), len(cameras),
+                ", ".join(f"{c.name}:{cc.backend}" for c, cc in zip(cameras, config.cameras)))
     return rig

@@ -8,15 +8,16 @@ as RGB) or raw Bayer mosaics (``bayer=`` debayers them, raw kept too).
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Callable, Iterator
 
 import logging
 
 import cv2
 import numpy as np
 
-from labrig.conventions import DEFAULT_CAMERA_SIDES
+from labrig.bayer import debayer
+from labrig.conventions import default_camera_sides
 from labrig.errors import ImportDataError, LabrigError
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
 
@@ -49,7 +50,7 @@ GREY_TOL = 2
 """Largest channel difference (DN) still counted as grey: lossy codecs store grey with near-neutral chroma."""
 
 
-class FrameSource:
+class ImportSource:
     """Frames of one camera from a video or an image folder, as 8-bit arrays (RGB or mono).
 
     ``rate_hz`` is the video's own frame rate (None for image folders or a
@@ -139,7 +140,7 @@ class FrameSource:
                 cap.release()
 
 
-def choose_rate(srcs: list[FrameSource], names: list[str], rate_hz: float | None) -> tuple[float, str]:
+def choose_rate(srcs: list[ImportSource], names: list[str], rate_hz: float | None) -> tuple[float, str]:
     """The trial's frame rate and a note: --rate if given (a disagreeing video is reported), else the videos'."""
     rates = {n: s.rate_hz for n, s in zip(names, srcs) if s.rate_hz}
     if rate_hz is not None:
@@ -177,16 +178,14 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
     disagrees with a video's is used and reported (log warning, summary).
     Cameras of different frame sizes are imported with a warning.
     """
-    from labrig.bayer import debayer
     if not sources:
         raise ImportDataError("give one video or image folder per camera")
-    srcs = [FrameSource(s) for s in sources]
+    srcs = [ImportSource(s) for s in sources]
     names = camera_names or [f"cam{i + 1}" for i in range(len(srcs))]
     if len(names) != len(srcs):
         raise ImportDataError(f"{len(names)} camera names for {len(srcs)} sources")
     if sides is None:   # labrig's convention: cameras 1 and 2 see the right side, 3 and 4 the left
-        sides = list(DEFAULT_CAMERA_SIDES[:len(srcs)]) if len(srcs) <= len(DEFAULT_CAMERA_SIDES) else \
-            ["right" if i < (len(srcs) + 1) // 2 else "left" for i in range(len(srcs))]
+        sides = default_camera_sides(len(srcs))
     if len(sides) != len(srcs):
         raise ImportDataError(f"{len(sides)} camera sides for {len(srcs)} sources")
     counts = [s.n_frames for s in srcs]
@@ -242,3 +241,6 @@ def import_recording(out: str | Path, sources: list[str | Path], *, camera_names
         raise
     gaps = [n for n, c in zip(names, counts) if c < n_frames]
     return w.close(complete=not gaps, reason=f"frames missing at the end in {', '.join(gaps)}" if gaps else "")
+
+
+FrameSource = ImportSource   # the old name, kept for one release (not the tracker's or the simulator's source)

@@ -7,14 +7,27 @@ problem, never an h5py traceback.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from labrig.bayer import debayer
 from labrig.errors import CalibrationError, TrialFileError
-from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, SCHEMA, SCHEMA_VERSION, CameraSpec, TrialMeta, _json,
-                                 _write_calibration)
+from labrig.geometry.calibration import RigCalibration
+from labrig.store.layout import (
+    _PER_FRAME,
+    PARTIAL_SUFFIX,
+    SCHEMA,
+    SCHEMA_VERSION,
+    CameraSpec,
+    TrialMeta,
+    _json,
+    _write_calibration,
+)
+from labrig.store.tracks import STATUS, TrackingRun
+
 
 def attach_calibration(path: str | Path, calibration) -> None:
     """Attach or replace the calibration of an existing trial file."""
@@ -62,7 +75,6 @@ def write_tracking_run(path: str | Path, run) -> str:
 
 
 def read_tracking_run(path: str | Path, name: str | None = None):
-    from labrig.store.tracks import TrackingRun
     with _open(path, "r") as f:
         g = f.get("tracking")
         if g is None or not len(g):
@@ -77,7 +89,6 @@ def read_tracking_run(path: str | Path, name: str | None = None):
 
 
 def _status_codes():
-    from labrig.store.tracks import STATUS
     return STATUS
 
 
@@ -201,7 +212,6 @@ class TrialReader:
         self._frame_ok(frame)
         g = self._cam(cam)
         if not self._rgb_row_saved(g, frame):
-            from labrig.bayer import debayer  # raw only (or RGB not saved yet): debayer on read
             bayer = str(g.attrs["bayer"])
             raw = self.raw(cam, frame)
             return debayer(raw, bayer) if bayer else np.repeat(raw[..., None], 3, axis=2)
@@ -247,7 +257,6 @@ class TrialReader:
     def calibration(self):
         if "calibration" not in self._f:
             return None
-        from labrig.geometry.calibration import RigCalibration
         try:
             return RigCalibration.from_json(self._f["calibration"].attrs["calibration_json"])
         except (KeyError, ValueError, TypeError, CalibrationError) as exc:
@@ -297,8 +306,8 @@ class TrialReader:
         self.close()
 
 
-def open_trial(path: str | Path) -> TrialReader:
-    return TrialReader(path)
+def open_trial(path: str | os.PathLike[str]) -> TrialReader:
+    return TrialReader(Path(path))
 
 
 def validate(path: str | Path) -> list[str]:

@@ -19,6 +19,7 @@ signature), which is how the tests run batches without the real tracker.
 """
 from __future__ import annotations
 
+import logging
 import dataclasses
 import errno
 import os
@@ -27,12 +28,16 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from labrig.conventions import init_path
 from labrig.errors import ConfigError, LabrigError, TrackingError
 from labrig.progress import Progress
+from labrig.store import layout
 from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
+
+logger = logging.getLogger(__name__)
 
 LOCK_SUFFIX = ".tracking.lock"
-from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
 
 
 @dataclasses.dataclass
@@ -67,7 +72,7 @@ def find_trials(session_dir: str | Path) -> list[Path]:
     root = Path(session_dir)
     if not root.is_dir():
         raise ConfigError(f"session directory {root} does not exist or is not a directory")
-    return sorted(p for p in root.rglob("*.h5") if p.is_file())
+    return layout.find_trials(root)
 
 
 def tracked_run(path: str | Path) -> str | None:
@@ -99,7 +104,7 @@ def init_finder(init_for=None, pattern: str = DEFAULT_INIT_PATTERN) -> Callable[
         raise ConfigError(f"init pattern {pattern!r} must contain {{stem}}")
 
     def find(trial: Path) -> Path | None:
-        for cand in (trial.with_name(pattern.format(stem=trial.stem)), trial.with_name("init.csv")):
+        for cand in (init_path(trial, pattern), trial.with_name("init.csv")):
             if cand.is_file():
                 return cand
         return None
@@ -163,6 +168,8 @@ def _resolve(track_fn):
     if track_fn is not None:
         return track_fn
     try:
+        # lazy on purpose: the tracker compiles numba kernels at import; a batch given its
+        # own track_fn (tests, a custom tracker) and the Dask client process never need it
         from labrig.track.pipeline import track_trial
     except ImportError as exc:
         raise TrackingError(f"the tracker (labrig.track.pipeline) cannot be imported: {exc}") from exc
@@ -193,13 +200,16 @@ def track_one(path: str | Path, init: str | Path | None, track_fn=None, options:
             name = write_tracking_run(path, run)
         finally:
             lock.unlink(missing_ok=True)
+        logger.info("tracked %s: stored %s in %.1f s", path, name, clock() - t0)
         return TrialResult(str(path), "tracked", name, "", clock() - t0)
     except LabrigError as exc:
         if _busy(exc):
             return TrialResult(str(path), "skipped", "", "busy: open for writing in another process")
         hint = "" if init is not None else " (no init file found for it)"
+        logger.warning("tracking %s failed: %s%s", path, exc, hint)
         return TrialResult(str(path), "failed", "", f"{exc}{hint}", clock() - t0)
     except Exception as exc:  # noqa: BLE001 - one broken trial must not stop the batch; reported per trial
+        logger.exception("tracking %s crashed", path)
         return TrialResult(str(path), "failed", "", f"{type(exc).__name__}: {exc}", clock() - t0)
 
 
@@ -320,11 +330,13 @@ def run_batch(args, options: dict | None = None, track_fn=None) -> int:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
     init = getattr(args, "init", None)
     rep = track_session(getattr(args, "session_dir", None) or args.trial, init_for=init, workers=args.workers,
-                        scheduler=args.scheduler, dask=args.dask, progress=progress_bar(enabled=not getattr(args, "quiet", False)), track_fn=track_fn,
+                        scheduler=args.scheduler, dask=args.dask,
+                        progress=progress_bar(enabled=not getattr(args, "quiet", False)), track_fn=track_fn,
                         options=options, init_pattern=args.init_pattern)
-    print(f"{len(rep.results)} trials: {rep.count('tracked')} tracked, {rep.count('skipped')} skipped "
-          f"(already tracked or locked), {rep.count('failed')} failed in {rep.seconds:.1f} s"
-          + (f" ({rep.trials_per_hour():.0f} trials/h)" if rep.count("tracked") else ""))
+    summary = (f"{len(rep.results)} trials: {rep.count('tracked')} tracked, {rep.count('skipped')} skipped "
+               f"(already tracked or locked), {rep.count('failed')} failed in {rep.seconds:.1f} s"
+               + (f" ({rep.trials_per_hour():.0f} trials/h)" if rep.count("tracked") else ""))
+    print(summary)  # noqa: T201 (run_batch is the `labrig track DIR` handler: this is its output)
     for r in rep.failed:
-        print(f"  FAILED {r.path}: {r.message}")
+        print(f"  FAILED {r.path}: {r.message}")  # noqa: T201
     return 1 if rep.failed else 0

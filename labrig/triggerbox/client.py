@@ -21,6 +21,7 @@ Hardware surprises handled here:
 """
 from __future__ import annotations
 
+import logging
 import itertools
 import threading
 import time
@@ -31,6 +32,8 @@ from labrig.triggerbox import hoststop
 from labrig.triggerbox import protocol as p
 from labrig.triggerbox.clock import ClockModel
 from labrig.triggerbox.link import Link
+
+logger = logging.getLogger(__name__)
 
 STRAWLAB_FIRST_PULSE = 1    # phase of the first electrical pulse on the Straw Lab firmware (see README)
 
@@ -146,6 +149,8 @@ class TriggerBox:
         default_first = 0 if self.extensions else STRAWLAB_FIRST_PULSE
         self.clock.first_pulse_phase = float(default_first if self._first_override is None else self._first_override)
         self.clock.reset(self.icr1)
+        logger.info("triggerbox connected: protocol %s, %s firmware", self.version,
+                    "labrig" if self.extensions else "Straw Lab")
 
     def _query_info(self, attempts: int = 4) -> p.Packet | None:
         """The 'I' capabilities packet, or None when the firmware stays silent (Straw Lab v14).
@@ -249,6 +254,7 @@ class TriggerBox:
                 self._write(p.CMD_START)
             self.prescaler, self.icr1 = prescaler, icr1
             self.clock.reset(icr1)
+        logger.debug("rate %.4f Hz asked, %.4f Hz set (prescaler %d, ICR1 %d)", hz, actual, prescaler, icr1)
         return actual
 
     @property
@@ -309,6 +315,8 @@ class TriggerBox:
                 cmd, key = fresh()
                 self._transact(cmd, "X", key, resend=fresh)     # idempotent: resent after a bad reply
                 self.start()
+        logger.info("emitting %d pulses at %.4f Hz (%s stop)", n, self.rate_hz,
+                    "firmware" if self.extensions else "host-timed S2")
         if wait:
             self.wait_done(n, timeout=timeout if timeout is not None else n / self.rate_hz + 2.0)
 
@@ -355,6 +363,7 @@ class TriggerBox:
         """Reopen the port (after an unplug), redo the handshake, restore the rate (and running state)."""
         if self._factory is None:
             raise DeviceError("this triggerbox port cannot be reopened (no port factory)")
+        logger.warning("triggerbox: reopening the port and redoing the handshake")
         with self._lock:
             was_running, prescaler, icr1 = self.running, self.prescaler, self.icr1
             try:

@@ -5,7 +5,7 @@ talks to their SDK. ``xiapipy`` loads ``libm3api.so.2`` at import time, so it
 is imported only when a Ximea camera is opened, and a missing package or
 driver becomes a :class:`VendorSDKMissingError` saying what to install.
 
-Rules from the vendor documentation (see ecosystem.md) applied here:
+Rules from the vendor documentation (the xiAPI manual and xiapipy's docstrings) applied here:
 - RAW8 output; the CFA reported by the camera must match the configured pattern.
 - ROI offsets stay even (Bayer phase) and sizes are multiples of the camera's
   increments; offsets are zeroed before the size changes, then set.
@@ -133,7 +133,7 @@ class XimeaCamera(Camera):
             raise self._error(what, exc) from exc
 
     def _error(self, what: str, exc: Exception) -> DeviceError:
-        """The labrig error for an Xi_error, by its status code (see ecosystem.md)."""
+        """The labrig error for an Xi_error, by its status code (xiAPI's XI_RETURN codes)."""
         status = getattr(exc, "status", None)
         msg = f"camera {self.name} ({self._ident()}): {what} failed: {exc}"
         if status == XI_TIMEOUT:
@@ -272,6 +272,7 @@ class XimeaCamera(Camera):
                 raise DeviceTimeoutError(f"camera {self.name}: no frame within {timeout_s:.3f} s "
                                          "(no trigger on GPI?)") from exc
             if not self._still_there():
+                logger.warning("camera %s (%s) disconnected: %s", self.name, self._ident(), exc)
                 raise DeviceDisconnectedError(f"camera {self.name} ({self._ident()}) disconnected: {exc}") from exc
             raise self._error("get_image", exc) from exc
         host = self.clock()
