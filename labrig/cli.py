@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "labrig.acquire.commands",    # record
     "labrig.calibrate.commands",  # calibrate
     "labrig.track.commands",      # track
+    "labrig.service.commands",    # worker (the lab service)
     "labrig.export.commands",     # export (tidy, dltdv, dlc, gait, video)
     "labrig.tui.commands",        # tui (imports textual lazily)
 )

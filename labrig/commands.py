@@ -82,7 +82,8 @@ def _ls(args) -> int:
     from labrig.catalogue import catalogue, format_table
     from labrig.config import load_config
     data = args.data or load_config(args.config).data_dir
-    df = catalogue(data)
+    from labrig.service.status import with_status
+    df = with_status(catalogue(data), data, table=not args.csv)   # + tracking state (and provenance in CSV)
     if args.csv:
         df.to_csv(sys.stdout, index=False)
     elif df.empty:

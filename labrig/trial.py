@@ -51,7 +51,7 @@ from labrig.errors import DiskSpaceError, TrialFileError
 from labrig.trial_layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, SCHEMA_VERSION,  # noqa: F401
                                  CameraSpec, TrialMeta, _json, _partial, _write_calibration, check_free_space,
                                  estimate_trial_bytes, safe_name, trial_path)
-from labrig.trial_read import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
+from labrig.trial_read import (TrialReader, _open, attach_calibration, list_tracking_runs, read_run_provenance,  # noqa: F401,E501
                                open_trial, read_tracking_run, validate, write_tracking_run)
 
 # ---------------------------------------------------------------- writer

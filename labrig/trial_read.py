@@ -40,8 +40,11 @@ def list_tracking_runs(path: str | Path) -> list[str]:
 _RUN_ARRAYS = ("xy", "status", "score", "xyz", "residual", "reproj")
 
 
-def write_tracking_run(path: str | Path, run) -> str:
-    """Store a TrackingRun as a new group tracking/run_NNN; returns its name."""
+def write_tracking_run(path: str | Path, run, provenance: dict | None = None) -> str:
+    """Store a TrackingRun as a new group tracking/run_NNN; returns its name.
+
+    provenance: who made the run, where and when (the lab worker's record), stored
+    in the same write as attribute ``provenance_json``; see read_run_provenance."""
     with _open(path, "r+") as f:
         g = f.require_group("tracking")
         nums = [int(k[4:]) for k in g.keys() if k.startswith("run_") and k[4:].isdigit()]
@@ -57,6 +60,8 @@ def write_tracking_run(path: str | Path, run) -> str:
                                              "labrig_version", "created", "parent", "note", "events")}
         rg.attrs["run_json"] = _json(meta)
         rg.attrs["method"] = run.method
+        if provenance:
+            rg.attrs["provenance_json"] = _json(provenance)
         g.attrs["latest"] = name
         return name
 
@@ -74,6 +79,16 @@ def read_tracking_run(path: str | Path, name: str | None = None):
         arrays = {a: rg[a][()] for a in _RUN_ARRAYS}
         meta = json.loads(rg.attrs["run_json"])
     return TrackingRun(**arrays, **meta)
+
+
+def read_run_provenance(path: str | Path, name: str) -> dict:
+    """The provenance stored with run *name* ({} for a run stored without one)."""
+    with _open(path, "r") as f:
+        rg = f.get(f"tracking/{name}")
+        if rg is None:
+            raise TrialFileError(f"{path} has no tracking run {name!r}")
+        text = rg.attrs.get("provenance_json", "")
+    return json.loads(text) if text else {}
 
 
 def _status_codes():

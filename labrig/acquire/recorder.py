@@ -37,6 +37,7 @@ from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
+from labrig.inbox import notify_saved
 from labrig.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 
@@ -360,6 +361,8 @@ class Recorder:
             t0 = time.perf_counter()
             summary.path = writer.close(complete=complete, reason=reason)   # fsync: part of saving
             summary.save_s += time.perf_counter() - t0
+        if summary.complete:
+            notify_saved(summary.path, self.config.data_dir)   # the lab store's workers pick it up now
         return summary
 
 

@@ -1,0 +1,158 @@
+"""The lab worker in this process (InlineExecutor): handoff, states, provenance, retries, restart, two workers."""
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from labrig import __version__
+from labrig.cli import main
+from labrig.inbox import drain, notify_saved
+from labrig.service.claims import ClaimBook, ClaimRef
+from labrig.service.executors import InlineExecutor
+from labrig.service.scan import Classifier
+from labrig.service.state import subdir, trial_key
+from labrig.service.status import store_status
+from labrig.service.task import ClaimLostError, track_and_store
+from labrig.service.worker import LabWorker, WorkerSettings
+from labrig.trial import list_tracking_runs, read_run_provenance
+from tests.export import synth
+from tests.service.store_helpers import INIT, record
+from tests.service.trackers import failing_tracker, quick_tracker, reading_tracker
+
+
+def _trial(store: Path, name: str, init: bool = True) -> Path:
+    p = synth.make_trial(store / "m1" / "s1" / f"sim-{name}.h5", n_frames=8, missing=(), trial=name)
+    if init:
+        p.with_name(f"{p.stem}.init.csv").write_text(INIT)
+    return p
+
+
+def _worker(store, track_fn=quick_tracker, **kw) -> LabWorker:
+    kw.setdefault("poll", 0.01)
+    return LabWorker(store, InlineExecutor(), WorkerSettings(track_fn=track_fn, **kw))
+
+
+def _state(store, path) -> str:
+    return {r["path"]: r["state"] for r in store_status(store)}[str(path)]
+
+
+def test_a_recorded_trial_is_tracked_once_with_its_provenance_and_listed_done(tmp_path, capsys):
+    store = tmp_path / "data"
+    store.mkdir()
+    (path,) = record(store, ["t1"], frames=30)
+    assert len(list((store / ".labrig" / "inbox").glob("*.json"))) == 1      # the recorder's note
+    assert _state(store, path) == "queued"
+    out = _worker(store, scan_interval=3600.0).run(until_idle=True, timeout=60)
+    assert [(o.outcome, o.run) for o in out] == [("tracked", "run_001")]
+    assert list_tracking_runs(path) == ["run_001"]
+    prov = read_run_provenance(path, "run_001")
+    assert prov["worker_host"] == socket.gethostname() and prov["labrig_version"] == __version__
+    assert prov["init_file"].endswith("simrig-t1.init.csv") and len(prov["init_sha256"]) == 64
+    assert prov["template_file"].endswith("default_templates.npz") and len(prov["template_sha256"]) == 64
+    assert prov["frames"] == 30 and prov["delay_s"] >= prov["track_s"] >= 0 and prov["attempt"] == 1
+    assert _worker(store).run(until_idle=True, timeout=60) == []              # nothing left: not again
+    assert main(["ls", str(store)]) == 0
+    assert "done run_001" in capsys.readouterr().out
+    assert main(["ls", str(store), "--csv"]) == 0
+    df = pd.read_csv(__import__("io").StringIO(capsys.readouterr().out))
+    row = df.iloc[0]
+    assert row["state"] == "done run_001" and row["run_host"] == socket.gethostname()
+    assert row["run_labrig_version"] == __version__ and row["run_template"].endswith(".npz")
+    assert float(row["run_delay_s"]) >= 0 and "run_track_s" in df.columns
+
+
+def test_states_waiting_for_init_then_tracked_when_it_appears(tmp_path):
+    store = tmp_path / "data"
+    p = _trial(store, "a", init=False)
+    q = synth.make_trial(store / "m1" / "s1" / "sim-b.h5.partial", n_frames=4, missing=(), trial="b")
+    w = _worker(store, scan_interval=0.0)
+    assert w.run(until_idle=True, timeout=30) == []
+    assert _state(store, p) == "waiting for init" and list_tracking_runs(p) == []
+    assert q.exists() and str(q) not in {r["path"] for r in store_status(store)}   # not a finished trial
+    p.with_name(f"{p.stem}.init.csv").write_text(INIT)
+    out = w.run(until_idle=True, timeout=30)                                    # found by the scan, no note
+    assert [o.outcome for o in out] == ["tracked"] and _state(store, p) == "done run_001"
+
+
+def test_failed_attempts_are_bounded_and_their_error_stored(tmp_path):
+    store = tmp_path / "data"
+    p = _trial(store, "a")
+    out = _worker(store, failing_tracker, retries=3, backoff=0.0, scan_interval=0.0).run(until_idle=True,
+                                                                                        timeout=30)
+    assert [o.outcome for o in out] == ["failed"] * 3
+    state = _state(store, p)
+    assert state.startswith("failed: RuntimeError: synthetic tracker failure")
+    assert _worker(store, failing_tracker, retries=3).run(until_idle=True, timeout=30) == []   # given up
+    rows = {r["path"]: r for r in store_status(store)}
+    assert rows[str(p)]["attempts"] == 3
+    assert main(["worker", str(store), "--retry-failed", "--until-idle", "--tracker",
+                 "tests.service.trackers:quick_tracker", "--workers", "1", "--poll", "0.05"]) == 0
+    assert list_tracking_runs(p) == ["run_001"] and _state(store, p) == "done run_001"
+
+
+def test_a_trial_claimed_by_a_dead_worker_is_picked_up_after_a_restart(tmp_path):
+    store = tmp_path / "data"
+    p = _trial(store, "a")
+    dead = int(subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                              capture_output=True, text=True).stdout)
+    book = ClaimBook(subdir(store, "claims"), worker_id="old")
+    c = book.claim(trial_key(store, p))
+    data = json.loads(c.path.read_text())
+    c.path.write_text(json.dumps({**data, "pid": dead}))
+    assert _state(store, p) == f"running on {socket.gethostname()}"
+    out = _worker(store).run(until_idle=True, timeout=30)
+    assert [o.outcome for o in out] == ["tracked"] and list_tracking_runs(p) == ["run_001"]
+
+
+def test_a_task_whose_claim_was_taken_over_stores_nothing(tmp_path):
+    store = tmp_path / "data"
+    p = _trial(store, "a")
+    book = ClaimBook(subdir(store, "claims"), worker_id="new")
+    book.claim(trial_key(store, p))
+    stale = ClaimRef(str(book.path(trial_key(store, p))), "token-of-a-worker-presumed-dead")
+    with pytest.raises(ClaimLostError):
+        track_and_store(str(p), str(p.with_name(f"{p.stem}.init.csv")), stale, {}, quick_tracker)
+    assert list_tracking_runs(p) == []
+
+
+def test_two_workers_on_one_store_track_each_trial_once(tmp_path):
+    store = tmp_path / "data"
+    paths = [_trial(store, f"t{k}") for k in range(6)]
+    for p in paths:
+        notify_saved(p, store)
+    outs: list = []
+
+    def go(name):
+        w = LabWorker(store, InlineExecutor(), WorkerSettings(track_fn=slow, poll=0.01, scan_interval=0.0))
+        w.book.worker_id = name
+        outs.extend(w.run(until_idle=True, timeout=60))
+
+    threads = [threading.Thread(target=go, args=(n,)) for n in ("A", "B")]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(90)
+    assert [list_tracking_runs(p) for p in paths] == [["run_001"]] * 6
+    assert sorted(o.path for o in outs if o.outcome == "tracked") == sorted(map(str, paths))
+
+
+def slow(reader, init, **options):
+    return reading_tracker(reader, init, seconds=0.1)
+
+
+def test_notes_name_the_trial_and_a_bad_note_is_dropped(tmp_path):
+    store = tmp_path / "data"
+    p = _trial(store, "a")
+    note = notify_saved(p, store)
+    assert note is not None and note.parent == store / ".labrig" / "inbox"
+    (note.parent / "junk.json").write_text("{not json")
+    got = drain(store)
+    assert [q for q, _ in got] == [p] and list(note.parent.iterdir()) == []
+    assert Classifier(store).classify(p).state == "queued"
