@@ -77,8 +77,7 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     from labrig.errors import ConfigError
     from labrig.evaluate import accuracy
     from labrig.sim.rig import SimRig
-    from labrig.track.pipeline import track_trial
-    from labrig.trial import TrialMeta, attach_calibration, open_trial, write_tracking_run
+    from labrig.trial import TrialMeta, attach_calibration, open_trial
 
     if frames < 10:
         raise ConfigError(f"--frames must be at least 10, got {frames}")
@@ -137,14 +136,12 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     # 4. track
     _say("[4/5] tracking the four paws (method full: SLIC + fusion + 3D Kalman + splines)")
     truth = sim.truth
-    init_csv = out / "init.csv"
+    init_csv = trial.with_name(f"{trial.stem}.init.csv")      # where the lab worker looks for it
     init_csv.write_text(init_rows(truth.uv, sim.camera_names, sim.sides, rng))
-    t0 = time.perf_counter()
-    run = track_trial(trial, init_csv, method="full", progress=_bar("tracking"))
-    dt = time.perf_counter() - t0
-    name = write_tracking_run(trial, run)
-    _say(f"      {frames} four-camera frames in {dt:.1f} s ({frames / dt:.1f} frames/s); stored as "
-         f"tracking/{name} in the trial file")
+    name, run, dt, state = _handoff(trial, cfg.data_dir, _bar("tracking"))
+    _say(f"      handed over by the recorder's note to the lab worker (labrig worker, here in-process): "
+         f"{frames} four-camera frames in {dt:.1f} s ({frames / dt:.1f} frames/s); stored as "
+         f"tracking/{name} in the trial file; labrig ls: {state}")
     with open_trial(trial) as r:
         assert r.tracking_runs()  # noqa: S101 - written just above
     acc = accuracy(run.xy, run.xyz, truth.uv, truth.xyz, sim.sides)
@@ -161,6 +158,24 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     _say(f"done in {time.perf_counter() - t_start:.0f} s. Trial: {trial}")
     _say(f"look at it: labrig info {trial}   |   labrig tui   |   labrig ls {out / 'data'}")
     return 0
+
+
+def _handoff(trial: Path, data_dir: Path, bar):
+    """The lab service's path: the worker finds the recorder's note, tracks, stores the run with provenance."""
+    import functools
+    from labrig.errors import TrackingError
+    from labrig.service.status import trial_status
+    from labrig.service.worker import WorkerSettings, track_store_now
+    from labrig.track.pipeline import track_trial
+    from labrig.trial import read_run_provenance, read_tracking_run
+    done = [o for o in track_store_now(data_dir, WorkerSettings(poll=0.05, retries=1, options={"method": "full"},
+                                                                track_fn=functools.partial(track_trial, progress=bar)))
+            if o.path == str(trial)]
+    if not done or done[-1].outcome != "tracked":
+        raise TrackingError(f"the lab worker did not track {trial}: {done[-1].message if done else 'not found'}")
+    name = done[-1].run
+    dt = float(read_run_provenance(trial, name).get("track_s", 0.0)) or 1e-9
+    return name, read_tracking_run(trial, name), dt, trial_status(data_dir, [trial])[str(trial)]["state"]
 
 
 def _dlt_error_px(coefs: np.ndarray, sim) -> float:

@@ -214,3 +214,11 @@ class LabWorker:
         self.inflight[st.key] = (fut, path, claim)
         self.pending.pop(path, None)
         logger.info("%s: handed to the cluster (attempt %d)", path.name, st.attempts + 1)
+
+
+def track_store_now(data_dir: str | Path, settings: WorkerSettings | None = None,
+                    timeout: float | None = None) -> list[Outcome]:
+    """Track what the store has queued in this process, then return (``labrig demo``, scripts)."""
+    from labrig.service.executors import InlineExecutor
+    return LabWorker(data_dir, InlineExecutor(), settings or WorkerSettings(poll=0.05)).run(
+        until_idle=True, timeout=timeout)

@@ -85,6 +85,12 @@ class TrackScreen(AreaScreen):
         for col in ("trial", "subject", "session", "frames", "calibration", "init", "tracking", "problems"):
             table.add_column(col, key=col)
         self.action_reload()
+        self.set_interval(5.0, self._live)      # the lab worker's progress, live, for the whole store
+
+    def _live(self) -> None:
+        listing = any(w.group == "track-list" and w.is_running for w in self.workers)
+        if self._cancel is None and self.is_current and not listing:
+            self.list_worker()
 
     def on_screen_resume(self) -> None:
         if self._cancel is None:
@@ -99,6 +105,9 @@ class TrackScreen(AreaScreen):
         try:
             catalogue = core("labrig.catalogue", "catalogue", "listing trials")
             df = catalogue(app.data_dir) if Path(app.data_dir).exists() else None
+            if df is not None:      # + the lab service's state of each trial (queued, running on HOST, done...)
+                df = core("labrig.service.status", "with_status", "the lab service's states")(df, app.data_dir,
+                                                                                            table=True)
         except Exception as exc:
             self.fail(exc, "listing the trials")
             return
@@ -132,7 +141,7 @@ class TrackScreen(AreaScreen):
             self.paths.append(row.path)
             init = "yes" if init_path(row.path).exists() else "no (Review: place paws)"
             table.add_row(str(row.trial), str(row.subject), str(row.session), str(row.frames), str(row.calibration),
-                          init, str(row.tracking), str(row.problems)[:30], key=row.path)
+                          init, str(getattr(row, "state", "") or row.tracking), str(row.problems)[:30], key=row.path)
         if keep is not None and 0 <= keep < len(self.paths):
             table.move_cursor(row=keep)
         phase = self.query_one("#trackphase", Static)
