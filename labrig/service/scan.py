@@ -79,6 +79,7 @@ class Classifier:
         self.records = AttemptRecords(data_dir)
         self.claims_dir = subdir(data_dir, "claims")
         self._done: dict[Path, tuple[int, int, str]] = {}
+        self._last_counts: dict[str, int] | None = None
 
     def classify(self, path: Path, records: dict | None = None, *, ignore_claim: bool = False) -> TrialState:
         key = trial_key(self.root, path)
@@ -91,8 +92,9 @@ class Classifier:
             return TrialState(path, key, DONE, cached[2])
         try:
             with open_trial(path) as r:
-                complete, reason, calibrated = r.complete, r.reason, r.calibration is not None
-            run = latest_run(path) if complete else None
+                complete, reason, runs = r.complete, r.reason, r.tracking_runs()
+                calibrated = complete and r.calibration is not None
+            run = latest_run(path) if complete and runs else None      # validates the run: only if there is one
         except LabrigError as exc:
             return TrialState(path, key, UNREADABLE, str(exc).replace(str(path), path.name)[:200])
         if not complete:
@@ -118,5 +120,14 @@ class Classifier:
         return TrialState(path, key, QUEUED, detail, init=init, attempts=attempts)
 
     def scan(self) -> list[TrialState]:
+        t0 = time.perf_counter()
         records = self.records.all()
-        return [self.classify(p, records) for p in trial_files(self.root)]
+        out = [self.classify(p, records) for p in trial_files(self.root)]
+        counts: dict[str, int] = {}
+        for st in out:
+            counts[st.state] = counts.get(st.state, 0) + 1
+        logger.log(logging.INFO if counts != self._last_counts else logging.DEBUG,
+                   "scan of %s: %d trials (%s) in %.2f s", self.root, len(out),
+                   ", ".join(f"{k} {v}" for k, v in sorted(counts.items())), time.perf_counter() - t0)
+        self._last_counts = counts
+        return out
