@@ -40,7 +40,7 @@ W, H = 640, 220
 
 def _write_trials(root: Path, n: int, frames: int, seed0: int = 0) -> list[Path]:
     from labrig.sim.rig import SimRig
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
     out = []
     for k in range(n):
         rig = SimRig(seed=seed0 + k, n_frames=frames, width=W, height=H)
@@ -112,7 +112,7 @@ def _throughput(tmp: Path, quick: bool) -> list[dict]:
 def _delay(tmp: Path, quick: bool) -> list[dict]:
     from labrig.service.executors import DaskExecutor
     from labrig.service.worker import LabWorker, WorkerSettings
-    from labrig.trial import read_run_provenance
+    from labrig.store.trial import read_run_provenance
     from tests.service.sim_store import record_trial
     store = tmp / "delay"
     store.mkdir()
@@ -153,7 +153,7 @@ def _idle(tmp: Path, quick: bool) -> list[dict]:
     import psutil
 
     from labrig.service.scan import Classifier
-    from labrig.trial import write_tracking_run
+    from labrig.store.trial import write_tracking_run
     from tests.export import synth
     store = tmp / "idle"
     n = 200

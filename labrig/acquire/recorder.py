@@ -37,8 +37,8 @@ from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
                            RecordingError)
-from labrig.inbox import notify_saved
-from labrig.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
+from labrig.store.inbox import notify_saved
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 
 @dataclasses.dataclass

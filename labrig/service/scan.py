@@ -17,12 +17,12 @@ import os
 import time
 from pathlib import Path
 
-from labrig.batch import init_finder, tracked_run
-from labrig.batch_args import DEFAULT_INIT_PATTERN
+from labrig.track.batch import init_finder, tracked_run
+from labrig.track.batch_args import DEFAULT_INIT_PATTERN
 from labrig.errors import LabrigError
 from labrig.service.claims import CLAIM_SUFFIX, read_claim
 from labrig.service.state import SERVICE_DIR, AttemptRecords, subdir, trial_key
-from labrig.trial import open_trial
+from labrig.store.trial import open_trial
 
 logger = logging.getLogger(__name__)
 

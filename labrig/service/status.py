@@ -11,7 +11,7 @@ from pathlib import Path
 
 from labrig.errors import LabrigError
 from labrig.service.scan import DONE, Classifier, trial_files
-from labrig.trial import read_run_provenance
+from labrig.store.trial import read_run_provenance
 
 STATUS_COLUMNS = ["state", "run_host", "run_labrig_version", "run_method", "run_parameters", "run_template",
                   "run_template_sha256", "run_init", "run_started", "run_stored", "run_track_s", "run_delay_s",

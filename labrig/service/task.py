@@ -21,7 +21,7 @@ from pathlib import Path
 from labrig import __version__
 from labrig.errors import TrackingError, TrialFileError
 from labrig.service.claims import ClaimRef, holds
-from labrig.trial import open_trial, write_tracking_run
+from labrig.store.trial import open_trial, write_tracking_run
 
 logger = logging.getLogger(__name__)
 

@@ -22,7 +22,7 @@ import threading
 import time
 from pathlib import Path
 
-from labrig.inbox import drain
+from labrig.store.inbox import drain
 from labrig.service.claims import ClaimBook
 from labrig.service.scan import QUEUED, RUNNING, Classifier, latest_run
 from labrig.service.state import AttemptRecords, subdir

@@ -22,7 +22,7 @@ def record_trial(store: Path, name: str, *, seed: int = 3, frames: int = 40, wid
     from labrig.config import default_config
     from labrig.demo import init_rows
     from labrig.sim.rig import SimRig
-    from labrig.trial import TrialMeta, trial_path
+    from labrig.store.trial import TrialMeta, trial_path
 
     sim = SimRig(seed=seed, n_frames=frames, width=width, height=height)
     cal = Path(store).parent / f"cal-{width}x{height}-{seed}.json"

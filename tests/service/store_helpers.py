@@ -11,7 +11,7 @@ from pathlib import Path
 
 from labrig.acquire.rig import open_rig
 from labrig.config import ROI, default_config
-from labrig.trial import TrialMeta, trial_path
+from labrig.store.trial import TrialMeta, trial_path
 from tests.acquire.helpers import TinySource
 from tests.export import synth
 

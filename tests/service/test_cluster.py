@@ -18,7 +18,7 @@ import pytest
 
 from labrig.errors import TrialFileError
 from labrig.service.status import store_status
-from labrig.trial import list_tracking_runs, read_run_provenance
+from labrig.store.trial import list_tracking_runs, read_run_provenance
 from tests.service.store_helpers import record
 
 ROOT = Path(__file__).resolve().parents[2]

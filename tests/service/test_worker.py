@@ -13,7 +13,7 @@ import pytest
 
 from labrig import __version__
 from labrig.cli import main
-from labrig.inbox import drain, notify_saved
+from labrig.store.inbox import drain, notify_saved
 from labrig.service.claims import ClaimBook, ClaimRef
 from labrig.service.executors import InlineExecutor
 from labrig.service.scan import Classifier
@@ -21,7 +21,7 @@ from labrig.service.state import subdir, trial_key
 from labrig.service.status import store_status
 from labrig.service.task import ClaimLostError, track_and_store
 from labrig.service.worker import LabWorker, WorkerSettings
-from labrig.trial import list_tracking_runs, read_run_provenance
+from labrig.store.trial import list_tracking_runs, read_run_provenance
 from tests.export import synth
 from tests.service.store_helpers import INIT, record
 from tests.service.trackers import failing_tracker, quick_tracker, reading_tracker

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 
 def reading_tracker(reader, init, *, seconds: float = 3.0, **_options):
