@@ -29,7 +29,7 @@ class DaskExecutor:
             else:
                 n = max(1, int(n_workers or os.cpu_count() or 1))
                 self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                            dashboard_address=None)
+                                            dashboard_address=":0")
                 self.client = Client(self.cluster)
         except (OSError, TimeoutError) as exc:
             raise ConfigError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from exc

@@ -72,12 +72,13 @@ def trial_files(data_dir: str | Path) -> list[Path]:
 class Classifier:
     """Works out each trial's state; keeps a cache of trials already done."""
 
-    def __init__(self, data_dir: str | Path, *, retries: int = 3, init_pattern: str = DEFAULT_INIT_PATTERN):
+    def __init__(self, data_dir: str | Path, *, retries: int = 3, init_pattern: str = DEFAULT_INIT_PATTERN,
+                 create: bool = True):
         self.root = Path(data_dir)
         self.retries = retries
         self.find_init = init_finder(None, init_pattern)
-        self.records = AttemptRecords(data_dir)
-        self.claims_dir = subdir(data_dir, "claims")
+        self.records = AttemptRecords(data_dir, create)
+        self.claims_dir = subdir(data_dir, "claims", create)
         self._done: dict[Path, tuple[int, int, str]] = {}
         self._last_counts: dict[str, int] | None = None
 

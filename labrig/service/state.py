@@ -26,9 +26,11 @@ def service_dir(data_dir: str | Path) -> Path:
     return Path(data_dir) / SERVICE_DIR
 
 
-def subdir(data_dir: str | Path, name: str) -> Path:
+def subdir(data_dir: str | Path, name: str, create: bool = True) -> Path:
+    """DATA/.labrig/<name>; created only by the worker (listing a store never writes to it)."""
     d = service_dir(data_dir) / name
-    d.mkdir(parents=True, exist_ok=True)
+    if create:
+        d.mkdir(parents=True, exist_ok=True)
     return d
 
 
@@ -67,8 +69,8 @@ def read_json(path: Path) -> dict | None:
 class AttemptRecords:
     """Failed attempts per trial (DATA/.labrig/state); a tracked trial has none."""
 
-    def __init__(self, data_dir: str | Path):
-        self.dir = subdir(data_dir, "state")
+    def __init__(self, data_dir: str | Path, create: bool = True):
+        self.dir = subdir(data_dir, "state", create)
 
     def path(self, key: str) -> Path:
         return self.dir / f"{key}.json"
@@ -90,7 +92,7 @@ class AttemptRecords:
 
     def all(self) -> dict[str, dict]:
         out = {}
-        for p in self.dir.glob("*.json"):
+        for p in (self.dir.glob("*.json") if self.dir.is_dir() else ()):
             rec = read_json(p)
             if rec is not None:
                 out[p.stem] = rec

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from labrig.errors import LabrigError
 from labrig.service.scan import DONE, Classifier, trial_files
+from labrig.store.inbox import store_root
 from labrig.store.trial import read_run_provenance
 
 STATUS_COLUMNS = ["state", "run_host", "run_labrig_version", "run_method", "run_parameters", "run_template",
@@ -33,7 +34,7 @@ def _provenance(path: Path, run: str) -> dict:
 
 def trial_status(data_dir: str | Path, paths=None, retries: int = 3) -> dict[str, dict]:
     """{trial path: row} for the trials under DATA (or the given ones)."""
-    cl = Classifier(data_dir, retries=retries)
+    cl = Classifier(data_dir, retries=retries, create=False)
     records = cl.records.all()
     out = {}
     for p in (trial_files(data_dir) if paths is None else [Path(x) for x in paths]):
@@ -65,7 +66,7 @@ def with_status(df, data_dir: str | Path, table: bool = False):
     if df.empty:
         return df.assign(**{c: [] for c in (["state"] if table else STATUS_COLUMNS)})
     root = Path(data_dir)
-    status = trial_status(root if root.is_dir() else root.parent, df["path"].tolist())
+    status = trial_status(root if root.is_dir() else store_root(root), df["path"].tolist())
     cols = ["state"] if table else STATUS_COLUMNS
     out = df.copy()
     at = list(out.columns).index("tracking") + 1 if "tracking" in out.columns else len(out.columns)

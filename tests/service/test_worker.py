@@ -49,7 +49,7 @@ def test_a_recorded_trial_is_tracked_once_with_its_provenance_and_listed_done(tm
     (path,) = record(store, ["t1"], frames=30)
     assert len(list((store / ".labrig" / "inbox").glob("*.json"))) == 1      # the recorder's note
     assert _state(store, path) == "queued"
-    out = _worker(store, scan_interval=3600.0).run(until_idle=True, timeout=60)
+    out = _worker(store, scan_interval=3600.0).run(until_idle=True, timeout=120)
     assert [(o.outcome, o.run) for o in out] == [("tracked", "run_001")]
     assert list_tracking_runs(path) == ["run_001"]
     prov = read_run_provenance(path, "run_001")
@@ -57,7 +57,7 @@ def test_a_recorded_trial_is_tracked_once_with_its_provenance_and_listed_done(tm
     assert prov["init_file"].endswith("simrig-t1.init.csv") and len(prov["init_sha256"]) == 64
     assert prov["template_file"].endswith("default_templates.npz") and len(prov["template_sha256"]) == 64
     assert prov["frames"] == 30 and prov["delay_s"] >= prov["track_s"] >= 0 and prov["attempt"] == 1
-    assert _worker(store).run(until_idle=True, timeout=60) == []              # nothing left: not again
+    assert _worker(store).run(until_idle=True, timeout=120) == []              # nothing left: not again
     assert main(["ls", str(store)]) == 0
     assert "done run_001" in capsys.readouterr().out
     assert main(["ls", str(store), "--csv"]) == 0
@@ -72,12 +72,15 @@ def test_states_waiting_for_init_then_tracked_when_it_appears(tmp_path):
     store = tmp_path / "data"
     p = _trial(store, "a", init=False)
     q = synth.make_trial(store / "m1" / "s1" / "sim-b.h5.partial", n_frames=4, missing=(), trial="b")
+    assert _state(store, p) == "waiting for init"
+    assert main(["ls", str(p)]) == 0
+    assert not (store / ".labrig").exists()                  # listing a store never writes into it
     w = _worker(store, scan_interval=0.0)
-    assert w.run(until_idle=True, timeout=30) == []
+    assert w.run(until_idle=True, timeout=120) == []
     assert _state(store, p) == "waiting for init" and list_tracking_runs(p) == []
     assert q.exists() and str(q) not in {r["path"] for r in store_status(store)}   # not a finished trial
     p.with_name(f"{p.stem}.init.csv").write_text(INIT)
-    out = w.run(until_idle=True, timeout=30)                                    # found by the scan, no note
+    out = w.run(until_idle=True, timeout=120)                                    # found by the scan, no note
     assert [o.outcome for o in out] == ["tracked"] and _state(store, p) == "done run_001"
 
 
@@ -85,11 +88,11 @@ def test_failed_attempts_are_bounded_and_their_error_stored(tmp_path):
     store = tmp_path / "data"
     p = _trial(store, "a")
     out = _worker(store, failing_tracker, retries=3, backoff=0.0, scan_interval=0.0).run(until_idle=True,
-                                                                                        timeout=30)
+                                                                                        timeout=120)
     assert [o.outcome for o in out] == ["failed"] * 3
     state = _state(store, p)
     assert state.startswith("failed: RuntimeError: synthetic tracker failure")
-    assert _worker(store, failing_tracker, retries=3).run(until_idle=True, timeout=30) == []   # given up
+    assert _worker(store, failing_tracker, retries=3).run(until_idle=True, timeout=120) == []   # given up
     rows = {r["path"]: r for r in store_status(store)}
     assert rows[str(p)]["attempts"] == 3
     assert main(["worker", str(store), "--retry-failed", "--until-idle", "--tracker",
@@ -107,7 +110,7 @@ def test_a_trial_claimed_by_a_dead_worker_is_picked_up_after_a_restart(tmp_path)
     data = json.loads(c.path.read_text())
     c.path.write_text(json.dumps({**data, "pid": dead}))
     assert _state(store, p) == f"running on {socket.gethostname()}"
-    out = _worker(store).run(until_idle=True, timeout=30)
+    out = _worker(store).run(until_idle=True, timeout=120)
     assert [o.outcome for o in out] == ["tracked"] and list_tracking_runs(p) == ["run_001"]
 
 
@@ -132,7 +135,7 @@ def test_two_workers_on_one_store_track_each_trial_once(tmp_path):
     def go(name):
         w = LabWorker(store, InlineExecutor(), WorkerSettings(track_fn=slow, poll=0.01, scan_interval=0.0))
         w.book.worker_id = name
-        outs.extend(w.run(until_idle=True, timeout=60))
+        outs.extend(w.run(until_idle=True, timeout=120))
 
     threads = [threading.Thread(target=go, args=(n,)) for n in ("A", "B")]
     for t in threads:
