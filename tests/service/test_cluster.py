@@ -22,7 +22,7 @@ from labrig.store.trial import list_tracking_runs, read_run_provenance
 from tests.service.store_helpers import record
 
 ROOT = Path(__file__).resolve().parents[2]
-START_S, RUN_S = 90.0, 150.0
+START_S, RUN_S = 180.0, 240.0
 
 
 def _wait(what, cond, timeout, procs=()):

@@ -110,7 +110,7 @@ def test_a_trial_claimed_by_a_dead_worker_is_picked_up_after_a_restart(tmp_path)
     data = json.loads(c.path.read_text())
     c.path.write_text(json.dumps({**data, "pid": dead}))
     assert _state(store, p) == f"running on {socket.gethostname()}"
-    out = _worker(store).run(until_idle=True, timeout=120)
+    out = _worker(store, lease=3600.0).run(until_idle=True, timeout=120)   # not by the lease: at once
     assert [o.outcome for o in out] == ["tracked"] and list_tracking_runs(p) == ["run_001"]
 
 
