@@ -12,7 +12,8 @@ measured again at the end (the machine is shared: the drift between the two).
 
 Delay: a worker idles on a store (1 process, inbox polled every second, scan
 every 30 s); trials are recorded through the real recorder into it (emulated
-triggerbox, sim cameras), so the recorder's note is the handoff. Delay = run
+triggerbox, sim cameras), one after the other once the previous run is stored,
+so the recorder's note is the handoff and no trial queues behind another. Delay = run
 stored - trial saved (the note's time), split into pickup (claimed - saved)
 and tracking.
 
@@ -125,10 +126,12 @@ def _delay(tmp: Path, quick: bool) -> list[dict]:
         w = LabWorker(store, ex, WorkerSettings(poll=1.0, scan_interval=30.0, options={"method": "full"}))
         th = threading.Thread(target=w.run, args=(stop,), daemon=True)
         th.start()
-        paths = [record_trial(store, f"d{k}", seed=k, frames=frames, width=W, height=H) for k in range(n)]
-        t_end = time.monotonic() + 1800
-        while time.monotonic() < t_end and sum(o.outcome == "tracked" for o in w.outcomes) < n:
-            time.sleep(0.5)
+        paths = []
+        for k in range(n):          # one at a time: each finds the worker idle (no queueing behind another)
+            paths.append(record_trial(store, f"d{k}", seed=k, frames=frames, width=W, height=H))
+            t_end = time.monotonic() + 1800
+            while time.monotonic() < t_end and sum(o.outcome == "tracked" for o in w.outcomes) <= k:
+                time.sleep(0.5)
     finally:
         stop.set()
         th.join(60)
