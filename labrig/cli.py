@@ -45,6 +45,7 @@ COMMAND_MODULES = (
     "labrig.doctor.commands",     # doctor
     "labrig.calibrate.commands",  # calibrate
     "labrig.track.commands",      # track
+    "labrig.service.commands",    # worker (the lab service)
     "labrig.export.commands",     # export (tidy, dltdv, dlc, gait, overlay, video, nwb, sleap)
     "labrig.tui.commands",        # tui (imports textual lazily)
 )

@@ -47,6 +47,7 @@ from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutEr
                            RecordingError)
 from labrig.protocols import TriggerSource
 from labrig.store.caldir import load_caldir
+from labrig.store.inbox import notify_saved
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
 SPEED_CHECK_ABOVE = 100e6     # bytes/s of raw frames above which the disk's write speed is measured first
@@ -459,6 +460,8 @@ class Recorder:
             logger.info("trial complete: %s", summary.path)
         else:
             logger.warning("trial incomplete (%s): %s", reason, summary.path)
+        if summary.complete and final:
+            notify_saved(summary.path, self.config.data_dir)   # the lab store's workers pick it up now
         return summary
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from labrig.bayer import debayer
 from labrig.store.diskio import aligned_empty
+from labrig.store.inbox import notify_saved
 from labrig.errors import LabrigError, TrialFileError
 from labrig.store.trial import PARTIAL_SUFFIX, TrialReader, TrialWriter, find_partials  # noqa: F401
 
@@ -201,4 +202,6 @@ def resume_save(partial: str | Path, *, progress: Callable[[int, int], None] | N
                                "n_missing": int(m.sum())} for c, m in zip(w.cameras, missing)]
     w.set_summary(summary)
     path = w.close(cap_complete, cap_reason, final=True)
+    if cap_complete:
+        notify_saved(path)   # a resumed trial reaches the lab store's workers like a saved one
     return ResumeResult(path, cap_complete, cap_reason, saver.rows_saved, 0, saver.seconds)

@@ -62,7 +62,8 @@ from labrig.store.layout import (_PER_FRAME, PARTIAL_SUFFIX, RGB_CHUNK, SCHEMA, 
                                  estimate_trial_bytes, has_control, metadata_reserve, printable, safe_name,
                                  trial_path)
 from labrig.store.reader import (TrialReader, _open, attach_calibration, list_tracking_runs,  # noqa: F401
-                               open_trial, read_tracking_run, validate, write_tracking_run)
+                                 read_run_provenance,
+                                 open_trial, read_tracking_run, validate, write_tracking_run)
 
 logger = logging.getLogger(__name__)
 
