@@ -55,9 +55,10 @@ def _columns():
     return list(COLUMNS)
 
 
-def marker_points() -> np.ndarray:
-    """(25, 3) marker centres in mm (world frame: the object lies on the belt at the origin)."""
-    pts = [(x, y, PLATE + n * BRICK + STUD_HEIGHT + BALL_RADIUS - 0.8) for x, y, n in _columns()]
+def marker_points(ball_radius: float = BALL_RADIUS) -> np.ndarray:
+    """(25, 3) marker centres in mm (world frame: the object lies on the belt at the origin);
+    a ball sits 0.8 mm deep on its top stud."""
+    pts = [(x, y, PLATE + n * BRICK + STUD_HEIGHT + ball_radius - 0.8) for x, y, n in _columns()]
     return np.array(pts, float)
 
 
@@ -86,14 +87,22 @@ def read_object_csv(path: str | Path) -> np.ndarray:
 class LegoObject:
     """Boxes (baseplate, columns) and balls of the calibration object, with occlusion and drawing."""
 
-    def __init__(self):
+    def __init__(self, ball_radius: float = BALL_RADIUS, ball_colour=BALL_COLOUR,
+                 column_colours=COLUMN_COLOURS, plate_colour=PLATE_COLOUR, light=None, ambient: float = 0.35):
+        """The default object, or a variant with another ball size and other colours
+        (labrig.sim.lego_scenes). light: None (the default's fixed face shading) or a
+        unit vector towards the light (Lambertian faces, ``ambient`` the unlit share)."""
         cols = _columns()
-        self.balls = marker_points()
-        boxes = [((PLATE_X[0], PLATE_Y[0], 0.0), (PLATE_X[1], PLATE_Y[1], PLATE), PLATE_COLOUR)]
+        self.balls = marker_points(ball_radius)
+        self.light = None if light is None else np.asarray(light, float) / np.linalg.norm(light)
+        self.ambient = float(ambient)
+        self.ball_radius = float(ball_radius)
+        self.ball_colour = tuple(ball_colour)
+        boxes = [((PLATE_X[0], PLATE_Y[0], 0.0), (PLATE_X[1], PLATE_Y[1], PLATE), tuple(plate_colour))]
         for i, (x, y, n) in enumerate(cols):
             lo = (x - STUD / 2, y - STUD / 2, PLATE)
             hi = (x + STUD / 2, y + STUD / 2, PLATE + n * BRICK)
-            boxes.append((lo, hi, COLUMN_COLOURS[i % len(COLUMN_COLOURS)]))
+            boxes.append((lo, hi, tuple(column_colours[i % len(column_colours)])))
         self.box_lo = np.array([b[0] for b in boxes])
         self.box_hi = np.array([b[1] for b in boxes])
         self.box_colour = [b[2] for b in boxes]
@@ -114,7 +123,7 @@ class LegoObject:
         oc = start[:, None] - self.balls[None]                          # (N, M, 3)
         a = np.sum(d * d, -1)[:, None]
         b = 2 * np.sum(oc * d[:, None], -1)
-        cc = np.sum(oc * oc, -1) - BALL_RADIUS ** 2
+        cc = np.sum(oc * oc, -1) - self.ball_radius ** 2
         disc = b * b - 4 * a * cc
         s = (-b - np.sqrt(np.maximum(disc, 0))) / (2 * a)
         hit_ball = (disc > 0) & (s > 1e-6) & (s <= 1.0)
@@ -137,14 +146,14 @@ class LegoObject:
             v /= np.linalg.norm(v, axis=1, keepdims=True)
             e1 = np.cross(v, [0.0, 0.0, 1.0]); e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
             e2 = np.cross(v, e1)
-            rim = self.balls + 0.98 * BALL_RADIUS * (np.cos(a) * e1 + np.sin(a) * e2)
+            rim = self.balls + 0.98 * self.ball_radius * (np.cos(a) * e1 + np.sin(a) * e2)
             idx = np.arange(len(self.balls))
             ok &= ~self._blocked(cam, rim, idx + 1, idx)
         return ok
 
     # ---- drawing -----------------------------------------------------------------------------
-    def draw(self, img: np.ndarray, cam: Camera) -> None:
-        """Paint the object into img (H, W, 3) u8: boxes face by face, balls as exact sphere outlines."""
+    def paint_order(self, cam: Camera) -> list[tuple[str, int]]:
+        """[(kind "box" | "ball", index)] far to near, the baseplate first (painter's algorithm)."""
         C = cam.centre
         items = []
         for b in range(len(self.box_lo)):
@@ -156,12 +165,16 @@ class LegoObject:
         # The baseplate is under everything: paint it first.
         items = [it for it in items if it[1] == "box" and it[2] == 0] + \
                 [it for it in items if not (it[1] == "box" and it[2] == 0)]
-        for _, kind, i in items:
+        return [(kind, i) for _, kind, i in items]
+
+    def draw(self, img: np.ndarray, cam: Camera) -> None:
+        """Paint the object into img (H, W, 3) u8: boxes face by face, balls as exact sphere outlines."""
+        for kind, i in self.paint_order(cam):
             if kind == "box":
                 self._draw_box(img, cam, i)
             else:
-                fill_conic(img, ellipsoid_conics(cam.P, self.balls[i], np.eye(3) * BALL_RADIUS),
-                           BALL_COLOUR, shade=(0.78, 0.22))
+                fill_conic(img, ellipsoid_conics(cam.P, self.balls[i], np.eye(3) * self.ball_radius),
+                           self.ball_colour, shade=(0.78, 0.22))
 
     def _draw_box(self, img, cam: Camera, b: int) -> None:
         lo, hi = self.box_lo[b], self.box_hi[b]
@@ -182,7 +195,10 @@ class LegoObject:
                     p[o[0]] = (lo, hi)[a0][o[0]]
                     p[o[1]] = (lo, hi)[a1][o[1]]
                     quad.append(p)
-                light = 1.0 if axis == 2 else (0.72 if axis == 1 else 0.6)
+                if self.light is None:
+                    light = 1.0 if axis == 2 else (0.72 if axis == 1 else 0.6)
+                else:
+                    light = self.ambient + (1 - self.ambient) * max(0.0, sgn * float(self.light[axis]))
                 faces.append((np.array(quad), light))
         for quad, light in faces:
             uv = cam.project(quad, distort=False)

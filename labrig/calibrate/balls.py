@@ -1,0 +1,207 @@
+"""Finding one calibration ball near a predicted position, at a predicted size.
+
+Why this module exists: a global blob detector (labrig.calibrate.markers.
+detect_balls) needs balls that stand out from everything around them, and
+its intensity centroid is pulled towards the lit side of a ball. Once a DLT
+predicts where marker m must be and how large it looks, the ball can be
+looked for in a small window scaled to it, by its outline alone:
+
+1. **Locate** (Hough): every pixel with a colour edge (structure tensor over
+   R, G, B, so any ball colour against any background counts, white on light
+   grey included) votes for the points one radius away along its edge normal,
+   both ways; the best-supported point near the prediction is the start.
+2. **Edge points**: from the start, rays every few degrees; on each ray the
+   strongest colour change near the expected radius, located sub-pixel.
+3. **Disc fit**: a robust (Tukey) geometric circle fit to the edge points,
+   repeated with new rays from the new centre. The centre is the outline's,
+   so shading inside the ball (light from one side) does not move it.
+4. **Judgement**: "ok" when enough rays agree all round; "occluded" when the
+   agreeing rays leave a large gap (something in front of part of the ball)
+   or too few agree; "none" when no outline of about the expected size is
+   there.
+
+Works on balls from ~5 to ~70 px across (the ray step and the smoothing scale
+with the radius).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
+MAX_GAP_DEG = 75.0          # largest angular gap between outline rays for an "ok" ball
+
+
+@dataclasses.dataclass
+class Ball:
+    centre: np.ndarray        # (2,) px
+    radius: float             # px
+    status: str               # "ok" | "occluded" | "none"
+    inliers: float            # share of rays on the outline
+    gap_deg: float            # largest angular gap between outline rays
+    strength: float           # median edge strength on the outline (grey levels per px)
+
+
+def as_float_rgb(image: np.ndarray) -> np.ndarray:
+    """(H, W, 3) float32 of an RGB or grey u8 image (grey replicated)."""
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    return img.astype(np.float32)
+
+
+def _window(img: np.ndarray, centre, half: int):
+    H, W = img.shape[:2]
+    cx, cy = int(round(centre[0])), int(round(centre[1]))
+    x0, x1 = max(0, cx - half), min(W, cx + half + 1)
+    y0, y1 = max(0, cy - half), min(H, cy + half + 1)
+    return img[y0:y1, x0:x1], x0, y0
+
+
+def _edges(win: np.ndarray, sigma: float):
+    """Edge magnitude and unit normal (nx, ny) from the colour structure tensor."""
+    sm = cv2.GaussianBlur(win, (0, 0), sigma) if sigma > 0 else win
+    gx = cv2.Sobel(sm, cv2.CV_32F, 1, 0, ksize=3) / 8.0
+    gy = cv2.Sobel(sm, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    jxx, jxy, jyy = (gx * gx).sum(-1), (gx * gy).sum(-1), (gy * gy).sum(-1)
+    tr, det = jxx + jyy, jxx * jyy - jxy * jxy
+    lam = 0.5 * tr + np.sqrt(np.maximum(0.25 * tr * tr - det, 0.0))
+    theta = 0.5 * np.arctan2(2 * jxy, jxx - jyy)
+    return np.sqrt(lam), np.cos(theta), np.sin(theta)
+
+
+def _hough(win, r: float, guess_local, search: float) -> np.ndarray:
+    """(2,) local point with the most outline votes within ``search`` of guess_local."""
+    mag, nx, ny = _edges(win, max(0.6, r / 6.0))
+    h, w = mag.shape
+    thr = np.percentile(mag, 70)
+    yy, xx = np.nonzero(mag > max(thr, 1e-6))
+    wgt = mag[yy, xx]
+    acc = np.zeros((h, w), np.float32)
+    for k in (0.85, 1.0, 1.15):
+        for sgn in (-1.0, 1.0):
+            px = np.rint(xx + sgn * k * r * nx[yy, xx]).astype(int)
+            py = np.rint(yy + sgn * k * r * ny[yy, xx]).astype(int)
+            ok = (px >= 0) & (px < w) & (py >= 0) & (py < h)
+            np.add.at(acc, (py[ok], px[ok]), wgt[ok])
+    acc = cv2.GaussianBlur(acc, (0, 0), max(0.8, r / 5.0))
+    gy_, gx_ = np.mgrid[0:h, 0:w]
+    d2 = (gx_ - guess_local[0]) ** 2 + (gy_ - guess_local[1]) ** 2
+    acc[d2 > search * search] = -1.0
+    j, i = np.unravel_index(int(np.argmax(acc)), acc.shape)
+    return np.array([i, j], float)
+
+
+def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int):
+    """Per ray: (angle, edge distance from c (NaN = none), edge strength)."""
+    ang = np.arange(n_rays) * (2 * np.pi / n_rays)
+    step = max(0.2, r / 20.0)
+    s = np.arange(0.45 * r, 1.65 * r + step, step)
+    dx, dy = np.cos(ang), np.sin(ang)
+    mx = (c[0] + dx[:, None] * s[None]).astype(np.float32)
+    my = (c[1] + dy[:, None] * s[None]).astype(np.float32)
+    prof = cv2.remap(sm, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=(-1, -1, -1))
+    inside = (mx >= 0) & (mx <= sm.shape[1] - 1) & (my >= 0) & (my <= sm.shape[0] - 1)
+    der = np.linalg.norm(np.diff(prof, axis=1), axis=-1) / step          # (n, len(s) - 1)
+    der[~(inside[:, 1:] & inside[:, :-1])] = 0.0
+    mid = 0.5 * (s[1:] + s[:-1])
+    prior = np.exp(-0.5 * ((mid - r) / (0.3 * r)) ** 2)
+    score = der * prior[None]
+    k = np.argmax(score, axis=1)
+    kk = np.clip(k, 1, len(mid) - 2)
+    rows = np.arange(n_rays)
+    a, b, cc = score[rows, kk - 1], score[rows, kk], score[rows, kk + 1]
+    den = a - 2 * b + cc
+    off = np.where(np.abs(den) > 1e-9, 0.5 * (a - cc) / np.where(den == 0, 1, den), 0.0)
+    dist = mid[kk] + np.clip(off, -1, 1) * step
+    strength = der[rows, k]
+    dist[(k == 0) | (k == len(mid) - 1)] = np.nan
+    return ang, dist, strength
+
+
+def _fit_circle(p: np.ndarray, w: np.ndarray, c0, r0: float):
+    """Weighted geometric circle fit (Gauss-Newton from c0, r0): (centre, radius)."""
+    c, r = np.array(c0, float), float(r0)
+    for _ in range(6):
+        d = p - c
+        rho = np.linalg.norm(d, axis=1)
+        rho = np.where(rho < 1e-9, 1e-9, rho)
+        res = rho - r
+        J = np.c_[-d / rho[:, None], -np.ones(len(p))]
+        A = J.T @ (J * w[:, None])
+        if abs(np.linalg.det(A)) < 1e-9 * max(1.0, float(np.trace(A))) ** 3:
+            break
+        delta = np.linalg.solve(A, -J.T @ (w * res))
+        c, r = c + delta[:2], r + delta[2]
+        if np.abs(delta).max() < 1e-4:
+            break
+    return c, r
+
+
+def find_ball(image_f: np.ndarray, guess, radius: float, search: float) -> Ball:
+    """The ball of about ``radius`` px whose centre lies within ``search`` px of ``guess``.
+
+    image_f: (H, W, 3) float32 (:func:`as_float_rgb`).
+    """
+    r = float(max(radius, 1.5))
+    half = int(np.ceil(search + 1.9 * r + 4))
+    win, x0, y0 = _window(image_f, guess, half)
+    none = Ball(np.array(guess, float), r, "none", 0.0, 360.0, 0.0)
+    if win.shape[0] < 5 or win.shape[1] < 5:
+        return none
+    g = np.array([guess[0] - x0, guess[1] - y0], float)
+    c = _hough(win, r, g, max(search, 1.0))
+    sm = cv2.GaussianBlur(win, (0, 0), max(0.5, r / 10.0))
+    n_rays = int(np.clip(round(2 * np.pi * r / 1.5), 24, 96))
+    rr = r
+    inl = np.zeros(n_rays, bool)
+    for it in range(3):
+        ang, dist, strength = _ray_edges(sm, c, rr, n_rays)
+        ok = np.isfinite(dist)
+        if ok.sum() < 6:
+            return none
+        p = c + np.c_[np.cos(ang), np.sin(ang)] * np.where(ok, dist, 0.0)[:, None]
+        res = np.where(ok, dist - np.nanmedian(dist), np.inf)
+        w = ok.astype(float)
+        cn, rn = c, rr
+        for _ in range(3):                                  # Tukey IRLS
+            scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
+            u = res / (4.685 * scale)
+            w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0) * ok
+            if w.sum() < 3:
+                return none
+            cn, rn = _fit_circle(p[ok], w[ok], cn, rn)
+            res = np.where(ok, np.linalg.norm(p - cn, axis=1) - rn, np.inf)
+        scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
+        inl = ok & (np.abs(res) < max(0.5, 2.5 * scale, 0.08 * rn))
+        if not (0.5 * r < rn < 1.6 * r) or np.linalg.norm(cn - g) > search + 0.5 * r:
+            return none
+        moved = float(np.linalg.norm(cn - c))
+        c, rr = cn, rn
+        if moved < 0.02 and it >= 1:
+            break
+    frac = float(inl.mean())
+    a = np.sort(ang[inl])
+    gap = float(np.degrees(np.max(np.diff(np.r_[a, a[0] + 2 * np.pi])))) if len(a) else 360.0
+    strength_med = float(np.median(strength[inl])) if inl.any() else 0.0
+    noise = float(np.median(_edges(win, max(0.6, r / 6.0))[0]))
+    if frac < 0.35 or strength_med < max(3.0, 2.0 * noise):
+        return Ball(c + [x0, y0], rr, "none", frac, gap, strength_med)
+    status = "ok" if frac >= MIN_INLIERS and gap <= MAX_GAP_DEG else "occluded"
+    return Ball(c + np.array([x0, y0], float), float(rr), status, frac, gap, strength_med)
+
+
+def ball_size_at(image_f: np.ndarray, click, radii=None) -> Ball:
+    """The ball at a user's click, of unknown size: the best-supported of a range of radii."""
+    radii = np.geomspace(2.5, 36.0, 10) if radii is None else radii
+    best, best_score = None, -1.0
+    for r in radii:
+        b = find_ball(image_f, click, r, search=max(3.0, 0.6 * r))
+        if b.status == "none" or not (0.8 * r <= b.radius <= 1.25 * r):
+            continue
+        score = b.strength * b.inliers * (1.0 if b.status == "ok" else 0.5)
+        if score > best_score:
+            best, best_score = b, score
+    return best if best is not None else Ball(np.array(click, float), float("nan"), "none", 0.0, 360.0, 0.0)

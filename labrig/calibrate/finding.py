@@ -1,0 +1,155 @@
+"""Naming every visible marker from >= 6 seeds: predict, look at the predicted size, refit.
+
+Why this module exists: the balls of a real object may be small, white on
+light-grey columns, lit from one side, in front of a busy background; a
+detector that first finds every ball-like blob in the whole image and then
+names them finds none of those (issue 15). Here the camera model does the
+finding: the seed markers (clicked, >= 6) fit a camera; it predicts every
+other marker's position and apparent size (ball diameter from the object
+file, else estimated from the seeds); each prediction is searched for in a
+window scaled to it (labrig.calibrate.balls.find_ball: outline fit, not an
+intensity centroid); the camera is refitted with what was found and the
+rest is predicted again, until nothing more is added. Last, leave-one-out
+rejects found markers whose position the others do not support (a ball
+taken for its neighbour).
+
+Each marker ends with a status: "marked+snapped" (a seed whose ball was
+found), "marked" (a seed kept where it was clicked: no ball there),
+"found", or why not: "outside image", "occluded" (part of the ball hidden:
+its centre cannot be trusted), "no ball found", "rejected by leave-one-out".
+"""
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from labrig.calibrate.balls import as_float_rgb, ball_size_at, find_ball
+from labrig.calibrate.dlt import project
+from labrig.calibrate.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt, leave_one_out
+from labrig.errors import CalibrationError
+
+logger = logging.getLogger(__name__)
+
+PINHOLE_BELOW = 12
+"""Below this many known markers predictions come from a 7-parameter pinhole fit."""
+RADIUS_TOL = 0.07
+"""A found outline must be within 7% of the predicted radius: a partly hidden ball's
+outline fit is smaller or larger (measured on the tuning scenes: 0 of 250 whole balls
+off by > 1 px pass, 60% of partly hidden ones are rejected)."""
+UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-out")
+
+
+def px_per_mm(L: np.ndarray, xyz: np.ndarray, eps: float = 0.1) -> np.ndarray:
+    """(M,) local image scale (px per mm, geometric mean of the two singular values of the
+    projection's Jacobian): a ball of diameter D mm looks D * scale px across."""
+    xyz = np.asarray(xyz, float)
+    base = project(L, xyz)
+    J = np.stack([(project(L, xyz + eps * e) - base) / eps for e in np.eye(3)], axis=-1)   # (M, 2, 3)
+    s = np.linalg.svd(J, compute_uv=False)
+    return np.sqrt(s[:, 0] * s[:, 1])
+
+
+def _camera(obj, uv, image_size):
+    n = int(np.all(np.isfinite(uv), axis=1).sum())
+    if n < PINHOLE_BELOW:
+        return fit_pinhole_dlt(obj, uv, image_size)
+    return fit_dlt(obj, uv, refine=True)
+
+
+def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
+                        ball_diameter: np.ndarray | float | None = None, max_rounds: int = 12,
+                        loo_reject: bool = True):
+    """Name every marker of one camera image from >= 6 seeds (M, 2) (NaN = not marked).
+
+    ball_diameter: mm per marker (M,) or one number, or None to estimate it from
+    the balls at the seeds. Returns (uv (M, 2) NaN = not used, status list, info
+    dict: radius_px (M,), diameter_mm (the one used), rounds).
+    """
+    obj = np.asarray(object_points, float)
+    seeds = np.asarray(seeds, float)
+    M = len(obj)
+    if seeds.shape != (M, 2):
+        raise CalibrationError(f"marked points must be ({M}, 2) for {M} markers, got {seeds.shape}")
+    marked = np.all(np.isfinite(seeds), axis=1)
+    if marked.sum() < MIN_MARKERS:
+        raise CalibrationError(
+            f"only {int(marked.sum())} markers marked; mark at least {MIN_MARKERS} (non-coplanar) to start")
+    H, W = image.shape[:2]
+    out = (seeds[:, 0] < -0.5) | (seeds[:, 0] > W - 0.5) | (seeds[:, 1] < -0.5) | (seeds[:, 1] > H - 0.5)
+    if (out & marked).any():
+        ids = ", ".join(str(i + 1) for i in np.flatnonzero(out & marked))
+        raise CalibrationError(f"marked points: marker(s) {ids} lie outside the {W}x{H} image")
+    img = as_float_rgb(image)
+    uv = np.full((M, 2), np.nan)
+    radius = np.full(M, np.nan)
+    status = ["no ball found"] * M
+    # 1. the seeds: the ball at each click, its size unknown unless the object file gives it
+    L0 = _camera(obj, seeds, (W, H))
+    scale = px_per_mm(L0, obj)
+    diam = None if ball_diameter is None else np.broadcast_to(np.asarray(ball_diameter, float), (M,)).copy()
+    if diam is None or not np.all(np.isfinite(diam)):
+        est = []
+        for m in np.flatnonzero(marked):
+            b = ball_size_at(img, seeds[m])
+            if b.status == "ok":
+                est.append(2.0 * b.radius / scale[m])
+        if not est:
+            raise CalibrationError("no ball found at any marked point: are the marks on the balls "
+                                   "(and is this the right image)?")
+        d_est = float(np.median(est))
+        logger.info("ball diameter estimated from %d seeds: %.2f mm", len(est), d_est)
+        diam = np.where(np.isfinite(diam), diam, d_est) if diam is not None else np.full(M, d_est)
+        estimated = True
+    else:
+        estimated = False
+    for m in np.flatnonzero(marked):
+        r = 0.5 * diam[m] * scale[m]
+        b = find_ball(img, seeds[m], r, search=max(3.0, 0.8 * r))
+        if b.status == "ok":
+            uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
+        else:
+            uv[m], status[m] = seeds[m], "marked"
+    # 2. predict, look, refit until nothing is added
+    tried_ok = np.zeros(M, bool)
+    rounds = 0
+    for rounds in range(1, max_rounds + 1):
+        L = _camera(obj, uv, (W, H))
+        pred = project(L, obj)
+        scale = px_per_mm(L, obj)
+        if estimated and np.isfinite(radius).sum() >= MIN_MARKERS:
+            diam[:] = float(np.nanmedian(2.0 * radius / scale))     # every ball found so far
+        r_pred = 0.5 * diam * scale
+        known = np.all(np.isfinite(uv), axis=1)
+        others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
+        others[np.eye(M, dtype=bool)] = np.inf
+        near = others.min(axis=1)
+        added = 0
+        for m in np.flatnonzero(~known & ~tried_ok):
+            r = r_pred[m]
+            p = pred[m]
+            if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
+                status[m] = "outside image"
+                continue
+            search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
+            b = find_ball(img, p, r, search)
+            if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL:
+                uv[m], radius[m], status[m] = b.centre, b.radius, "found"
+                added += 1
+            else:
+                status[m] = "occluded" if b.status == "occluded" else "no ball found"
+        if added == 0:
+            break
+    # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
+    if loo_reject:
+        for _ in range(M):
+            n = int(np.all(np.isfinite(uv), axis=1).sum())
+            if n <= MIN_MARKERS + 3:
+                break
+            loo = leave_one_out(obj, uv)
+            cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
+            if not cand:
+                break
+            worst = max(cand, key=lambda m: loo["t2"][m])
+            uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
+    return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds}
