@@ -40,6 +40,11 @@ def register(subparsers) -> None:
     p.add_argument("--no-refine", action="store_true", help="linear DLT only (no reprojection refinement)")
     p.add_argument("--snap-px", type=float, default=10.0, help="max distance to snap to a detected ball")
     p.add_argument("-o", "--output", type=Path, help="calibration directory to write")
+    p.add_argument("--force", action="store_true", help="overwrite an existing calibration directory")
+    p.add_argument("--no-distortion", action="store_true",
+                   help="plain 11-parameter DLT only (default: lens distortion when it lowers the leave-one-out error)")
+    p.add_argument("--accept-anyway", metavar="REASON", default=None,
+                   help="accept a calibration that fails its quality gates; the reason is stored in it")
     p.set_defaults(func=_cmd_calibrate)
     sub = p.add_subparsers(dest="calib_command", metavar="ACTION")
 
@@ -109,7 +114,8 @@ def read_image(path: Path):
 
 
 def _cmd_calibrate(args) -> int:
-    from labrig.calibrate.io import read_object_csv, read_points_csv
+    from labrig.calibrate.gates import check_accept, rig_gates
+    from labrig.calibrate.io import read_object_file, read_points_csv
     from labrig.calibrate.report import save_caldir
     from labrig.calibrate.rig import calibrate_images
 
@@ -124,20 +130,35 @@ def _cmd_calibrate(args) -> int:
             raise ConfigError(f"camera {name} given twice in --image")
         names.append(name)
         paths.append(Path(path))
+    if not (args.snap_px > 0):
+        raise ConfigError(f"the snap distance must be a positive number of pixels, got {args.snap_px!r}")
     if args.points is None:
         raise ConfigError("give --points with at least 6 marked markers per camera (camera,marker,x,y)")
-    obj = read_object_csv(args.object)
+    if (args.output / "calibration.json").exists() and not args.force:
+        raise CalibrationError(f"{args.output} already holds a calibration; choose another directory or "
+                               "overwrite it with --force")
+    obj, diameter = read_object_file(args.object)
     seeds = read_points_csv(args.points, names, len(obj))
     raw = {n: read_image(p) for n, p in zip(names, paths)}
     src = f"labrig calibrate: object {args.object}; images " + ", ".join(map(str, paths))
     cal, fits, images = calibrate_images(
         raw, obj, seeds, bayer=None if args.bayer == "none" else args.bayer,
         image_size=parse_size(args.size) if args.size else None, detect=not args.no_detect,
-        refine=not args.no_refine, snap_px=args.snap_px, source=src)
-    save_caldir(args.output, cal, fits, images)
+        refine=not args.no_refine, snap_px=args.snap_px, source=src, ball_diameter=diameter,
+        distortion=not args.no_distortion)
+    gates = rig_gates(fits, cal.image_size)
     for f in fits:
         flagged = f", flagged markers {f.flagged}" if f.flagged else ""
         print(f"{f.name}: {f.n_markers} markers, rms {f.rms:.3f} px{flagged}")
+    for g in gates:
+        print("  " + g.line())
+    try:
+        cal.override = check_accept(gates, args.accept_anyway)
+    except CalibrationError:
+        save_caldir(args.output, cal, fits, images, force=args.force, report_only=True)
+        print(f"NOT accepted: report in {args.output}/report.txt")
+        raise
+    save_caldir(args.output, cal, fits, images, force=args.force)
     print(f"wrote {args.output}/DLTcoefs.csv (upper-left origin, 0-based), calibration.json, report.txt")
     return 0
 

@@ -33,10 +33,10 @@ logger = logging.getLogger(__name__)
 
 PINHOLE_BELOW = 12
 """Below this many known markers predictions come from a 7-parameter pinhole fit."""
-RADIUS_TOL = 0.07
-"""A found outline must be within 7% of the predicted radius: a partly hidden ball's
-outline fit is smaller or larger (measured on the tuning scenes: 0 of 250 whole balls
-off by > 1 px pass, 60% of partly hidden ones are rejected)."""
+RADIUS_TOL = 0.10
+"""A found outline must be within 10% of the predicted radius: a partly hidden ball's
+outline fit is smaller or larger (tuning scenes 10-15: at 8% 94% of whole balls pass, 2% of them
+off by > 1 px; 41% of partly hidden ones are rejected; 5% rejects 9% of whole balls)."""
 UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-out")
 
 

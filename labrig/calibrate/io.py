@@ -131,13 +131,19 @@ def read_object_csv(path) -> np.ndarray:
     """(M, 3) marker positions (mm) from a DLTcal-style object file.
 
     Format: one header row, then ``x,y,z`` per marker in marker-id order
-    (row 1 is marker 1). Raises CalibrationError on a missing header, wrong
-    column count, non-numbers, NaN, duplicates, or coplanar/collinear markers.
+    (row 1 is marker 1), optionally a 4th column: the ball diameter in mm
+    (:func:`read_object_file` returns it). Raises CalibrationError on a missing
+    header, wrong column count, non-numbers, NaN, duplicates, or coplanar/collinear markers.
     """
+    return read_object_file(path)[0]
+
+
+def read_object_file(path):
+    """(xyz (M, 3) mm, ball diameters (M,) mm or None) from an object file."""
     path = Path(path)
     try:
         rows = [r for r in csv.reader(open(path, newline="")) if any(c.strip() for c in r)]
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise CalibrationError(f"cannot read calibration object {path}: {exc}") from exc
     if not rows:
         raise CalibrationError(f"{path}: calibration object file is empty")
@@ -146,15 +152,29 @@ def read_object_csv(path) -> np.ndarray:
         raise CalibrationError(f"{path}: first row is numeric; an object file starts with one header row (x,y,z)")
     except ValueError:
         pass
+    ncol = len(rows[0])
+    if ncol not in (3, 4):
+        raise CalibrationError(f"{path}: the header must name 3 columns x,y,z (+ a 4th: ball diameter mm), "
+                               f"found {ncol}")
     pts = []
     for i, r in enumerate(rows[1:], start=2):
-        if len(r) != 3:
-            raise CalibrationError(f"{path} line {i}: expected 3 columns x,y,z, found {len(r)}")
+        if len(r) != ncol:
+            raise CalibrationError(f"{path} line {i}: expected {ncol} columns "
+                                   f"{'x,y,z' if ncol == 3 else 'x,y,z,diameter'}, found {len(r)}")
         try:
             pts.append([float(c) for c in r])
         except ValueError as exc:
             raise CalibrationError(f"{path} line {i}: not a number ({exc})") from exc
-    return validate_object_points(np.array(pts, dtype=float).reshape(-1, 3), what=str(path))
+    arr = np.array(pts, dtype=float).reshape(-1, ncol)
+    xyz = validate_object_points(arr[:, :3], what=str(path))
+    if ncol == 3:
+        return xyz, None
+    d = arr[:, 3]
+    bad = np.flatnonzero(~(np.isfinite(d) & (d > 0)))
+    if bad.size:
+        raise CalibrationError(f"{path}: ball diameter of marker(s) {', '.join(str(i + 1) for i in bad)} "
+                               "must be a positive number of mm")
+    return xyz, d
 
 
 def write_object_csv(path, xyz: np.ndarray) -> Path:

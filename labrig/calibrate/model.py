@@ -13,6 +13,8 @@ import json
 
 import numpy as np
 
+from labrig.calibrate import dlt
+from labrig.calibrate.distortion import distort, undistort
 from labrig.errors import CalibrationError
 
 
@@ -28,6 +30,9 @@ class RigCalibration:
     marker_residuals: np.ndarray | None = None  # (C, M) px, NaN where not visible
     source: str = ""                          # free text: how it was made
     origin: str = "upper-left"                # always upper-left inside labrig
+    distortion: np.ndarray | None = None      # (C, 7) [cx, cy, f, k1, k2, p1, p2] (calibrate.distortion); None = plain DLT
+    gates: list | None = None                 # per camera: calibrate.gates.Gate.to_dict()
+    override: str = ""                        # why it was accepted although a gate failed
 
     def __post_init__(self) -> None:
         self.coefs = np.asarray(self.coefs, dtype=float)
@@ -41,6 +46,34 @@ class RigCalibration:
         if self.origin != "upper-left":
             raise CalibrationError("RigCalibration holds upper-left coefficients; convert at import")
         self.image_size = (int(self.image_size[0]), int(self.image_size[1]))
+        if self.distortion is not None:
+            self.distortion = np.asarray(self.distortion, dtype=float)
+            if self.distortion.shape != (self.coefs.shape[0], 7) or not np.all(np.isfinite(self.distortion)):
+                raise CalibrationError(f"lens distortion must be finite (C, 7), got {self.distortion.shape}")
+            if not np.any(self.distortion[:, 3:]):
+                self.distortion = None
+
+    @property
+    def distorted(self) -> bool:
+        return self.distortion is not None
+
+    def project(self, xyz: np.ndarray) -> np.ndarray:
+        """(..., C, 2) pixels of world points (..., 3), through each camera's lens model."""
+        uv = dlt.project(self.coefs, xyz)
+        if self.distortion is not None:
+            uv = np.stack([distort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
+        return uv
+
+    def undistort(self, uv: np.ndarray) -> np.ndarray:
+        """(..., C, 2) observed pixels -> the ideal DLT pixels (identity for a plain DLT)."""
+        uv = np.asarray(uv, dtype=float)
+        if self.distortion is None:
+            return uv
+        return np.stack([undistort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
+
+    def reconstruct(self, uv: np.ndarray, min_cameras: int = 2):
+        """labrig.calibrate.dlt.reconstruct through the lens model: (xyz, residual, reproj)."""
+        return dlt.reconstruct(self.coefs, self.undistort(uv), min_cameras)
 
     @property
     def n_cameras(self) -> int:
@@ -63,14 +96,16 @@ class RigCalibration:
         return dataclasses.replace(
             self, coefs=self.coefs[idx], camera_names=[self.camera_names[i] for i in idx],
             rms=None if self.rms is None else self.rms[idx],
+            distortion=None if self.distortion is None else self.distortion[idx],
             marker_residuals=None if self.marker_residuals is None else self.marker_residuals[idx])
 
     # --- plain-dict form, used by the HDF5 trial layout and calibration.json ---
     def to_dict(self) -> dict:
         d = {"coefs": self.coefs.tolist(), "camera_names": list(self.camera_names),
              "image_size": list(self.image_size), "created": self.created,
-             "source": self.source, "origin": self.origin, "pixel_base": 0}
-        for k in ("object_points", "rms", "marker_residuals"):
+             "source": self.source, "origin": self.origin, "pixel_base": 0,
+             "gates": self.gates, "override": self.override}
+        for k in ("object_points", "rms", "marker_residuals", "distortion"):
             v = getattr(self, k)
             d[k] = None if v is None else np.asarray(v, dtype=float).tolist()
         return d
@@ -81,10 +116,10 @@ class RigCalibration:
             kw = {k: d[k] for k in ("coefs", "camera_names", "image_size")}
         except KeyError as exc:
             raise CalibrationError(f"calibration record lacks field {exc.args[0]!r}") from exc
-        for k in ("created", "source"):
+        for k in ("created", "source", "gates", "override"):
             if d.get(k) is not None:
                 kw[k] = d[k]
-        for k in ("object_points", "rms", "marker_residuals"):
+        for k in ("object_points", "rms", "marker_residuals", "distortion"):
             if d.get(k) is not None:
                 kw[k] = np.asarray(d[k], dtype=float)
         if d.get("origin", "upper-left") != "upper-left":

@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import reconstruct
+from labrig.calibrate.gates import rig_gates
 from labrig.calibrate.io import write_atomic, write_dlt_csv, write_points_csv
 from labrig.calibrate.model import RigCalibration
 from labrig.errors import CalibrationError
@@ -28,7 +28,7 @@ from labrig.errors import CalibrationError
 
 def marker_3d_errors(cal: RigCalibration, uv: np.ndarray) -> np.ndarray:
     """(M,) mm distance between each marker reconstructed from (C, M, 2) and its object position."""
-    xyz, _, _ = reconstruct(cal.coefs, np.swapaxes(np.asarray(uv, float), 0, 1))
+    xyz, _, _ = cal.reconstruct(np.swapaxes(np.asarray(uv, float), 0, 1))
     return np.linalg.norm(xyz - cal.object_points, axis=1)
 
 
@@ -36,6 +36,17 @@ def text_report(cal: RigCalibration, fits) -> str:
     lines = [f"labrig calibration  {cal.created}", f"source: {cal.source}",
              f"image size: {cal.image_size[0]}x{cal.image_size[1]} px; coefficients: upper-left origin, 0-based",
              f"object: {len(cal.object_points)} markers", ""]
+    lines.append("quality gates (rms <= 1 px, >= 12 markers, no flagged marker):")
+    lines += ["  " + g.line() for g in rig_gates(fits, cal.image_size)]
+    if cal.override:
+        lines.append(f"  accepted by override: {cal.override}")
+    for f in fits:
+        if f.distortion is not None or (f.model_loo and np.isfinite(f.model_loo.get("loo_distorted", np.nan))):
+            ml = f.model_loo or {}
+            lines.append(f"  {f.name}: lens model {'DLT + distortion' if f.distortion is not None else 'plain DLT'} "
+                         f"(leave-one-out rms plain {ml.get('loo_plain', np.nan):.3f} px, "
+                         f"with distortion {ml.get('loo_distorted', np.nan):.3f} px)")
+    lines.append("")
     lines.append(f"{'camera':10s} {'markers':>7s} {'rms px':>8s} {'sigma px':>9s} {'max px':>7s}  flagged (leave-one-out)")
     for f in fits:
         e = np.linalg.norm(f.errors, axis=1)
@@ -92,13 +103,27 @@ def residual_png(image: np.ndarray | None, fit, image_size: tuple[int, int], sca
     return canvas
 
 
-def save_caldir(caldir, cal: RigCalibration, fits, images: dict | None = None) -> Path:
-    """Write a rig calibration directory (see the module docstring); returns its path."""
+def save_caldir(caldir, cal: RigCalibration, fits, images: dict | None = None, force: bool = False,
+                report_only: bool = False) -> Path:
+    """Write a rig calibration directory (see the module docstring); returns its path.
+
+    An existing calibration directory is never overwritten unless ``force``.
+    report_only: write the reports but not the calibration (it failed its gates).
+    """
     caldir = Path(caldir)
+    if (caldir / "calibration.json").exists() and not force:
+        raise CalibrationError(f"{caldir} already holds a calibration; choose another directory or "
+                               "overwrite it with --force")
+    if caldir.exists() and not caldir.is_dir():
+        raise CalibrationError(f"{caldir} exists and is not a directory")
     try:
         caldir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise CalibrationError(f"cannot create calibration directory {caldir}: {exc}") from exc
+    if report_only:
+        write_atomic(caldir / "report.txt", text_report(cal, fits))
+        write_points_csv(caldir / "points.csv", np.array([f.uv for f in fits]), cal.camera_names)
+        return caldir
     write_dlt_csv(caldir / "DLTcoefs.csv", cal.coefs, origin="upper-left",
                   height=cal.image_size[1], camera_names=cal.camera_names)
     write_atomic(caldir / "calibration.json", cal.to_json())

@@ -14,8 +14,10 @@ import dataclasses
 import numpy as np
 
 from labrig.calibrate._debayer import debayer
-from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual, validate_object_points
-from labrig.calibrate.markers import detect_balls, estimate_ball_colour, match_markers
+from labrig.calibrate.distortion import choose_model, project_distorted
+from labrig.calibrate.finding import find_markers_scaled
+from labrig.calibrate.fit import fit_dlt, leave_one_out, rms_residual, validate_object_points
+from labrig.calibrate.gates import rig_gates
 from labrig.calibrate.model import RigCalibration
 from labrig.errors import CalibrationError
 
@@ -30,7 +32,10 @@ class CameraFit:
     rms: float                   # RMS over all u and v (DLTcal's residual)
     sigma: float                 # sqrt(SSE / (2M - 11)): the noise estimate
     loo: dict                    # labrig.calibrate.fit.leave_one_out output
-    status: list[str]            # per marker: marked / marked+snapped / found / not found / given
+    status: list[str]            # per marker: marked / marked+snapped / found / given, or why not used
+    distortion: np.ndarray | None = None   # (7,) lens model (labrig.calibrate.distortion), None = plain
+    predicted: np.ndarray | None = None    # (M, 2) every marker's position by the fit
+    model_loo: dict | None = None          # leave-one-out RMS of the plain and the distortion model
 
     @property
     def n_markers(self) -> int:
@@ -57,43 +62,46 @@ def prepare_image(image: np.ndarray, bayer: str | None, image_size: tuple[int, i
 
 
 def fit_camera(name: str, object_points: np.ndarray, uv: np.ndarray, refine: bool = True,
-               status: list[str] | None = None) -> CameraFit:
-    """Fit one camera's DLT to (M, 2) marker positions (NaN = not seen) with diagnostics."""
+               status: list[str] | None = None, distortion: bool = True) -> CameraFit:
+    """Fit one camera to (M, 2) marker positions (NaN = not seen) with diagnostics.
+
+    distortion: offer the lens-distortion model (kept when it lowers the
+    leave-one-out error, labrig.calibrate.distortion.choose_model)."""
     try:
-        L = fit_dlt(object_points, uv, refine=refine)
+        if refine:
+            L, d, model_loo = choose_model(object_points, uv, allow=distortion)
+        else:
+            L, d, model_loo = fit_dlt(object_points, uv, refine=False), None, None
         loo = leave_one_out(object_points, uv, refine=False)
     except CalibrationError as exc:
         raise CalibrationError(f"camera {name}: {exc}") from exc
-    err = marker_errors(L, object_points, uv)
+    pred = project_distorted(L, d, np.asarray(object_points, float))
+    err = pred - np.asarray(uv, float)
     seen = np.all(np.isfinite(uv), axis=1)
-    status = status or ["given" if s else "not found" for s in seen]
-    return CameraFit(name, L, np.asarray(uv, float), err, rms_residual(err), rms_residual(err, 11), loo, status)
+    status = status or ["given" if s else "not given" for s in seen]
+    return CameraFit(name, L, np.asarray(uv, float), err, rms_residual(err),
+                     rms_residual(err, 11 if d is None else 15), loo, status, d, pred, model_loo)
 
 
 def find_markers(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
-                 detect: bool = True, snap_px: float = 10.0, colour="auto", **detect_kw):
+                 detect: bool = True, ball_diameter=None, **_ignored):
     """(uv (M, 2), status) for one prepared image from marked seeds (M, 2) (NaN = unmarked).
 
-    colour: "auto" = the median colour of the marked balls (colour images),
-    None = white balls (min over RGB), or (r, g, b).
+    Every marker is predicted from the seeds' camera and looked for at its
+    predicted size (labrig.calibrate.finding); ball_diameter (mm, per marker or
+    one) comes from the object file's 4th column, else it is estimated.
     With ``detect=False`` the marked positions are used as they are (manual marking).
     """
     seeds = np.asarray(seeds, dtype=float)
     if not detect:
-        return seeds.copy(), ["marked" if np.isfinite(s[0]) else "not found" for s in seeds]
-    if isinstance(colour, str) and colour == "auto":
-        colour = estimate_ball_colour(image, seeds)
-        if colour is not None and max(colour) < 1.0:
-            raise CalibrationError("the marked markers sit on black pixels: is this the right image "
-                                   "(and the marks on the balls)?")
-    dets = detect_balls(image, colour=colour, **detect_kw)
-    H, W = image.shape[:2]
-    return match_markers(object_points, seeds, dets, (W, H), snap_px=snap_px)
+        return seeds.copy(), ["marked" if np.isfinite(s[0]) else "not marked" for s in seeds]
+    uv, status, _ = find_markers_scaled(image, object_points, seeds, ball_diameter)
+    return uv, status
 
 
 def calibrate_rig(object_points: np.ndarray, uv: np.ndarray, camera_names: list[str],
                   image_size: tuple[int, int], refine: bool = True, source: str = "",
-                  status: list[list[str]] | None = None):
+                  status: list[list[str]] | None = None, distortion: bool = True):
     """(RigCalibration, [CameraFit]) from (C, M, 2) marker positions, NaN = not seen."""
     obj = validate_object_points(object_points, "calibration object")
     uv = np.asarray(uv, dtype=float)
@@ -107,18 +115,23 @@ def calibrate_rig(object_points: np.ndarray, uv: np.ndarray, camera_names: list[
         p = uv[c][np.all(np.isfinite(uv[c]), axis=1)]
         if len(p) and ((p < -0.5).any() or (p[:, 0] > W - 0.5).any() or (p[:, 1] > H - 0.5).any()):
             raise CalibrationError(f"camera {name}: marker positions lie outside the {W}x{H} image")
-    fits = [fit_camera(n, obj, uv[c], refine, None if status is None else status[c])
+    fits = [fit_camera(n, obj, uv[c], refine, None if status is None else status[c], distortion)
             for c, n in enumerate(camera_names)]
     res = np.array([np.linalg.norm(f.errors, axis=1) for f in fits])
+    dist = None
+    if any(f.distortion is not None for f in fits):
+        dist = np.array([f.distortion if f.distortion is not None else np.zeros(7) for f in fits])
     cal = RigCalibration(coefs=np.array([f.coefs for f in fits]), camera_names=list(camera_names),
                          image_size=(W, H), object_points=obj, rms=np.array([f.rms for f in fits]),
-                         marker_residuals=res, source=source)
+                         marker_residuals=res, source=source, distortion=dist,
+                         gates=[g.to_dict() for g in rig_gates(fits, (W, H))])
     return cal, fits
 
 
 def calibrate_images(images: dict, object_points: np.ndarray, seeds: np.ndarray,
                      bayer: str | None = "RGGB", image_size: tuple[int, int] | None = None,
-                     detect: bool = True, refine: bool = True, snap_px: float = 10.0, source: str = ""):
+                     detect: bool = True, refine: bool = True, snap_px: float = 10.0, source: str = "",
+                     ball_diameter=None, distortion: bool = True):
     """The whole calibration from images: what the CLI and the terminal UI call.
 
     images: {camera name: (H, W) Bayer/grey or (H, W, 3) RGB u8}, in camera
@@ -141,10 +154,11 @@ def calibrate_images(images: dict, object_points: np.ndarray, seeds: np.ndarray,
     uv, status = [], []
     for c, n in enumerate(names):
         try:
-            u, s = find_markers(prepared[n], obj, seeds[c], detect=detect, snap_px=snap_px)
+            u, s = find_markers(prepared[n], obj, seeds[c], detect=detect, ball_diameter=ball_diameter)
         except CalibrationError as exc:
             raise CalibrationError(f"camera {n}: {exc}") from exc
         uv.append(u)
         status.append(s)
-    cal, fits = calibrate_rig(obj, np.array(uv), names, size, refine=refine, source=source, status=status)
+    cal, fits = calibrate_rig(obj, np.array(uv), names, size, refine=refine, source=source, status=status,
+                              distortion=distortion)
     return cal, fits, prepared

@@ -52,7 +52,9 @@ def render_balls(uv, radius=5.0, size=(W, H), rng=None, noise=2.0):
     img[..., 0] = 30.0
     img[..., 2] = 30.0
     img[200:260, 300:420, 0] = 230.0                  # a red brick
-    for x, y in np.asarray(uv, float).reshape(-1, 2):
+    pts = np.asarray(uv, float).reshape(-1, 2)
+    radii = np.broadcast_to(np.asarray(radius, float), (len(pts),))
+    for (x, y), radius in zip(pts, radii):
         if not np.isfinite(x):
             continue
         x0, x1 = int(max(0, x - 3 * radius)), int(min(w, x + 3 * radius + 1))
@@ -63,6 +65,12 @@ def render_balls(uv, radius=5.0, size=(W, H), rng=None, noise=2.0):
     if rng is not None:
         img += rng.normal(0.0, noise, img.shape)
     return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def ball_radii(L, xyz, radius=5.0):
+    """(M,) px: balls of one size in mm look smaller further away (radius px at the mean depth)."""
+    den = np.asarray(xyz, float) @ np.asarray(L, float)[8:11] + 1.0     # proportional to depth
+    return radius * den.mean() / den
 
 
 def mosaic_rggb(rgb):

@@ -9,7 +9,7 @@ from labrig.calibrate.dlt import dlt_from_camera_matrix, project, reconstruct
 from labrig.calibrate.io import read_dlt_csv, write_object_csv, write_points_csv
 from labrig.calibrate.model import RigCalibration
 from labrig.cli import main
-from tests.calibrate.synth import H, W, lego_object, mosaic_rggb, render_balls, rig_matrices
+from tests.calibrate.synth import H, W, ball_radii, lego_object, mosaic_rggb, render_balls, rig_matrices
 
 X = lego_object()
 L = np.array([dlt_from_camera_matrix(P) for P in rig_matrices()])[:2]
@@ -23,7 +23,7 @@ def inputs(tmp_path_factory):
     write_object_csv(d / "obj.csv", X)
     seeds = np.full((2, 25, 2), np.nan)
     for c in range(2):
-        cv2.imwrite(str(d / f"cam{c + 1}.png"), mosaic_rggb(render_balls(UV[c], rng=rng)))
+        cv2.imwrite(str(d / f"cam{c + 1}.png"), mosaic_rggb(render_balls(UV[c], ball_radii(L[c], X), rng=rng)))
         idx = rng.choice(25, 6, replace=False)
         seeds[c, idx] = UV[c, idx] + rng.normal(0.0, 1.5, (6, 2))
     write_points_csv(d / "seeds.csv", seeds, ["cam1", "cam2"])
@@ -78,7 +78,7 @@ def test_bad_inputs_give_one_line_errors(inputs, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("case, message", [
-    ("black", "marked markers sit on black pixels"),
+    ("black", "no ball found at any marked point"),
     ("junk_npy", "not a numpy array file"),
     ("missing", "no such image file"),
     ("negative_snap", "snap distance must be a positive"),
