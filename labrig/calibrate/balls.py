@@ -94,7 +94,7 @@ def _hough(win, r: float, guess_local, search: float) -> np.ndarray:
     return np.array([i, j], float)
 
 
-def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int):
+def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3):
     """Per ray: (angle, edge distance from c (NaN = none), edge strength)."""
     ang = np.arange(n_rays) * (2 * np.pi / n_rays)
     step = max(0.2, r / 20.0)
@@ -107,7 +107,7 @@ def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int):
     der = np.linalg.norm(np.diff(prof, axis=1), axis=-1) / step          # (n, len(s) - 1)
     der[~(inside[:, 1:] & inside[:, :-1])] = 0.0
     mid = 0.5 * (s[1:] + s[:-1])
-    prior = np.exp(-0.5 * ((mid - r) / (0.3 * r)) ** 2)
+    prior = np.exp(-0.5 * ((mid - r) / (radius_sd * r)) ** 2)
     score = der * prior[None]
     k = np.argmax(score, axis=1)
     kk = np.clip(k, 1, len(mid) - 2)
@@ -140,10 +140,11 @@ def _fit_circle(p: np.ndarray, w: np.ndarray, c0, r0: float):
     return c, r
 
 
-def find_ball(image_f: np.ndarray, guess, radius: float, search: float) -> Ball:
+def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_sd: float = 0.3) -> Ball:
     """The ball of about ``radius`` px whose centre lies within ``search`` px of ``guess``.
 
-    image_f: (H, W, 3) float32 (:func:`as_float_rgb`).
+    image_f: (H, W, 3) float32 (:func:`as_float_rgb`). radius_sd: how well the radius
+    is known (relative): the edge search on each ray prefers that band.
     """
     r = float(max(radius, 1.5))
     half = int(np.ceil(search + 1.9 * r + 4))
@@ -158,7 +159,7 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float) -> Ball:
     rr = r
     inl = np.zeros(n_rays, bool)
     for it in range(3):
-        ang, dist, strength = _ray_edges(sm, c, rr, n_rays)
+        ang, dist, strength = _ray_edges(sm, c, rr if it == 0 else 0.5 * (rr + r), n_rays, radius_sd)
         ok = np.isfinite(dist)
         if ok.sum() < 6:
             return none

@@ -105,7 +105,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         estimated = False
     for m in np.flatnonzero(marked):
         r = 0.5 * diam[m] * scale[m]
-        b = find_ball(img, seeds[m], r, search=max(3.0, 0.8 * r))
+        b = find_ball(img, seeds[m], r, search=max(3.0, 0.8 * r), radius_sd=0.12)
         if b.status == "ok":
             uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
         else:
@@ -132,7 +132,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
                 status[m] = "outside image"
                 continue
             search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
-            b = find_ball(img, p, r, search)
+            b = find_ball(img, p, r, search, radius_sd=0.12)
             if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL:
                 uv[m], radius[m], status[m] = b.centre, b.radius, "found"
                 added += 1

@@ -71,8 +71,10 @@ def camera_gate(fit, image_size) -> Gate:
     if used < MIN_USED:
         problems.append(f"{used} markers used < {MIN_USED}")
     if fit.flagged:
+        swaps = fit.loo.get("swaps") or []
         problems.append("leave-one-out flags marker(s) " + ", ".join(map(str, fit.flagged))
-                        + " (swapped or wrong label?)")
+                        + (" (labels " + ", ".join(f"{i + 1} and {j + 1}" for i, j in swaps) + " look swapped)"
+                           if swaps else " (swapped or wrong label?)"))
     return Gate(fit.name, used, visible, float(fit.rms), float(fit.sigma), loo_rms, list(fit.flagged),
                 unfound, problems)
 

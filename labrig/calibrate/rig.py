@@ -19,6 +19,7 @@ from labrig.calibrate.finding import find_markers_scaled
 from labrig.calibrate.fit import fit_dlt, leave_one_out, rms_residual, validate_object_points
 from labrig.calibrate.gates import rig_gates
 from labrig.calibrate.model import RigCalibration
+from labrig.calibrate.outliers import find_outliers
 from labrig.errors import CalibrationError
 
 
@@ -73,6 +74,9 @@ def fit_camera(name: str, object_points: np.ndarray, uv: np.ndarray, refine: boo
         else:
             L, d, model_loo = fit_dlt(object_points, uv, refine=False), None, None
         loo = leave_one_out(object_points, uv, refine=False)
+        several = find_outliers(object_points, uv)
+        loo["flagged"] = loo["flagged"] | several["flagged"]
+        loo["swaps"] = several["swaps"]
     except CalibrationError as exc:
         raise CalibrationError(f"camera {name}: {exc}") from exc
     pred = project_distorted(L, d, np.asarray(object_points, float))

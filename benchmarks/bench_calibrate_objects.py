@@ -1,0 +1,96 @@
+"""Calibration on objects it was not tuned on: marker finding, reprojection, paw-volume error.
+
+Held-out scenes only (labrig.sim.lego_scenes.random_scene seeds >= HELD_OUT_FROM; the
+finder's thresholds were set on seeds 1-21). Per camera: 6 seeds clicked at random
+visible markers with 1.5 px error, then labrig.calibrate.rig.find_markers.
+
+* found: markers used / markers wholly visible (target >= 95%); wrong = used but > 1.5 px off.
+* true RMS: the fitted camera's reprojection of the true marker positions against
+  their true pixels; baseline: a fit on the true pixels of every wholly visible marker
+  plus Gaussian noise of the finder's own centre error (per axis), same model.
+* paw volume: RMS / max px between the fitted and the exact camera over a grid of the
+  paw volume (x over the object, y +-30 mm, z 0-40 mm).
+* with lens distortion on (the simulator's k1): the same with the distortion model
+  offered (chosen by leave-one-out) and with the plain DLT only.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from labrig.calibrate.distortion import choose_model, project_distorted
+from labrig.calibrate.dlt import project
+from labrig.calibrate.fit import fit_dlt
+from labrig.calibrate.rig import find_markers
+from labrig.sim.lego_scenes import HELD_OUT_FROM, random_scene
+
+GRID = np.stack(np.meshgrid(np.linspace(-90, 90, 10), np.linspace(-30, 30, 5), np.linspace(0, 40, 5)),
+                -1).reshape(-1, 3)
+
+
+def _rms(a, b):
+    d = np.sum((a - b) ** 2, axis=-1)
+    return float(np.sqrt(np.nanmean(d))), float(np.sqrt(np.nanmax(d)))
+
+
+def _camera_figures(scene, c, rng, distortion_model: bool):
+    img, t, cam, obj = scene.render(c), scene.truth(c), scene.cameras()[c], scene.object_points
+    full = t["full"]
+    seeds = np.full((25, 2), np.nan)
+    ids = rng.choice(np.flatnonzero(full), 6, replace=False)
+    seeds[ids] = t["uv"][ids] + rng.normal(0, 1.5, (6, 2))
+    uv, _ = find_markers(img, obj, seeds)
+    used = np.all(np.isfinite(uv), axis=1)
+    err = np.linalg.norm(uv - t["uv"], axis=1)
+    good = used & (err <= 1.5)
+    sd = np.nanstd(uv[good] - t["uv"][good], axis=0) if good.sum() > 2 else np.array([0.3, 0.3])
+    bias = np.abs(np.nanmean(uv[good] - t["uv"][good], axis=0)) if good.any() else np.zeros(2)
+    noise = np.sqrt(sd ** 2 + bias ** 2)
+    L, d, _ = choose_model(obj, uv, allow=distortion_model)
+    true_rms = _rms(project_distorted(L, d, obj[full]), t["uv"][full])[0]
+    base = t["uv"].copy()
+    base[~full] = np.nan
+    base += rng.normal(0, 1, base.shape) * noise
+    Lb, db, _ = choose_model(obj, base, allow=distortion_model)
+    base_rms = _rms(project_distorted(Lb, db, obj[full]), t["uv"][full])[0]
+    paw = _rms(project_distorted(L, d, GRID), cam.project(GRID))
+    return {"share": used[full].sum() / full.sum(), "wrong": int((used & ~(err <= 1.5)).sum()),
+            "centre_px": float(np.sqrt(np.mean(noise ** 2))), "true_rms": true_rms, "base_rms": base_rms,
+            "paw_rms": paw[0], "paw_max": paw[1], "chosen": d is not None}
+
+
+def run(quick: bool) -> list[dict]:
+    n = 2 if quick else 5
+    rows = []
+    for label, dist, models in (("distortion off", False, (True,)),
+                                ("distortion on", True, (True, False))):
+        for model in models:
+            figs = []
+            for k in range(n if not dist else max(1, n // 2 + 1)):
+                sc = random_scene(HELD_OUT_FROM + k, distortion=dist)
+                rng = np.random.default_rng(k)
+                for c in range(4):
+                    figs.append(_camera_figures(sc, c, rng, model))
+            share = np.array([f["share"] for f in figs])
+            ratio = np.array([f["true_rms"] / f["base_rms"] for f in figs])
+            name = f"calibrate objects ({label}, {'model offered' if model else 'plain DLT'})"
+            src = f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + (n if not dist else max(1, n // 2 + 1)) - 1}, 4 cams"
+            rows += [
+                {"benchmark": f"{name}: visible markers found", "value": float(share.mean()), "unit": "fraction",
+                 "baseline": f"min camera {share.min():.2f}", "note": f"target >= 0.95; wrong {sum(f['wrong'] for f in figs)}; {src}"},
+                {"benchmark": f"{name}: centre error", "value": float(np.median([f['centre_px'] for f in figs])),
+                 "unit": "px", "baseline": "", "note": "median over cameras of the per-axis RMS vs truth"},
+                {"benchmark": f"{name}: true markers reprojection RMS", "value": float(np.median([f['true_rms'] for f in figs])),
+                 "unit": "px", "baseline": f"{np.median([f['base_rms'] for f in figs]):.3f} px fit on true+same noise",
+                 "note": f"ratio median {np.median(ratio):.2f}, max {ratio.max():.2f} (target <= 1.2)"},
+                {"benchmark": f"{name}: paw volume vs exact camera", "value": float(np.median([f['paw_rms'] for f in figs])),
+                 "unit": "px RMS", "baseline": "", "note": f"max camera RMS {max(f['paw_rms'] for f in figs):.3f}, worst point "
+                                                          f"{max(f['paw_max'] for f in figs):.2f} px; distortion chosen in "
+                                                          f"{sum(f['chosen'] for f in figs)}/{len(figs)} cameras"},
+            ]
+    return rows
+
+
+if __name__ == "__main__":
+    import sys
+    for row in run(quick="--quick" in sys.argv):
+        print(row)

@@ -1,0 +1,50 @@
+"""Point 5 of issue 15: the lens-distortion model, chosen by leave-one-out, used to project and reconstruct."""
+import numpy as np
+
+from labrig.calibrate.distortion import choose_model, distort, identity, undistort
+from labrig.calibrate.dlt import project
+from labrig.calibrate.model import RigCalibration
+from labrig.calibrate.rig import calibrate_rig
+from labrig.sim.lego_scenes import LegoScene
+
+SC = LegoScene(distortion=True, zoom=1.0)
+OBJ = SC.object_points
+CAMS = SC.cameras()
+TRUE = np.stack([c.project(OBJ) for c in CAMS])                 # (C, M, 2) with the lens
+GRID = np.stack(np.meshgrid(np.linspace(-90, 90, 7), np.linspace(-30, 30, 3), np.linspace(0, 40, 3)),
+                -1).reshape(-1, 3)
+
+
+def test_distort_and_undistort_invert():
+    d = identity(CAMS[0].dlt)
+    d[3:] = [-0.05, 0.1, 0.001, -0.002]
+    uv = np.random.default_rng(0).uniform([0, 0], [2048, 700], (50, 2))
+    np.testing.assert_allclose(undistort(distort(uv, d), d), uv, atol=1e-6)
+
+
+def test_distortion_is_chosen_and_used_for_projection_and_reconstruction():
+    noisy = TRUE + np.random.default_rng(1).normal(0, 0.05, TRUE.shape)
+    cal, fits = calibrate_rig(OBJ, noisy, [c.name for c in CAMS], (2048, 700))
+    plain, _ = calibrate_rig(OBJ, noisy, [c.name for c in CAMS], (2048, 700), distortion=False)
+    assert cal.distorted and not plain.distorted
+    assert sum(f.distortion is not None for f in fits) >= 3
+    exact = np.stack([c.project(GRID) for c in CAMS], axis=1)             # (N, C, 2)
+    e_model = np.sqrt(np.mean(np.sum((cal.project(GRID) - exact) ** 2, -1)))
+    e_plain = np.sqrt(np.mean(np.sum((plain.project(GRID) - exact) ** 2, -1)))
+    assert e_model < 0.6 * e_plain
+    xyz_model = cal.reconstruct(exact)[0]
+    xyz_plain = plain.reconstruct(exact)[0]
+    assert np.abs(xyz_model - GRID).max() < 0.6 * np.abs(xyz_plain - GRID).max()
+    back = RigCalibration.from_json(cal.to_json())                        # stored and read back
+    np.testing.assert_allclose(back.project(GRID), cal.project(GRID))
+
+
+def test_plain_dlt_stays_plain():
+    ideal = np.stack([project(c.dlt, OBJ) for c in CAMS])
+    noisy = ideal + np.random.default_rng(2).normal(0, 0.2, ideal.shape)
+    L, d, info = choose_model(OBJ, noisy[0])
+    assert d is None
+    cal = RigCalibration(coefs=np.array([c.dlt for c in CAMS]), camera_names=[c.name for c in CAMS],
+                         image_size=(2048, 700))
+    assert "distortion" in cal.to_dict() and cal.to_dict()["distortion"] is None
+    assert RigCalibration.from_json(cal.to_json()).distortion is None

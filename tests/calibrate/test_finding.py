@@ -1,0 +1,44 @@
+"""Point 1 of issue 15: markers found at their predicted size, on objects the old detector misses."""
+import numpy as np
+import pytest
+
+from labrig.calibrate.finding import find_markers_scaled
+from labrig.calibrate.markers import detect_balls, match_markers
+from labrig.sim.lego_scenes import white_on_grey
+
+
+@pytest.fixture(scope="module")
+def scene():
+    sc = white_on_grey(seed=3)           # 1.8 mm white balls on light-grey columns, light from one side
+    return sc, sc.render(0), sc.truth(0)
+
+
+def _seeds(truth, rng):
+    seeds = np.full((25, 2), np.nan)
+    ids = rng.choice(np.flatnonzero(truth["full"]), 6, replace=False)
+    seeds[ids] = truth["uv"][ids] + rng.normal(0, 1.5, (6, 2))           # sloppy clicks
+    return seeds
+
+
+def test_white_balls_on_light_grey_are_found_unbiased(scene):
+    sc, img, t = scene
+    assert 8 < np.median(t["diameter_px"]) < 12                           # the issue's 8-12 px balls
+    uv, status, info = find_markers_scaled(img, sc.object_points, _seeds(t, np.random.default_rng(0)))
+    used = np.all(np.isfinite(uv), axis=1)
+    assert used[t["full"]].mean() >= 0.95
+    err = uv[used] - t["uv"][used]
+    assert np.abs(err).max() < 1.5 and np.sqrt(np.mean(err ** 2)) < 0.35
+    assert np.all(np.abs(err.mean(axis=0)) < 0.15)                        # no pull to the lit side
+    assert abs(info["diameter_mm"][0] - sc.ball_diameter) < 0.25          # estimated from the seeds
+    assert all(s in ("marked+snapped", "found") or s in ("outside image", "occluded", "no ball found",
+                                                          "rejected by leave-one-out") for s in status)
+
+
+def test_the_global_detector_misses_them(scene):
+    """The old path (blob detector + nearest-detection naming) on the same image: the case the
+    issue reported, kept as the contrast that the test above fails without point 1."""
+    sc, img, t = scene
+    found, _ = match_markers(sc.object_points, _seeds(t, np.random.default_rng(0)), detect_balls(img),
+                             (img.shape[1], img.shape[0]))
+    ok = np.all(np.isfinite(found), axis=1) & (np.linalg.norm(found - t["uv"], axis=1) < 1.0)
+    assert ok[t["full"]].mean() < 0.8
