@@ -1,4 +1,5 @@
-"""Calibration figures: reconstruction speed (target >= 100,000 points/s) and fit accuracy.
+"""Calibration figures: marker finding on held-out varied objects (benchmarks/calibrate_objects.py),
+reconstruction speed (target >= 100,000 points/s) and fit accuracy.
 
 Speed is compared with a baseline measured in the same run: the per-point
 loop of the paper's code (np.linalg.lstsq on the 2n x 3 system of each point).
@@ -7,7 +8,9 @@ available, else synthetic pinhole cameras built here from K, R, t.
 """
 from __future__ import annotations
 
+import importlib.util
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -40,6 +43,14 @@ def _rig():
     i, j = np.divmod(np.arange(25), 5)
     obj = np.stack([32.0 * i, 12.0 * j, 9.6 * ((i + j) % 3) + 3.2], axis=1)
     return np.array(coefs), obj, "synthetic cameras"
+
+
+def _objects(quick: bool) -> list[dict]:
+    """Rows of benchmarks/calibrate_objects.py (marker finding on held-out varied objects)."""
+    spec = importlib.util.spec_from_file_location("calibrate_objects", Path(__file__).with_name("calibrate_objects.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.run(quick)
 
 
 def _loop_reconstruct(L, uv):
@@ -92,7 +103,7 @@ def run(quick: bool) -> list[dict]:
         bad = noisy[0].copy()
         bad[m] += 5.0 * np.array([0.6, 0.8])
         flagged_ok += list(np.flatnonzero(leave_one_out(obj, bad)["flagged"])) == [m]
-    return [
+    return _objects(quick) + [
         {"benchmark": "calibrate: reconstruct (4 cams, 20% missing)", "value": rate, "unit": "points/s",
          "baseline": f"{base:.0f} points/s (per-point lstsq loop)", "note": f"target >= 100000; n={n}"},
         {"benchmark": "calibrate: project into 4 cameras", "value": prate, "unit": "points/s",

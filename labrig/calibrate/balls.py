@@ -31,7 +31,8 @@ import cv2
 import numpy as np
 
 MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
-MAX_GAP_DEG = 75.0          # largest angular gap between outline rays for an "ok" ball
+MAX_GAP_DEG = 75.0
+OUTERMOST = 0.4             # on a ray, the outermost edge at least this share of the strongest one          # largest angular gap between outline rays for an "ok" ball
 
 
 @dataclasses.dataclass
@@ -197,12 +198,15 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
 def ball_size_at(image_f: np.ndarray, click, radii=None) -> Ball:
     """The ball at a user's click, of unknown size: the best-supported of a range of radii."""
     radii = np.geomspace(2.5, 36.0, 10) if radii is None else radii
-    best, best_score = None, -1.0
+    cands = []
     for r in radii:
         b = find_ball(image_f, click, r, search=max(3.0, 0.6 * r))
         if b.status == "none" or not (0.8 * r <= b.radius <= 1.25 * r):
             continue
-        score = b.strength * b.inliers * (1.0 if b.status == "ok" else 0.5)
-        if score > best_score:
-            best, best_score = b, score
-    return best if best is not None else Ball(np.array(click, float), float("nan"), "none", 0.0, 360.0, 0.0)
+        cands.append((b.strength * b.inliers * (1.0 if b.status == "ok" else 0.5), b))
+    if not cands:
+        return Ball(np.array(click, float), float("nan"), "none", 0.0, 360.0, 0.0)
+    # the largest well-supported outline: a lit cap inside a ball scores high too
+    top = max(sc for sc, _ in cands)
+    return max((b for sc, b in cands if sc >= 0.75 * top and b.status == "ok"),
+               key=lambda b: b.radius, default=max(cands, key=lambda c: c[0])[1])

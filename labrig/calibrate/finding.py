@@ -57,6 +57,30 @@ def _camera(obj, uv, image_size):
     return fit_dlt(obj, uv, refine=True)
 
 
+MAX_DOUBT = 3
+
+
+def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) -> int:
+    """Set aside, worst first, the markers found this round that the camera refitted with
+    everything does not put where they were found (a neighbouring ball found from a poor
+    early prediction); they are tried again next round. Returns how many were dropped."""
+    dropped = 0
+    new = list(new)
+    while new:
+        L = _camera(obj, uv, image_size)
+        res = np.linalg.norm(project(L, obj) - uv, axis=1)
+        n = int(np.all(np.isfinite(uv), axis=1).sum())
+        tol = np.maximum(2.0, 0.3 * r_pred) if n < PINHOLE_BELOW else np.maximum(1.2, 0.2 * r_pred)
+        worst = max(new, key=lambda m: res[m] / tol[m])
+        if res[worst] <= tol[worst]:
+            break
+        uv[worst], radius[worst], status[worst] = np.nan, np.nan, "no ball found"
+        doubt[worst] += 1
+        new.remove(worst)
+        dropped += 1
+    return dropped
+
+
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
                         ball_diameter: np.ndarray | float | None = None, max_rounds: int = 12,
                         loo_reject: bool = True):
@@ -111,7 +135,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         else:
             uv[m], status[m] = seeds[m], "marked"
     # 2. predict, look, refit until nothing is added
-    tried_ok = np.zeros(M, bool)
+    doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
     rounds = 0
     for rounds in range(1, max_rounds + 1):
         L = _camera(obj, uv, (W, H))
@@ -124,8 +148,8 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
         others[np.eye(M, dtype=bool)] = np.inf
         near = others.min(axis=1)
-        added = 0
-        for m in np.flatnonzero(~known & ~tried_ok):
+        new: list[int] = []
+        for m in np.flatnonzero(~known & (doubt < MAX_DOUBT)):
             r = r_pred[m]
             p = pred[m]
             if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
@@ -135,9 +159,10 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
             b = find_ball(img, p, r, search, radius_sd=0.12)
             if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL:
                 uv[m], radius[m], status[m] = b.centre, b.radius, "found"
-                added += 1
+                new.append(m)
             else:
                 status[m] = "occluded" if b.status == "occluded" else "no ball found"
+        added = len(new) - _drop_inconsistent(obj, uv, radius, status, new, r_pred, (W, H), doubt)
         if added == 0:
             break
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)

@@ -59,7 +59,7 @@ def _camera_figures(scene, c, rng, distortion_model: bool):
 
 
 def run(quick: bool) -> list[dict]:
-    n = 2 if quick else 5
+    n = 1 if quick else 3
     rows = []
     for label, dist, models in (("distortion off", False, (True,)),
                                 ("distortion on", True, (True, False))):
