@@ -13,6 +13,7 @@ camera of the object in place.
 from __future__ import annotations
 
 import datetime as _dt
+import re
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ class CalibrateScreen(AreaScreen):
                 Binding("n", "marker(1)", "Id", key_display="n/b"), Binding("b", "marker(-1)", show=False),
                 Binding("enter", "name", "Name"), Binding("delete,backspace", "unname", "Unname", show=False),
                 Binding("s", "snap", "Snap"), Binding("f", "fit", "Fit"), Binding("a", "accept", "Save"),
+                Binding("A", "accept(True)", "Save anyway", show=False),
                 Binding("o", "load", "Load", show=False)]
     DEFAULT_CSS = """
     CalibrateScreen #calstatus { height: 1; padding: 0 1; }
@@ -49,6 +51,7 @@ class CalibrateScreen(AreaScreen):
     CalibrateScreen #calsource Input:focus { border: none; background: $boost; }
     CalibrateScreen #calsource Button { height: 1; border: none; min-width: 8; }
     CalibrateScreen #residuals { height: 6; }
+    CalibrateScreen #calmap { height: auto; max-height: 9; padding: 0 1; }
     """
 
     def body(self) -> ComposeResult:
@@ -56,11 +59,13 @@ class CalibrateScreen(AreaScreen):
             yield Input(placeholder="folder with <camera>.png images (blank: grab from the open rig)", id="caldir")
             yield Button("Load o", id="load")
         yield Static("", id="calstatus")
+        yield Static("", id="calmap")
         yield image_view(self.app, id="calimg")
         yield DataTable(id="residuals", cursor_type="row")
 
     def on_mount(self) -> None:
         self.names = list(self.app.config.camera_names)
+        self.sides = [getattr(c, "side", "right") for c in self.app.config.cameras]
         self.cam = 0
         self.marker = 0
         self.images: dict[str, np.ndarray] = {}     # prepared RGB per camera
@@ -69,8 +74,10 @@ class CalibrateScreen(AreaScreen):
         self.seeds: np.ndarray | None = None        # (C, M, 2) named by the user, NaN = not named
         self.snapped: dict[str, tuple[np.ndarray, list[str]]] = {}
         self.result = None                          # (RigCalibration, [CameraFit], images)
+        self.gates = None                           # [labrig.calibrate.gates.Gate] of the fit
+        self.predicted: dict[str, np.ndarray] = {}  # (M, 2) every marker predicted once >= 6 are named
         table = self.query_one("#residuals", DataTable)
-        for col in ("camera", "markers", "rms px", "sigma px", "worst markers (px)", "flagged"):
+        for col in ("camera", "markers", "rms px", "sigma px", "worst markers (px)", "flagged", "gate"):
             table.add_column(col, key=col)
         self.show()
 
@@ -162,18 +169,56 @@ class CalibrateScreen(AreaScreen):
             k = int(np.argmin(d))
             if d[k] <= max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale):
                 x, y = dets[k]
+        radius = max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale)
+        other = self.named_at(x, y, radius)
+        if other is not None and other != self.marker:       # one id per ball: the ball changes its id
+            self.seeds[self.cam, other] = np.nan
         self.seeds[self.cam, self.marker] = (x, y)
         self.snapped.pop(self.names[self.cam], None)
         self.result = None
+        self.predict()
         free = [i for i in range(len(self.obj)) if not np.isfinite(self.seeds[self.cam, i, 0])]
         self.marker = next((i for i in free if i > self.marker), free[0] if free else self.marker)
         self.show()
 
+    def named_at(self, x: float, y: float, radius: float) -> int | None:
+        """The id named nearest (x, y) in this camera, if within ``radius`` px."""
+        s = self.seeds[self.cam]
+        d = np.hypot(s[:, 0] - x, s[:, 1] - y)
+        if not np.isfinite(d).any():
+            return None
+        m = int(np.nanargmin(d))
+        return m if d[m] <= radius else None
+
     def action_unname(self) -> None:
-        if self.seeds is not None:
-            self.seeds[self.cam, self.marker] = np.nan
-            self.snapped.pop(self.names[self.cam], None)
-            self.show()
+        """Unname the ball under the cursor (else the current id)."""
+        if self.seeds is None:
+            return
+        view = self.query_one("#calimg", ImageView)
+        m = None
+        if view.cursor is not None:
+            m = self.named_at(*view.cursor, max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale))
+        m = self.marker if m is None else m
+        self.seeds[self.cam, m] = np.nan
+        self.marker = m
+        self.snapped.pop(self.names[self.cam], None)
+        self.result = None
+        self.predict()
+        self.show(f"unnamed marker {m + 1}")
+
+    def predict(self) -> None:
+        """Once >= 6 are named in this camera: every marker's predicted position (pinhole fit)."""
+        name = self.names[self.cam]
+        self.predicted.pop(name, None)
+        if self.named(self.cam) < NEED:
+            return
+        try:
+            fit = core("labrig.calibrate.fit", "fit_pinhole_dlt", "predicting the markers")
+            project = core("labrig.calibrate.dlt", "project", "predicting the markers")
+            img = self.images[name]
+            self.predicted[name] = project(fit(self.obj, self.seeds[self.cam], (img.shape[1], img.shape[0])), self.obj)
+        except Exception as exc:            # a degenerate set of names: say so, keep naming
+            self.set_status(f"{name}: cannot predict from these names yet ({exc})")
 
     def named(self, cam: int) -> int:
         return 0 if self.seeds is None else int(np.isfinite(self.seeds[cam, :, 0]).sum())
@@ -227,6 +272,8 @@ class CalibrateScreen(AreaScreen):
     def _fitted(self, result) -> None:
         self.result = result
         cal, fits, _ = result
+        rig_gates = core("labrig.calibrate.gates", "rig_gates", "the quality gates")
+        self.gates = rig_gates(fits, cal.image_size)
         for f in fits:
             self.snapped[f.name] = (np.asarray(f.uv, float), list(f.status))
         table = self.query_one("#residuals", DataTable)
@@ -237,15 +284,30 @@ class CalibrateScreen(AreaScreen):
             worst = ", ".join(f"{i + 1}:{res[i]:.2f}" for i in order)
             bad = bool(f.flagged)
             style = "bold red" if bad else ""
-            table.add_row(f.name, str(f.n_markers), Text(f"{f.rms:.3f}", style), f"{f.sigma:.3f}",
+            g = next(g for g in self.gates if g.camera == f.name)
+            style = "" if g.ok else "bold red"
+            table.add_row(Text(f.name, style), Text(f"{f.n_markers}/{g.predicted_visible}", style),
+                          Text(f"{f.rms:.3f}", style), f"{f.sigma:.3f}",
                           Text(worst, "red" if bad else "yellow"),
-                          Text(", ".join(map(str, f.flagged)) or "none", style), key=f.name)
-        self.show("fitted: a saves the calibration")
+                          Text(", ".join(map(str, f.flagged)) or "none", style),
+                          Text("ok" if g.ok else "; ".join(g.problems), "green" if g.ok else "bold red"), key=f.name)
+        bad = [g.camera for g in self.gates if not g.ok]
+        self.show("fitted: every camera passes its gates; a saves the calibration" if not bad else
+                  f"fitted: {', '.join(bad)} FAIL the quality gates (red): re-name and fit again, "
+                  "or A saves anyway (the override is stored)")
 
-    def action_accept(self) -> None:
+    def action_accept(self, anyway: bool = False) -> None:
         if self.result is None:
             self.set_status("fit first (f)")
             return
+        bad = [g for g in (self.gates or []) if not g.ok]
+        if bad and not anyway:
+            self.set_status(f"not saved: {', '.join(g.camera for g in bad)} fail the quality gates "
+                            "(red in the table); A saves anyway with the override stored")
+            return
+        cal = self.result[0]
+        cal.gates = [g.to_dict() for g in self.gates or []]
+        cal.override = ("accepted in labrig tui despite: " + " | ".join(g.line() for g in bad)) if bad else ""
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         self.save_worker(self.app.data_dir / "calibration" / stamp)
 
@@ -259,7 +321,8 @@ class CalibrateScreen(AreaScreen):
             self.fail(exc, "saving the calibration")
             return
         self.app.saved_calibration = Path(path)
-        self.app.call_from_thread(self.show, f"saved {path} (set calibration = \"{path}\" in rig.toml)")
+        note = remember_calibration(self.app, Path(path))
+        self.app.call_from_thread(self.show, f"saved {path}; {note}")
 
     # ---- display -------------------------------------------------------------------
     def set_status(self, text: str) -> None:
@@ -270,7 +333,7 @@ class CalibrateScreen(AreaScreen):
         if not self.images:
             view.caption = "no calibration images: press o to load (simulated rig or a folder)"
             view.set_image(None)
-            self.set_status(note or "o: load images")
+            self.set_status(note or f"o: load images · {calibration_label(self.app)}")
             return
         name = self.names[self.cam]
         marks = [Marker(x, y, (150, 150, 150), filled=False) for x, y in self.dets.get(name, [])]
@@ -283,11 +346,83 @@ class CalibrateScreen(AreaScreen):
             for i, (x, y) in enumerate(uv):
                 if np.isfinite(x):
                     marks.append(Marker(x, y, (255, 60, 60) if i in flagged else (60, 220, 60), True, str(i + 1)))
+        pred = self.predicted.get(name)
+        if pred is not None and uv_status is None:
+            for i, (x, y) in enumerate(pred):
+                if np.isfinite(x) and not np.isfinite(self.seeds[self.cam, i, 0]):
+                    marks.append(Marker(x, y, (80, 200, 255), False, str(i + 1)))
         for i, (x, y) in enumerate(self.seeds[self.cam]):
             if np.isfinite(x):
                 marks.append(Marker(x, y, (255, 220, 0), True, str(i + 1)))
+        self.query_one("#calmap", Static).update(object_map(self.obj, self.marker, self.seeds[self.cam],
+                                                             self.sides[self.cam] if self.sides else "right"))
         view.set_markers(marks)
         view.caption = f"{name} ({self.cam + 1}/{len(self.names)})"
         n_snap = 0 if uv_status is None else int(np.isfinite(uv_status[0][:, 0]).sum())
-        self.set_status(note or f"{name}: naming marker {self.marker + 1}/{len(self.obj)} · named "
-                                f"{self.named(self.cam)}/{NEED}+ · snapped {n_snap} · balls {len(self.dets.get(name, []))}")
+        self.set_status(note or f"{name}: naming marker {self.marker + 1}/{len(self.obj)} (highlighted on the map) · "
+                                f"named {self.named(self.cam)}/{NEED}+ · found {n_snap} · {calibration_label(self.app)}")
+
+
+def object_map(obj: np.ndarray | None, current: int, named: np.ndarray, side: str = "right",
+               width: int = 72, height: int = 7) -> Text:
+    """A numbered map of the object from the side a camera films it (x along, z up; the
+    left-side cameras see x mirrored): the current id reversed, named ids green."""
+    if obj is None:
+        return Text("")
+    x = obj[:, 0] if side == "right" else -obj[:, 0]
+    z = obj[:, 2]
+    cols = np.rint((x - x.min()) / max(np.ptp(x), 1e-9) * (width - 3)).astype(int)
+    rows = np.rint((z.max() - z) / max(np.ptp(z), 1e-9) * (height - 1)).astype(int)
+    grid: list[list[tuple[str, str, int]]] = [[(" ", "", -1)] * width for _ in range(height)]
+    for m in np.argsort(obj[:, 1] if side == "right" else -obj[:, 1])[::-1]:   # near markers win
+        label = str(m + 1)
+        style = "reverse bold" if m == current else ("green" if np.isfinite(named[m, 0]) else "")
+        for k, ch in enumerate(label):
+            c = min(width - 1, cols[m] + k)
+            grid[rows[m]][c] = (ch, style, int(m))
+    text = Text()
+    for r, line in enumerate(grid):
+        k = 0
+        while k < len(line):                      # one run per label, so each id is one span
+            j = k
+            while j + 1 < len(line) and line[j + 1][2] == line[k][2] and line[k][2] >= 0:
+                j += 1
+            text.append("".join(ch for ch, _, _ in line[k:j + 1]), line[k][1])
+            k = j + 1
+        if r < height - 1:
+            text.append("\n")
+    return text
+
+
+def calibration_label(app) -> str:
+    """What the rig calibrates with now: the accepted calibration, else rig.toml's, else how to get one."""
+    path, label = current_calibration(app)
+    return label
+
+
+def current_calibration(app) -> tuple[Path | None, str]:
+    """(calibration directory or None, a one-line label) - also for the Track screen."""
+    path = getattr(app, "saved_calibration", None) or getattr(app.config, "calibration", None)
+    if path is None:
+        return None, "no calibration: name 6+ markers per camera, f fits, a saves (Calibrate screen, 3)"
+    return Path(path), f"calibration {Path(path).name}"
+
+
+def remember_calibration(app, path: Path) -> str:
+    """Store the accepted calibration in the app's config and in rig.toml (when the app has one)."""
+    try:
+        app.config.calibration = path
+    except Exception:                              # a frozen config: the app attribute still holds it
+        pass
+    cfg = getattr(app, "config_path", None)
+    if cfg is None:
+        return "no rig.toml open: set calibration = \"%s\" in yours" % path
+    text = Path(cfg).read_text() if Path(cfg).exists() else ""
+    line = f'calibration = "{path}"'
+    head, sep, rest = text.partition("\n[")                  # top-level keys come before any table
+    if re.search(r"(?m)^calibration\s*=.*$", head):
+        head = re.sub(r"(?m)^calibration\s*=.*$", line.replace("\\", "\\\\"), head)
+    else:
+        head = head.rstrip("\n") + ("\n" if head.strip() else "") + line + "\n"
+    Path(cfg).write_text(head + sep + rest)
+    return f"stored in {cfg}"

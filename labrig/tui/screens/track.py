@@ -21,6 +21,7 @@ from textual.widgets import DataTable, Input, ProgressBar, Static
 from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
 from labrig.tracks import STATUS
 from labrig.tui.core import core
+from labrig.tui.screens.calibrate import current_calibration
 from labrig.tui.screens.base import AreaScreen
 
 
@@ -71,7 +72,7 @@ class TrackScreen(AreaScreen):
     def body(self) -> ComposeResult:
         yield Input(placeholder="/ filter: subject, session or trial name", id="trackfilter")
         yield DataTable(id="trials", cursor_type="row", zebra_stripes=True)
-        yield Static("select a trial, t tracks it", id="trackphase")
+        yield Static(f"select a trial, t tracks it · {current_calibration(self.app)[1]}", id="trackphase")
         yield ProgressBar(id="trackbar", total=100, show_eta=False)
         yield Static("", id="tracksummary")
 
@@ -188,10 +189,10 @@ class TrackScreen(AreaScreen):
     def attach_worker(self, path: str) -> None:
         app = self.app
         try:
-            source = getattr(app, "saved_calibration", None) or app.config.calibration
-            if source is None:
-                raise LookupError("no calibration: accept one on the Calibrate screen (3) or set "
-                                  "calibration in rig.toml")
+            source, label = current_calibration(app)
+            if source is None:                       # a user message, not an error (issue 15)
+                app.call_from_thread(self.query_one("#trackphase", Static).update, label)
+                return
             load_caldir = core("labrig.calibrate.report", "load_caldir", "loading the calibration")
             attach = core("labrig.trial", "attach_calibration", "attaching the calibration")
             attach(path, load_caldir(source))
