@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from labrig.calibrate.distortion import choose_model, project_distorted
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.calibrate.fit import fit_dlt
 from labrig.calibrate.rig import find_markers
 from labrig.sim.lego_scenes import HELD_OUT_FROM, random_scene

@@ -25,7 +25,7 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_size_at, find_ball
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.calibrate.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt, leave_one_out
 from labrig.errors import CalibrationError
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from labrig.calibrate.gates import rig_gates
 from labrig.calibrate.io import write_atomic, write_dlt_csv, write_points_csv
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.errors import CalibrationError
 
 

@@ -18,7 +18,7 @@ from labrig.calibrate.distortion import choose_model, project_distorted
 from labrig.calibrate.finding import find_markers_scaled
 from labrig.calibrate.fit import fit_dlt, leave_one_out, rms_residual, validate_object_points
 from labrig.calibrate.gates import rig_gates
-from labrig.calibrate.model import RigCalibration
+from labrig.geometry.calibration import RigCalibration
 from labrig.calibrate.outliers import find_outliers
 from labrig.errors import CalibrationError
 

@@ -1,9 +1,10 @@
 """Point 5 of issue 15: the lens-distortion model, chosen by leave-one-out, used to project and reconstruct."""
 import numpy as np
 
-from labrig.calibrate.distortion import choose_model, distort, identity, undistort
-from labrig.calibrate.dlt import project
-from labrig.calibrate.model import RigCalibration
+from labrig.calibrate.distortion import choose_model
+from labrig.geometry.distortion import distort, identity, undistort
+from labrig.geometry.dlt import project
+from labrig.geometry.calibration import RigCalibration
 from labrig.calibrate.rig import calibrate_rig
 from labrig.sim.lego_scenes import LegoScene
 

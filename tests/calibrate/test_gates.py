@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from labrig.calibrate.dlt import dlt_from_camera_matrix, project
+from labrig.geometry.dlt import dlt_from_camera_matrix, project
 from labrig.calibrate.gates import check_accept, rig_gates
 from labrig.calibrate.io import write_object_csv, write_points_csv
 from labrig.calibrate.rig import calibrate_rig

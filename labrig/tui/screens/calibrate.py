@@ -214,7 +214,7 @@ class CalibrateScreen(AreaScreen):
             return
         try:
             fit = core("labrig.calibrate.fit", "fit_pinhole_dlt", "predicting the markers")
-            project = core("labrig.calibrate.dlt", "project", "predicting the markers")
+            project = core("labrig.geometry.dlt", "project", "predicting the markers")
             img = self.images[name]
             self.predicted[name] = project(fit(self.obj, self.seeds[self.cam], (img.shape[1], img.shape[0])), self.obj)
         except Exception as exc:            # a degenerate set of names: say so, keep naming

@@ -13,9 +13,9 @@ import json
 
 import numpy as np
 
-from labrig.calibrate import dlt
-from labrig.calibrate.distortion import distort, undistort
 from labrig.errors import CalibrationError
+from labrig.geometry import dlt
+from labrig.geometry.distortion import distort, undistort
 
 
 @dataclasses.dataclass
@@ -30,7 +30,7 @@ class RigCalibration:
     marker_residuals: np.ndarray | None = None  # (C, M) px, NaN where not visible
     source: str = ""                          # free text: how it was made
     origin: str = "upper-left"                # always upper-left inside labrig
-    distortion: np.ndarray | None = None      # (C, 7) [cx, cy, f, k1, k2, p1, p2] (calibrate.distortion); None = plain DLT
+    distortion: np.ndarray | None = None      # (C, 7) [cx, cy, f, k1, k2, p1, p2] (geometry.distortion); None = plain DLT
     gates: list | None = None                 # per camera: calibrate.gates.Gate.to_dict()
     override: str = ""                        # why it was accepted although a gate failed
 
@@ -72,7 +72,7 @@ class RigCalibration:
         return np.stack([undistort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
 
     def reconstruct(self, uv: np.ndarray, min_cameras: int = 2):
-        """labrig.calibrate.dlt.reconstruct through the lens model: (xyz, residual, reproj)."""
+        """labrig.geometry.dlt.reconstruct through the lens model: (xyz, residual, reproj)."""
         return dlt.reconstruct(self.coefs, self.undistort(uv), min_cameras)
 
     @property
