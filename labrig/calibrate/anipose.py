@@ -5,7 +5,10 @@ pixels, upper-left origin, x_cam = R X + t, Rodrigues rotation vector),
 so each DLT is decomposed into K, R, t (labrig.geometry.dlt.decompose_dlt).
 Two things do not carry over and are reported by :func:`anipose_export_error`:
 the DLT's skew term (OpenCV's camera matrix has no skew, so it is dropped)
-and nothing else - distortion is written as zeros because a DLT has none.
+and the lens model's centre and scale, which labrig takes from the DLT's
+intrinsics before the distortion fit (OpenCV uses the camera matrix). A
+camera with lens distortion (labrig.geometry.distortion) gets its k1, k2,
+p1, p2 (k3 = 0); a plain DLT gets zeros.
 World units stay millimetres (anipose does not care about units).
 """
 from __future__ import annotations
@@ -15,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from labrig.geometry.dlt import decompose_dlt, project
+from labrig.geometry.dlt import decompose_dlt
 from labrig.geometry.calibration import RigCalibration
 
 
@@ -25,6 +28,14 @@ def _pinhole(L):
     K0[0, 1] = 0.0
     rvec, _ = cv2.Rodrigues(R)
     return K0, R, rvec.ravel(), t, K
+
+
+def _dist(cal: RigCalibration, c: int) -> np.ndarray:
+    """OpenCV distCoeffs (k1, k2, p1, p2, k3) of camera c."""
+    if cal.distortion is None:
+        return np.zeros(5)
+    k1, k2, p1, p2 = cal.distortion[c, 3:]
+    return np.array([k1, k2, p1, p2, 0.0])
 
 
 def _fmt(v) -> str:
@@ -44,11 +55,12 @@ def anipose_toml(cal: RigCalibration) -> str:
     lines = []
     for i, (name, L) in enumerate(zip(cal.camera_names, cal.coefs)):
         K0, _, rvec, t, _ = _pinhole(L)
+        dist = _dist(cal, i)
         lines += [f"[cam_{i}]",
                   f"name = {_fmt(name)}",
                   f"size = {_fmt([int(cal.image_size[0]), int(cal.image_size[1])])}",
                   f"matrix = {_fmt([list(r) for r in K0])}",
-                  f"distortions = {_fmt([0.0] * 5)}",
+                  f"distortions = {_fmt(list(dist))}",
                   f"rotation = {_fmt(list(rvec))}",
                   f"translation = {_fmt(list(t))}",
                   ""]
@@ -78,8 +90,9 @@ def anipose_export_error(cal: RigCalibration, points: np.ndarray | None = None) 
         points = np.stack(np.meshgrid(g, g, g), axis=-1).reshape(-1, 3)
     points = np.asarray(points, dtype=float)
     out = np.zeros(cal.n_cameras)
+    labrig_uv = cal.project(points)                                   # (N, C, 2) with the lens model
     for c, L in enumerate(cal.coefs):
         K0, _, rvec, t, _ = _pinhole(L)
-        uv, _ = cv2.projectPoints(points.reshape(-1, 1, 3), rvec, t, K0, np.zeros(5))
-        out[c] = float(np.max(np.linalg.norm(uv.reshape(-1, 2) - project(L, points), axis=1)))
+        uv, _ = cv2.projectPoints(points.reshape(-1, 1, 3), rvec, t, K0, _dist(cal, c))
+        out[c] = float(np.max(np.linalg.norm(uv.reshape(-1, 2) - labrig_uv[:, c], axis=1)))
     return out

@@ -49,3 +49,17 @@ def test_plain_dlt_stays_plain():
                          image_size=(2048, 700))
     assert "distortion" in cal.to_dict() and cal.to_dict()["distortion"] is None
     assert RigCalibration.from_json(cal.to_json()).distortion is None
+
+
+def test_anipose_export_carries_the_distortion():
+    from labrig.calibrate.anipose import anipose_export_error, anipose_toml
+
+    noisy = TRUE + np.random.default_rng(3).normal(0, 0.05, TRUE.shape)
+    cal, _ = calibrate_rig(OBJ, noisy, [c.name for c in CAMS], (2048, 700))
+    assert cal.distorted
+    text = anipose_toml(cal)
+    assert "distortions = [ 0.0, 0.0, 0.0, 0.0, 0.0,]" not in text
+    err = anipose_export_error(cal, GRID)
+    zero = cal.subset(cal.camera_names)
+    zero.distortion = None                      # what a zero-distortion export would do
+    assert err.max() < 0.5 * np.abs(cal.project(GRID) - zero.project(GRID)).max()
