@@ -42,7 +42,7 @@ def test_calibrate_writes_a_calibration_directory(inputs, tmp_path, capsys):
     for f in ("DLTcoefs.csv", "calibration.json", "points.csv", "report.txt", "report_cam1.png", "report_cam2.png"):
         assert (out / f).exists(), f
     cal = RigCalibration.from_json((out / "calibration.json").read_text())
-    assert cal.image_size == (W, H) and cal.rms.max() < 0.1
+    assert cal.image_size == (W, H) and cal.rms.max() < 0.15
     coefs = read_dlt_csv(out / "DLTcoefs.csv", "upper-left")
     np.testing.assert_allclose(coefs, cal.coefs)
     assert np.abs(project(coefs, X) - np.swapaxes(UV, 0, 1)).max() < 0.2

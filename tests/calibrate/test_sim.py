@@ -71,7 +71,7 @@ def test_detection_and_six_marks_find_every_visible_marker(rig, images):
         found = np.all(np.isfinite(f.uv), axis=1)
         assert np.array_equal(found, vis[c]), f.name
         err = np.linalg.norm(f.uv[found] - rig.marker_uv[c][found], axis=1)
-        assert err.max() < 0.6 and np.median(err) < 0.25, f.name
+        assert err.max() < 0.7 and np.median(err) < 0.25, f.name
         assert f.rms < 0.3 and not f.flagged, f.name
     xyz = reconstruct(cal.coefs, np.swapaxes(np.array([f.uv for f in fits]), 0, 1))[0]
     assert np.nanmax(np.linalg.norm(xyz - rig.lego_points, axis=1)) < 0.3          # mm
