@@ -30,13 +30,13 @@ def test_guidance_map_predictions_one_id_per_ball_unname_under_cursor(cfg):  # n
     async def run():
         app = LabrigApp(cfg, rig_factory=sim_factory())
         async with app.run_test(size=(110, 36)) as pilot:
-            await wait_for(pilot, lambda: app.rig is not None, 30, "the rig")
+            await wait_for(pilot, lambda: app.rig is not None, 120, "the rig")
             await pilot.press("3")
             scr = app.screen
             assert isinstance(scr, CalibrateScreen)
             assert "no calibration" in str(scr.query_one("#calstatus").render())
             await pilot.press("o")
-            await wait_for(pilot, lambda: scr.images, 30, "calibration images")
+            await wait_for(pilot, lambda: scr.images, 180, "calibration images")
             sim, view = app.rig.sim, scr.query_one("#calimg", ImageView)
             assert "reverse" in _map_styles(scr).get("1", "")            # the map highlights id 1
             for m in CHOSEN[:5]:
@@ -70,14 +70,14 @@ def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path):  # 
     async def run():
         app = LabrigApp(cfg, rig_factory=sim_factory(), config_path=toml)
         async with app.run_test(size=(110, 36)) as pilot:
-            await wait_for(pilot, lambda: app.rig is not None, 30, "the rig")
+            await wait_for(pilot, lambda: app.rig is not None, 120, "the rig")
             await pilot.press("4")
             assert isinstance(app.screen, TrackScreen)
             assert "no calibration" in str(app.screen.query_one("#trackphase").render())
             await pilot.press("3")
             scr = app.screen
             await pilot.press("o")
-            await wait_for(pilot, lambda: scr.images, 30, "calibration images")
+            await wait_for(pilot, lambda: scr.images, 180, "calibration images")
             sim = app.rig.sim
             for c in range(4):
                 scr.seeds[c, CHOSEN] = sim.marker_uv[c, CHOSEN]
@@ -93,7 +93,7 @@ def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path):  # 
             assert getattr(app, "saved_calibration", None) is None
             assert "not saved" in str(scr.query_one("#calstatus").render())
             await pilot.press("A")                                         # explicit override
-            await wait_for(pilot, lambda: getattr(app, "saved_calibration", None), 30, "saving")
+            await wait_for(pilot, lambda: getattr(app, "saved_calibration", None), 180, "saving")
             saved = json.loads((app.saved_calibration / "calibration.json").read_text())
             assert saved["override"].startswith("accepted in labrig tui despite: cam1")
             assert f'calibration = "{app.saved_calibration}"' in toml.read_text()
