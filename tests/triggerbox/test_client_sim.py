@@ -63,8 +63,10 @@ def test_strawlab_firmware_handshake_window_and_first_pulse_offset():
     with strawlab_box() as box:
         assert time.monotonic() - t0 >= 0.6      # no reply during the name-handshake window
         assert box.extensions == 0 and box.first_pulse_count == 1
-        with pytest.raises(DeviceError, match="exactly N"):
-            box.pulses(5)
+        box.set_rate(100)
+        box.pulses(5, wait=True, timeout=3.0)          # no X=: S1, then S2 from the host at pulse 5
+        assert box.emulator.edge_index >= 5 and not box.emulator.running
+        assert box.host_stop.final_count == box.query()[1] >= 5 + box.first_pulse_count
         box.set_rate(250)
         box.synchronize()
         time.sleep(0.05)
@@ -128,7 +130,7 @@ def test_firmware_name_window_in_simavr(simavr_build):
     from labrig.triggerbox.simavr import SimavrHarness
     elf, harness = simavr_build
     with SimavrHarness(elf, harness) as h:
-        s = serial.Serial(h.path, 115200, timeout=2.0)
+        s = serial.Serial(h.path, 9600, timeout=2.0)          # arduino-udev talks 9600 in the window
         try:
             s.write(b"N?")
             reply = s.read(9)
@@ -138,7 +140,13 @@ def test_firmware_name_window_in_simavr(simavr_build):
             reply += s.read(s.in_waiting)
             assert reply[:8] == b"labrig\0\0"
             assert reply[8:] == f"{p.crc8_maxim(reply[:8]):X}".encode()
-            s.write(b"V?")
-            assert p.decode_packet(s.read(10)).value == 14
+            s.baudrate = 115200          # a 115200 byte garbles at 9600 and ends the window: poll V? like hosts
+            for _ in range(20):
+                s.write(b"V?")
+                s.timeout = 0.2
+                got = s.read(10)
+                if len(got) == 10:
+                    break
+            assert p.decode_packet(got).value == 14
         finally:
             s.close()

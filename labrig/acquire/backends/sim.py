@@ -9,7 +9,8 @@ when the host does not keep up, and a timeout from ``get_frame`` when no
 trigger comes. Faults can be injected (:class:`SimFaults`): frames lost in
 transport (counter advances), triggers the camera misses (counter does not
 advance), late delivery, a camera that goes silent, and a camera that is
-unplugged mid-trial.
+unplugged mid-trial; and timestamps that lie (late or early trigger stamps,
+jitter up to a whole period), which must never move a frame (counter first).
 
 The pulse listener runs in the emulator's thread, so it only queues
 (counter, pulse, time); pixels are produced in ``get_frame`` in the capture
@@ -31,6 +32,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from labrig.acquire.camera import Camera, CameraSettings, Capabilities, FrameMeta, TriggerMode
+from labrig.acquire.sensor_timing import timing_for
 from labrig.errors import DeviceDisconnectedError, DeviceTimeoutError
 
 
@@ -53,6 +55,9 @@ class SimFaults:
     drop: frozenset[int] = frozenset()             # lost in transport: counter advances, no frame
     missed_triggers: frozenset[int] = frozenset()  # camera ignores the edge: counter does not advance
     late: dict[int, float] = dataclasses.field(default_factory=dict)  # pulse -> extra delay (s)
+    ts_shift: dict[int, float] = dataclasses.field(default_factory=dict)  # pulse -> timestamp late (+) / early (-) (s)
+    ts_jitter_s: float = 0.0                       # timestamps jitter uniformly by up to this much (s)
+    ts_seed: int = 0
     stop_after: int | None = None                  # from this pulse on, no frames (get_frame times out)
     disconnect_at: int | None = None               # at this pulse the camera is unplugged
 
@@ -97,12 +102,16 @@ class SimCamera(Camera):
         self._bank_key = None
         self._free_thread: threading.Thread | None = None
         self._free_running = False
+        self.sensor_model = "MQ022CG-CM"      # the paper's rig: xiQ MQ022 timing (missed triggers when too fast)
+        self._timing = timing_for(self.sensor_model)
         self._reset_counts()
+        self._rng = np.random.default_rng(self.faults.ts_seed)
         self._listening = False
         self.unplugged = False
 
     def _reset_counts(self) -> None:
         self._seen = 0          # pulses seen since arm
+        self._busy_until = float("-inf")   # sensor exposing/reading out until this trigger time
         self._counter = 0       # acquisition counter (first frame = 1)
         self.counts = {"transport_skipped": 0, "api_skipped": 0, "missed_triggers": 0,
                        "transport_transferred": 0}
@@ -167,9 +176,11 @@ class SimCamera(Camera):
                 self.unplugged = True
                 self._cv.notify_all()
                 return
-            if n in f.missed_triggers:
-                self.counts["missed_triggers"] += 1
+            if n in f.missed_triggers or (self.trigger_mode == "hardware" and t < self._busy_until):
+                self.counts["missed_triggers"] += 1    # busy sensor: the counter does not advance
                 return
+            if self._timing is not None:
+                self._busy_until = t + self._timing.min_period_us(self.settings.exposure_us, self.height) * 1e-6
             self._counter += 1
             if n in f.drop:
                 self.counts["transport_skipped"] += 1
@@ -181,7 +192,10 @@ class SimCamera(Camera):
                 return
             self.counts["transport_transferred"] += 1
             delay = f.late.get(n, 0.0)
-            self._queue.append(_Pending(self._counter, n, t, time.monotonic() + delay))
+            stamp = t + f.ts_shift.get(n, 0.0)
+            if f.ts_jitter_s:
+                stamp += float(self._rng.uniform(-f.ts_jitter_s, f.ts_jitter_s))
+            self._queue.append(_Pending(self._counter, n, stamp, time.monotonic() + delay))
             self._cv.notify_all()
 
     def _get_frame(self, out: np.ndarray, timeout_s: float) -> FrameMeta:
