@@ -19,6 +19,7 @@ import numpy as np
 from labrig.conventions import SIDES, default_camera_sides
 from labrig.errors import CalibrationError
 from labrig.geometry import dlt
+from labrig.geometry.distortion import distort, undistort
 
 
 @dataclasses.dataclass
@@ -34,6 +35,9 @@ class RigCalibration:
     source: str = ""                          # free text: how it was made
     origin: str = "upper-left"                # always upper-left inside labrig
     sides: list[str] | None = None            # side each camera sees; None: labrig's default order
+    distortion: np.ndarray | None = None      # (C, 7) [cx, cy, f, k1, k2, p1, p2] (geometry.distortion); None = plain DLT
+    gates: list | None = None                 # per camera: calibrate.gates.Gate.to_dict()
+    override: str = ""                        # why it was accepted although a gate failed
 
     def __post_init__(self) -> None:
         self.coefs = np.asarray(self.coefs, dtype=float)
@@ -51,6 +55,35 @@ class RigCalibration:
         if len(self.sides) != self.n_cameras or any(s not in SIDES for s in self.sides):
             raise CalibrationError(f"camera sides {self.sides} must be one of {SIDES} per camera "
                                    f"({self.n_cameras} cameras)")
+        if self.distortion is not None:
+            self.distortion = np.asarray(self.distortion, dtype=float)
+            if self.distortion.shape != (self.coefs.shape[0], 7) or not np.all(np.isfinite(self.distortion)):
+                raise CalibrationError(f"lens distortion must be finite (C, 7), got {self.distortion.shape}")
+            if not np.any(self.distortion[:, 3:]):
+                self.distortion = None
+
+    @property
+    def distorted(self) -> bool:
+        return self.distortion is not None
+
+    def project(self, xyz: np.ndarray) -> np.ndarray:
+        """(..., C, 2) pixels of world points (..., 3), through each camera's lens model."""
+        uv = dlt.project(self.coefs, xyz)
+        if self.distortion is not None:
+            uv = np.stack([distort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
+        return uv
+
+    def undistort(self, uv: np.ndarray) -> np.ndarray:
+        """(..., C, 2) observed pixels -> the ideal DLT pixels (identity for a plain DLT)."""
+        uv = np.asarray(uv, dtype=float)
+        if self.distortion is None:
+            return uv
+        return np.stack([undistort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
+
+    def reconstruct(self, uv: np.ndarray, min_cameras: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pixels (..., C, 2), NaN where unseen -> (xyz (..., 3), residual (...,), reprojection error (..., C)),
+        through each camera's lens model (labrig.geometry.dlt.reconstruct on the undistorted pixels)."""
+        return dlt.reconstruct(self.coefs, self.undistort(uv), min_cameras=min_cameras)
 
     @property
     def n_cameras(self) -> int:
@@ -74,6 +107,7 @@ class RigCalibration:
             self, coefs=self.coefs[idx], camera_names=[self.camera_names[i] for i in idx],
             sides=[self.camera_sides[i] for i in idx],
             rms=None if self.rms is None else self.rms[idx],
+            distortion=None if self.distortion is None else self.distortion[idx],
             marker_residuals=None if self.marker_residuals is None else self.marker_residuals[idx])
 
     # --- geometry of the rig
@@ -96,20 +130,13 @@ class RigCalibration:
             out += [(a, b) for k, a in enumerate(cams) for b in cams[k + 1:]]
         return out
 
-    def project(self, xyz: np.ndarray) -> np.ndarray:
-        """World points (..., 3) mm -> pixels (..., C, 2) in every camera."""
-        return dlt.project(self.coefs, xyz)
-
-    def reconstruct(self, uv: np.ndarray, min_cameras: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pixels (..., C, 2), NaN where unseen -> (xyz (..., 3), residual (...,), reprojection error (..., C))."""
-        return dlt.reconstruct(self.coefs, uv, min_cameras=min_cameras)
-
     # --- plain-dict form, used by the HDF5 trial layout and calibration.json ---
     def to_dict(self) -> dict:
         d = {"coefs": self.coefs.tolist(), "camera_names": list(self.camera_names),
              "image_size": list(self.image_size), "created": self.created,
-             "source": self.source, "origin": self.origin, "pixel_base": 0, "sides": self.camera_sides}
-        for k in ("object_points", "rms", "marker_residuals"):
+             "source": self.source, "origin": self.origin, "pixel_base": 0, "sides": self.camera_sides,
+             "gates": self.gates, "override": self.override}
+        for k in ("object_points", "rms", "marker_residuals", "distortion"):
             v = getattr(self, k)
             d[k] = None if v is None else np.asarray(v, dtype=float).tolist()
         return d
@@ -120,10 +147,10 @@ class RigCalibration:
             kw = {k: d[k] for k in ("coefs", "camera_names", "image_size")}
         except KeyError as exc:
             raise CalibrationError(f"calibration record lacks field {exc.args[0]!r}") from exc
-        for k in ("created", "source", "sides"):
+        for k in ("created", "source", "sides", "gates", "override"):
             if d.get(k) is not None:
                 kw[k] = d[k]
-        for k in ("object_points", "rms", "marker_residuals"):
+        for k in ("object_points", "rms", "marker_residuals", "distortion"):
             if d.get(k) is not None:
                 kw[k] = np.asarray(d[k], dtype=float)
         if d.get("origin", "upper-left") != "upper-left":
