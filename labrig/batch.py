@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Callable
 
 from labrig.errors import ConfigError, LabrigError, TrackingError
-from labrig.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+from labrig.track.service import track_and_store
+from labrig.trial import list_tracking_runs, read_tracking_run
 
 LOCK_SUFFIX = ".tracking.lock"
 from labrig.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
@@ -186,11 +187,7 @@ def track_one(path: str | Path, init: str | Path | None, track_fn=None, options:
             if done:
                 return TrialResult(str(path), "skipped", done, "already tracked")
             fn = _resolve(track_fn)
-            with open_trial(path) as reader:
-                run = fn(reader, None if init is None else str(init), **(options or {}))
-            if not hasattr(run, "xy") or not hasattr(run, "status"):
-                raise TrackingError(f"the tracker returned {type(run).__name__}, not a TrackingRun")
-            name = write_tracking_run(path, run)
+            name = track_and_store(path, init, track=fn, **(options or {})).name
         finally:
             lock.unlink(missing_ok=True)
         return TrialResult(str(path), "tracked", name, "", clock() - t0)

@@ -77,8 +77,8 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     from labrig.errors import ConfigError
     from labrig.evaluate import accuracy
     from labrig.sim.rig import SimRig
-    from labrig.track.pipeline import track_trial
-    from labrig.trial import TrialMeta, attach_calibration, open_trial, write_tracking_run
+    from labrig.track.service import track_and_store
+    from labrig.trial import TrialMeta, attach_calibration, open_trial
 
     if frames < 10:
         raise ConfigError(f"--frames must be at least 10, got {frames}")
@@ -140,9 +140,9 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     init_csv = out / "init.csv"
     init_csv.write_text(init_rows(truth.uv, sim.camera_names, sim.sides, rng))
     t0 = time.perf_counter()
-    run = track_trial(trial, init_csv, method="full", progress=_bar("tracking"))
-    dt = time.perf_counter() - t0
-    name = write_tracking_run(trial, run)
+    stored = track_and_store(trial, init_csv, method="full", progress=_bar("tracking"))
+    run, name = stored.run, stored.name
+    dt = run.runtime_s or time.perf_counter() - t0
     _say(f"      {frames} four-camera frames in {dt:.1f} s ({frames / dt:.1f} frames/s); stored as "
          f"tracking/{name} in the trial file")
     with open_trial(trial) as r:

@@ -70,8 +70,8 @@ def _track(args) -> int:
             raise TrackingError("--from-frame and --corrections apply to one trial file, not a session directory")
         from labrig.batch import run_batch
         return run_batch(args, options={"method": args.method, "params": _params(args)})
-    from labrig.track.pipeline import track_trial
-    from labrig.trial import read_tracking_run, write_tracking_run, list_tracking_runs
+    from labrig.track.service import track_and_store
+    from labrig.trial import list_tracking_runs, read_tracking_run
     params = _params(args)
     prior = None
     if args.from_frame is not None:
@@ -87,10 +87,11 @@ def _track(args) -> int:
         if done % 50 == 0 or done == total:
             print(f"\rframe {done}/{total}", end="", file=sys.stderr, flush=True)
 
-    run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
-                      from_run=prior, from_frame=args.from_frame, progress=progress)
+    stored = track_and_store(args.trial, args.init, method=args.method, params=params,
+                             corrections=args.corrections, from_run=prior, from_frame=args.from_frame,
+                             progress=progress)
     print(file=sys.stderr)
-    name = write_tracking_run(args.trial, run)
+    run, name = stored.run, stored.name
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
     print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
     return 0

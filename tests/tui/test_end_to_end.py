@@ -12,7 +12,8 @@ from labrig.tui.app import LabrigApp
 from labrig.tui.screens.calibrate import CalibrateScreen
 from labrig.tui.screens.record import RecordScreen
 from labrig.tui.screens.review import ReviewScreen
-from labrig.tui.screens.track import TrackScreen, init_path
+from labrig.track.service import init_path
+from labrig.tui.screens.track import TrackScreen
 from labrig.tui.widgets.errors import ErrorDialog
 from labrig.tui.widgets.image import ImageView
 

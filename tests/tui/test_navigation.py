@@ -23,6 +23,8 @@ def test_keys_switch_screens_and_back(cfg):
             await pilot.press(key)
             await pilot.pause()
             seen.append((pilot.app.current_mode, pilot.app.screen.AREA))
+            if key == "2":                  # the Record screen opens typing into the subject: escape leaves it
+                await pilot.press("escape")
         return seen
     seen = _run(LabrigApp(cfg, autoconnect=False), steps)
     assert seen == [("record", "Record"), ("calibrate", "Calibrate"), ("track", "Track"), ("review", "Review"),

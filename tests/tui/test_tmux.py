@@ -52,11 +52,15 @@ def test_labrig_tui_in_tmux_80x24(tmp_path):
         _wait_screen(sock, "Record · SIMULATED RIG")
         # wait for the form itself: a notification toast can cover it for a few seconds
         _wait_screen(sock, "4.00 s at 250 Hz", "frames")
-        _tmux(sock, "send-keys", "-t", "labrig", "?")
+        _tmux(sock, "send-keys", "-t", "labrig", "m", "7")       # typing goes into the subject field
+        _wait_screen(sock, "subject  m7")
+        _tmux(sock, "send-keys", "-t", "labrig", "F1")          # help, also from inside a field
         _wait_screen(sock, "labrig terminal UI")
         _tmux(sock, "send-keys", "-t", "labrig", "Escape")
         time.sleep(0.5)          # a lone ESC: keys sent right after it would read as alt+key
         _wait_screen(sock, "Record · SIMULATED RIG")
+        _tmux(sock, "send-keys", "-t", "labrig", "Escape")   # leave the subject field, where typing goes
+        time.sleep(0.5)
         _tmux(sock, "send-keys", "-t", "labrig", "4")
         _wait_screen(sock, "no trials in")
         _tmux(sock, "send-keys", "-t", "labrig", "C-q")

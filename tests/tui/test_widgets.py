@@ -118,8 +118,8 @@ def test_image_view_half_blocks_markers_and_click():
 
 
 def test_run_summary_counts_each_cameras_own_paws():
+    from labrig.track.service import summarize
     from labrig.tracks import STATUS, TrackingRun
-    from labrig.tui.screens.track import run_summary
     run = TrackingRun.empty(5, 4)                    # all 'lost', also the other side's (untracked) cells
     own = [[0, 1], [0, 1], [2, 3], [2, 3]]
     for c, paws in enumerate(own):
@@ -129,9 +129,13 @@ def test_run_summary_counts_each_cameras_own_paws():
     run.status[4, 3, 3] = STATUS["lost"]
     run.status[1:3, 1, 0] = STATUS["interpolated"]
     run.events = [{"frame": 1, "camera": "cam1", "kind": "collision_II_end"}, {"frame": 1, "kind": "swap"}]
-    text = run_summary(run, ["right", "right", "left", "left"])
+    summary = summarize(run, ["right", "right", "left", "left"])
+    text = summary.format()
     assert "collisions resolved 2" in text
-    assert "predicted 1, interpolated 2, remapped 1, lost 1" in text
+    assert summary.frames_with["predicted"] == 1 and summary.frames_with["interpolated"] == 2
+    assert summary.frames_with["remapped"] == 1 and summary.frames_with["lost"] == 1
+    assert "interpolated 2, remapped 1, lost 1" in text
+    assert "WARNING" in text and "interpolated" in text         # 2 of 5 frames: over the 20% share
 
 
 @pytest.mark.parametrize("kind", ["TGPImage", "SixelImage"])

@@ -1,5 +1,7 @@
-"""What every area screen shares: header, footer, the simulated-rig banner, error reporting."""
+"""What every area screen shares: header, footer, the simulated-rig banner, errors, palette commands."""
 from __future__ import annotations
+
+from typing import Callable, Iterable
 
 from textual.app import ComposeResult
 from textual.screen import Screen
@@ -26,3 +28,14 @@ class AreaScreen(Screen):
     def fail(self, exc: BaseException, doing: str) -> None:
         """Report an error from a worker thread in the error dialog."""
         self.app.error_from_thread(exc, doing)
+
+    def palette_commands(self) -> Iterable[tuple[str, str, Callable[[], object]]]:
+        """Every action of this screen's key bindings, for the command palette: (title, help, callback)."""
+        seen = set()
+        for binding in self.BINDINGS:
+            if not binding.description or binding.action in seen:
+                continue
+            seen.add(binding.action)
+            key = binding.key_display or binding.key.split(",")[0]
+            yield (f"{self.AREA}: {binding.description} ({key})", binding.tooltip or binding.description,
+                   lambda a=binding.action: self.run_action(a))

@@ -23,7 +23,8 @@ from textual.binding import Binding
 from textual.containers import Horizontal
 from textual.widgets import Button, DataTable, Input, Static
 
-from labrig.tui.core import core
+from labrig.calibrate import service as calibration
+from labrig.errors import ConfigError
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
@@ -91,16 +92,16 @@ class CalibrateScreen(AreaScreen):
     def load_worker(self, folder: str) -> None:
         app = self.app
         try:
-            prepare_image = core("labrig.calibrate.rig", "prepare_image", "calibration")
-            detect_balls = core("labrig.calibrate.markers", "detect_balls", "ball detection")
+            prepare_image = calibration.prepare_image
+            detect_balls = calibration.detect_balls
             if folder:
-                read_image = core("labrig.calibrate.commands", "read_image", "reading calibration images")
+                read_image = calibration.read_image
                 raws = {n: read_image(Path(folder) / f"{n}.png") for n in self.names}
                 obj_path = app.config.calibration_object
                 if obj_path is None and not (Path(folder) / "lego_object.csv").exists():
-                    raise FileNotFoundError(f"no calibration object: set calibration_object in rig.toml "
+                    raise ConfigError(f"no calibration object: set calibration_object in rig.toml "
                                             f"or put lego_object.csv in {folder}")
-                read_object_csv = core("labrig.calibrate.io", "read_object_csv", "the calibration object")
+                read_object_csv = calibration.read_object_csv
                 obj = read_object_csv(obj_path or Path(folder) / "lego_object.csv")
             elif getattr(app.rig, "sim", None) is not None:
                 sim = app.rig.sim          # the simulated Lego object, as the simulator renders it
@@ -109,12 +110,12 @@ class CalibrateScreen(AreaScreen):
             elif app.rig is not None:
                 # a real rig: grab one frame per camera of the object in place, and its measured points
                 if app.config.calibration_object is None:
-                    raise FileNotFoundError("set calibration_object (the Lego object CSV) in rig.toml")
+                    raise ConfigError("set calibration_object (the Lego object CSV) in rig.toml")
                 raws = dict(zip(self.names, app.rig.grab()))
-                obj = core("labrig.calibrate.io", "read_object_csv", "the calibration object")(
+                obj = calibration.read_object_csv(
                     app.config.calibration_object)
             else:
-                raise LookupError("the rig is not connected: connect it on the Rig screen (1, c) or give "
+                raise ConfigError("the rig is not connected: connect it on the Rig screen (1, c) or give "
                                   "a folder of calibration images")
             bayers = {c.name: c.bayer for c in app.config.cameras}
             images = {n: prepare_image(raw, bayers[n] if raw.ndim == 2 else None, None, name=n)
@@ -190,7 +191,7 @@ class CalibrateScreen(AreaScreen):
     def snap_worker(self, cam: int) -> None:
         name = self.names[cam]
         try:
-            find_markers = core("labrig.calibrate.rig", "find_markers", "snapping markers")
+            find_markers = calibration.find_markers
             uv, status = find_markers(self.images[name], self.obj, self.seeds[cam])
         except Exception as exc:
             self.fail(exc, f"snapping the markers of {name}")
@@ -215,7 +216,7 @@ class CalibrateScreen(AreaScreen):
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
     def fit_worker(self, seeds) -> None:
         try:
-            calibrate_images = core("labrig.calibrate.rig", "calibrate_images", "fitting the calibration")
+            calibrate_images = calibration.calibrate_images
             images = {n: self.images[n] for n in self.names}
             result = calibrate_images(images, self.obj, seeds, bayer=None, source="labrig tui")
         except Exception as exc:
@@ -252,7 +253,7 @@ class CalibrateScreen(AreaScreen):
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
     def save_worker(self, caldir: Path) -> None:
         try:
-            save_caldir = core("labrig.calibrate.report", "save_caldir", "saving the calibration")
+            save_caldir = calibration.save_caldir
             cal, fits, images = self.result
             path = save_caldir(caldir, cal, fits, images)
         except Exception as exc:

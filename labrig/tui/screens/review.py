@@ -1,31 +1,36 @@
 """Review screen: a trial's frames with the tracked paws, stepping, playing, jumping, correcting, re-tracking.
 
-Frames are read with labrig.trial.open_trial; runs with read_tracking_run.
+Frames are read with labrig.trial.open_trial; runs with track.service.latest_run.
 Paws are drawn filled where the camera saw them itself (detected, predicted,
 corrected) and hollow where the position was remapped from the other side's
 camera or interpolated over a short gap. Before a trial is tracked the same clicks place the initial paw
 positions (frame 0, both paws of each camera's side), written to the init
-file with labrig.track.init.write_points. After tracking, a click (or enter)
-puts the selected paw at the cursor as a correction; ``r`` re-tracks forward
-from the first correction (track_trial with from_run/from_frame) in a
-worker, and ``w`` saves the result as a new tracking run.
+file (track.service.write_init). After tracking, a click (or enter) puts
+the selected paw at the cursor as a correction; ``r`` re-tracks forward
+from the first correction (track.service.retrack) in a worker, ``c``
+cancels it, and ``w`` saves the result as a new tracking run. ``n`` steps
+through every frame needing a look (track.service.frames_to_review: a paw
+lost, remapped, predicted, scored worst, or jumping).
 """
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 
+from rich.text import Text
 import numpy as np
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import Input, Static
 
 from labrig.conventions import PAWS, paw_side
+from labrig.track import service as tracking
 from labrig.tracks import STATUS, STATUS_NAMES
-from labrig.tui.core import core
+from labrig.trial import open_trial
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.screens.review_edit import CorrectionsMixin
-from labrig.tui.screens.track import init_path
+from labrig.tui.widgets.eta import eta_text
 from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
 
@@ -38,17 +43,19 @@ HOLLOW = {STATUS["remapped"], STATUS["interpolated"]}
 class ReviewScreen(CorrectionsMixin, AreaScreen):
     AREA = "Review"
     AUTO_FOCUS = "#frame"
-    BINDINGS = [Binding("comma", "step(-1)", "Step", key_display=", ."),
-                Binding("full_stop", "step(1)", "Next", show=False),
-                Binding("space", "play", "Play"), Binding("g", "goto", "Go to"),
-                Binding("n", "next_problem", "Lost"),
-                Binding("left_square_bracket", "camera(-1)", "Cam", key_display="[ ]"),
+    BINDINGS = [Binding("w", "save", "Save"), Binding("r", "retrack", "Re-track"),
+                Binding("c", "cancel_retrack", "Cancel"),
+                Binding("n", "next_problem", "Next look"),
+                Binding("comma", "step(-1)", "Step", key_display=", ."),
+                Binding("full_stop", "step(1)", "Step on", show=False),
+                Binding("space", "play", "Play", show=False), Binding("g", "goto", "Go to frame", show=False),
+                Binding("left_square_bracket", "camera(-1)", "Camera", key_display="[ ]", show=False),
                 Binding("right_square_bracket", "camera(1)", show=False),
-                Binding("p", "paw", "Paw"), Binding("enter", "place", "Place", show=False),
-                Binding("r", "retrack", "Re-track"), Binding("w", "save", "Save"),
-                Binding("o", "open", "Open", show=False)]
+                Binding("p", "paw", "Paw", show=False), Binding("enter", "place", "Place paw", show=False),
+                Binding("o", "open", "Open the selected trial", show=False)]
     DEFAULT_CSS = """
-    ReviewScreen #reviewstatus { height: 2; padding: 0 1; }
+    ReviewScreen #reviewstatus { height: auto; max-height: 3; padding: 0 1; }
+    ReviewScreen #runsummary { height: auto; max-height: 4; padding: 0 1; color: $text-muted; }
     ReviewScreen #goto { height: 1; border: none; display: none; }
     ReviewScreen #goto:focus { border: none; }
     ReviewScreen #goto.shown { display: block; }
@@ -56,6 +63,7 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
 
     def body(self) -> ComposeResult:
         yield Static("", id="reviewstatus")
+        yield Static("", id="runsummary")
         yield Input(placeholder="frame number, enter to jump", id="goto", type="integer")
         yield image_view(self.app, id="frame")
 
@@ -73,7 +81,29 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
         self.corrections: dict = {}     # {(frame, cam, paw): (x, y)}
         self._playing = None
         self._cancel: threading.Event | None = None
+        self._wait: dict | None = None
+        self._looks = None               # frames to look at of (run id, camera)
+        self.app.unsaved["review"] = self.unsaved_work
+        self.set_interval(0.25, self._tick)
         self.open_trial(self.app.review_trial)
+
+    def unsaved_work(self) -> str:
+        """What would be lost now ('' when nothing): for the quit question."""
+        if getattr(self, "path", None) is None:
+            return ""
+        what = []
+        if self.unsaved:
+            what.append(f"a re-tracked run of {self.path.name} (w saves it)")
+        elif self.corrections:
+            what.append(f"{len(self.corrections)} correction(s) on {self.path.name} not re-tracked (r, then w)")
+        if self.init_dirty:
+            what.append(f"initial paw positions of {self.path.name} (w writes the init file)")
+        return "; ".join(what)
+
+    def check_action(self, action: str, parameters) -> bool | None:
+        if action == "cancel_retrack":
+            return getattr(self, "_cancel", None) is not None      # in the footer only while re-tracking
+        return True
 
     def on_screen_resume(self) -> None:
         if self.app.review_trial is not None and Path(self.app.review_trial) != self.path:
@@ -88,6 +118,7 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
         self.close_reader()           # other screens write to the trial file (HDF5 refuses while it is open)
 
     def on_unmount(self) -> None:
+        self.app.unsaved.pop("review", None)
         self.close_reader()
 
     def close_reader(self) -> None:
@@ -100,7 +131,7 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
     def reopen(self) -> None:
         """Reopen the trial after a write, keeping the run, frame and corrections shown."""
         try:
-            self.reader = core("labrig.trial", "open_trial", "reviewing")(self.path)
+            self.reader = open_trial(self.path)
         except Exception as exc:
             self.app.show_error(exc, f"reopening {self.path}")
 
@@ -114,15 +145,12 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
             self.query_one("#frame", ImageView).caption = "no trial"
             return
         try:
-            open_trial = core("labrig.trial", "open_trial", "reviewing")
-            list_runs = core("labrig.trial", "list_tracking_runs", "reviewing")
-            read_run = core("labrig.trial", "read_tracking_run", "reviewing")
             if self.reader is not None:
                 self.reader.close()
             self.reader = open_trial(path)
-            runs = list_runs(path)
-            self.run = read_run(path) if runs else None
-            self.run_name = runs[-1] if runs else ""
+            latest = tracking.latest_run(path)
+            self.run = latest.run if latest is not None else None
+            self.run_name = latest.name if latest is not None else ""
         except Exception as exc:
             self.reader = None
             self.app.show_error(exc, f"opening {path}")
@@ -131,19 +159,14 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
         self.unsaved = False
         self.corrections = {}
         self.init, self.init_dirty = {}, False
-        ip = init_path(path)
-        if ip.exists():
-            try:
-                read_points = core("labrig.track.init", "read_points", "reading the init file")
-                r = self.reader
-                pts = read_points(str(ip), r.camera_names, [c.side for c in r.cameras],
-                                  (r.cameras[0].width, r.cameras[0].height), r.n_frames)
-                self.init = dict(pts.rows)
-            except Exception as exc:
-                self.app.show_error(exc, f"reading {ip}")
+        try:
+            self.init = tracking.read_init(path, self.reader)
+        except Exception as exc:
+            self.app.show_error(exc, f"reading {tracking.init_path(path).name}")
         self.frame = min(self.frame, self.reader.n_frames - 1)
         self.cam = min(self.cam, len(self.reader.cameras) - 1)
         self._side_paw()
+        self.show_summary()
         self.show()
 
     # ---- navigation ------------------------------------------------------------------
@@ -180,27 +203,37 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
             self.show()
 
     def problem_frames(self) -> np.ndarray:
-        """Frames where a paw of this camera's side is lost, or scores worst 5% (higher = worse)."""
-        run = self.run
-        paws = self.side_paws()
-        st = run.status[:, self.cam, paws]
-        sc = run.score[:, self.cam, paws]
-        finite = sc[np.isfinite(sc)]
-        bad = (st == STATUS["lost"]).any(axis=1)
-        if finite.size:
-            bad |= np.nan_to_num(sc, nan=-np.inf).max(axis=1) > np.percentile(finite, 95)
-        return np.flatnonzero(bad)
+        """Frames of this camera needing a look (track.service.frames_to_review), cached per run."""
+        key = (id(self.run), self.cam)
+        if self._looks is None or self._looks[0] != key:
+            self._looks = (key, tracking.frames_to_review(self.run, self.cam, self.side_paws()))
+        return self._looks[1]
 
     def action_next_problem(self) -> None:
         if self.run is None:
+            self.status("n steps through the frames to look at once the trial is tracked (Track screen, t)")
             return
         frames = self.problem_frames()
         later = frames[frames > self.frame]
         if later.size:
             self.frame = int(later[0])
             self.show()
+            self.status(f"frame {self.frame}: {np.searchsorted(frames, self.frame) + 1} of {frames.size} to look "
+                        f"at in {self.reader.camera_names[self.cam]} ({self.why(self.frame)}) · n next")
+        elif frames.size:
+            self.status(f"no frame to look at after {self.frame} in this camera ({frames.size} before it; "
+                        "g 0 goes back to the start, [ ] another camera)")
         else:
-            self.status("no lost or low-score frame after this one")
+            self.status("no frame to look at in this camera: no paw lost, remapped, predicted, low-scored or jumping")
+
+    def why(self, frame: int) -> str:
+        """Why ``frame`` needs a look: the statuses of this camera's paws that are not plain detections."""
+        parts = []
+        for p in self.side_paws():
+            st = STATUS_NAMES[int(self.run.status[frame, self.cam, p])]
+            if st not in ("detected", "corrected"):
+                parts.append(f"{PAW_SHORT[PAWS[p]]} {st}")
+        return ", ".join(parts) or "low score or a jump"
 
     def action_camera(self, step: int) -> None:
         if self.reader is not None:
@@ -224,7 +257,16 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
 
     # ---- display ------------------------------------------------------------------------
     def status(self, text: str) -> None:
-        self.query_one("#reviewstatus", Static).update(text)
+        self.query_one("#reviewstatus", Static).update(Text(text))
+
+    def show_summary(self, prefix: str = "") -> None:
+        """The run's summary line (stays until the run changes): counts by status, frames to look at."""
+        if self.run is None or self.reader is None:
+            self.query_one("#runsummary", Static).update("")
+            return
+        summary = tracking.summarize(self.run, [c.side for c in self.reader.cameras])
+        name = self.run_name + (" + re-track (unsaved, w saves)" if self.unsaved else "")
+        self.query_one("#runsummary", Static).update(Text(f"{prefix}{name}: {summary.format()}"))
 
     def show(self, keep_status: bool = False) -> None:
         view = self.query_one("#frame", ImageView)
@@ -261,3 +303,10 @@ class ReviewScreen(CorrectionsMixin, AreaScreen):
                                for p in self.side_paws())
             self.status(f"{self.path.name} {self.run_name}{' (unsaved)' if self.unsaved else ''} · {states} · "
                         f"paw {PAW_SHORT[paw]} · {len(self.corrections)} correction(s) · r re-track, w save")
+
+    def _tick(self) -> None:
+        w = self._wait
+        if w is not None:
+            elapsed = time.monotonic() - w["t0"]
+            self.status(f"{w['what']}: frame {w['done']}/{w['total']} · "
+                        f"{eta_text(elapsed, w['done'], w['total'])}" + (" · c cancels" if w["cancel"] else ""))

@@ -1,12 +1,16 @@
 """Rig screen: triggerbox status (firmware, rate, clock residual), cameras, a decimated live preview.
 
-Devices are opened by the core (labrig.acquire's ``open_rig``; the
-triggerbox alone through ``TriggerBox.open`` when that is all there is) in a
-thread worker; the screen only polls the open handle's state at display
-rate. A device that cannot be opened or goes away shows as such, with the
-error in a dialog.
+Devices are opened by labrig.acquire.service.open_live_rig in a thread
+worker; the screen polls the open rig's state (acquire.service.rig_status,
+which knows a recording from the live view) at display rate, and draws the
+previews only when the rig's PreviewThrottle says so: drawing is timed and
+kept under its share of a core (smaller while a trial records). A device
+that cannot be opened or goes away shows as such, with the error in a
+dialog.
 """
 from __future__ import annotations
+
+import time
 
 from textual import work
 from textual.app import ComposeResult
@@ -14,25 +18,14 @@ from textual.binding import Binding
 from textual.containers import Grid
 from textual.widgets import DataTable, Static
 
-from labrig.tui.rigstate import RigHandle
+from labrig.acquire import service as acquisition
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView
 
 def box_status(box) -> str:
-    """One line describing the triggerbox (attributes of labrig.triggerbox.TriggerBox)."""
-    if box is None:
-        return "triggerbox: [b red]not connected[/]"
-    if not getattr(box, "connected", False):
-        return "triggerbox: [b red]DISCONNECTED[/] " + (f"({box.last_error})" if box.last_error else "")
-    fit = getattr(box.clock, "fit", {}) or {}
-    res = (f"{fit['residual_rms'] * 1e6:.0f} µs rms ({fit.get('n_used', 0)} samples)" if fit.get("valid")
-           else "no fit yet")
-    rate = box.rate_hz() if callable(box.rate_hz) else box.rate_hz
-    link = getattr(box, "port", None)
-    port = "emulator" if box.emulator is not None else (getattr(link, "port", None) or getattr(link, "name", ""))
-    return (f"triggerbox: [b green]connected[/] {port} · firmware protocol {box.version} · "
-            f"rate {rate:.2f} Hz · {'running' if box.running else 'stopped'} · clock residual {res}")
+    """One line describing the triggerbox alone (no rig open)."""
+    return acquisition.rig_status(None)["box"] if box is None else "triggerbox: open"
 
 
 class RigScreen(AreaScreen):
@@ -61,6 +54,7 @@ class RigScreen(AreaScreen):
             table.add_row(c.name, c.side, c.backend, c.serial or "-", "closed", "", "", key=c.name)
             self.query_one(f"#preview-{c.name}", ImageView).caption = f"{c.name}: no preview"
         self._preview_version: dict[str, int] = {}
+        self._rendered = 0.0
         self.refresh_status()
         self.set_interval(0.5, self.refresh_status)
         if self.app.autoconnect and self.app.rig is None:
@@ -76,7 +70,7 @@ class RigScreen(AreaScreen):
         app = self.app
         app.call_from_thread(app.close_rig)
         try:
-            handle = RigHandle.open(app.config, app.rig_factory)
+            handle = acquisition.open_live_rig(app.config, app.rig_factory)
         except Exception as exc:        # device errors and anything else: a dialog, never a traceback
             self.fail(exc, "connecting to the rig")
             app.call_from_thread(self.refresh_status)
@@ -97,18 +91,26 @@ class RigScreen(AreaScreen):
     # ---- display -------------------------------------------------------------------
     def refresh_status(self) -> None:
         rig = self.app.rig
-        self.query_one("#box", Static).update(box_status(getattr(rig, "box", None)))
+        status = acquisition.rig_status(rig)
+        self.query_one("#box", Static).update(status["box"])
         table = self.query_one("#cams", DataTable)
         cams = {c.name: c for c in getattr(rig, "cameras", []) or []}
         preview = getattr(rig, "preview", None)
+        throttle = getattr(rig, "throttle", None)
+        draw = throttle is None or throttle.due()
+        views = [self.query_one(f"#preview-{c.name}", ImageView) for c in self.app.config.cameras]
+        rendered = sum(v.render_s for v in views)     # drawing since the last update counts too
+        t0 = time.thread_time()
         for i, cfg in enumerate(self.app.config.cameras):
             cam = cams.get(cfg.name)
-            state = "closed" if cam is None else getattr(cam, "state", "open")
+            state = "closed" if cam is None else status["cameras"].get(cfg.name, "open")
             size = "" if cam is None else f"{cam.width}x{cam.height}"
             table.update_cell(cfg.name, "state", state, update_width=True)
             table.update_cell(cfg.name, "size", size, update_width=True)
             view = self.query_one(f"#preview-{cfg.name}", ImageView)
             version = preview.version[i] if preview is not None else 0
+            if not draw:
+                continue
             if version and self._preview_version.get(cfg.name) != version:
                 self._preview_version[cfg.name] = version
                 latest = preview.latest_rgb(i, max_width=256)
@@ -120,3 +122,6 @@ class RigScreen(AreaScreen):
             elif not version:
                 view.caption = f"{cfg.name}: {'no preview yet' if cam is not None else state}"
                 view.refresh()
+        if draw and throttle is not None and preview is not None and any(preview.version):
+            throttle.spent(time.thread_time() - t0 + rendered - self._rendered)
+        self._rendered = sum(v.render_s for v in views)

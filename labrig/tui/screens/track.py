@@ -1,66 +1,73 @@
-"""Track screen: the session's trials and their tracking status; start, cancel, progress, summary.
+"""Track screen: the session's trials and their tracking status; track, cancel, attach, export, the summary.
 
-Tracking is labrig.track.pipeline.track_trial in a thread worker (progress
-callback -> messages, cancel through a threading.Event); the run is stored
-with labrig.trial.write_tracking_run, never overwriting an older run. The
-initial paw positions are the trial's init file, ``<trial>.init.csv`` next
-to the trial (written from clicks on the Review screen).
+Every worker is one call to a use case: labrig.track.service.track_and_store
+(progress callback -> messages, cancel through a threading.Event; the run is
+stored as a new run, never over an older one), .latest_run and .summarize
+for the highlighted trial, labrig.calibrate.service.attach_to_trial, and the
+export dialog (labrig.export.service). The initial paw positions are the
+trial's init file (track.service.init_path), placed on the Review screen.
+Columns are shown by importance (trial with its rig, status/problems,
+tracking first); the rest are dropped first when the terminal is narrow.
 """
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 
-import numpy as np
+from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
+from textual.containers import VerticalScroll
 from textual.message import Message
 from textual.widgets import DataTable, Input, ProgressBar, Static
 
-from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
-from labrig.tracks import STATUS
-from labrig.tui.core import core
+from labrig.calibrate import service as calibration
+from labrig.catalogue import catalogue
+from labrig.track import service as tracking
 from labrig.tui.screens.base import AreaScreen
+from labrig.tui.widgets.eta import eta_text
+from labrig.tui.widgets.export import ExportDialog
+
+# (key, title, width): in order of importance; the last ones go first when the table is narrow
+COLUMNS = [("trial", "trial", 16), ("status", "status / problems", 26), ("tracking", "tracking", 10),
+           ("frames", "frames", 6), ("init", "init", 4), ("calibration", "cal", 3), ("subject", "subject", 10),
+           ("session", "session", 10)]
 
 
-def init_path(trial: str | Path) -> Path:
-    """Where the TUI keeps a trial's initial paw positions: ``<trial>.init.csv``."""
-    p = Path(trial)
-    return p.with_name(p.name.split(".h5")[0] + ".init.csv")
+def columns_for(width: int) -> list[tuple[str, str, int]]:
+    """The columns that fit in ``width`` cells, most important first (at least the first three)."""
+    out, used = [], 0
+    for i, (key, title, w) in enumerate(COLUMNS):
+        need = w + 2                       # DataTable pads each cell by one on each side
+        if i >= 3 and used + need > width:
+            break
+        out.append((key, title, w))
+        used += need
+    return out
 
 
-def run_summary(run, sides) -> str:
-    """One line: collisions resolved, frames with a predicted / interpolated / remapped / lost paw (own paws).
-
-    sides: each camera's side ("right"/"left"); a camera tracks only the two paws of its side.
-    """
-    kinds = [e.get("kind", "") for e in run.events]
-    collisions = sum(k in ("collision_II_end", "collision_III", "swap") for k in kinds)
-    own = np.array([[paw_side(p) == s for p in PAWS] for s in sides])[None]       # (1, C, P)
-
-    def frames_with(status: str) -> int:
-        return int(((run.status == STATUS[status]) & own).any(axis=(1, 2)).sum())
-    predicted, remapped, lost = frames_with("predicted"), frames_with("remapped"), frames_with("lost")
-    interpolated = frames_with("interpolated")
-    text = (f"{run.n_frames} frames · collisions resolved {collisions} · frames with a paw predicted "
-            f"{predicted}, interpolated {interpolated}, remapped {remapped}, lost {lost} · {run.runtime_s:.1f} s")
-    return text + (f" · {run.note}" if run.note else "")
+def trial_label(row) -> str:
+    """'simrig-001': the trial with its rig, so trials of two rigs never read the same."""
+    return f"{row.rig}-{row.trial}" if str(row.rig) else str(row.trial)
 
 
 class TrackScreen(AreaScreen):
     AREA = "Track"
     AUTO_FOCUS = "#trials"
     BINDINGS = [Binding("t", "track", "Track"), Binding("c", "cancel", "Cancel"),
-                Binding("m", "method", "Method"), Binding("k", "attach", "Attach cal"),
-                Binding("r", "reload", "Reload"), Binding("v", "review", "Review it"),
+                Binding("e", "export", "Export"), Binding("k", "attach", "Attach cal"),
+                Binding("m", "method", "Method"), Binding("v", "review", "Review it"),
+                Binding("r", "reload", "Reload", show=False),
                 Binding("slash", "filter", "Filter", key_display="/")]
     DEFAULT_CSS = """
     TrackScreen #trials { height: 1fr; }
     TrackScreen #trackfilter { height: 1; border: none; padding: 0 1; }
-    TrackScreen #trackphase { height: 1; padding: 0 1; }
+    TrackScreen #trackphase { height: auto; padding: 0 1; }
     TrackScreen ProgressBar { padding: 0 1; }
-    TrackScreen #tracksummary { height: 3; padding: 0 1; }
+    TrackScreen #summarybox { height: auto; max-height: 6; }
+    TrackScreen #tracksummary { height: auto; padding: 0 1; }
     """
 
     class Progressed(Message):
@@ -73,18 +80,23 @@ class TrackScreen(AreaScreen):
         yield DataTable(id="trials", cursor_type="row", zebra_stripes=True)
         yield Static("select a trial, t tracks it", id="trackphase")
         yield ProgressBar(id="trackbar", total=100, show_eta=False)
-        yield Static("", id="tracksummary")
+        with VerticalScroll(id="summarybox"):
+            yield Static("", id="tracksummary")
 
     def on_mount(self) -> None:
         self._cancel: threading.Event | None = None
-        self.methods = list(core("labrig.track.params", "METHODS", "tracking methods"))
+        self._wait: dict | None = None
+        self.methods = list(tracking.METHODS)
         self.method = self.methods[0]
         self.paths: list[str] = []
         self._df = None
-        table = self.query_one("#trials", DataTable)
-        for col in ("trial", "subject", "session", "frames", "calibration", "init", "tracking", "problems"):
-            table.add_column(col, key=col)
+        self._columns: list = []
+        self.set_interval(0.25, self._tick)
         self.action_reload()
+
+    def on_resize(self, event) -> None:
+        if [c[0] for c in columns_for(self.size.width)] != [c[0] for c in self._columns]:
+            self._listed(self._df)
 
     def on_screen_resume(self) -> None:
         if self._cancel is None:
@@ -95,14 +107,12 @@ class TrackScreen(AreaScreen):
 
     @work(thread=True, exclusive=True, group="track-list", exit_on_error=False)
     def list_worker(self) -> None:
-        app = self.app
         try:
-            catalogue = core("labrig.catalogue", "catalogue", "listing trials")
-            df = catalogue(app.data_dir) if Path(app.data_dir).exists() else None
+            df = catalogue(self.app.data_dir) if Path(self.app.data_dir).exists() else None
         except Exception as exc:
             self.fail(exc, "listing the trials")
             return
-        app.call_from_thread(self._listed, df)
+        self.app.call_from_thread(self._listed, df)
 
     def action_filter(self) -> None:
         self.query_one("#trackfilter", Input).focus()
@@ -119,20 +129,28 @@ class TrackScreen(AreaScreen):
         self._df = df
         table = self.query_one("#trials", DataTable)
         keep = table.cursor_row
-        table.clear()
+        self._columns = columns_for(self.size.width or 80)
+        table.clear(columns=True)
+        for key, title, width in self._columns:
+            table.add_column(title, key=key, width=width)
         self.paths = []
         if df is None or len(df) == 0:
             self.query_one("#trackphase", Static).update(f"no trials in {self.app.data_dir}: record one (2)")
             return
         words = self.query_one("#trackfilter", Input).value.lower().split()
         for row in df.itertuples():
-            hay = f"{row.trial} {row.subject} {row.session}".lower()
+            hay = f"{row.trial} {row.subject} {row.session} {row.rig}".lower()
             if not all(w in hay for w in words):                  # every word must match somewhere
                 continue
             self.paths.append(row.path)
-            init = "yes" if init_path(row.path).exists() else "no (Review: place paws)"
-            table.add_row(str(row.trial), str(row.subject), str(row.session), str(row.frames), str(row.calibration),
-                          init, str(row.tracking), str(row.problems)[:30], key=row.path)
+            problems = str(row.problems)
+            cells = {"trial": trial_label(row),
+                     "status": Text(problems, "bold red") if problems else Text("ok", "green"),
+                     "tracking": str(row.tracking), "frames": str(row.frames),
+                     "init": "yes" if tracking.init_path(row.path).exists() else "no",
+                     "calibration": str(row.calibration), "subject": str(row.subject),
+                     "session": str(row.session)}
+            table.add_row(*(cells[k] for k, _, _ in self._columns), key=row.path)
         if keep is not None and 0 <= keep < len(self.paths):
             table.move_cursor(row=keep)
         phase = self.query_one("#trackphase", Static)
@@ -149,6 +167,13 @@ class TrackScreen(AreaScreen):
             return None
         return self.paths[table.cursor_row]
 
+    def _row(self, path: str):
+        df = self._df
+        if df is None:
+            return None
+        hit = df[df.path == path]
+        return None if hit.empty else next(hit.itertuples())
+
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         self.action_track()
 
@@ -159,18 +184,19 @@ class TrackScreen(AreaScreen):
 
     @work(thread=True, exclusive=True, group="track-summary", exit_on_error=False)
     def summary_worker(self, path: str) -> None:
-        """Show the latest run's summary of the highlighted trial."""
-        app = self.app
+        """Show the latest run's summary of the highlighted trial (its problems first)."""
+        row = self._row(path)
+        head = f"{Path(path).name}: {row.problems}\n" if row is not None and str(row.problems) else ""
         try:
-            runs = core("labrig.trial", "list_tracking_runs", "reading tracking runs")(path)
-            if not runs:
-                text = f"{Path(path).name}: not tracked yet"
-            else:
-                run = core("labrig.trial", "read_tracking_run", "reading tracking runs")(path, runs[-1])
-                text = f"{runs[-1]} ({run.method}): " + run_summary(run, camera_sides(app.config, run))
+            latest = tracking.latest_run(path)
+            text = head + (f"{Path(path).name}: not tracked yet" if latest is None else self._summary(latest))
         except Exception as exc:          # an unreadable file shows as such, not as a dialog per keypress
-            text = f"{Path(path).name}: cannot read its tracking runs: {exc}"
-        app.call_from_thread(self.query_one("#tracksummary", Static).update, text)
+            text = head + f"{Path(path).name}: cannot read its tracking runs: {exc}"
+        self.app.call_from_thread(self.query_one("#tracksummary", Static).update, Text(text))
+
+    def _summary(self, stored) -> str:
+        summary = tracking.summarize(stored.run, tracking.camera_sides(self.app.config, stored.run))
+        return f"{stored.name} ({stored.run.method}): {summary.format()}"
 
     def action_method(self) -> None:
         """Cycle the tracking method (full = 3D Kalman + splines, the paper's; slic3d; slic2d)."""
@@ -182,25 +208,29 @@ class TrackScreen(AreaScreen):
         path = self.selected()
         if path is None or self._cancel is not None:
             return
-        self.attach_worker(path)
+        self.attach_worker(path, getattr(self.app, "saved_calibration", None) or self.app.config.calibration)
 
     @work(thread=True, exclusive=True, group="track", exit_on_error=False)
-    def attach_worker(self, path: str) -> None:
-        app = self.app
+    def attach_worker(self, path: str, source) -> None:
         try:
-            source = getattr(app, "saved_calibration", None) or app.config.calibration
-            if source is None:
-                raise LookupError("no calibration: accept one on the Calibrate screen (3) or set "
-                                  "calibration in rig.toml")
-            load_caldir = core("labrig.calibrate.report", "load_caldir", "loading the calibration")
-            attach = core("labrig.trial", "attach_calibration", "attaching the calibration")
-            attach(path, load_caldir(source))
+            calibration.attach_to_trial(path, source)
         except Exception as exc:
             self.fail(exc, f"attaching a calibration to {Path(path).name}")
             return
-        app.call_from_thread(self.query_one("#trackphase", Static).update,
-                             f"{Path(path).name}: calibration {source} attached")
-        app.call_from_thread(self.action_reload)
+        self.app.call_from_thread(self._phase, f"{Path(path).name}: calibration {source} attached")
+        self.app.call_from_thread(self.action_reload)
+
+    def action_export(self) -> None:
+        """Export the selected trial's latest run in the formats of ``labrig export``."""
+        path = self.selected()
+        if path is None:
+            self._phase("select a tracked trial to export (arrows), then e")
+            return
+        row = self._row(path)
+        if row is not None and str(row.tracking) == "untracked":
+            self._phase(f"{Path(path).name} has no tracking run to export: t tracks it first")
+            return
+        self.app.push_screen(ExportDialog(path))
 
     def action_review(self) -> None:
         path = self.selected()
@@ -209,60 +239,67 @@ class TrackScreen(AreaScreen):
             self.app.action_area("review")
 
     # ---- tracking ----------------------------------------------------------------
+    def _phase(self, text: str) -> None:
+        self.query_one("#trackphase", Static).update(Text(text))
+
     def action_track(self) -> None:
         path = self.selected()
-        phase = self.query_one("#trackphase", Static)
         if path is None or self._cancel is not None:
             return
-        if not init_path(path).exists():
-            phase.update(f"{Path(path).name}: no initial paw positions yet; place them on the Review screen "
-                         "(v, then p/enter, w)")
+        row = self._row(path)
+        if not tracking.init_path(path).exists():
+            self._phase(f"{Path(path).name}: no initial paw positions yet: press v to place them on Review "
+                        "(click or enter per paw, then w)")
+            return
+        if row is not None and str(row.calibration) != "yes" and self.method != "slic2d":
+            self._phase(f"{Path(path).name} has no calibration: press k to attach the one accepted on the "
+                        "Calibrate screen (3), or m for the 2D method")
             return
         self._cancel = threading.Event()
-        phase.update(f"tracking {Path(path).name} ({self.method}) ...")
-        self.track_worker(path, self._cancel)
+        self._wait = {"t0": time.monotonic(), "done": 0, "total": 0, "name": Path(path).name}
+        self._phase(f"tracking {Path(path).name} ({self.method}) ... c cancels")
+        self.track_worker(path, self.method, self._cancel)
 
     def action_cancel(self) -> None:
         if self._cancel is not None:
             self._cancel.set()
-            self.query_one("#trackphase", Static).update("cancelling ...")
+            self._phase("cancelling: the frames tracked so far are kept as a run ...")
 
     @work(thread=True, exclusive=True, group="track", exit_on_error=False)
-    def track_worker(self, path: str, cancel: threading.Event) -> None:
-        app = self.app
-        result = None
+    def track_worker(self, path: str, method: str, cancel: threading.Event) -> None:
+        stored = None
         try:
-            track_trial = core("labrig.track.pipeline", "track_trial", "tracking")
-            write_tracking_run = core("labrig.trial", "write_tracking_run", "storing the tracking run")
-            TrackParams = core("labrig.track.params", "TrackParams", "tracking parameters")
-            params = TrackParams.from_config(app.config.tracking)     # rig.toml [tracking] -> tracker names
-            run = track_trial(path, str(init_path(path)), method=self.method, params=params,
-                              progress=lambda d, t: self.post_message(self.Progressed(d, t)),
-                              cancel=cancel.is_set)
-            name = write_tracking_run(path, run)
-            result = (name, run)
+            stored = tracking.track_and_store(path, tracking.init_path(path), method=method,
+                                              params=tracking.tracking_params(self.app.config),
+                                              progress=lambda d, t: self.post_message(self.Progressed(d, t)),
+                                              cancel=cancel.is_set)
         except Exception as exc:
             self.fail(exc, f"tracking {Path(path).name}")
-        app.call_from_thread(self._tracked, path, result)
+        self.app.call_from_thread(self._tracked, path, stored)
 
     def on_track_screen_progressed(self, msg: Progressed) -> None:
         self.query_one("#trackbar", ProgressBar).update(total=max(msg.total, 1), progress=msg.done)
-        self.query_one("#trackphase", Static).update(f"tracking: frame {msg.done}/{msg.total}")
+        if self._wait is not None:
+            self._wait.update(done=msg.done, total=msg.total)
+        self._tick()
 
-    def _tracked(self, path: str, result) -> None:
+    def _tick(self) -> None:
+        w = self._wait
+        if w is None:
+            return
+        elapsed = time.monotonic() - w["t0"]
+        what = f"frame {w['done']}/{w['total']}" if w["total"] else "loading the trial"
+        stop = "cancelling" if self._cancel is not None and self._cancel.is_set() else "c cancels"
+        self._phase(f"tracking {w['name']}: {what} · {eta_text(elapsed, w['done'], w['total'])} · {stop}")
+
+    def _tracked(self, path: str, stored) -> None:
         self._cancel = None
-        if result is None:
-            self.query_one("#trackphase", Static).update("tracking failed (see the error)")
+        self._wait = None
+        if stored is None:
+            self._phase("tracking failed (see the error)")
         else:
-            name, run = result
-            self.query_one("#trackphase", Static).update(f"{Path(path).name}: saved {name}")
-            self.query_one("#tracksummary", Static).update(run_summary(run, camera_sides(self.app.config, run)))
+            summary = self._summary(stored)
+            self._phase(f"{Path(path).name}: saved {stored.name} · e exports it, v reviews it")
+            self.query_one("#tracksummary", Static).update(Text(summary))
             self.app.review_trial = Path(path)
         self.action_reload()
-
-
-def camera_sides(config, run) -> list[str]:
-    """The side of each camera of ``run``, from the rig config (by name), else labrig's default order."""
-    by_name = {c.name: c.side for c in config.cameras}
-    names = run.camera_names or [c.name for c in config.cameras][:run.n_cameras]
-    return [by_name.get(n, DEFAULT_CAMERA_SIDES[i % len(DEFAULT_CAMERA_SIDES)]) for i, n in enumerate(names)]

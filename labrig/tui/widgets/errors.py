@@ -27,9 +27,14 @@ def cause_chain(exc: BaseException, limit: int = 6) -> list[str]:
     return out
 
 
+def is_bug(exc: BaseException) -> bool:
+    """True for an error no user can fix (a bug in labrig): neither a LabrigError nor a file/OS error."""
+    return not isinstance(exc, (LabrigError, OSError))
+
+
 def error_title(exc: BaseException, doing: str = "") -> str:
     kind = "Device error" if "Device" in type(exc).__name__ else (
-        "Error" if isinstance(exc, LabrigError) else "Internal error")
+        "Internal error (a bug in labrig)" if is_bug(exc) else "Error")
     return f"{kind} while {doing}" if doing else kind
 
 
@@ -46,11 +51,12 @@ class ErrorDialog(ModalScreen[None]):
     """
     BINDINGS = [Binding("escape,enter", "close", "Close")]
 
-    def __init__(self, exc: BaseException, doing: str = "") -> None:
+    def __init__(self, exc: BaseException, doing: str = "", log_path=None) -> None:
         super().__init__()
         self.exc = exc
         self.title_text = error_title(exc, doing)
         self.lines = cause_chain(exc)
+        self.log_path = log_path if is_bug(exc) else None
 
     def compose(self) -> ComposeResult:
         with Vertical():
@@ -58,6 +64,9 @@ class ErrorDialog(ModalScreen[None]):
             yield Static(self.lines[0], id="message", markup=False)
             for line in self.lines[1:]:
                 yield Static("caused by " + line, classes="cause", markup=False)
+            if self.log_path is not None:
+                yield Static(f"The traceback is in {self.log_path}; please report it with that file.",
+                             id="logpath", markup=False)
             yield Button("OK", variant="error", id="ok")
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
