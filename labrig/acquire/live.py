@@ -53,7 +53,8 @@ class PreviewThrottle:
         now = self.clock() if now is None else now
         self.updates += 1
         self.total_s += seconds
-        self.cost_s = seconds if self.updates == 1 else 0.7 * self.cost_s + 0.3 * seconds
+        # a dearer drawing counts at once, a cheaper one slowly: the budget errs on the capture's side
+        self.cost_s = seconds if seconds >= self.cost_s else 0.7 * self.cost_s + 0.3 * seconds
         self.interval = max(self.min_interval, self.cost_s / max(self.share, 1e-6))
         self.next_at = now + self.interval
 

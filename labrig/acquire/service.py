@@ -99,6 +99,8 @@ class TrialReport:
         best = self.frames_received
         captured = (f"{got} of {self.n_frames} frames in every camera" if got == best
                     else f"{got}-{best} of {self.n_frames} frames per camera")
+        if not self.complete and self.pulses_emitted is not None and self.pulses_emitted > best:
+            captured += " (delivered before the trial ended)"
         rates = [c.achieved_rate_hz for c in self.cameras if np.isfinite(c.achieved_rate_hz)]
         rate = (f"achieved {np.median(rates):.2f} Hz over the {self.captured_s:.3f} s captured"
                 if rates and np.isfinite(self.captured_s) else "rate not measurable (fewer than 2 frames)")

@@ -44,3 +44,39 @@ async def wait_for(pilot, cond, timeout: float = 60.0, what: str = "condition"):
 def cfg(tmp_path):
     return small_config(tmp_path / "data")
 
+
+
+SIDES = ["right", "right", "left", "left"]
+
+
+def make_trial(data, trial="001", *, n=8, got=None, reason="", rig="simrig", subject="m1", run=None,
+               calibration=None, emitted=None):
+    """A small trial file (synthetic frames): ``got`` frames of ``n`` captured (all when None); incomplete
+    with ``reason`` when given; ``run(TrackingRun)`` fills a tracking run that is stored; returns its path."""
+    import numpy as np
+
+    from labrig.conventions import PAWS, paw_side
+    from labrig.tracks import STATUS, TrackingRun
+    from labrig.trial import CameraSpec, TrialMeta, TrialWriter, write_tracking_run
+    cams = [CameraSpec(f"cam{c + 1}", W, H, None, SIDES[c]) for c in range(4)]
+    meta = TrialMeta(subject, "2026-01-02", trial, rig, start_time="2026-01-02T10:00:00+00:00")
+    w = TrialWriter.create(data / subject / "2026-01-02" / f"{rig}-{trial}.h5", cameras=cams, n_frames=n,
+                           rate_hz=250.0, meta=meta, check_disk=False, calibration=calibration)
+    got = n if got is None else got
+    for f in range(got):
+        for c in range(4):
+            w.write_frame(c, f, rgb=np.full((H, W, 3), 40 + 10 * f, np.uint8), counter=f + 1,
+                          cam_timestamp=f / 250, host_time=f / 250, pulse=f)
+    w.set_triggerbox({"pulses_emitted": n if emitted is None else emitted, "n_pulses": n})
+    path = w.close(complete=not reason, reason=reason)
+    if run is not None:
+        tr = TrackingRun.empty(n, 4, camera_names=[c.name for c in cams], method="slic3d")
+        for c in range(4):
+            for p, paw in enumerate(PAWS):
+                if paw_side(paw) == SIDES[c]:
+                    tr.xy[:, c, p] = (100.0 + 2 * np.arange(n)[:, None] * (1, 0)) + (40 * p, 60)
+                    tr.status[:, c, p] = STATUS["detected"]
+                    tr.score[:, c, p] = 0.2
+        run(tr)
+        write_tracking_run(path, tr)
+    return path

@@ -196,11 +196,20 @@ class RecordScreen(AreaScreen):
                          rig=cfg.rig_name, operator=cfg.operator, note=vals["note"])
         return meta, n
 
+    def check_action(self, action: str, parameters) -> bool | None:
+        running = getattr(self, "_cancel", None) is not None
+        if action == "stop":
+            return running              # ctrl+x shows only while a trial runs
+        if action == "start":
+            return not running
+        return True
+
     def _lock_form(self, locked: bool) -> None:
         for key in self.FIELDS:
             self.query_one(f"#{key}", Input).disabled = locked
         self.query_one("#start", Button).disabled = locked
         self.query_one("#stop", Button).disabled = not locked
+        self.refresh_bindings()
 
     def action_start(self) -> None:
         if self._cancel is not None:
@@ -228,7 +237,8 @@ class RecordScreen(AreaScreen):
         self._lock_form(True)
         self.query_one("#stop", Button).focus()
         self.query_one("#summary", Static).update(f"recording {meta.trial_id} -> {path}")
-        self._wait = {"t0": time.monotonic(), "phase": "arming", "done": 0, "total": n, "since": 0.0, "at": 0}
+        self._wait = {"t0": time.monotonic(), "phase": "arming", "done": 0, "total": n, "since": 0.0, "at": 0,
+                      "trial": meta.trial_id}
         self._tick()
         table = self.query_one("#percam", DataTable)
         for c in self.app.config.cameras:
@@ -273,7 +283,7 @@ class RecordScreen(AreaScreen):
             return
         elapsed = time.monotonic() - w["t0"]
         if w["phase"] == "arming":
-            text = f"arming the cameras and the triggerbox ... {eta_text(elapsed, 0, 0)}"
+            text = f"arming the cameras, waiting for the first frames ... {eta_text(elapsed, 0, 0)}"
         else:
             verb = {"capture": "capturing", "save": "saving"}.get(w["phase"], w["phase"])
             text = (f"{verb}: {w['done']}/{w['total']} · " + eta_text(elapsed, w["done"], w["total"], w["since"],
@@ -314,7 +324,8 @@ class RecordScreen(AreaScreen):
             if w["phase"] != msg.phase:
                 w.update(phase=msg.phase, since=elapsed, at=msg.done)
             w.update(done=msg.done, total=msg.total)
-            self.app.recording_what = f"trial {msg.phase}, {msg.done}/{msg.total} frames"
+            verb = {"capture": "capturing", "save": "saving"}.get(msg.phase, msg.phase)
+            self.app.recording_what = f"{w['trial']}: {verb}, {msg.done}/{msg.total} frames"
         rig = self.app.rig
         if msg.phase == "capture" and rig is not None and self._cancel is not None and msg.received:
             # live per-camera counters from the recorder (frames mapped to their pulses, pulses missed)

@@ -3,8 +3,9 @@
 Devices are opened by labrig.acquire.service.open_live_rig in a thread
 worker; the screen polls the open rig's state (acquire.service.rig_status,
 which knows a recording from the live view) at display rate, and draws the
-previews only when the rig's PreviewThrottle says so: drawing is timed and
-kept under its share of a core (smaller while a trial records). A device
+previews only when the rig's PreviewThrottle says so: the UI thread's CPU
+time from one drawing to the next (conversion, rendering, compositing) is
+kept under the preview's share of a core (smaller while a trial records). A device
 that cannot be opened or goes away shows as such, with the error in a
 dialog.
 """
@@ -54,7 +55,7 @@ class RigScreen(AreaScreen):
             table.add_row(c.name, c.side, c.backend, c.serial or "-", "closed", "", "", key=c.name)
             self.query_one(f"#preview-{c.name}", ImageView).caption = f"{c.name}: no preview"
         self._preview_version: dict[str, int] = {}
-        self._rendered = 0.0
+        self._cpu_at_draw: float | None = None
         self.refresh_status()
         self.set_interval(0.5, self.refresh_status)
         if self.app.autoconnect and self.app.rig is None:
@@ -98,9 +99,7 @@ class RigScreen(AreaScreen):
         preview = getattr(rig, "preview", None)
         throttle = getattr(rig, "throttle", None)
         draw = throttle is None or throttle.due()
-        views = [self.query_one(f"#preview-{c.name}", ImageView) for c in self.app.config.cameras]
-        rendered = sum(v.render_s for v in views)     # drawing since the last update counts too
-        t0 = time.thread_time()
+        cpu = time.thread_time()        # the UI thread's CPU since the last drawing: drawing, rendering, all
         for i, cfg in enumerate(self.app.config.cameras):
             cam = cams.get(cfg.name)
             state = "closed" if cam is None else status["cameras"].get(cfg.name, "open")
@@ -109,9 +108,11 @@ class RigScreen(AreaScreen):
             table.update_cell(cfg.name, "size", size, update_width=True)
             view = self.query_one(f"#preview-{cfg.name}", ImageView)
             version = preview.version[i] if preview is not None else 0
-            if not draw:
+            if not version:
+                view.caption = f"{cfg.name}: {'no preview yet' if cam is not None else state}"
+                view.refresh()
                 continue
-            if version and self._preview_version.get(cfg.name) != version:
+            if draw and self._preview_version.get(cfg.name) != version:
                 self._preview_version[cfg.name] = version
                 latest = preview.latest_rgb(i, max_width=256)
                 if latest is not None:
@@ -119,9 +120,7 @@ class RigScreen(AreaScreen):
                     view.caption = f"{cfg.name} " + (f"pulse {pulse}" if pulse >= 0 else "live")
                     view.set_image(img)
                     table.update_cell(cfg.name, "preview", f"{preview.taken[i]} frames", update_width=True)
-            elif not version:
-                view.caption = f"{cfg.name}: {'no preview yet' if cam is not None else state}"
-                view.refresh()
         if draw and throttle is not None and preview is not None and any(preview.version):
-            throttle.spent(time.thread_time() - t0 + rendered - self._rendered)
-        self._rendered = sum(v.render_s for v in views)
+            if self._cpu_at_draw is not None:
+                throttle.spent(cpu - self._cpu_at_draw)
+            self._cpu_at_draw = cpu

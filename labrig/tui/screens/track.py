@@ -58,9 +58,9 @@ class TrackScreen(AreaScreen):
     AUTO_FOCUS = "#trials"
     BINDINGS = [Binding("t", "track", "Track"), Binding("c", "cancel", "Cancel"),
                 Binding("e", "export", "Export"), Binding("k", "attach", "Attach cal"),
-                Binding("m", "method", "Method"), Binding("v", "review", "Review it"),
+                Binding("v", "review", "Review"), Binding("m", "method", "Method", show=False),
                 Binding("r", "reload", "Reload", show=False),
-                Binding("slash", "filter", "Filter", key_display="/")]
+                Binding("slash", "filter", "Filter", key_display="/", show=False)]
     DEFAULT_CSS = """
     TrackScreen #trials { height: 1fr; }
     TrackScreen #trackfilter { height: 1; border: none; padding: 0 1; }
@@ -93,6 +93,11 @@ class TrackScreen(AreaScreen):
         self._columns: list = []
         self.set_interval(0.25, self._tick)
         self.action_reload()
+
+    def check_action(self, action: str, parameters) -> bool | None:
+        if action == "cancel":
+            return getattr(self, "_cancel", None) is not None       # in the footer only while tracking
+        return True
 
     def on_resize(self, event) -> None:
         if [c[0] for c in columns_for(self.size.width)] != [c[0] for c in self._columns]:
@@ -157,8 +162,8 @@ class TrackScreen(AreaScreen):
         if not self.paths:
             phase.update(f"no trial matches {' '.join(words)!r} (of {len(df)}); edit the filter (/)")
             self._no_match = True
-        elif getattr(self, "_no_match", False):
-            phase.update("select a trial, t tracks it")
+        elif getattr(self, "_no_match", False) or "no trials in" in str(phase.render()):
+            phase.update(f"{len(self.paths)} trial(s): t tracks the selected one, e exports it")
             self._no_match = False
 
     def selected(self) -> str | None:
@@ -256,6 +261,7 @@ class TrackScreen(AreaScreen):
                         "Calibrate screen (3), or m for the 2D method")
             return
         self._cancel = threading.Event()
+        self.refresh_bindings()
         self._wait = {"t0": time.monotonic(), "done": 0, "total": 0, "name": Path(path).name}
         self._phase(f"tracking {Path(path).name} ({self.method}) ... c cancels")
         self.track_worker(path, self.method, self._cancel)
@@ -295,6 +301,7 @@ class TrackScreen(AreaScreen):
     def _tracked(self, path: str, stored) -> None:
         self._cancel = None
         self._wait = None
+        self.refresh_bindings()
         if stored is None:
             self._phase("tracking failed (see the error)")
         else:

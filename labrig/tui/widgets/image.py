@@ -12,7 +12,6 @@ The cursor '╋' is what keys move and what clicks set; screens read
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 from rich.color import Color
@@ -81,7 +80,6 @@ class ImageView(Widget, can_focus=True):
         self.markers: list[Marker] = []
         self.cursor: tuple[float, float] | None = None
         self.caption = ""
-        self.render_s = 0.0        # CPU seconds spent rendering (the Rig screen's preview budget counts it)
         if image is not None:
             self.set_image(image)
 
@@ -206,7 +204,5 @@ class ImageView(Widget, can_focus=True):
 
     def render_line(self, y: int) -> Strip:
         if self._lines is None or len(self._lines) != self.size.height:
-            t0 = time.thread_time()
             self._lines = self._render_lines()
-            self.render_s += time.thread_time() - t0
         return self._lines[y] if 0 <= y < len(self._lines) else Strip.blank(self.size.width)
