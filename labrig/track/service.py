@@ -161,7 +161,8 @@ class RunSummary:
 
     def line(self) -> str:
         """One line: tracked frames, counts by status, frames to look at, runtime."""
-        counts = ", ".join(f"{k} {v}" for k, v in self.frames_with.items())
+        counts = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in self.frames_with.items()
+                           if v or k == "lost")
         head = (f"{self.n_tracked} of {self.n_frames} frames tracked" if self.n_tracked < self.n_frames
                 else f"{self.n_frames} frames")
         text = (f"{head} · frames with a paw {counts} · collisions resolved {self.collisions} · "

@@ -9,6 +9,9 @@ import sys
 import time
 import uuid
 
+import numpy as np
+import pytest
+
 from tests.conftest import need_tools
 
 
@@ -72,5 +75,46 @@ def test_labrig_tui_in_tmux_80x24(tmp_path):
                 break
             time.sleep(0.2)
         assert not alive, "labrig tui did not quit on ctrl+q"
+    finally:
+        subprocess.run(["tmux", "-L", sock, "kill-server"], capture_output=True)
+
+
+@pytest.mark.parametrize("size", [(80, 24), (120, 40)])
+def test_tmux_track_and_review_show_what_matters(tmp_path, size):
+    """In a real terminal: an incomplete trial's problem and both rigs' names on Track; Review's footer
+    keeps Save and Help; n reports the frames to look at."""
+    need_tools("tmux")
+    from tests.tui.conftest import make_trial
+    from labrig.tracks import STATUS
+
+    def remap(run):
+        run.status[2, :, :] = np.where(run.status[2] == STATUS["detected"], STATUS["remapped"], run.status[2])
+    data = tmp_path / "data"
+    make_trial(data, "001", n=6, got=2, reason="cancelled by the user", rig="rig1")
+    make_trial(data, "001", n=6, rig="simrig", subject="m2", run=remap)
+    exe = shutil.which("labrig")
+    cmd = [exe] if exe else [sys.executable, "-m", "labrig.cli"]
+    cmd += ["tui", "--data-dir", str(data), "--no-connect"]
+    sock = f"labrig-test-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    w, h = size
+    try:
+        _tmux(sock, "new-session", "-d", "-x", str(w), "-y", str(h), "-s", "labrig",
+              f"env COLORTERM=truecolor XDG_STATE_HOME={shlex.quote(str(tmp_path))} " + shlex.join(cmd))
+        _wait_screen(sock, "SIMULATED RIG", "Help", timeout=120)
+        _tmux(sock, "send-keys", "-t", "labrig", "4")
+        screen = _wait_screen(sock, "rig1-001", "simrig-001", "incomplete", "? Help", "e Export")
+        assert all(len(line) <= w for line in screen.splitlines())
+        _tmux(sock, "send-keys", "-t", "labrig", "/")           # filter to the tracked trial
+        _wait_screen(sock, "▏^p palette")
+        time.sleep(1.0)                                          # the filter field takes the focus
+        _tmux(sock, "send-keys", "-t", "labrig", "m", "2")
+        _wait_screen(sock, "simrig-001", "m2")
+        _tmux(sock, "send-keys", "-t", "labrig", "Enter")
+        _wait_screen(sock, "to look at")
+        _tmux(sock, "send-keys", "-t", "labrig", "v")
+        _wait_screen(sock, "Review · SIMULATED RIG", "w Save", "? Help", "r Re-track")
+        _tmux(sock, "send-keys", "-t", "labrig", "n")
+        _wait_screen(sock, "frame 2: 1 of 1 to look at")
+        _tmux(sock, "send-keys", "-t", "labrig", "C-q")
     finally:
         subprocess.run(["tmux", "-L", sock, "kill-server"], capture_output=True)
