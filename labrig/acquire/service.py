@@ -19,7 +19,7 @@ import numpy as np
 from labrig.acquire.live import IDLE_SHARE, RECORDING_SHARE, LiveRig
 from labrig.acquire.rig import open_rig
 from labrig.acquire.summary import ranges
-from labrig.trial import TrialMeta, open_trial
+from labrig.store.trial import TrialMeta, open_trial
 
 logger = logging.getLogger(__name__)
 

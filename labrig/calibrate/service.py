@@ -16,7 +16,7 @@ from labrig.calibrate.markers import detect_balls
 from labrig.calibrate.report import load_caldir, save_caldir
 from labrig.calibrate.rig import calibrate_images, find_markers, prepare_image
 from labrig.errors import ConfigError
-from labrig.trial import attach_calibration
+from labrig.store.trial import attach_calibration
 
 logger = logging.getLogger(__name__)
 

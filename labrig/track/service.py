@@ -21,8 +21,8 @@ from labrig.errors import TrackingError
 from labrig.track.init import Points, check_complete, read_points, write_points
 from labrig.track.params import METHODS, TrackParams
 from labrig.track.pipeline import track_trial
-from labrig.tracks import STATUS, TrackingRun
-from labrig.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+from labrig.store.tracks import STATUS, TrackingRun
+from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
 
 logger = logging.getLogger(__name__)
 

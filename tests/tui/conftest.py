@@ -56,8 +56,8 @@ def make_trial(data, trial="001", *, n=8, got=None, reason="", rig="simrig", sub
     import numpy as np
 
     from labrig.conventions import PAWS, paw_side
-    from labrig.tracks import STATUS, TrackingRun
-    from labrig.trial import CameraSpec, TrialMeta, TrialWriter, write_tracking_run
+    from labrig.store.tracks import STATUS, TrackingRun
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, write_tracking_run
     cams = [CameraSpec(f"cam{c + 1}", W, H, None, SIDES[c]) for c in range(4)]
     meta = TrialMeta(subject, "2026-01-02", trial, rig, start_time="2026-01-02T10:00:00+00:00")
     w = TrialWriter.create(data / subject / "2026-01-02" / f"{rig}-{trial}.h5", cameras=cams, n_frames=n,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
-from labrig.trial import open_trial
+from labrig.store.trial import open_trial
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.record import RecordScreen
 from labrig.tui.widgets.confirm import ConfirmDialog

@@ -5,7 +5,7 @@ import numpy as np
 
 from labrig.acquire.live import PreviewThrottle
 from labrig.acquire.service import rig_status, trial_report
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 from labrig.track.service import frames_to_review, summarize
 from labrig.tui.widgets.eta import eta_text
 

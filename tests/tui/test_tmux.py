@@ -85,7 +85,7 @@ def test_tmux_track_and_review_show_what_matters(tmp_path, size):
     keeps Save and Help; n reports the frames to look at."""
     need_tools("tmux")
     from tests.tui.conftest import make_trial
-    from labrig.tracks import STATUS
+    from labrig.store.tracks import STATUS
 
     def remap(run):
         run.status[2, :, :] = np.where(run.status[2] == STATUS["detected"], STATUS["remapped"], run.status[2])

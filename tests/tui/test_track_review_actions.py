@@ -5,7 +5,7 @@ from __future__ import annotations
 import asyncio
 import threading
 
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 from labrig.track.service import init_path
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.review import ReviewScreen

@@ -27,7 +27,7 @@ from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Static
 
 from labrig.acquire import service as acquisition
 from labrig.errors import ConfigError
-from labrig.trial import TrialMeta, safe_name, trial_path
+from labrig.store.trial import TrialMeta, safe_name, trial_path
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.confirm import ConfirmDialog
 from labrig.tui.widgets.eta import eta_text

@@ -26,8 +26,8 @@ from textual.widgets import Input, Static
 
 from labrig.conventions import PAWS, paw_side
 from labrig.track import service as tracking
-from labrig.tracks import STATUS, STATUS_NAMES
-from labrig.trial import open_trial
+from labrig.store.tracks import STATUS, STATUS_NAMES
+from labrig.store.trial import open_trial
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.screens.review_edit import CorrectionsMixin
 from labrig.tui.widgets.eta import eta_text

@@ -24,7 +24,7 @@ from textual.message import Message
 from textual.widgets import DataTable, Input, ProgressBar, Static
 
 from labrig.calibrate import service as calibration
-from labrig.catalogue import catalogue
+from labrig.store.catalogue import catalogue
 from labrig.track import service as tracking
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.eta import eta_text
