@@ -11,7 +11,9 @@ HELP = """\
 # labrig terminal UI
 
 **1** Rig · **2** Record · **3** Calibrate · **4** Track · **5** Review ·
-**ctrl+p** command palette · **?** help · **ctrl+q** quit.
+**ctrl+p** command palette (every action of the screen shown) · **?** or **F1**
+help · **escape** leaves a field · **ctrl+q** quit (asks first when a recording
+runs or work is unsaved, and says what happens to it).
 Mouse: click buttons, rows and images; the wheel zooms images.
 
 ## Images
@@ -26,9 +28,12 @@ firmware, rate and clock residual; each camera's state and a decimated live
 preview (software triggers at display rate; the recorder fills it during a trial).
 
 ## Record
-Fill subject, session, trial, note and frames (or seconds, e.g. `4s`);
-**ctrl+r** start, **escape** stop. Progress per camera, then saving, then the
-summary; the next trial number is filled in.
+Typing goes into the subject first; fill session, trial, note and frames (or
+seconds, e.g. `4s`); **ctrl+r** starts. **ctrl+x** stops a running trial after
+asking (the frames so far are saved, the trial is marked incomplete); escape
+never stops it, and the form is locked while it runs. Arming, capture and
+saving show elapsed and remaining time; the summary is read back from the
+trial file; the next trial number is filled in.
 
 ## Calibrate
 **o** loads the images: a folder of `<camera>.png` (and `lego_object.csv`), or,
@@ -43,17 +48,22 @@ directory under DATA/calibration/.
 **enter** or **t** tracks the selected trial from its init file
 (`<trial>.init.csv`, placed on the Review screen), **c** cancels, **m** changes
 the method (full, slic3d, slic2d), **k** attaches the accepted calibration,
-**v** reviews the trial, **r** reloads, **/** filters the list (every word must
-match the subject, session or trial; enter returns to the list). The summary shows collisions resolved
-and frames with a paw predicted, interpolated, remapped or lost.
+**e** exports the latest run (space ticks the formats of `labrig export`, ctrl+e
+writes them), **v** reviews the trial, **r** reloads, **/** filters the list
+(every word must match the subject, session, trial or rig; enter returns to the
+list). Columns go by importance: the trial with its rig, its problems, its
+tracking. The summary counts the frames tracked with a paw in each status,
+warns when remapped, predicted or interpolated frames exceed 20%, and says how
+many frames need a look (**n** on Review).
 
 ## Review
-**,** / **.** step, **space** play, **g** go to frame, **n** next lost or
-low-score frame, **[** / **]** camera, **p** paw, **enter** (or a click) puts
-the selected paw at the cursor. Before tracking this places the initial
-positions (both paws of each camera's side) and **w** writes the init file;
-after tracking it is a correction, **r** re-tracks forward from the first
-correction and **w** saves the result as a new tracking run.
+**,** / **.** step, **space** play, **g** go to frame, **n** next frame needing
+a look (a paw lost, remapped, predicted, scored worst or jumping), **[** / **]**
+camera, **p** paw, **enter** (or a click) puts the selected paw at the cursor.
+Before tracking this places the initial positions (both paws of each camera's
+side) and **w** writes the init file; after tracking it is a correction, **r**
+re-tracks forward from the first correction, **c** cancels the re-track, and
+**w** saves the result as a new tracking run.
 
 ## Terminal graphics
 `labrig tui --graphics` uses the terminal's graphics protocol (Kitty, Sixel)
