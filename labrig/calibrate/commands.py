@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from labrig.conventions import BAYER_PATTERNS
-from labrig.errors import CalibrationError, ConfigError
+from labrig.errors import ConfigError
 
 # The argument parser is built on every `labrig` invocation, so this module
 # imports nothing heavy at top level (OpenCV, numpy, scipy via calibrate.io):
@@ -86,26 +86,9 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def read_image(path: Path):
-    """u8 image as (H, W) raw/grey or (H, W, 3) RGB numpy array."""
-    import cv2
-    import numpy as np
-
-    if not path.is_file():
-        raise CalibrationError(f"no such image file: {path}")
-    if path.suffix.lower() == ".npy":
-        try:
-            img = np.load(path, allow_pickle=False)
-        except (ValueError, OSError, EOFError) as exc:
-            raise CalibrationError(f"cannot read image {path}: not a numpy array file ({exc})") from exc
-    else:
-        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise CalibrationError(f"cannot read image {path}")
-        if img.ndim == 3:
-            img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2RGB)
-    if img.dtype != np.uint8 or img.ndim not in (2, 3):
-        raise CalibrationError(f"{path}: need an 8-bit grey, Bayer or RGB image, got {img.shape} {img.dtype}")
-    return img
+    """u8 image as (H, W) raw/grey or (H, W, 3) RGB numpy array (labrig.calibrate.io.read_image)."""
+    from labrig.calibrate.io import read_image as read   # heavy (cv2): only when a handler runs
+    return read(path)
 
 
 def _cmd_calibrate(args) -> int:

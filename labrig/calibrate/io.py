@@ -230,3 +230,25 @@ def write_atomic(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
+
+
+def read_image(path: Path):
+    """u8 image as (H, W) raw/grey or (H, W, 3) RGB numpy array (PNG/TIFF/... through OpenCV, or .npy)."""
+    import cv2      # heavy, and only for image files
+
+    if not path.is_file():
+        raise CalibrationError(f"no such image file: {path}")
+    if path.suffix.lower() == ".npy":
+        try:
+            img = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as exc:
+            raise CalibrationError(f"cannot read image {path}: not a numpy array file ({exc})") from exc
+    else:
+        img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise CalibrationError(f"cannot read image {path}")
+        if img.ndim == 3:
+            img = cv2.cvtColor(img[..., :3], cv2.COLOR_BGR2RGB)
+    if img.dtype != np.uint8 or img.ndim not in (2, 3):
+        raise CalibrationError(f"{path}: need an 8-bit grey, Bayer or RGB image, got {img.shape} {img.dtype}")
+    return img

@@ -10,8 +10,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from labrig.calibrate.commands import read_image
-from labrig.calibrate.io import read_object_csv
+from labrig.calibrate.io import read_image, read_object_csv
 from labrig.calibrate.markers import detect_balls
 from labrig.calibrate.report import load_caldir, save_caldir
 from labrig.calibrate.rig import calibrate_images, find_markers, prepare_image

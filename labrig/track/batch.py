@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Callable
 
 from labrig.errors import ConfigError, LabrigError, TrackingError
-from labrig.track.service import track_and_store
+from labrig.track.runs import track_and_store
 from labrig.store.trial import list_tracking_runs, read_tracking_run
 
 LOCK_SUFFIX = ".tracking.lock"

@@ -1,7 +1,7 @@
 """Tracking use cases shared by the CLI, the batch, the demo and the terminal UI.
 
 Each function is one thing a user asks for: track a trial and store the run
-(:func:`track_and_store`), re-track from corrections (:func:`retrack`) and
+(:func:`track_and_store`, from labrig.track.runs so the batch below can use it too), re-track from corrections (:func:`retrack`) and
 store it later (:func:`save_run`), where a trial's init file is
 (:func:`init_path`), what a run says (:func:`summarize`, :class:`RunSummary`)
 and which frames deserve a look (:func:`frames_to_review`). "Track, then
@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -21,8 +20,9 @@ from labrig.errors import TrackingError
 from labrig.track.init import Points, check_complete, read_points, write_points
 from labrig.track.params import METHODS, TrackParams
 from labrig.track.pipeline import track_trial
+from labrig.track.runs import StoredRun, track_and_store
 from labrig.store.tracks import STATUS, TrackingRun
-from labrig.store.trial import list_tracking_runs, open_trial, read_tracking_run, write_tracking_run
+from labrig.store.trial import list_tracking_runs, read_tracking_run, write_tracking_run
 
 logger = logging.getLogger(__name__)
 
@@ -37,12 +37,6 @@ JUMP_PX = 40.0
 
 LOW_SCORE_PERCENTILE = 95.0
 """Frames whose worst own-paw score is above this percentile of the run's scores (higher = worse)."""
-
-
-@dataclasses.dataclass
-class StoredRun:
-    name: str
-    run: TrackingRun
 
 
 def init_path(trial: str | Path) -> Path:
@@ -74,24 +68,6 @@ def write_init(path: str | Path, points: dict, reader) -> Path:
 def tracking_params(config) -> TrackParams:
     """The tracker parameters of a rig config's ``[tracking]`` table."""
     return TrackParams.from_config(config.tracking)
-
-
-def track_and_store(path: str | Path, init, *, track: Callable = track_trial, **options) -> StoredRun:
-    """Track a trial (``track(reader, init, **options)``) and store the run as its next tracking run.
-
-    ``options`` are track_trial's (method, params, corrections, from_run,
-    from_frame, progress, cancel). The trial is read through one reader,
-    closed before the run is written (HDF5 allows no writer while it is
-    open), and the file is written only after tracking ends, so a failure
-    leaves no half-written run.
-    """
-    with open_trial(path) as reader:
-        run = track(reader, None if init is None else str(init), **options)
-    if not hasattr(run, "xy") or not hasattr(run, "status"):
-        raise TrackingError(f"the tracker returned {type(run).__name__}, not a TrackingRun")
-    name = write_tracking_run(path, run)
-    logger.info("%s: stored %s (%s, %.1f s)", path, name, run.method, run.runtime_s)
-    return StoredRun(name, run)
 
 
 def latest_run(path: str | Path) -> StoredRun | None:
