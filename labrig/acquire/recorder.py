@@ -29,10 +29,10 @@ from typing import Callable
 
 import numpy as np
 
-from labrig.acquire import boxcheck
+from labrig.acquire import boxcheck, sensor_timing
 from labrig.acquire.buffers import BufferPool
 from labrig.acquire.camera import Camera
-from labrig.acquire.mapping import MappingEvent, PulseMapper
+from labrig.acquire.mapping import MappingEvent, PulseMapper, cross_check
 from labrig.acquire.saving import Saver
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
@@ -59,6 +59,7 @@ class _TrialState:
         self.reason = ""
         self.camera_errors: dict[int, str] = {}
         self.warnings: list[str] = []
+        self.after_last: list[str] = []     # frames after pulse N-1 (expected when the box sent extra pulses)
         self.pulses_started: float | None = None
         self.pulses_requested = threading.Event()
         self.deadline = float("inf")
@@ -107,18 +108,13 @@ class Recorder:
                 raise RecordingError(f"camera {c.name} is {c.state}; it must be open and not acquiring")
             if not c.capabilities.hardware_trigger:
                 raise RecordingError(f"camera {c.name} cannot be hardware triggered")
-            if c.settings.exposure_us * 1e-6 >= 1.0 / rate_hz:
-                raise RecordingError(f"camera {c.name}: exposure {c.settings.exposure_us:.0f} us is not shorter "
-                                     f"than the pulse period {1e6 / rate_hz:.0f} us at {rate_hz} Hz")
+            sensor_timing.check_camera(c, rate_hz)      # exposure + readout of the ROI's lines < period
         if not getattr(self.box, "connected", False):
             raise RecordingError("the triggerbox is not connected")
         try:
             self.box.query()
         except DeviceError as exc:
             raise RecordingError(f"the triggerbox does not answer: {exc}") from exc
-        if not getattr(self.box, "extensions", 1):
-            raise RecordingError("this triggerbox firmware (Straw Lab v14) cannot emit exactly N pulses, so "
-                                 "frame counts could differ between cameras; flash firmware/triggerbox from labrig")
         for p in (path, path.with_name(path.name + ".partial")):
             if p.exists():
                 raise RecordingError(f"{p} already exists: choose another trial name")
@@ -171,8 +167,7 @@ class Recorder:
         saver = Saver(writer, buffers, [c.bayer for c in self.cameras], store_rgb=store_rgb, store_raw=store_raw,
                       progress=lambda d, t: progress(Progress("save", d, t)),
                       on_error=lambda e: state.fault(f"saving failed, trial stopped: {e}"))
-        mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter,
-                               use_timestamps=c.capabilities.hardware_timestamps) for c in self.cameras]
+        mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter) for c in self.cameras]
         stall = self.stall_timeout_s or max(0.5, 25.0 / actual)
         threads = [threading.Thread(target=self._capture, name=f"capture-{c.name}",
                                     args=(i, c, buffers[i], mappers[i], state, saver, stall), daemon=True)
@@ -248,7 +243,10 @@ class Recorder:
                     if now > state.deadline:
                         return          # trial over: whatever did not come is missing
                     if now - (last_frame or state.pulses_started) > stall:
-                        state.fault(boxcheck.diagnose_stall(self.box, cam.name, mapper.last_index, stall), ci)
+                        reason = boxcheck.diagnose_stall(self.box, cam.name, mapper.last_index, stall, n)
+                        if reason is None:
+                            return      # the box sent all n pulses: what did not come is a missing row
+                        state.fault(reason, ci)
                         return
                     continue
                 except DeviceDisconnectedError as exc:
@@ -288,8 +286,8 @@ class Recorder:
         except DeviceError:
             return                       # timeout (the normal case) or the camera went away afterwards
         mapper.add(meta.counter, meta.cam_timestamp)     # records an extra_frame (or stray_frame) event
-        state.warn(f"camera {cam.name} delivered a frame after the trial's last pulse (counter {meta.counter}): "
-                   "a stray trigger may have shifted its frames; check its events")
+        state.after_last.append(f"camera {cam.name} delivered a frame after the trial's last pulse (counter "
+                                f"{meta.counter}): a stray trigger may have shifted its frames; check its events")
 
     def _wait(self, threads, buffers, mappers, n, state, cancel, progress, saver) -> None:
         last = None
@@ -321,16 +319,22 @@ class Recorder:
     def _finish(self, writer, meta, n_frames, rate, buffers, mappers, state, saver, mode, capture_s,
                 store_rgb, store_raw) -> TrialSummary:
         emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
-        cams, warnings = [], list(state.warnings)
+        cams, warnings = [], list(state.warnings) + boxcheck.extra_pulse_warnings(settings)
+        if not settings.get("extra_pulses"):
+            warnings += state.after_last
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
             try:
                 counters = c.read_counters()
             except DeviceError as exc:
                 counters = {"error": str(exc)}
             got = np.flatnonzero(b.received)
+            # a trial ended by a fault loses frames in flight: its counts are not compared with the box's
+            timing, checks, mismatch = cross_check(c.name, m, b, counters,
+                                                   None if state.reason else settings.get("pulses_emitted_total"))
+            warnings += checks
             cams.append(CameraSummary(c.name, n_frames, int(b.received.sum()), [int(k) for k in b.missing()],
-                                      counters, [e.to_dict() for e in m.events],
-                                      achieved_rate(got, b.cam_ts[got]), state.camera_errors.get(i, "")))
+                                      counters, [e.to_dict() for e in m.events] + [timing],
+                                      achieved_rate(got, b.cam_ts[got]), state.camera_errors.get(i, "") or mismatch))
             for key in ("transport_skipped", "api_skipped", "missed_triggers"):
                 if isinstance(counters.get(key), int) and counters[key]:
                     warnings.append(f"{c.name}: camera reports {counters[key]} {key.replace('_', ' ')}")

@@ -12,7 +12,8 @@ from pathlib import Path
 import labrig.tui
 
 ALLOWED = ("labrig.tui", "labrig.config", "labrig.conventions", "labrig.errors", "labrig.store",
-           "labrig.acquire.service", "labrig.track.service", "labrig.calibrate.service", "labrig.export.service")
+           "labrig.acquire.service", "labrig.track.service", "labrig.calibrate.service", "labrig.export.service",
+           "labrig.doctor")            # the doctor is itself a use case (the checks of `labrig doctor`)
 
 
 def _imports(path: Path):
