@@ -111,6 +111,7 @@ def test_record_invalid_subject(snap_compare, tmp_path):
         await pilot.press("2")
         pilot.app.screen.query_one("#subject").value = "../etc"
         await pilot.press("ctrl+r")
+        await pilot.press("escape")          # leave the field: no blinking cursor in the snapshot
         await settle(pilot)
     assert snap_compare(make_app(tmp_path), run_before=before)
 
