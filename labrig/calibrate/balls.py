@@ -32,7 +32,7 @@ import numpy as np
 
 MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
 MAX_GAP_DEG = 75.0
-OUTERMOST = 0.4             # on a ray, the outermost edge at least this share of the strongest one          # largest angular gap between outline rays for an "ok" ball
+OUTERMOST = 0.4             # on a ray, the outermost edge at least this share of the strongest one
 
 
 @dataclasses.dataclass

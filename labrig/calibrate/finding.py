@@ -137,7 +137,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     # 2. predict, look, refit until nothing is added
     doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
     rounds = 0
-    for rounds in range(1, max_rounds + 1):
+    for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
         L = _camera(obj, uv, (W, H))
         pred = project(L, obj)
         scale = px_per_mm(L, obj)

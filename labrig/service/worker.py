@@ -127,7 +127,7 @@ class LabWorker:
                 self.pending.setdefault(st.path, self.wall())
 
     def _collect(self) -> None:
-        for key, (fut, path, claim) in list(self.inflight.items()):
+        for key, (fut, path, _claim) in list(self.inflight.items()):
             if not fut.done():
                 continue
             del self.inflight[key]

@@ -70,8 +70,8 @@ def _track(args) -> int:
         # CLI handler: imported when the command runs, not when the parser is built
         from labrig.track.batch import run_batch
         return run_batch(args, options={"method": args.method, "params": _params(args)})
-    from labrig.track.pipeline import track_trial
-    from labrig.store.trial import read_tracking_run, write_tracking_run, list_tracking_runs
+    from labrig.track.service import track_and_store
+    from labrig.store.trial import list_tracking_runs, read_tracking_run
     params = _params(args)
     prior = None
     if args.from_frame is not None:
@@ -91,13 +91,13 @@ def _track(args) -> int:
         raise TrackingError(f"another labrig run holds {args.trial} (lock {args.trial}{LOCK_SUFFIX}); "
                             "wait for it to finish")
     try:
-        run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
-                          from_run=prior, from_frame=args.from_frame, progress=progress)
-        progress.close()
-        name = write_tracking_run(args.trial, run)
+        stored = track_and_store(args.trial, args.init, method=args.method, params=params,
+                                 corrections=args.corrections, from_run=prior, from_frame=args.from_frame,
+                                 progress=progress)
     finally:
         progress.close()
         lock.unlink(missing_ok=True)
+    run, name = stored.run, stored.name
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
     print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
     return 0

@@ -18,6 +18,18 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def default_rig_factory(config):
+    """open_rig with the simulated scene injected for the config's sim cameras.
+
+    The core does not import the simulator (an import contract); the entry
+    points inject it, as ``labrig record`` does. Imported here, not at the top:
+    building the ``labrig`` parser must not import the simulator and OpenCV.
+    """
+    from labrig.acquire.rig import open_rig
+    from labrig.sim.backend import needs_scene, scene_for_config
+    return open_rig(config, sim_source=scene_for_config(config) if needs_scene(config) else None)
+
+
 def run(args) -> int:
     from labrig.config import load_config
     config = load_config(args.config)          # ConfigError -> one line from the CLI, before the UI starts
