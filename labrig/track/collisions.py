@@ -20,8 +20,10 @@ Pure functions and small state objects; the pipeline calls them per frame.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from labrig.calibrate.dlt import reconstruct
 
@@ -33,7 +35,7 @@ class TypeIIDetector:
     start_frame: int = 20
     active: bool = False
 
-    def update(self, frame: int, front_uv, hind_uv) -> bool:
+    def update(self, frame: int, front_uv: ArrayLike, hind_uv: ArrayLike) -> bool:
         d = float(np.hypot(front_uv[0] - hind_uv[0], front_uv[1] - hind_uv[1]))
         if not np.isfinite(d) or frame < self.start_frame:
             self.active = False
@@ -54,12 +56,14 @@ class PairChoice:
     type3: bool = False
 
 
-def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, other_xyz=None, rivals=(),
+def choose_pair(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, score_a: ArrayLike, score_b: ArrayLike, *,
+                pred_xyz: np.ndarray | None, other_xyz: np.ndarray | None = None, rivals: Sequence = (),
                 gate_mm: float = np.inf,
-                expected_dir=None, res_tol: float = 3.0, res_max: float = 8.0,
+                expected_dir: float | None = None, res_tol: float = 3.0, res_max: float = 8.0,
                 other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5,
-                pred_tol_mm: float = 10.0, w_pred: float = 1.0, exclude=(),
-                exclude_mm: float = 0.0, z_range=(-np.inf, np.inf), lateral=None) -> PairChoice | None:
+                pred_tol_mm: float = 10.0, w_pred: float = 1.0, exclude: Sequence = (),
+                exclude_mm: float = 0.0, z_range: tuple[float, float] = (-np.inf, np.inf),
+                lateral: tuple[float, float] | None = None) -> PairChoice | None:
     """Best (i, j) among the top candidates of the two cameras of one side.
 
     L2: (2, 11) DLT of the pair; cand_a/b: (n, 2) candidate points; score_a/b:
@@ -117,7 +121,8 @@ def choose_pair(L2: np.ndarray, cand_a, cand_b, score_a, score_b, *, pred_xyz, o
     return PairChoice(i, j, xyz[i, j], float(res[i, j]), float(cost[i, j]), bool(type3.any()))
 
 
-def placed_elsewhere(L2: np.ndarray, cand_a, cand_b, z_range, res_ok: float = 3.0):
+def placed_elsewhere(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, z_range: tuple[float, float],
+                     res_ok: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
     """Masks of the candidates of camera a and b that pair consistently (residual < res_ok) with a
     candidate of the other camera at a height no paw reaches: a distractor (the nose) seen by both.
 
@@ -134,7 +139,7 @@ def placed_elsewhere(L2: np.ndarray, cand_a, cand_b, z_range, res_ok: float = 3.
     return bad.any(axis=1), bad.any(axis=0)
 
 
-def ray_point(L: np.ndarray, uv, prior_xyz) -> np.ndarray:
+def ray_point(L: np.ndarray, uv: ArrayLike, prior_xyz: ArrayLike) -> np.ndarray:
     """Point on camera L's back-projected ray through uv nearest to prior_xyz (mm)."""
     L = np.asarray(L, float)
     u, v = float(uv[0]), float(uv[1])
@@ -148,7 +153,17 @@ def ray_point(L: np.ndarray, uv, prior_xyz) -> np.ndarray:
     return x0 + d * float(np.dot(p - x0, d))
 
 
-def is_swapped(front_xyz, hind_xyz, margin: float = 15.0, forward: float = 1.0) -> bool:
+def xyz_from_views(coefs: np.ndarray, cams: list[int], uvs: list, prior: np.ndarray | None) -> np.ndarray:
+    """3D from one or two cameras' points (one camera: the point of its ray nearest ``prior``), else NaN."""
+    if len(cams) >= 2:
+        xyz, _, _ = reconstruct(coefs[cams], np.array(uvs)[None])
+        return xyz[0]
+    if len(cams) == 1 and prior is not None and np.all(np.isfinite(prior)):
+        return ray_point(coefs[cams[0]], uvs[0], prior)
+    return np.full(3, np.nan)
+
+
+def is_swapped(front_xyz: ArrayLike, hind_xyz: ArrayLike, margin: float = 15.0, forward: float = 1.0) -> bool:
     """True when the front paw is behind the hind paw along world X by more than margin mm."""
     if not (np.all(np.isfinite(front_xyz)) and np.all(np.isfinite(hind_xyz))):
         return False

@@ -11,11 +11,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import TYPE_CHECKING
 
 from labrig.errors import TrackingError
 
+if TYPE_CHECKING:
+    from labrig.track.params import TrackParams
 
-def register(subparsers) -> None:
+
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add this area's sub-commands to the labrig parser."""
     p = subparsers.add_parser("track", help="track the four paws of a trial (or: labrig track template ...)",
                               description="Track paws in TRIAL.h5 and store a new tracking run in it. "
@@ -44,7 +48,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=_track)
 
 
-def _params(args):
+def _params(args: argparse.Namespace) -> "TrackParams":
     """Tracker parameters: the tracker's defaults, or rig.toml's [tracking] (--config), then --params."""
     from labrig.track.params import TrackParams
     try:
@@ -59,7 +63,7 @@ def _params(args):
     return TrackParams.from_dict(overrides)
 
 
-def _track(args) -> int:
+def _track(args: argparse.Namespace) -> int:
     if args.trial == "template":
         return _template(args)
     if args.rest:
@@ -83,7 +87,7 @@ def _track(args) -> int:
     elif not args.init:
         raise TrackingError("--init INIT.csv is required (or --from-frame to resume a saved run)")
 
-    def progress(done, total):
+    def progress(done: int, total: int) -> None:
         if done % 50 == 0 or done == total:
             print(f"\rframe {done}/{total}", end="", file=sys.stderr, flush=True)
 
@@ -96,7 +100,7 @@ def _track(args) -> int:
     return 0
 
 
-def _template(a) -> int:
+def _template(a: argparse.Namespace) -> int:
     if not a.output:
         raise TrackingError("labrig track template needs -o OUT.npz")
     if a.bins < 1:

@@ -8,11 +8,21 @@ bad superpixel), and they must lie within ``gate_px`` of the prediction.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from labrig.track import features as ft
 from labrig.track.fusion import best_candidates, fuse
+
+if TYPE_CHECKING:
+    from labrig.track.params import TrackParams
+    from labrig.track.superpixels import NumbaSlic, SkimageSlic
+    Superpixels = NumbaSlic | SkimageSlic
+
+CropFn = Callable[[int, int, int, int], "np.ndarray | None"]
 
 
 @dataclasses.dataclass
@@ -29,8 +39,9 @@ class Candidates:
 EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
 
 
-def detect(crop_fn, center, ref0, prev, weights, *, params, superpixels, size, forward: float,
-           n_segments: int):
+def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequence[float],
+           weights: Sequence[float], *, params: TrackParams, superpixels: Superpixels, size: tuple[int, int],
+           forward: float, n_segments: int) -> Candidates | None:
     """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
 
     crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
@@ -63,7 +74,8 @@ def detect(crop_fn, center, ref0, prev, weights, *, params, superpixels, size, f
     return Candidates(uv, score[best], colour)
 
 
-def reference_colour(crop_fn, xy, *, params, superpixels, size, snap: bool):
+def reference_colour(crop_fn: CropFn, xy: ArrayLike, *, params: TrackParams, superpixels: Superpixels,
+                     size: tuple[int, int], snap: bool) -> tuple[tuple[float, float, float] | None, tuple[float, float]]:
     """(g, h, r) of the superpixel under a clicked point, and the point (snapped to the paw point if asked)."""
     win = ft.crop_window(xy, (params.window_x, params.window_y), size)
     if win is None:

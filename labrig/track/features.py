@@ -19,6 +19,7 @@ import dataclasses
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 from numba import njit
 
 from labrig.errors import TrackingError
@@ -26,7 +27,7 @@ from labrig.errors import TrackingError
 HUE_PERIOD = 180.0
 
 
-def crop_window(center, half, size):
+def crop_window(center: ArrayLike, half: tuple[int, int], size: tuple[int, int]) -> tuple[int, int, int, int] | None:
     """(x0, y0, x1, y1), end exclusive, of a (2*hx+1) x (2*hy+1) window clipped to the frame.
 
     center (u, v) in pixels; half (hx, hy); size (W, H). Returns None when the
@@ -44,7 +45,7 @@ def crop_window(center, half, size):
     return x0, y0, x1, y1
 
 
-def channels(rgb: np.ndarray, median_ksize: int = 3):
+def channels(rgb: np.ndarray, median_ksize: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(green, hue, red) float32 images of an RGB u8 crop after a median filter (ksize 1 = none)."""
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
         raise TrackingError(f"expected an (H, W, 3) uint8 RGB crop, got {rgb.dtype} {rgb.shape}")
@@ -69,11 +70,11 @@ class SuperpixelStats:
     def n(self) -> int:
         return self.count.shape[0]
 
-    def point(self, k: int):
+    def point(self, k: int) -> tuple[float, float]:
         return float(self.u[k]), float(self.vmax[k])
 
 
-def superpixel_stats(labels, green, hue, red, x0: int = 0, y0: int = 0) -> SuperpixelStats:
+def superpixel_stats(labels: np.ndarray, green: np.ndarray, hue: np.ndarray, red: np.ndarray, x0: int = 0, y0: int = 0) -> SuperpixelStats:
     """Means of the channels and coordinates per label (labels dense 0..K-1)."""
     lab = np.ascontiguousarray(labels, dtype=np.int32)
     K = int(lab.max()) + 1
@@ -88,7 +89,8 @@ def superpixel_stats(labels, green, hue, red, x0: int = 0, y0: int = 0) -> Super
 
 
 @njit(cache=True)
-def _accumulate(lab, g, hc, hs, r, K):
+def _accumulate(lab: np.ndarray, g: np.ndarray, hc: np.ndarray, hs: np.ndarray, r: np.ndarray,
+                K: int) -> np.ndarray:
     """One pass over the pixels: count, sums of g, cos h, sin h, r, col, row; max row (bincount in one loop)."""
     acc = np.zeros((K, 8))
     acc[:, 7] = -1.0
@@ -103,13 +105,14 @@ def _accumulate(lab, g, hc, hs, r, K):
     return acc
 
 
-def hue_diff(a, b):
+def hue_diff(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     """Circular absolute difference of OpenCV hues (0..180)."""
     d = np.abs(np.asarray(a, dtype=np.float64) - b) % HUE_PERIOD
     return np.minimum(d, HUE_PERIOD - d)
 
 
-def eq3_features(st: SuperpixelStats, ref0, prev, corner, predicted) -> np.ndarray:
+def eq3_features(st: SuperpixelStats, ref0: ArrayLike, prev: ArrayLike, corner: ArrayLike,
+                 predicted: ArrayLike) -> np.ndarray:
     """(K, 8) features F1..F8 of Eq. 3.
 
     ref0, prev: (g, h, r) of the paw at initialisation and in the previous frame
@@ -126,8 +129,8 @@ def eq3_features(st: SuperpixelStats, ref0, prev, corner, predicted) -> np.ndarr
     return F
 
 
-def paw_point(labels, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
-              radius: float = 30.0, kind: str = "centre", red_tol: float = 40.0):
+def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
+              radius: float = 30.0, kind: str = "centre", red_tol: float = 40.0) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels

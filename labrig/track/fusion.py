@@ -13,6 +13,8 @@ paw; W3 += 2 for the hind paw).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from labrig.errors import TrackingError
@@ -34,7 +36,7 @@ def normalise(F: np.ndarray) -> np.ndarray:
     return out
 
 
-def fuse(F: np.ndarray, weights) -> np.ndarray:
+def fuse(F: np.ndarray, weights: Sequence[float]) -> np.ndarray:
     """(K,) score = sum_k W_k (1 - N_k) / sum W  (= 1 - PF of Eq. 6); lower is better."""
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (F.shape[1],):
@@ -51,7 +53,7 @@ def best_candidates(score: np.ndarray, n: int = 3) -> np.ndarray:
     return idx[np.argsort(score[idx], kind="stable")]
 
 
-def adjust_weights(weights, front: bool) -> tuple[float, ...]:
+def adjust_weights(weights: Sequence[float], front: bool) -> tuple[float, ...]:
     """Algorithm 4: weights during a type II collision (a new tuple; input untouched)."""
     w = list(weights)
     if len(w) != 8:

@@ -21,8 +21,8 @@ SEEN = (STATUS["detected"], STATUS["corrected"])
 TRACKED = SEEN + (STATUS["interpolated"],)
 
 
-def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap: int, gap_kinds,
-             last: bool = False) -> list:
+def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap: int, gap_kinds: tuple[int, ...],
+             last: bool = False) -> list[int]:
     """Fill the gaps of camera c, paw p that frame n's arrival completes (in place); the frames filled.
 
     Frame n is the one just tracked: the gap a detection at n - 1 ends is filled
@@ -40,7 +40,8 @@ def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap
     return out
 
 
-def _velocity_before(xy, status, a, c, p, default, n_diff: int = 3):
+def _velocity_before(xy: np.ndarray, status: np.ndarray, a: int, c: int, p: int, default: np.ndarray,
+                     n_diff: int = 3) -> np.ndarray:
     """Median of up to n_diff frame-to-frame steps of the seen track ending at frame a.
 
     One step of a detected track carries its jitter (a few px) into the curve's
@@ -56,7 +57,8 @@ def _velocity_before(xy, status, a, c, p, default, n_diff: int = 3):
     return np.median(steps, axis=0) if steps else default
 
 
-def _fill(xy, status, e, c, p, max_gap, gap_kinds, after) -> list:
+def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: int, gap_kinds: tuple[int, ...],
+          after: np.ndarray | None) -> list[int]:
     """Fill the gap that the detection at frame e ends; ``after``: the seen point at e + 1 or None."""
     if status[e, c, p] not in SEEN:
         return []

@@ -10,6 +10,7 @@ given and the filters are re-seeded there. A later row for the same
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 import dataclasses
 import io
 import os
@@ -34,7 +35,7 @@ class Points:
         """{(camera_index, paw_index): (x, y)} given at this frame."""
         return {(c, p): xy for (f, c, p), xy in self.rows.items() if f == frame}
 
-    def split(self, first_frame: int, n_init_frames: int = 2):
+    def split(self, first_frame: int, n_init_frames: int = 2) -> tuple["Points", "Points"]:
         """(init Points, correction Points): init are rows in [first, first + n_init)."""
         init = {k: v for k, v in self.rows.items() if first_frame <= k[0] < first_frame + n_init_frames}
         corr = {k: v for k, v in self.rows.items() if k[0] >= first_frame + n_init_frames}
@@ -44,7 +45,7 @@ class Points:
         return Points({**self.rows, **other.rows})
 
 
-def _camera_index(token: str, camera_names, line: int) -> int:
+def _camera_index(token: str, camera_names: Sequence[str], line: int) -> int:
     token = token.strip()
     if token in camera_names:
         return list(camera_names).index(token)
@@ -58,7 +59,8 @@ def _camera_index(token: str, camera_names, line: int) -> int:
     return i
 
 
-def read_points(src, camera_names, camera_sides, size, n_frames: int | None = None) -> Points:
+def read_points(src: str | os.PathLike | io.TextIOBase, camera_names: Sequence[str], camera_sides: Sequence[str],
+                size: tuple[int, int], n_frames: int | None = None) -> Points:
     """Parse an init/corrections CSV (path, text stream or CSV text) into :class:`Points`.
 
     Validates camera, paw (and that the paw is on the camera's side), frame and
@@ -105,7 +107,7 @@ def read_points(src, camera_names, camera_sides, size, n_frames: int | None = No
     return Points(out)
 
 
-def write_points(points: Points, path, camera_names) -> None:
+def write_points(points: Points, path: str | os.PathLike, camera_names: Sequence[str]) -> None:
     """Write :class:`Points` as CSV (camera names, paw names)."""
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -114,7 +116,7 @@ def write_points(points: Points, path, camera_names) -> None:
             w.writerow([camera_names[c], PAWS[p], f, f"{x:.2f}", f"{y:.2f}"])
 
 
-def check_complete(init: Points, first_frame: int, camera_sides) -> None:
+def check_complete(init: Points, first_frame: int, camera_sides: Sequence[str]) -> None:
     """Every camera needs a position for both paws of its side at the first frame."""
     given = init.at(first_frame)
     missing = []

@@ -9,12 +9,13 @@ optional velocity. ``state()`` / ``from_state()`` let a run be resumed.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from labrig.errors import TrackingError
 
 
 class KalmanCV:
-    def __init__(self, dim: int, process_noise: float, measurement_noise: float):
+    def __init__(self, dim: int, process_noise: float, measurement_noise: float) -> None:
         if dim not in (2, 3):
             raise TrackingError(f"Kalman filter dimension must be 2 or 3, got {dim}")
         if process_noise <= 0 or measurement_noise <= 0:
@@ -35,7 +36,7 @@ class KalmanCV:
     def initialised(self) -> bool:
         return bool(np.all(np.isfinite(self.x)))
 
-    def seed(self, position, velocity=None, pos_var: float | None = None, vel_var: float = 100.0) -> None:
+    def seed(self, position: ArrayLike, velocity: ArrayLike | None = None, pos_var: float | None = None, vel_var: float = 100.0) -> None:
         p = np.asarray(position, dtype=float)
         if p.shape != (self.d,) or not np.all(np.isfinite(p)):
             raise TrackingError(f"cannot seed a {self.d}D Kalman filter with {position!r}")
@@ -49,7 +50,7 @@ class KalmanCV:
         self.P = self.A @ self.P @ self.A.T + self.Q
         return self.x[:self.d].copy()
 
-    def update(self, z) -> None:
+    def update(self, z: ArrayLike) -> None:
         z = np.asarray(z, dtype=float)
         if not np.all(np.isfinite(z)):
             return

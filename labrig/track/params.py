@@ -88,7 +88,7 @@ class TrackParams:
     snap: bool = True                  # snap init/corrections to the clicked superpixel's tip
     snap_radius: float = 5.0           # px around a click searched for the paw's superpixel
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
             if getattr(self, name) < 1:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")
@@ -120,7 +120,7 @@ class TrackParams:
         return d
 
     @classmethod
-    def from_config(cls, tracking, **overrides) -> "TrackParams":
+    def from_config(cls, tracking: object, **overrides: object) -> "TrackParams":
         """Parameters from the rig.toml ``[tracking]`` section (labrig.config.TrackingParams).
 
         Maps the config's names (the paper's) onto the tracker's; everything the
@@ -130,7 +130,7 @@ class TrackParams:
         if isinstance(tracking, dict):
             get = tracking.get
         else:
-            def get(name, default=None):
+            def get(name: str, default: object = None) -> object:
                 return getattr(tracking, name, default)
         d = {}
         for src, dst in _CONFIG_NAMES.items():

@@ -10,17 +10,20 @@ besides reading frames: storing the run is labrig.trial.write_tracking_run.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 from labrig.errors import TrackingError
 from labrig.track.init import Points, read_points
 from labrig.track.params import METHODS, TrackParams
-from labrig.track.source import as_source
+from labrig.track.source import CallableSource, TrialSource, as_source
+
+FrameSource = CallableSource | TrialSource
 from labrig.track.templates import load_templates
-from labrig.track.tracker import _Tracker
+from labrig.track.tracker import Tracker
 from labrig.tracks import TrackingRun
 
 
-def _points(obj, src) -> Points | None:
+def _points(obj: Points | str | None, src: FrameSource) -> Points | None:
     if obj is None or isinstance(obj, Points):
         return obj
     return read_points(obj, src.camera_names, src.camera_sides, src.size, src.n_frames)
@@ -34,8 +37,10 @@ class TrackingSession:
     a UI could ask the user). ``finish()`` returns the TrackingRun.
     """
 
-    def __init__(self, path_or_source, init, *, method="full", params=None, corrections=None,
-                 from_run=None, from_frame=None, templates=None, first_frame=0, clock=time.perf_counter):
+    def __init__(self, path_or_source: object, init: Points | str | None, *, method: str = "full",
+                 params: TrackParams | dict | None = None, corrections: Points | str | None = None,
+                 from_run: TrackingRun | None = None, from_frame: int | None = None, templates: dict | None = None,
+                 first_frame: int = 0, clock: Callable[[], float] = time.perf_counter) -> None:
         self._clock = clock
         self._t0 = clock()
         if method not in METHODS:
@@ -50,7 +55,7 @@ class TrackingSession:
             raise TrackingError("--from-frame needs a saved tracking run to resume from")
         if method == "full" and templates is None:
             templates = load_templates()
-        self._tr = tr = _Tracker(src, method, self.params, templates)
+        self._tr = tr = Tracker(src, method, self.params, templates)
         first_init, later = (init_pts.split(first_frame) if init_pts is not None else (None, Points()))
         self.corrections = later.merged(corr) if corr is not None else later
         self.first_frame = first_frame
@@ -87,7 +92,7 @@ class TrackingSession:
         run.note = self.note
         run.runtime_s = float(self._clock() - self._t0)
         run.params = {**self.params.to_dict(), "first_frame": self.first_frame,
-                      "reference_colours": {f"{c},{p}": list(map(float, v)) for (c, p), v in tr.ref0.items()},
+                      "reference_colours": {f"{c},{p}": list(map(float, v)) for (c, p), v in tr.ref_colour.items()},
                       "forward": {str(c): v for c, v in tr.forward.items()},
                       "corrections": [[f, c, p, float(x), float(y)]
                                       for (f, c, p), (x, y) in sorted(self.corrections.rows.items())],
@@ -96,10 +101,12 @@ class TrackingSession:
         return run
 
 
-def track_trial(path_or_source, init, *, method: str = "full", params: TrackParams | dict | None = None,
-                corrections=None, from_run: TrackingRun | None = None, from_frame: int | None = None,
-                templates=None, first_frame: int = 0, last_frame: int | None = None,
-                progress=None, cancel=None, clock=time.perf_counter) -> TrackingRun:
+def track_trial(path_or_source: object, init: Points | str | None, *, method: str = "full",
+                params: TrackParams | dict | None = None, corrections: Points | str | None = None,
+                from_run: TrackingRun | None = None, from_frame: int | None = None, templates: dict | None = None,
+                first_frame: int = 0, last_frame: int | None = None,
+                progress: Callable[[int, int], None] | None = None, cancel: Callable[[], bool] | None = None,
+                clock: Callable[[], float] = time.perf_counter) -> TrackingRun:
     """Track the four paws of a trial; returns a new TrackingRun (nothing is written).
 
     method: 'full' (3D KF + splines), 'slic3d' (3D KF, no splines), 'slic2d'

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import os
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES
 from labrig.errors import LabrigError, TrackingError
@@ -19,8 +22,9 @@ from labrig.errors import LabrigError, TrackingError
 class CallableSource:
     """Frames from a callable ``frame_fn(cam, frame) -> (H, W, 3) uint8`` (full frames, cached per camera)."""
 
-    def __init__(self, frame_fn, n_frames: int, calibration, camera_names=None, camera_sides=None,
-                 size=None, missing=None):
+    def __init__(self, frame_fn: Callable[[int, int], np.ndarray | None], n_frames: int, calibration: object,
+                 camera_names: Sequence[str] | None = None, camera_sides: Sequence[str] | None = None,
+                 size: tuple[int, int] | None = None, missing: ArrayLike | None = None) -> None:
         self._fn = frame_fn
         self.n_frames = int(n_frames)
         self.calibration = calibration
@@ -40,7 +44,7 @@ class CallableSource:
     def is_missing(self, cam: int, frame: int) -> bool:
         return bool(self._missing is not None and self._missing[cam, frame])
 
-    def crop(self, cam: int, frame: int, x0: int, y0: int, x1: int, y1: int):
+    def crop(self, cam: int, frame: int, x0: int, y0: int, x1: int, y1: int) -> np.ndarray | None:
         if self.is_missing(cam, frame):
             return None
         hit = self._cache.get(cam)
@@ -59,7 +63,7 @@ class CallableSource:
 class TrialSource:
     """Crops read from a trial file through labrig.trial's reader."""
 
-    def __init__(self, reader):
+    def __init__(self, reader: object) -> None:
         self._r = reader
         self.n_frames = int(reader.n_frames)
         self.camera_names = [c.name for c in reader.cameras]
@@ -71,13 +75,13 @@ class TrialSource:
     def is_missing(self, cam: int, frame: int) -> bool:
         return bool(self._missing[cam, frame])
 
-    def crop(self, cam, frame, x0, y0, x1, y1):
+    def crop(self, cam: int, frame: int, x0: int, y0: int, x1: int, y1: int) -> np.ndarray | None:
         if self._missing[cam, frame]:
             return None
         return np.asarray(self._r.crop(cam, frame, y0, y1, x0, x1))
 
 
-def as_source(obj):
+def as_source(obj: object) -> "CallableSource | TrialSource":
     """A frame source from a trial path, a TrialReader, a SimRig or a ready source."""
     if isinstance(obj, (str, os.PathLike)):
         from labrig.trial import open_trial

@@ -21,8 +21,10 @@ Fitting a tracked history T(t), t = 0..N-1 frames:
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 from scipy.optimize import minimize_scalar
 from scipy.signal import butter, filtfilt
@@ -40,7 +42,7 @@ class Template:
     name: str = ""
     period: float = 0.0     # median frames per stride of the strides it averages (0: unknown)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         u = np.asarray(self.u, float); v = np.asarray(self.v, float)
         if u.ndim != 1 or u.shape != v.shape or u.size < 8 or not np.all(np.isfinite(u)) \
                 or not np.all(np.isfinite(v)):
@@ -52,7 +54,7 @@ class Template:
     def K(self) -> int:
         return self.u.size
 
-    def splines(self):
+    def splines(self) -> tuple[CubicSpline, CubicSpline]:
         t = np.arange(self.K + 1) / self.K
         su = CubicSpline(t, np.append(self.u, self.u[0]), bc_type="periodic")
         sv = CubicSpline(t, np.append(self.v, self.v[0]), bc_type="periodic")
@@ -72,7 +74,7 @@ class SplineFit:
     tau: float = 10.0
     rms_u: float = 0.0
 
-    def predict(self, steps_ahead) -> np.ndarray:
+    def predict(self, steps_ahead: ArrayLike) -> np.ndarray:
         """(n, 2) predicted (u, v) at t_last + steps_ahead (steps may be an array)."""
         s = np.atleast_1d(np.asarray(steps_ahead, float))
         su, sv = self.template.splines()
@@ -92,14 +94,14 @@ def lowpass(x: np.ndarray, cutoff: float = 0.075, order: int = 4) -> np.ndarray:
     return filtfilt(b, a, x)
 
 
-def _ls(model: np.ndarray, y: np.ndarray):
+def _ls(model: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     """Least squares y ~ a * model + c; returns a, c, rms."""
     A = np.column_stack([model, np.ones_like(model)])
     (a, c), *_ = np.linalg.lstsq(A, y, rcond=None)
     return float(a), float(c), float(np.sqrt(np.mean((A @ [a, c] - y) ** 2)))
 
 
-def _shifts(tc: np.ndarray, g: np.ndarray, f: float, K: int):
+def _shifts(tc: np.ndarray, g: np.ndarray, f: float, K: int) -> tuple[float, float]:
     """Phases maximising and minimising sum_t tc(t) g(phi + f t / K), by one FFT circular correlation.
 
     Both extremes are returned because the sign of the u amplitude depends on
@@ -113,7 +115,8 @@ def _shifts(tc: np.ndarray, g: np.ndarray, f: float, K: int):
     return int(np.argmax(corr)) / M, int(np.argmin(corr)) / M
 
 
-def fit(template: Template, u_hist, v_hist, *, f_bounds=(0.4, 3.0), tau: float = 10.0,
+def fit(template: Template, u_hist: ArrayLike, v_hist: ArrayLike, *, f_bounds: tuple[float, float] = (0.4, 3.0),
+        tau: float = 10.0,
         smooth: bool = True) -> SplineFit:
     """Fit the template to a history of tracked (u, v) (frames oldest first, >= 8, finite)."""
     u = np.asarray(u_hist, float); v = np.asarray(v_hist, float)
@@ -129,7 +132,7 @@ def fit(template: Template, u_hist, v_hist, *, f_bounds=(0.4, 3.0), tau: float =
     t = np.arange(u.size)
     K = template.K
 
-    def best(f):
+    def best(f: float) -> tuple | None:
         """(cost, phi, a_u, c_u, rms_u, a_v, c_v) at frequency f; v's amplitude must be positive."""
         out = None
         for phi in _shifts(tc, g, f, K):
@@ -154,7 +157,8 @@ def fit(template: Template, u_hist, v_hist, *, f_bounds=(0.4, 3.0), tau: float =
     return sf
 
 
-def fit_best(templates, u_hist, v_hist, **kw) -> SplineFit:
+def fit_best(templates: Template | Sequence[Template], u_hist: ArrayLike, v_hist: ArrayLike,
+             **kw: object) -> SplineFit:
     """Fit each template of a bank (or a single Template) and keep the one with the smallest u residual.
 
     A mouse's stride changes shape with speed, not only its period: the duty

@@ -36,7 +36,7 @@ class NumbaSlic:
     """labrig's SLIC in numba: same parameters and output as :class:`SkimageSlic`."""
     name = "numba"
 
-    def __init__(self, n_iter: int = 6, min_size_factor: float = 0.25):
+    def __init__(self, n_iter: int = 6, min_size_factor: float = 0.25) -> None:
         self.n_iter = int(n_iter)
         self.min_size_factor = float(min_size_factor)
 
@@ -59,7 +59,7 @@ class NumbaSlic:
         return _connect(labels, min_size)
 
 
-def make_superpixels(name: str = "numba"):
+def make_superpixels(name: str = "numba") -> "NumbaSlic | SkimageSlic":
     """A superpixel implementation by name: 'numba' (default, fast) or 'skimage' (reference)."""
     if name == "numba":
         return NumbaSlic()
@@ -91,7 +91,8 @@ def _grid_centers(lab: np.ndarray, ny: int, nx: int) -> np.ndarray:
 
 
 @njit(cache=True, fastmath=True)
-def _kmeans(lab, centers, step, compactness, n_iter):
+def _kmeans(lab: np.ndarray, centers: np.ndarray, step: float, compactness: float,
+            n_iter: int) -> np.ndarray:
     H, W = lab.shape[0], lab.shape[1]
     K = centers.shape[0]
     labels = np.full((H, W), -1, np.int32)
@@ -130,7 +131,7 @@ def _kmeans(lab, centers, step, compactness, n_iter):
 
 
 @njit(cache=True)
-def _connect(labels, min_size):
+def _connect(labels: np.ndarray, min_size: int) -> np.ndarray:
     """Relabel 4-connected segments densely; merge segments smaller than min_size into a neighbour."""
     H, W = labels.shape
     out = np.full((H, W), -1, np.int32)

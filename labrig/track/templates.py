@@ -13,9 +13,11 @@ tuning do not use), not from anyone else's data.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from importlib import resources
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from labrig.errors import TrackingError
 from labrig.track.splines import Template
@@ -47,7 +49,7 @@ def stride_starts(u: np.ndarray, min_len: int = 10) -> np.ndarray:
     return np.asarray(keep, int)
 
 
-def _strides(u, v, K: int):
+def _strides(u: ArrayLike, v: ArrayLike, K: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
     """(length in frames, u, v resampled to K samples) of each complete, finite stride of a series."""
     u = np.asarray(u, float); v = np.asarray(v, float)
     if u.shape != v.shape or u.ndim != 1:
@@ -67,13 +69,13 @@ def _strides(u, v, K: int):
     return out
 
 
-def _average(strides, name: str) -> Template:
+def _average(strides: list, name: str) -> Template:
     lengths = np.array([s[0] for s in strides], float)
     return Template(np.mean([s[1] for s in strides], axis=0), np.mean([s[2] for s in strides], axis=0),
                     name=name, period=float(np.median(lengths)))
 
 
-def build_template(u, v, K: int = 50, name: str = "", max_strides: int = 10) -> Template:
+def build_template(u: ArrayLike, v: ArrayLike, K: int = 50, name: str = "", max_strides: int = 10) -> Template:
     """Average template of up to ``max_strides`` regular strides of one (u, v) series (pixels)."""
     strides = _strides(u, v, K)
     if len(strides) < 2:
@@ -85,7 +87,7 @@ def build_template(u, v, K: int = 50, name: str = "", max_strides: int = 10) -> 
     return _average(regular, name or f"{len(regular)} strides")
 
 
-def build_bank(series, K: int = 50, n_bins: int = 5, name: str = "", min_strides: int = 3) -> list[Template]:
+def build_bank(series: Sequence[tuple[ArrayLike, ArrayLike]], K: int = 50, n_bins: int = 5, name: str = "", min_strides: int = 3) -> list[Template]:
     """Templates of one paw from strides of different lengths: ``n_bins`` groups by stride length.
 
     ``series`` is a list of (u, v) series of the same paw in cameras that film
@@ -112,12 +114,13 @@ def build_bank(series, K: int = 50, n_bins: int = 5, name: str = "", min_strides
     return bank
 
 
-def as_bank(t) -> list[Template]:
+def as_bank(t: Template | Sequence[Template]) -> list[Template]:
     """A Template or a sequence of them, as a list."""
     return [t] if isinstance(t, Template) else list(t)
 
 
-def save_templates(path, front, hind) -> None:
+def save_templates(path: str | os.PathLike, front: Template | Sequence[Template],
+                   hind: Template | Sequence[Template]) -> None:
     """Write the front and hind templates (each a Template or a bank of them) to an .npz."""
     d = {}
     for kind, t in (("front", front), ("hind", hind)):
@@ -127,7 +130,7 @@ def save_templates(path, front, hind) -> None:
     np.savez(path, **d)
 
 
-def load_templates(path=None) -> dict:
+def load_templates(path: str | os.PathLike | None = None) -> dict[str, list[Template]]:
     """{'front': [Template, ...], 'hind': [...]} from a file, or the default banks shipped with labrig."""
     try:
         if path is None:
@@ -141,7 +144,7 @@ def load_templates(path=None) -> dict:
         raise TrackingError(f"cannot read templates {path or DEFAULT_FILE}: {exc}") from exc
 
 
-def _load(p) -> dict:
+def _load(p: object) -> dict[str, list[Template]]:
     out = {}
     with np.load(p) as z:
         for kind in ("front", "hind"):

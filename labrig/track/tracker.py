@@ -1,130 +1,145 @@
-"""The tracker's per-frame state machine (used by labrig.track.pipeline.track_trial).
+"""The tracker's per-frame state machine (used by labrig.track.pipeline.TrackingSession).
 
 Algorithms 1-3 of the paper per frame and side: predict with the side's 3D
 Kalman filter per paw (or, for method ``slic2d``, a 2D filter per camera),
 project into both cameras, detect candidates (labrig.track.detect), pick the
 pair of candidates that reconstructs best (type III guard), bridge a paw one
 camera cannot see from the other camera's ray (remapped), coast on the
-prediction when neither sees it (predicted; lost after ``max_coast``). With
-method ``full``, a type II collision switches the camera's prediction to the
-fitted spline and the fusion weights to Algorithm 4's (copies), and a paw
-seen again after a short gap is interpolated back over it (labrig.track.gaps).
+prediction when neither sees it (predicted; lost after ``max_coast``).
 Corrections (rows of later frames) replace detections at their frame and
 re-seed the filters. A run can resume from a saved run at ``from_frame``.
-Also in ``full``: a lateral (world Y) reference per paw gates pairs, anchors
-one-camera views and holds the 3D filter (a side camera cannot see depth);
-candidates on the other side's paws are dropped; at the end the 2D tracks are
-smoothed (labrig.track.smooth) and their 3D recomputed.
+
+Method ``full`` adds three collaborators, each owning its state:
+labrig.track.spline_guide.SplineGuide (type II collisions: the spline and
+Algorithm 4's weights; a paw hidden in both cameras follows its template),
+labrig.track.priors.LateralPrior (a world-Y reference per paw gates pairs,
+anchors one-camera views and holds the 3D filter; plus the far-side paws
+dropped as candidates), and the functions of labrig.track.post (short gaps
+interpolated as frames arrive; at the end the 2D tracks smoothed and their 3D
+recomputed).
 """
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections.abc import Callable
 
 import numpy as np
 
 from labrig import __version__
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.calibrate.dlt import project
 from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track import features as ft
-from labrig.track.detect import EMPTY, detect, reference_colour
+from labrig.track import post
+from labrig.track.detect import EMPTY, Candidates, detect, reference_colour
 from labrig.track.fusion import adjust_weights
 from labrig.track.init import Points, check_complete
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
+from labrig.track.priors import LateralPrior, drop_far_paws
+from labrig.track.source import CallableSource, TrialSource
+from labrig.track.spline_guide import SplineGuide
 from labrig.track.superpixels import make_superpixels
-from labrig.track.tracker_collisions import CollisionMixin
-from labrig.track.tracker_post import PostMixin
-from labrig.track.tracker_priors import PriorsMixin
 
 S = STATUS
+Colour = tuple[float, float, float]          # (green, hue, red) means of a paw's superpixel
+Key = tuple[int, int]                        # (camera index, paw index)
 
 
-class _Tracker(CollisionMixin, PriorsMixin, PostMixin):
-    def __init__(self, src, method, params: TrackParams, templates):
+@dataclasses.dataclass(frozen=True)
+class PawContext:
+    """The 3D predictions a paw's choice is judged against at one frame."""
+    pred: np.ndarray                     # this paw's
+    other_side: np.ndarray               # the other side's paw of the same girdle (type III)
+    rest: tuple[np.ndarray, np.ndarray]  # its mate on this side and the diagonal paw
+
+    @property
+    def rivals(self) -> tuple[np.ndarray, ...]:
+        return (self.other_side, *self.rest)
+
+
+class Tracker:
+    def __init__(self, src: CallableSource | TrialSource, method: str, params: TrackParams,
+                 templates: dict | None) -> None:
         if src.calibration is None:
             raise TrackingError("the trial has no calibration: attach one (labrig calibrate) before tracking")
-        self.src, self.method, self.p = src, method, params
-        self.L = np.asarray(src.calibration.coefs, float)
-        if self.L.shape[0] != len(src.camera_names):
-            raise TrackingError(f"calibration has {self.L.shape[0]} cameras, the trial {len(src.camera_names)}")
-        self.pairs = {}
+        self.src, self.method, self.params = src, method, params
+        self.coefs = np.asarray(src.calibration.coefs, float)
+        if self.coefs.shape[0] != len(src.camera_names):
+            raise TrackingError(f"calibration has {self.coefs.shape[0]} cameras, the trial {len(src.camera_names)}")
+        self.pairs: dict[str, list[int]] = {}
         for side in ("right", "left"):
             cams = [c for c, s in enumerate(src.camera_sides) if s == side]
             if len(cams) != 2:
                 raise TrackingError(f"the {side} side needs exactly 2 cameras, the trial has {len(cams)}")
             self.pairs[side] = cams
-        self.side_paws = {s: [p for p, n in enumerate(PAWS) if paw_side(n) == s] for s in self.pairs}
-        self.sp = make_superpixels(params.superpixels)
-        self.templates = templates
-        F, C = src.n_frames, len(src.camera_names)
-        self.run = TrackingRun.empty(F, C, method=method, camera_names=src.camera_names,
+        self.side_paws = {s: [paw for paw, name in enumerate(PAWS) if paw_side(name) == s] for s in self.pairs}
+        self.superpixels = make_superpixels(params.superpixels)
+        n_frames, n_cams = src.n_frames, len(src.camera_names)
+        self.run = TrackingRun.empty(n_frames, n_cams, method=method, camera_names=src.camera_names,
                                      labrig_version=__version__)
-        self.kf3 = {p: KalmanCV(3, params.kf_process_mm, params.kf_measurement_mm) for p in range(4)}
-        self.kf2 = {(c, p): KalmanCV(2, params.kf2d_process_px, params.kf2d_measurement_px)
-                    for s, cams in self.pairs.items() for c in cams for p in self.side_paws[s]}
-        self.ref0, self.prev, self.forward = {}, {}, {}
-        self.coast = dict.fromkeys(range(4), 0)
-        self.coll = {c: col.TypeIIDetector(params.collision_threshold, params.collision_hysteresis,
-                                           params.start_frame_collision) for c in range(C)}
-        self.spline = {}
-        self.hspline = {}                                  # full: spline of a paw hidden in both cameras
-        self.lat = {}                                      # full: lateral (world Y) reference per paw, mm
-        self.lat_on = method == "full" and params.lateral_tol_mm is not None
+        self.filter3d = {paw: KalmanCV(3, params.kf_process_mm, params.kf_measurement_mm) for paw in range(4)}
+        self.filter2d = {(cam, paw): KalmanCV(2, params.kf2d_process_px, params.kf2d_measurement_px)
+                         for s, cams in self.pairs.items() for cam in cams for paw in self.side_paws[s]}
+        self.ref_colour: dict[Key, Colour] = {}        # the paw's colour at init
+        self.last_colour: dict[Key, Colour] = {}       # ... at its latest detection
+        self.forward: dict[int, float] = {}            # +1 when the animal runs towards +u in the camera
+        self.coasting = dict.fromkeys(range(4), 0)     # frames a paw has been seen in neither camera
+        full = method == "full"
+        self.guide = SplineGuide(params, templates, self.coefs, src.camera_names)
+        self.templates = templates
+        self.lateral = LateralPrior(params.lateral_tol_mm, params.lateral_alpha, enabled=full)
         self.io_s = 0.0
-        self._smoothed_to = 0                              # full: frames before this are smoothed (finish_run)
-        self._gap_kinds = (S["predicted"], S["remapped"]) if params.fill_remapped else (S["predicted"],)
+        self._smoothed_to = 0                          # full: frames before this are smoothed (finish_run)
 
     # -- helpers ---------------------------------------------------------------------------------
-    def crop_fn(self, c, n):
-        def fn(x0, y0, x1, y1):
+    def crop_fn(self, cam: int, n: int) -> Callable:
+        def fn(x0: int, y0: int, x1: int, y1: int) -> np.ndarray | None:
             t = time.perf_counter()
-            out = self.src.crop(c, n, x0, y0, x1, y1)
+            out = self.src.crop(cam, n, x0, y0, x1, y1)
             self.io_s += time.perf_counter() - t
             return out
         return fn
 
-    def _xyz_from(self, cams, uvs, prior):
-        """3D from one or two cameras' points (one camera: the ray point nearest the prior)."""
-        if len(cams) >= 2:
-            xyz, _, _ = reconstruct(self.L[cams], np.array(uvs)[None])
-            return xyz[0]
-        if len(cams) == 1 and prior is not None and np.all(np.isfinite(prior)):
-            return col.ray_point(self.L[cams[0]], uvs[0], prior)
-        return np.full(3, np.nan)
+    def _xyz_from(self, cams: list[int], uvs: list, prior: np.ndarray | None) -> np.ndarray:
+        return col.xyz_from_views(self.coefs, cams, uvs, prior)
+
+    @property
+    def _sides(self) -> dict[str, tuple[list[int], list[int]]]:
+        return {side: (cams, self.side_paws[side]) for side, cams in self.pairs.items()}
 
     # -- initialisation / resume -----------------------------------------------------------------
-    def initialise(self, init: Points, first: int):
+    def initialise(self, init: Points, first: int) -> int:
         check_complete(init, first, self.src.camera_sides)
-        P = self.p
+        params = self.params
         for f in sorted({k[0] for k in init.rows}):
-            for (c, p), xy in init.at(f).items():
-                fn = self.crop_fn(c, f)
-                colour, xy2 = reference_colour(fn, xy, params=P, superpixels=self.sp, size=self.src.size,
-                                               snap=P.snap)
+            for (cam, paw), xy in init.at(f).items():
+                colour, xy2 = reference_colour(self.crop_fn(cam, f), xy, params=params,
+                                               superpixels=self.superpixels, size=self.src.size, snap=params.snap)
                 if colour is None:
-                    raise TrackingError(f"camera {self.src.camera_names[c]} has no frame {f}: initialise "
+                    raise TrackingError(f"camera {self.src.camera_names[cam]} has no frame {f}: initialise "
                                         "on a frame every camera recorded")
                 if f == first:
-                    self.ref0[c, p] = self.prev[c, p] = colour
-                self.run.xy[f, c, p] = xy2
-                self.run.status[f, c, p] = S["corrected"]
+                    self.ref_colour[cam, paw] = self.last_colour[cam, paw] = colour
+                self.run.xy[f, cam, paw] = xy2
+                self.run.status[f, cam, paw] = S["corrected"]
         self._colour_consensus()
         last = max(k[0] for k in init.rows)
         for side, cams in self.pairs.items():
-            for p in self.side_paws[side]:
-                self._seed_from_run(p, cams, last)
-            for c in cams:
+            for paw in self.side_paws[side]:
+                self._seed_from_run(paw, cams, last)
+            for cam in cams:
                 xyz = self.run.xyz[first, self.side_paws[side][0]].astype(float)
-                du = project(self.L[c], xyz + [10.0, 0, 0])[0] - project(self.L[c], xyz)[0]
-                self.forward[c] = 1.0 if du >= 0 else -1.0
+                du = project(self.coefs[cam], xyz + [10.0, 0, 0])[0] - project(self.coefs[cam], xyz)[0]
+                self.forward[cam] = 1.0 if du >= 0 else -1.0
         for f in range(first, last + 1):
             self._finish_frame(f)
         return last + 1
 
-    def _colour_consensus(self):
+    def _colour_consensus(self) -> None:
         """Replace a clicked colour that disagrees with the other paws' by their median.
 
         The four paws of an animal share one colour; a click on a paw hidden by the
@@ -132,50 +147,49 @@ class _Tracker(CollisionMixin, PriorsMixin, PostMixin):
         tracker would then follow the occluder for ever. With 8 clicks the median is
         the paws' colour unless most of them are hidden.
         """
-        if len(self.ref0) < 3:
+        if len(self.ref_colour) < 3:
             return
-        keys = list(self.ref0)
-        cols = np.array([self.ref0[k] for k in keys], float)
+        keys = list(self.ref_colour)
+        cols = np.array([self.ref_colour[k] for k in keys], float)
         ang = cols[:, 1] * (2 * np.pi / 180.0)
         med_h = (np.arctan2(np.median(np.sin(ang)), np.median(np.cos(ang))) * 180.0 / (2 * np.pi)) % 180.0
         med = (float(np.median(cols[:, 0])), float(med_h), float(np.median(cols[:, 2])))
-        P = self.p
-        for k, col3 in zip(keys, cols):
-            off = (ft.hue_diff(col3[1], med[1]) > 0.5 * P.hue_tol or abs(col3[2] - med[2]) > 0.5 * P.red_tol
-                   or abs(col3[0] - med[0]) > 0.5 * P.green_tol)
+        params = self.params
+        for key, col3 in zip(keys, cols):
+            off = (ft.hue_diff(col3[1], med[1]) > 0.5 * params.hue_tol
+                   or abs(col3[2] - med[2]) > 0.5 * params.red_tol
+                   or abs(col3[0] - med[0]) > 0.5 * params.green_tol)
             if off:
-                self.ref0[k] = self.prev[k] = med
-                self.run.events.append(dict(frame=0, camera=self.src.camera_names[k[0]], kind="init_colour",
-                                            paws=[PAWS[k[1]]], detail={"clicked": [float(x) for x in col3],
-                                                                       "used": list(med)}))
+                self.ref_colour[key] = self.last_colour[key] = med
+                self.run.events.append(dict(frame=0, camera=self.src.camera_names[key[0]], kind="init_colour",
+                                            paws=[PAWS[key[1]]], detail={"clicked": [float(x) for x in col3],
+                                                                         "used": list(med)}))
 
-    def _seed_from_run(self, p, cams, n):
-        """Seed paw p's filters from the run's positions at frames n (and n - 1 for the velocity)."""
+    def _seed_from_run(self, paw: int, cams: list[int], n: int) -> None:
+        """Seed the paw's filters from the run's positions at frames n (and n - 1 for the velocity)."""
         xyz = {}
         for f in (n - 1, n):
             if f < 0:
                 continue
-            saved = self.run.xyz[f, p].astype(float)
-            uv = self.run.xy[f, cams, p].astype(float)
+            saved = self.run.xyz[f, paw].astype(float)
+            uv = self.run.xy[f, cams, paw].astype(float)
             if np.all(np.isfinite(saved)):
                 xyz[f] = saved
             elif np.all(np.isfinite(uv)):
                 xyz[f] = self._xyz_from(cams, list(uv), None)
-                self.run.xyz[f, p] = xyz[f]
+                self.run.xyz[f, paw] = xyz[f]
         if n not in xyz or not np.all(np.isfinite(xyz[n])):
-            raise TrackingError(f"cannot seed {PAWS[p]} at frame {n}: it needs a position in both cameras "
+            raise TrackingError(f"cannot seed {PAWS[paw]} at frame {n}: it needs a position in both cameras "
                                 f"{', '.join(self.src.camera_names[c] for c in cams)}")
         vel = xyz[n] - xyz[n - 1] if (n - 1) in xyz and np.all(np.isfinite(xyz[n - 1])) else None
-        self.kf3[p].seed(xyz[n], vel)
-        ys = self.run.xyz[max(0, n - 50):n + 1, p, 1].astype(float)
-        ys = ys[np.isfinite(ys)]
-        self.lat[p] = float(np.median(ys)) if len(ys) else float(xyz[n][1])
-        for c in cams:
-            a = self.run.xy[n, c, p].astype(float)
-            b = self.run.xy[n - 1, c, p].astype(float) if n >= 1 else a
-            self.kf2[c, p].seed(a, a - b if np.all(np.isfinite(b)) else None)
+        self.filter3d[paw].seed(xyz[n], vel)
+        self.lateral.seed(paw, self.run.xyz[max(0, n - 50):n + 1, paw, 1].astype(float), xyz[n][1])
+        for cam in cams:
+            a = self.run.xy[n, cam, paw].astype(float)
+            b = self.run.xy[n - 1, cam, paw].astype(float) if n >= 1 else a
+            self.filter2d[cam, paw].seed(a, a - b if np.all(np.isfinite(b)) else None)
 
-    def resume(self, prior: TrackingRun, frame: int, init: Points | None, first: int):
+    def resume(self, prior: TrackingRun, frame: int, init: Points | None, first: int) -> int:
         if not 2 <= frame < self.src.n_frames:
             raise TrackingError(f"--from-frame {frame} must be in 2..{self.src.n_frames - 1}")
         if prior.xy.shape != self.run.xy.shape:
@@ -186,212 +200,271 @@ class _Tracker(CollisionMixin, PriorsMixin, PostMixin):
         refs = prior.params.get("reference_colours")
         if refs:
             for key, col3 in refs.items():
-                c, p = map(int, key.split(","))
-                self.ref0[c, p] = self.prev[c, p] = tuple(col3)
+                cam, paw = map(int, key.split(","))
+                self.ref_colour[cam, paw] = self.last_colour[cam, paw] = tuple(col3)
             self.forward = {int(k): float(v) for k, v in prior.params.get("forward", {}).items()}
         elif init is not None:
             self.initialise(init, first)
         else:
             raise TrackingError("saved run has no reference colours; give the init file to resume")
         for side, cams in self.pairs.items():
-            for p in self.side_paws[side]:
-                self._seed_from_run(p, cams, frame - 1)
+            for paw in self.side_paws[side]:
+                self._seed_from_run(paw, cams, frame - 1)
         return frame
 
     # -- one frame ---------------------------------------------------------------------------------
-    def step(self, n: int, given: dict):
-        P = self.p
+    def step(self, n: int, given: dict[Key, tuple[float, float]]) -> None:
         three_d = self.method != "slic2d"
-        pred3 = {p: (self.kf3[p].predict() if three_d else None) for p in range(4)}
+        pred3 = {paw: (self.filter3d[paw].predict() if three_d else None) for paw in range(4)}
         for side, cams in self.pairs.items():
-            pf, ph = self.side_paws[side]
+            front, hind = self.side_paws[side]
             centre = {}
-            for c in cams:
-                for p in (pf, ph):
-                    centre[c, p] = (project(self.L[c], pred3[p]) if three_d else self.kf2[c, p].predict())
-            colliding = {c: False for c in cams}
-            if self.method == "full":
-                for c in cams:
-                    colliding[c] = self._collision(n, c, pf, ph, centre)
-                if any(colliding.values()) and self.p.collision_direction:
-                    self._expected_direction(n, cams, pf, ph, pred3, centre)
-                if self.templates is not None and self.p.hidden_spline:
-                    for p in (pf, ph):
-                        self._hidden_spline(n, cams, p, pred3, centre)
-            cands = {}
-            for c in cams:
-                for p in (pf, ph):
-                    front = paw_is_front(PAWS[p])
-                    w = P.weights_front if front else P.weights_hind
-                    nseg = P.n_segments(2 * P.window_x + 1, 2 * P.window_y + 1, *self.src.size)
-                    if colliding[c]:
-                        if P.adjust_weights:
-                            w = adjust_weights(w, front)
-                        if front:
-                            nseg = int(round(nseg * P.collision_segments))
-                    cands[c, p] = detect(self.crop_fn(c, n), centre[c, p], self.ref0[c, p], self.prev[c, p], w,
-                                         params=P, superpixels=self.sp, size=self.src.size,
-                                         forward=self.forward[c], n_segments=nseg)
-            if self.method == "full" and self.p.far_paw_px is not None:
-                self._drop_far_paws(n, cams, (pf, ph), cands, centre, pred3)
+            for cam in cams:
+                for paw in (front, hind):
+                    centre[cam, paw] = (project(self.coefs[cam], pred3[paw]) if three_d
+                                        else self.filter2d[cam, paw].predict())
+            colliding = self._guide_windows(n, cams, front, hind, pred3, centre)
+            cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam])
+                     for cam in cams for paw in (front, hind)}
+            if self.method == "full" and self.params.far_paw_px is not None:
+                drop_far_paws(self.coefs, cams, (front, hind), cands, centre,
+                              self._far_positions(n, (front, hind), pred3), self.params.far_paw_px)
             if three_d:
-                ctx = {}
-                for p in (pf, ph):
-                    other = next(q for q in range(4) if q != p and paw_is_front(PAWS[q]) == paw_is_front(PAWS[p])
-                                 and paw_side(PAWS[q]) != side)
-                    mate = ph if p == pf else pf
-                    diag = next(q for q in range(4) if q not in (p, other, mate))
-                    ctx[p] = (pred3[p], pred3[other], (pred3[mate], pred3[diag]))
-                choice = {p: self._choose(cams, p, cands, *ctx[p], colliding) for p in (pf, ph)}
-                cf, chh = choice[pf], choice[ph]
-                if cf is not None and chh is not None and \
-                        np.linalg.norm(cf.xyz - chh.xyz) < self.p.exclusive_mm:
-                    # both paws chose the same blob: the worse fit yields and chooses again without it
-                    loser, winner = (pf, ph) if cf.cost > chh.cost else (ph, pf)
-                    choice[loser] = self._choose(cams, loser, cands, *ctx[loser], colliding,
-                                                 exclude=(choice[winner].xyz,))
-                for p in (pf, ph):
-                    self._resolve3d(n, cams, p, cands, centre, *ctx[p], choice[p], given)
+                self._choose_and_resolve(n, side, cams, front, hind, cands, centre, pred3, colliding, given)
             else:
-                for p in (pf, ph):
-                    self._resolve2d(n, cams, p, cands, centre, given)
-            self._check_swap(n, cams, pf, ph)
+                for paw in (front, hind):
+                    self._resolve2d(n, cams, paw, cands, centre, given)
+            self._check_swap(n, cams, front, hind)
             if self.method == "full":                                    # the ablations stay the paper's
-                self._follow_splines(n, cams, pf, ph)
-                self._fill_gaps(n, cams, (pf, ph))
+                self.guide.follow(self.run, n, cams, front, hind)
+                post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind))
         self._finish_frame(n)
 
-    def _accept(self, n, c, p, cand, k, status=S["detected"]):
-        self.run.xy[n, c, p] = cand.uv[k]
-        self.run.score[n, c, p] = cand.score[k]
-        self.run.status[n, c, p] = status
-        self.prev[c, p] = tuple(cand.colour[k])
+    def _guide_windows(self, n: int, cams: list[int], front: int, hind: int, pred3: dict,
+                       centre: dict) -> dict[int, bool]:
+        """Method full: type II collisions per camera (their splines re-centre windows), hidden paws."""
+        colliding = {cam: False for cam in cams}
+        if self.method != "full":
+            return colliding
+        for cam in cams:
+            colliding[cam] = self.guide.collision(self.run, n, cam, front, hind, centre)
+        if any(colliding.values()) and self.params.collision_direction:
+            self.guide.expected_direction(cams, front, hind, self.filter3d, pred3, centre)
+        if self.templates is not None and self.params.hidden_spline:
+            for paw in (front, hind):
+                self.guide.hidden(self.run, n, cams, paw, self.coasting[paw], self.filter3d[paw], self.lateral,
+                                  pred3, centre)
+        return colliding
 
-    def _choose(self, cams, p, cands, pred, other_pred, rest, colliding, exclude=()):
+    def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool) -> Candidates | None:
+        params = self.params
+        front = paw_is_front(PAWS[paw])
+        weights = params.weights_front if front else params.weights_hind
+        nseg = params.n_segments(2 * params.window_x + 1, 2 * params.window_y + 1, *self.src.size)
+        if colliding:
+            if params.adjust_weights:
+                weights = adjust_weights(weights, front)
+            if front:
+                nseg = int(round(nseg * params.collision_segments))
+        return detect(self.crop_fn(cam, n), centre_uv, self.ref_colour[cam, paw], self.last_colour[cam, paw],
+                      weights, params=params, superpixels=self.superpixels, size=self.src.size,
+                      forward=self.forward[cam], n_segments=nseg)
+
+    def _far_positions(self, n: int, paws: tuple[int, ...], pred3: dict) -> list[np.ndarray]:
+        """3D of the other side's paws: this frame's where that side is done already, else the prediction."""
+        pos = []
+        for q in range(4):
+            if q not in paws:
+                x = self.run.xyz[n, q].astype(float)
+                x = x if np.all(np.isfinite(x)) else pred3[q]
+                if np.all(np.isfinite(x)):
+                    pos.append(x)
+        return pos
+
+    def _context(self, side: str, paw: int, front: int, hind: int, pred3: dict) -> PawContext:
+        other = next(q for q in range(4) if q != paw and paw_is_front(PAWS[q]) == paw_is_front(PAWS[paw])
+                     and paw_side(PAWS[q]) != side)
+        mate = hind if paw == front else front
+        diag = next(q for q in range(4) if q not in (paw, other, mate))
+        return PawContext(pred3[paw], pred3[other], (pred3[mate], pred3[diag]))
+
+    def _choose_and_resolve(self, n: int, side: str, cams: list[int], front: int, hind: int, cands: dict,
+                            centre: dict, pred3: dict, colliding: dict[int, bool], given: dict) -> None:
+        ctx = {paw: self._context(side, paw, front, hind, pred3) for paw in (front, hind)}
+        choice = {paw: self._choose(cams, paw, cands, ctx[paw], colliding) for paw in (front, hind)}
+        cf, ch = choice[front], choice[hind]
+        if cf is not None and ch is not None and np.linalg.norm(cf.xyz - ch.xyz) < self.params.exclusive_mm:
+            # both paws chose the same blob: the worse fit yields and chooses again without it
+            loser, winner = (front, hind) if cf.cost > ch.cost else (hind, front)
+            choice[loser] = self._choose(cams, loser, cands, ctx[loser], colliding, exclude=(choice[winner].xyz,))
+        for paw in (front, hind):
+            self._resolve3d(n, cams, paw, cands, centre, ctx[paw], choice[paw], given)
+
+    def _accept(self, n: int, cam: int, paw: int, cand: Candidates, k: int, status: int = S["detected"]) -> None:
+        self.run.xy[n, cam, paw] = cand.uv[k]
+        self.run.score[n, cam, paw] = cand.score[k]
+        self.run.status[n, cam, paw] = status
+        self.last_colour[cam, paw] = tuple(cand.colour[k])
+
+    def _choose(self, cams: list[int], paw: int, cands: dict, ctx: PawContext, colliding: dict[int, bool],
+                exclude: tuple = ()) -> col.PairChoice | None:
         a, b = cams
-        ca = cands[a, p] if cands[a, p] is not None else EMPTY
-        cb = cands[b, p] if cands[b, p] is not None else EMPTY
-        front = paw_is_front(PAWS[p])
-        return col.choose_pair(self.L[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=pred,
-                               other_xyz=other_pred, rivals=(other_pred, *rest),
-                               gate_mm=self.p.gate_mm + self.p.gate_growth_mm * self.coast[p],
+        ca = cands[a, paw] if cands[a, paw] is not None else EMPTY
+        cb = cands[b, paw] if cands[b, paw] is not None else EMPTY
+        front = paw_is_front(PAWS[paw])
+        params = self.params
+        return col.choose_pair(self.coefs[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=ctx.pred,
+                               other_xyz=ctx.other_side, rivals=ctx.rivals,
+                               gate_mm=params.gate_mm + params.gate_growth_mm * self.coasting[paw],
                                expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
-                               res_tol=self.p.res_tol, res_max=self.p.res_max,
-                               other_min_mm=self.p.type3_other_mm, pred_tol_mm=self.p.pred_tol_mm,
-                               exclude=exclude, exclude_mm=self.p.exclusive_mm,
-                               z_range=self.p.z_range, lateral=self._lateral(p))
+                               res_tol=params.res_tol, res_max=params.res_max,
+                               other_min_mm=params.type3_other_mm, pred_tol_mm=params.pred_tol_mm,
+                               exclude=exclude, exclude_mm=params.exclusive_mm,
+                               z_range=params.z_range, lateral=self.lateral.gate(paw))
 
-    def _resolve3d(self, n, cams, p, cands, centre, pred, other_pred, rest, choice, given):
-        a, b = cams
-        run = self.run
-        ca = cands[a, p] if cands[a, p] is not None else EMPTY
-        cb = cands[b, p] if cands[b, p] is not None else EMPTY
-        fixed = {c: given[c, p] for c in cams if (c, p) in given}
-        xyz = None
+    # -- resolving one paw of a side (3D) ------------------------------------------------------------
+    def _resolve3d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, ctx: PawContext,
+                   choice: col.PairChoice | None, given: dict) -> None:
+        """The paw's 2D points, status and 3D at frame n: given, a pair, one camera's view, or coasting."""
+        fixed = {cam: given[cam, paw] for cam in cams if (cam, paw) in given}
         if fixed:
-            for c, xy in fixed.items():
-                run.xy[n, c, p] = xy; run.status[n, c, p] = S["corrected"]
-            rest = [c for c in cams if c not in fixed and cands[c, p] is not None and cands[c, p].n]
-            for c in rest:
-                self._accept(n, c, p, cands[c, p], 0)
-            use = list(fixed) + rest
-            xyz = self._xyz_from(use, [run.xy[n, c, p] for c in use], pred)
-            self.kf3[p].seed(xyz, self.kf3[p].velocity)
-            self.coast[p] = 0
+            xyz = self._take_given(n, cams, paw, cands, fixed, ctx.pred)
         else:
-            if choice is not None:
-                self._accept(n, a, p, ca, choice.i); self._accept(n, b, p, cb, choice.j)
-                xyz = choice.xyz
-                if choice.type3:
-                    run.events.append(dict(frame=n, camera="", kind="collision_III", paws=[PAWS[p]],
-                                           detail={"residual": choice.residual}))
-            else:
-                seen = []
-                prior = self._anchored(p, pred)
-                away = col.placed_elsewhere(self.L[[a, b]], ca.uv, cb.uv, self.p.z_range, self.p.res_tol)
-                for c, cd, bad in ((a, ca, away[0]), (b, cb, away[1])):
-                    for k in range(cd.n):
-                        if bad[k]:
-                            continue
-                        d_own = float(np.hypot(*(cd.uv[k] - centre[c, p])))
-                        d_rival = min(float(np.hypot(*(cd.uv[k] - project(self.L[c], r))))
-                                      for r in (other_pred, *rest))
-                        # one camera alone is weaker evidence: it must be near its own prediction
-                        # and nearer than any other paw's (else it is the paw hiding this one)
-                        if d_own < d_rival and d_own <= self.p.single_gate_px + 3.0 * self.coast[p]:
-                            # its ray must pass near the 3D prediction, at a height a paw can be at
-                            rp = col.ray_point(self.L[c], cd.uv[k], prior)
-                            if np.linalg.norm(rp - prior) <= self.p.single_gate_mm + self.p.gate_growth_mm * \
-                                    self.coast[p] and self.p.z_range[0] <= rp[2] <= self.p.z_range[1]:
-                                seen.append((d_own, c, cd, k))
-                        break                      # only the camera's best candidate not placed elsewhere
-                if seen:
-                    _, c, cd, k = min(seen, key=lambda t: t[0])
-                    self._accept(n, c, p, cd, k)
-                    xyz = col.ray_point(self.L[c], cd.uv[k], prior)
-                    o = b if c == a else a
-                    if cands[o, p] is not None:
-                        run.xy[n, o, p] = project(self.L[o], xyz)
-                        run.status[n, o, p] = S["remapped"]
+            xyz = self._take_pair(n, cams, paw, cands, choice) if choice is not None else \
+                self._take_one_view(n, cams, paw, cands, centre, ctx)
             if xyz is not None:
-                self.kf3[p].update(xyz)
-                self.coast[p] = 0
-                if choice is not None and self.lat_on and not choice.type3 and choice.residual <= self.p.res_tol:
-                    self.lat[p] += self.p.lateral_alpha * (float(xyz[1]) - self.lat[p])
+                self.filter3d[paw].update(xyz)
+                self.coasting[paw] = 0
+                if choice is not None and not choice.type3 and choice.residual <= self.params.res_tol:
+                    self.lateral.follow(paw, xyz[1])
             else:
-                self.coast[p] += 1
-                self.kf3[p].x[3:] *= self.p.coast_damping      # a hidden paw slows down, it does not fly on
-                xyz = pred
-                for c in cams:
-                    if cands[c, p] is not None:
-                        run.xy[n, c, p] = centre[c, p]
-                        run.status[n, c, p] = S["predicted"]
-        self._hold_lateral(p)
-        run.xyz[n, p] = xyz
-        for c in cams:
-            if cands[c, p] is None and (c, p) not in fixed:
-                run.status[n, c, p] = S["missing_frame"]
-                run.xy[n, c, p] = np.nan
+                xyz = self._coast(n, cams, paw, cands, centre, ctx.pred)
+        self.lateral.hold(paw, self.filter3d[paw])
+        self.run.xyz[n, paw] = xyz
+        for cam in cams:
+            if cands[cam, paw] is None and (cam, paw) not in fixed:
+                self.run.status[n, cam, paw] = S["missing_frame"]
+                self.run.xy[n, cam, paw] = np.nan
 
-    def _resolve2d(self, n, cams, p, cands, centre, given):
+    def _take_given(self, n: int, cams: list[int], paw: int, cands: dict, fixed: dict,
+                    pred: np.ndarray) -> np.ndarray:
+        """A correction: the given points as they are, the other camera's best candidate, filters re-seeded."""
         run = self.run
-        for c in cams:
-            cd = cands[c, p]
-            if (c, p) in given:
-                run.xy[n, c, p] = given[c, p]; run.status[n, c, p] = S["corrected"]
-                self.kf2[c, p].seed(given[c, p], self.kf2[c, p].velocity)
-            elif cd is None:
-                run.status[n, c, p] = S["missing_frame"]
-            elif cd.n:
-                self._accept(n, c, p, cd, 0)
-                self.kf2[c, p].update(cd.uv[0])
-            else:
-                run.xy[n, c, p] = centre[c, p]; run.status[n, c, p] = S["predicted"]
-        uv = run.xy[n, cams, p].astype(float)
-        if np.all(np.isfinite(uv)):
-            run.xyz[n, p] = self._xyz_from(cams, list(uv), None)
+        for cam, xy in fixed.items():
+            run.xy[n, cam, paw] = xy; run.status[n, cam, paw] = S["corrected"]
+        seen = [cam for cam in cams if cam not in fixed and cands[cam, paw] is not None and cands[cam, paw].n]
+        for cam in seen:
+            self._accept(n, cam, paw, cands[cam, paw], 0)
+        use = list(fixed) + seen
+        xyz = self._xyz_from(use, [run.xy[n, cam, paw] for cam in use], pred)
+        self.filter3d[paw].seed(xyz, self.filter3d[paw].velocity)
+        self.coasting[paw] = 0
+        return xyz
 
-    def _finish_frame(self, n):
+    def _take_pair(self, n: int, cams: list[int], paw: int, cands: dict, choice: col.PairChoice) -> np.ndarray:
+        a, b = cams
+        self._accept(n, a, paw, cands[a, paw] if cands[a, paw] is not None else EMPTY, choice.i)
+        self._accept(n, b, paw, cands[b, paw] if cands[b, paw] is not None else EMPTY, choice.j)
+        if choice.type3:
+            self.run.events.append(dict(frame=n, camera="", kind="collision_III", paws=[PAWS[paw]],
+                                        detail={"residual": choice.residual}))
+        return choice.xyz
+
+    def _take_one_view(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict,
+                       ctx: PawContext) -> np.ndarray | None:
+        """One camera's credible view placed on its ray at the lateral prior; the other camera remapped."""
+        a, b = cams
+        ca = cands[a, paw] if cands[a, paw] is not None else EMPTY
+        cb = cands[b, paw] if cands[b, paw] is not None else EMPTY
+        prior = self.lateral.anchored(paw, ctx.pred)
+        away = col.placed_elsewhere(self.coefs[[a, b]], ca.uv, cb.uv, self.params.z_range, self.params.res_tol)
+        seen = []
+        for cam, cd, bad in ((a, ca, away[0]), (b, cb, away[1])):
+            k = next((k for k in range(cd.n) if not bad[k]), None)  # the camera's best not placed elsewhere
+            if k is not None and self._credible_view(cam, paw, cd.uv[k], centre, ctx, prior):
+                seen.append((float(np.hypot(*(cd.uv[k] - centre[cam, paw]))), cam, cd, k))
+        if not seen:
+            return None
+        _, cam, cd, k = min(seen, key=lambda t: t[0])
+        self._accept(n, cam, paw, cd, k)
+        xyz = col.ray_point(self.coefs[cam], cd.uv[k], prior)
+        other = b if cam == a else a
+        if cands[other, paw] is not None:
+            self.run.xy[n, other, paw] = project(self.coefs[other], xyz)
+            self.run.status[n, other, paw] = S["remapped"]
+        return xyz
+
+    def _credible_view(self, cam: int, paw: int, uv: np.ndarray, centre: dict, ctx: PawContext,
+                       prior: np.ndarray) -> bool:
+        """One camera alone is weaker evidence: near its own window centre and nearer than any other paw's
+        (else it is the paw hiding this one), and its ray near the prior at a height a paw can be at."""
+        params = self.params
+        d_own = float(np.hypot(*(uv - centre[cam, paw])))
+        d_rival = min(float(np.hypot(*(uv - project(self.coefs[cam], r)))) for r in ctx.rivals)
+        if not (d_own < d_rival and d_own <= params.single_gate_px + 3.0 * self.coasting[paw]):
+            return False
+        rp = col.ray_point(self.coefs[cam], uv, prior)
+        return bool(np.linalg.norm(rp - prior) <= params.single_gate_mm + params.gate_growth_mm * self.coasting[paw]
+                    and params.z_range[0] <= rp[2] <= params.z_range[1])
+
+    def _coast(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, pred: np.ndarray) -> np.ndarray:
+        """Seen in neither camera: the prediction (status predicted), the filter slowing down."""
+        self.coasting[paw] += 1
+        self.filter3d[paw].x[3:] *= self.params.coast_damping      # a hidden paw slows down, it does not fly on
+        for cam in cams:
+            if cands[cam, paw] is not None:
+                self.run.xy[n, cam, paw] = centre[cam, paw]
+                self.run.status[n, cam, paw] = S["predicted"]
+        return pred
+
+    # -- 2D (slic2d), swaps, end of frame ------------------------------------------------------------
+    def _resolve2d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, given: dict) -> None:
+        run = self.run
+        for cam in cams:
+            cd = cands[cam, paw]
+            kf = self.filter2d[cam, paw]
+            if (cam, paw) in given:
+                run.xy[n, cam, paw] = given[cam, paw]; run.status[n, cam, paw] = S["corrected"]
+                kf.seed(given[cam, paw], kf.velocity)
+            elif cd is None:
+                run.status[n, cam, paw] = S["missing_frame"]
+            elif cd.n:
+                self._accept(n, cam, paw, cd, 0)
+                kf.update(cd.uv[0])
+            else:
+                run.xy[n, cam, paw] = centre[cam, paw]; run.status[n, cam, paw] = S["predicted"]
+        uv = run.xy[n, cams, paw].astype(float)
+        if np.all(np.isfinite(uv)):
+            run.xyz[n, paw] = self._xyz_from(cams, list(uv), None)
+
+    def _check_swap(self, n: int, cams: list[int], front: int, hind: int) -> None:
+        if self.method == "slic2d":
+            return
+        run = self.run
+        fx, hx = run.xyz[n, front].astype(float), run.xyz[n, hind].astype(float)
+        if col.is_swapped(fx, hx, self.params.swap_margin_mm):
+            self.filter3d[front], self.filter3d[hind] = self.filter3d[hind], self.filter3d[front]
+            for arr in (run.xy, run.status, run.score):
+                arr[n, :, [front, hind]] = arr[n, :, [hind, front]]
+            run.xyz[n, [front, hind]] = run.xyz[n, [hind, front]]
+            run.events.append(dict(frame=n, camera="", kind="swap", paws=[PAWS[front], PAWS[hind]], detail={}))
+
+    def _finish_frame(self, n: int) -> None:
         """Lost marking, residual and per-camera reprojection error of frame n."""
         run = self.run
-        for side, cams in self.pairs.items():
-            for p in self.side_paws[side]:
-                if self.coast[p] > self.p.max_coast:
-                    for c in cams:
-                        if run.status[n, c, p] == S["predicted"]:
-                            run.status[n, c, p] = S["lost"]; run.xy[n, c, p] = np.nan
-                    run.xyz[n, p] = np.nan
-                self._errors(n, cams, p)
+        for cams, paws in self._sides.values():
+            for paw in paws:
+                if self.coasting[paw] > self.params.max_coast:
+                    for cam in cams:
+                        if run.status[n, cam, paw] == S["predicted"]:
+                            run.status[n, cam, paw] = S["lost"]; run.xy[n, cam, paw] = np.nan
+                    run.xyz[n, paw] = np.nan
+                post.frame_errors(run, self.coefs, n, cams, paw)
 
-    def _errors(self, n, cams, p):
-        """DLT residual and per-camera reprojection error of paw p at frame n (from run.xyz and run.xy)."""
-        run = self.run
-        xyz = run.xyz[n, p].astype(float)
-        if not np.all(np.isfinite(xyz)):
+    def finish_run(self, n: int, start: int) -> None:
+        """After the last tracked frame n (method full): the last gaps, then smoothing from ``start``."""
+        if self.method != "full":
             return
-        own = [c for c in cams if run.status[n, c, p] in (S["detected"], S["corrected"])]
-        if own:
-            e = np.linalg.norm(project(self.L[own], xyz) - run.xy[n, own, p], axis=-1)
-            run.reproj[n, p, own] = e
-            if len(own) >= 2:
-                run.residual[n, p] = np.sqrt(np.sum(e ** 2) / (2 * len(own) - 3))
+        start = max(start, self._smoothed_to)              # a second finish does not smooth twice
+        self._smoothed_to = n + 1
+        post.finish_run(self.run, self.coefs, self.params, self._sides, n, start)

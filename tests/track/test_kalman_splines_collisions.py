@@ -149,39 +149,39 @@ def test_a_type2_spline_is_re_anchored_by_a_seen_paw_and_dropped_when_contradict
     t = np.arange(60); ph = (0.2 + 1.1 * t / T.K) % 1
     sf = fit(T, 300 + su(ph), 400 + sv(ph))
     n, end = 10, 7
-    tr.spline[0, 0] = (sf, end)
+    tr.guide.type2[0, 0] = (sf, end)
     tr.run.status[n, [0, 1], 0] = STATUS["detected"]
     seen = sf.predict(n - end)[0] + [6.0, -4.0]                      # near the spline: it follows
     tr.run.xy[n, 0, 0] = seen
-    tr._follow_splines(n, [0, 1], 0, 1)
-    sf2, end2 = tr.spline[0, 0]
+    tr.guide.follow(tr.run, n, [0, 1], 0, 1)
+    sf2, end2 = tr.guide.type2[0, 0]
     assert end2 == n and sf2.predict(0)[0] == pytest.approx(seen, abs=1e-3)
     step_old = sf.predict(n - end + 1)[0] - sf.predict(n - end)[0]
     step_new = sf2.predict(1)[0] - sf2.predict(0)[0]
     assert np.abs(step_new - step_old).max() < 1.0                  # same shape, continued from the paw
     tr.run.xy[n + 1, 0, 0] = sf2.predict(1)[0] + [45.0, 0.0]        # the paw is not where the phase says
     tr.run.status[n + 1, [0, 1], 0] = STATUS["detected"]
-    tr._follow_splines(n + 1, [0, 1], 0, 1)
-    assert (0, 0) not in tr.spline
+    tr.guide.follow(tr.run, n + 1, [0, 1], 0, 1)
+    assert (0, 0) not in tr.guide.type2
     assert tr.run.events[-1]["kind"] == "spline_dropped"
 
 
 def test_the_spline_history_starts_at_the_latest_correction(monkeypatch):
-    from labrig.track import tracker_collisions
+    from labrig.track import spline_guide
     from labrig.track.pipeline import TrackingSession
     from labrig.tracks import STATUS
     rig = SynthRig(n_frames=24)
     tr = TrackingSession(rig, rig.init_csv(), method="full")._tr
     seen = []
-    real = tracker_collisions.fit_best
-    monkeypatch.setattr(tracker_collisions, "fit_best", lambda tpl, u, v, **kw: seen.append(len(u)) or real(tpl, u, v, **kw))
+    real = spline_guide.fit_best
+    monkeypatch.setattr(spline_guide, "fit_best", lambda tpl, u, v, **kw: seen.append(len(u)) or real(tpl, u, v, **kw))
     t = np.arange(60.0)
     tr.run = tr.run.__class__.empty(60, 4, method="full", camera_names=tr.run.camera_names, labrig_version="t")
     tr.run.xy[:, 0, 0] = np.column_stack([300 + 40 * np.sin(t / 6), 400 + 10 * np.cos(t / 6)])
     tr.run.status[:, 0, 0] = STATUS["detected"]
-    tr._fit_history(0, 0, 60, 100.0)
+    tr.guide.fit_history(tr.run, 0, 0, 60, 100.0)
     tr.run.status[35, 0, 0] = STATUS["corrected"]                 # the paw was lost before frame 35
-    tr._fit_history(0, 0, 60, 100.0)
+    tr.guide.fit_history(tr.run, 0, 0, 60, 100.0)
     tr.run.status[50, 0, 0] = STATUS["corrected"]
-    assert tr._fit_history(0, 0, 60, 100.0) is None                # 10 frames: too short to fit
+    assert tr.guide.fit_history(tr.run, 0, 0, 60, 100.0) is None                # 10 frames: too short to fit
     assert seen == [50, 25]

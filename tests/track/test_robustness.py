@@ -47,17 +47,17 @@ def test_a_click_beside_the_paw_gets_the_other_paws_colour(rig):
 def test_collision_direction_clamps_the_predicted_x_velocity(rig):
     ses = TrackingSession(rig, rig.init_csv(), method="full", templates=None)
     tr = ses._tr
-    tr.kf3[0].x[3] = -4.0; tr.kf3[1].x[3] = 3.0          # front moving back, hind forward
-    before = (tr.kf3[0].x[0], tr.kf3[1].x[0])
-    pred3 = {p: tr.kf3[p].x[:3].copy() for p in range(4)}
+    tr.filter3d[0].x[3] = -4.0; tr.filter3d[1].x[3] = 3.0          # front moving back, hind forward
+    before = (tr.filter3d[0].x[0], tr.filter3d[1].x[0])
+    pred3 = {p: tr.filter3d[p].x[:3].copy() for p in range(4)}
     centre = {}
-    tr._expected_direction(5, [0, 1], 0, 1, pred3, centre)
-    assert tr.kf3[0].x[3] == 0.0 and tr.kf3[1].x[3] == 0.0
-    assert tr.kf3[0].x[0] == pytest.approx(before[0] + 4.0) and tr.kf3[1].x[0] == pytest.approx(before[1] - 3.0)
+    tr.guide.expected_direction([0, 1], 0, 1, tr.filter3d, pred3, centre)
+    assert tr.filter3d[0].x[3] == 0.0 and tr.filter3d[1].x[3] == 0.0
+    assert tr.filter3d[0].x[0] == pytest.approx(before[0] + 4.0) and tr.filter3d[1].x[0] == pytest.approx(before[1] - 3.0)
     assert set(centre) == {(0, 0), (1, 0), (0, 1), (1, 1)}
-    tr.kf3[0].x[3] = 2.0                                     # moving forward already: untouched
-    tr._expected_direction(6, [0, 1], 0, 1, pred3, {})
-    assert tr.kf3[0].x[3] == 2.0
+    tr.filter3d[0].x[3] = 2.0                                     # moving forward already: untouched
+    tr.guide.expected_direction([0, 1], 0, 1, tr.filter3d, pred3, {})
+    assert tr.filter3d[0].x[3] == 2.0
 
 
 def test_choose_pair_rejects_a_pair_at_the_wrong_lateral_depth(rig):
@@ -75,35 +75,36 @@ def test_the_lateral_reference_anchors_one_camera_views_and_holds_the_filter(rig
     ses = TrackingSession(rig, rig.init_csv(), method="full", templates=None)
     tr = ses._tr
     y0 = float(tr.run.xyz[ses.next_frame - 1, 0, 1])
-    assert tr.lat[0] == pytest.approx(y0, abs=1.0)                    # from the initial 3D positions
-    L0 = tr.L[0]
+    assert tr.lateral.reference[0] == pytest.approx(y0, abs=1.0)                    # from the initial 3D positions
+    L0 = tr.coefs[0]
     true = tr.run.xyz[ses.next_frame - 1, 0].astype(float)
     drifted = true + [0.0, 25.0, 0.0]                                  # the filter ran off along the ray
     uv = project(L0, true)
     naive = col.ray_point(L0, uv, drifted)
-    anchored = col.ray_point(L0, uv, tr._anchored(0, drifted))
+    anchored = col.ray_point(L0, uv, tr.lateral.anchored(0, drifted))
     assert abs(naive[1] - true[1]) > 15.0                              # a side camera cannot see depth
     assert np.linalg.norm(anchored - true) < 3.0
-    tr.kf3[0].x[1] = y0 + 40.0; tr.kf3[0].x[4] = 5.0
-    tr._hold_lateral(0)
-    assert tr.kf3[0].x[1] == pytest.approx(y0 + tr.p.lateral_tol_mm, abs=1.0) and tr.kf3[0].x[4] == 0.0
+    tr.filter3d[0].x[1] = y0 + 40.0; tr.filter3d[0].x[4] = 5.0
+    tr.lateral.hold(0, tr.filter3d[0])
+    assert tr.filter3d[0].x[1] == pytest.approx(y0 + tr.params.lateral_tol_mm, abs=1.0) and tr.filter3d[0].x[4] == 0.0
     off = TrackingSession(rig, rig.init_csv(), method="full", templates=None, params={"lateral_tol_mm": None})._tr
-    assert off._anchored(0, drifted) is drifted and off._lateral(0) is None
+    assert off.lateral.anchored(0, drifted) is drifted and off.lateral.gate(0) is None
 
 
 def test_a_candidate_on_the_far_sides_paw_is_dropped(rig):
     from labrig.track.detect import Candidates
+    from labrig.track.priors import drop_far_paws
     tr = TrackingSession(rig, rig.init_csv(), method="full", templates=None)._tr
     n = 5
     cams, paws = tr.pairs["right"], tuple(tr.side_paws["right"])
-    pred3 = {p: tr.kf3[p].x[:3].copy() for p in range(4)}
-    far_uv = project(tr.L[cams[0]], pred3[2])                       # front_left seen by a right camera
-    centre = {(c, p): project(tr.L[c], pred3[p]) for c in cams for p in paws}
+    pred3 = {p: tr.filter3d[p].x[:3].copy() for p in range(4)}
+    far_uv = project(tr.coefs[cams[0]], pred3[2])                       # front_left seen by a right camera
+    centre = {(c, p): project(tr.coefs[c], pred3[p]) for c in cams for p in paws}
     own = centre[cams[0], paws[0]]
     cands = {(c, p): Candidates(np.array([far_uv + 2.0, own + 1.0]), np.array([0.1, 0.4]), np.zeros((2, 3)))
              for c in cams for p in paws}
     assert np.linalg.norm(far_uv - own) > 20.0
-    tr._drop_far_paws(n, cams, paws, cands, centre, pred3)
+    drop_far_paws(tr.coefs, cams, paws, cands, centre, tr._far_positions(n, paws, pred3), tr.params.far_paw_px)
     kept = cands[cams[0], paws[0]]
     assert kept.n == 1 and kept.uv[0] == pytest.approx(own + 1.0)
     assert kept.score[0] == pytest.approx(0.4)

@@ -1,0 +1,82 @@
+"""After-the-fact work on a run (method full), as functions of the run: gap filling, smoothing, 3D.
+
+Gap filling as frames arrive (labrig.track.gaps, and the 3D of the filled
+frames), and at the end of a run the last gaps and the smoothing of the 2D
+tracks (labrig.track.smooth) with their 3D, residuals and reprojection errors
+recomputed. Tracking is offline: a curve that knows where the paw reappeared,
+or the frames after a detection, is a better estimate than the prediction.
+Nothing here keeps state; the caller passes the run and the calibration.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from labrig.calibrate.dlt import project
+from labrig.track.collisions import xyz_from_views
+from labrig.track.gaps import fill_gap
+from labrig.track.params import TrackParams
+from labrig.track.smooth import smooth_tracks
+from labrig.tracks import STATUS as S
+from labrig.tracks import TrackingRun
+
+
+def gap_kinds(params: TrackParams) -> tuple[int, ...]:
+    """The status codes a fillable gap consists of."""
+    return (S["predicted"], S["remapped"]) if params.fill_remapped else (S["predicted"],)
+
+
+def fill_gaps(run: TrackingRun, coefs: np.ndarray, params: TrackParams, n: int, cams: list[int],
+              paws: Iterable[int], last: bool = False) -> None:
+    """The gaps that frame n completes (``last``: also those it ends itself), for one side, and their 3D."""
+    if params.fill_gap_frames <= 0:
+        return
+    kinds = gap_kinds(params)
+    for paw in paws:
+        filled: set[int] = set()
+        for cam in cams:
+            filled.update(fill_gap(run.xy, run.status, n, cam, paw, params.fill_gap_frames, kinds, last=last))
+        reconstruct_frames(run, coefs, sorted(filled), cams, paw)
+
+
+def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: dict[str, tuple[list[int], list[int]]],
+               n: int, start: int) -> None:
+    """After the last tracked frame n: the last gaps, then smoothing of frames from ``start`` on.
+
+    ``sides``: {side: (its two cameras, its two paws)}.
+    """
+    for cams, paws in sides.values():                  # no frame after n: the gaps n itself ends
+        fill_gaps(run, coefs, params, n, cams, paws, last=True)
+    if params.smooth_window >= 3:
+        changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start)
+        for cams, paws in sides.values():
+            for paw in paws:
+                frames = np.flatnonzero(changed[:, cams, paw].any(axis=1))
+                reconstruct_frames(run, coefs, frames, cams, paw)
+                for f in frames:
+                    frame_errors(run, coefs, f, cams, paw)
+
+
+def reconstruct_frames(run: TrackingRun, coefs: np.ndarray, frames: Iterable[int], cams: list[int],
+                       paw: int) -> None:
+    """3D of the paw at frames where both cameras have a seen or interpolated point."""
+    ok = (S["detected"], S["corrected"], S["interpolated"])
+    for f in frames:
+        if all(run.status[f, cam, paw] in ok for cam in cams):
+            xyz = xyz_from_views(coefs, cams, list(run.xy[f, cams, paw].astype(float)), None)
+            if np.all(np.isfinite(xyz)):
+                run.xyz[f, paw] = xyz
+
+
+def frame_errors(run: TrackingRun, coefs: np.ndarray, n: int, cams: list[int], paw: int) -> None:
+    """DLT residual and per-camera reprojection error of the paw at frame n (from run.xyz and run.xy)."""
+    xyz = run.xyz[n, paw].astype(float)
+    if not np.all(np.isfinite(xyz)):
+        return
+    own = [cam for cam in cams if run.status[n, cam, paw] in (S["detected"], S["corrected"])]
+    if own:
+        e = np.linalg.norm(project(coefs[own], xyz) - run.xy[n, own, paw], axis=-1)
+        run.reproj[n, paw, own] = e
+        if len(own) >= 2:
+            run.residual[n, paw] = np.sqrt(np.sum(e ** 2) / (2 * len(own) - 3))
