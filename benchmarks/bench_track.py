@@ -1,18 +1,24 @@
-"""Tracker benchmarks: accuracy against the simulated rig's ground truth, and speed.
+"""Tracker benchmarks: accuracy against the simulated rig's ground truth on scene families, and speed.
 
-Accuracy (issue 7 "Measured"): per seed, the three methods track the same
-simulated trial in lockstep (each frame rendered once). A frame is wrong for
-a paw in a camera when the tracked point is > 15 px from the truth (or
-missing). While tracking, a run of wrong frames reaching 25 frames is a major
-error: the paw is corrected at truth in that camera through the corrections
-mechanism (as a user at the review screen would) and tracking continues.
-The minor errors are counted on the run as stored, after tracking: a run of
-wrong frames that ends by itself within 25 frames (the tracker revises the
-past only by interpolating short gaps between two detections; a wrong run
-the correction ended is not counted again, and a stored wrong run of 25 or
-more frames the correction did not end counts as major). Errors are per 1000
-four-camera frames (8 camera-paw tracks). Also median / p95 2D error (px) and
-3D error (mm).
+Scenes (labrig.sim.family): the tracker is measured on HELD-OUT families (fur,
+belt, light, gain, noise, blur, camera pose, lens, speed and gait drawn per
+seed from ranges no parameter was chosen on) and, separately, on the TUNING
+families and the legacy scene; the held-out figures are the headline. Each
+family's DLT is a simulated Lego calibration, not the exact camera matrices.
+
+Accuracy (issue 7 "Measured", issue 12): a frame is wrong for a paw in a
+camera when the tracked point is > 15 px from the true paw tip (or missing).
+While tracking, a run of wrong frames reaching 25 frames is a major error: the
+paw is corrected at truth in that camera through the corrections mechanism (as
+a user at the review screen would) and tracking continues; "corrections per
+1000 frames" counts these. The minor errors are counted on the run as stored
+(after gap interpolation and smoothing): a run of wrong frames that ends by
+itself within 25 frames. Errors are per 1000 four-camera frames (8 camera-paw
+tracks), per family and per speed band of the belt (the band of the frame the
+error starts in). Also median / p95 2D error (px) against the tip, 3D error
+(mm), the mean 2D bias (dx, dy) per paw, and the share of automatic starts
+(labrig.track.autostart on the first frames, no click) that found all eight
+points with none unsure.
 
 Speed: four-camera frames per second in one process, excluding the time the
 simulator spends rendering full frames (reported separately), and the
@@ -28,6 +34,7 @@ WRONG_PX = 15.0
 MAJOR_FRAMES = 25
 METHODS = ("full", "slic3d", "slic2d")
 PAPER = {"full": (2.54, 5.29), "slic3d": (11.43, 10.29), "slic2d": (13.23, 8.06)}
+BANDS = ((0.0, 250.0, "10-25 cm/s"), (250.0, 450.0, "25-45 cm/s"), (450.0, 1e9, "45-70 cm/s"))
 
 
 def _init_csv(rig, frame=0):
@@ -41,18 +48,23 @@ def _init_csv(rig, frame=0):
     return "\n".join(rows) + "\n"
 
 
-def accuracy(seed: int, n_frames: int, methods=METHODS) -> dict:
+def band_of(speed_mm_s: float) -> str:
+    return next(name for lo, hi, name in BANDS if lo <= speed_mm_s < hi)
+
+
+def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = None) -> dict:
     from labrig.sim.rig import SimRig
     from labrig.track.pipeline import TrackingSession
     from labrig.track.source import as_source
-    rig = SimRig(seed=seed, n_frames=n_frames)
+    rig = SimRig(seed=seed, n_frames=n_frames, family=family)
     truth = rig.truth
     src = as_source(rig)                      # one source: each frame rendered once for all methods
     own = [(c, p) for c in range(4) for p in range(4) if (p < 2) == (rig.sides[c] == "right")]
     W, H = rig.width, rig.height
+    bands = [band_of(v) for v in truth.belt_speed]
     ses = {m: TrackingSession(src, _init_csv(rig), method=m) for m in methods}
     runlen = {m: dict.fromkeys(own, 0) for m in methods}
-    major = dict.fromkeys(methods, 0)
+    major = {m: [] for m in methods}            # the band of each major error's first frame
     pending = {m: {} for m in methods}
     t_track = dict.fromkeys(methods, 0.0)
     first = ses[methods[0]].next_frame
@@ -70,31 +82,49 @@ def accuracy(seed: int, n_frames: int, methods=METHODS) -> dict:
                 if not e <= WRONG_PX:
                     runlen[m][c, p] += 1
                     if runlen[m][c, p] >= MAJOR_FRAMES:
-                        major[m] += 1; runlen[m][c, p] = 0
+                        major[m].append(bands[n - MAJOR_FRAMES + 1]); runlen[m][c, p] = 0
                         if n + 1 < n_frames:
                             pending[m][c, p] = tuple(map(float, truth.uv[n + 1, c, p]))
                 elif runlen[m][c, p]:
                     runlen[m][c, p] = 0
-    out = {}
+    out = {"family": rig.family, "seed": seed, "bands": bands, "auto": auto_start(rig, src)}
     for m in methods:
         run = ses[m].finish()
-        long_runs, minor = stored_errors(run, truth, own, W, H, first)
-        major[m] += long_runs
+        long_runs, minor = stored_errors(run, truth, own, W, H, first, bands)
         io = run.params["timing_s"]["frame_io"]
         cells = np.zeros(run.xy.shape[:3], bool)
         for c, p in own:
             cells[1:, c, p] = True
-        e2 = np.linalg.norm(run.xy - truth.uv, axis=-1)[cells]
-        e3 = np.linalg.norm(run.xyz[1:] - truth.xyz[1:], axis=-1).ravel()
-        out[m] = dict(major=major[m], minor=minor, frames=n_frames, e2=e2, e3=e3,
+        d2 = (run.xy - truth.uv)
+        e2 = np.linalg.norm(d2, axis=-1)
+        e3 = np.linalg.norm(run.xyz[1:] - truth.xyz[1:], axis=-1)
+        good = cells & (e2 <= WRONG_PX)
+        bias = {p: (float(d2[..., 0][good[:, :, p]].mean()), float(d2[..., 1][good[:, :, p]].mean()))
+                for p in range(4) if good[:, :, p].any()}
+        out[m] = dict(major=major[m] + long_runs, minor=minor, frames=n_frames, e2=e2[cells],
+                      e2_band=[e2[f][cells[f]] for f in range(n_frames)], e3=e3.ravel(), bias=bias,
                       track_s=t_track[m], io_s=io, counts=run.status_counts())
     return out
 
 
-def stored_errors(run, truth, own, W, H, first) -> tuple[int, int]:
-    """(wrong runs of >= 25 frames not ended by a correction, wrong runs ending by themselves) in a stored run."""
+def auto_start(rig, src) -> dict:
+    """The automatic start on the trial's first frames: all eight points found (none unsure), and their error."""
+    from labrig.track.autostart import find_paws
+    try:
+        found = find_paws(src)
+    except Exception as exc:                   # a failure to start is a result here, not a crash
+        return {"ok": False, "unsure": ["all"], "error_px": np.nan, "why": str(exc)}
+    f = found.frame
+    errs = [float(np.hypot(*(xy - rig.truth.uv[f, c, p]))) for (c, p), xy in found.points.items()]
+    worst = max(errs) if errs else np.nan
+    return {"ok": not found.unsure and worst <= WRONG_PX, "unsure": found.unsure, "error_px": worst, "why": ""}
+
+
+def stored_errors(run, truth, own, W, H, first, bands=None) -> tuple[list, list]:
+    """The bands (speed band of the first frame; None without ``bands``) of the wrong runs of >= 25 frames
+    not ended by a correction, and of the wrong runs ending by themselves, in a stored run."""
     from labrig.tracks import STATUS
-    long_runs = minor = 0
+    long_runs, minor = [], []
     for c, p in own:
         k = 0
         for n in range(first, run.xy.shape[0]):
@@ -105,10 +135,7 @@ def stored_errors(run, truth, own, W, H, first) -> tuple[int, int]:
                 k += 1
                 continue
             if k and run.status[n, c, p] != STATUS["corrected"]:     # ended by itself
-                if k < MAJOR_FRAMES:
-                    minor += 1
-                else:
-                    long_runs += 1
+                (minor if k < MAJOR_FRAMES else long_runs).append(bands[n - k] if bands else None)
             k = 0                 # a run still open at the end: counted while tracking if it reached 25
     return long_runs, minor
 
@@ -130,40 +157,114 @@ def superpixel_speed(reps: int = 30) -> dict:
     return res
 
 
+HELD_OUT_SEEDS = (101,)
+TUNING_SEEDS = (1,)
+
+
+def _family_rows(results: list[dict], role: str) -> tuple[list[dict], dict]:
+    """Rows per family and speed band (method full), and the worst family's figures."""
+    from labrig.conventions import PAWS
+    rows, worst = [], None
+    fams = sorted({r["family"] for r in results})
+    for fam in fams:
+        rs = [r for r in results if r["family"] == fam]
+        frames = sum(r["full"]["frames"] for r in rs)
+        per = 1000.0 / frames
+        e2 = np.concatenate([r["full"]["e2"] for r in rs]); e2 = np.where(np.isfinite(e2), e2, 1e6)
+        e3 = np.concatenate([r["full"]["e3"] for r in rs]); e3 = e3[np.isfinite(e3)]
+        maj = sum(len(r["full"]["major"]) for r in rs) * per
+        mino = sum(len(r["full"]["minor"]) for r in rs) * per
+        auto = np.mean([r["auto"]["ok"] for r in rs])
+        seeds = ",".join(str(r["seed"]) for r in rs)
+        note = f"{role}; seeds {seeds} x {rs[0]['full']['frames']} frames"
+        fig = dict(family=fam, major=maj, minor=mino, median=float(np.median(e2)))
+        if worst is None or (maj, mino, fig["median"]) > (worst["major"], worst["minor"], worst["median"]):
+            worst = fig
+        rows += [
+            dict(benchmark=f"track {fam}: corrections", value=maj, unit="per 1000 frames", baseline="paper 2.54",
+                 note=note + "; a major error corrected at truth"),
+            dict(benchmark=f"track {fam}: minor errors", value=mino, unit="per 1000 frames", baseline="paper 5.29",
+                 note=note),
+            dict(benchmark=f"track {fam}: 2D error median", value=float(np.median(e2)), unit="px",
+                 baseline="target 1.5", note=f"p95 {np.percentile(e2, 95):.1f} px; against the paw tip"),
+            dict(benchmark=f"track {fam}: 3D error median", value=float(np.median(e3)) if e3.size else np.nan,
+                 unit="mm", baseline="", note=f"p95 {np.percentile(e3, 95):.1f} mm" if e3.size else ""),
+            dict(benchmark=f"track {fam}: automatic start, no click", value=100.0 * auto, unit="% of trials",
+                 baseline="moonshot 90", note="; ".join(f"seed {r['seed']}: " + (
+                     "all 8 found" if r["auto"]["ok"] else f"unsure {', '.join(r['auto']['unsure']) or 'none'}, "
+                     f"worst {r['auto']['error_px']:.1f} px") for r in rs)),
+        ]
+        bias = []
+        for p in range(4):
+            b = [r["full"]["bias"][p] for r in rs if p in r["full"]["bias"]]
+            if b:
+                bias.append(f"{PAWS[p]} {np.mean([x for x, _ in b]):+.2f},{np.mean([y for _, y in b]):+.2f}")
+        rows.append(dict(benchmark=f"track {fam}: 2D bias dx,dy per paw", value=float(max(
+            max(abs(x), abs(y)) for r in rs for x, y in r["full"]["bias"].values())), unit="px (worst |mean|)",
+            baseline="target < 1", note="; ".join(bias)))
+        for _, _, band in BANDS:
+            n_band = sum(r["bands"].count(band) for r in rs)
+            if not n_band:
+                continue
+            mj = sum(r["full"]["major"].count(band) for r in rs)
+            mn = sum(r["full"]["minor"].count(band) for r in rs)
+            eb = np.concatenate([np.concatenate([r["full"]["e2_band"][f] for f in range(len(r["bands"]))
+                                                 if r["bands"][f] == band] or [np.zeros(0)]) for r in rs])
+            eb = np.where(np.isfinite(eb), eb, 1e6)
+            rows.append(dict(benchmark=f"track {fam} {band}: corrections / minor", value=1000.0 * mj / n_band,
+                             unit="per 1000 frames", baseline="paper 2.54 / 5.29",
+                             note=f"minor {1000.0 * mn / n_band:.2f}; 2D median {np.median(eb):.2f} / p95 "
+                                  f"{np.percentile(eb, 95):.1f} px; {n_band} frames"))
+    return rows, worst
+
+
 def run(quick: bool) -> list[dict]:
-    seeds = (0,) if quick else (0, 1, 2)
-    n_frames = 150 if quick else 1000
-    results = [accuracy(s, n_frames) for s in seeds]
+    from labrig.sim.family import HELD_OUT, TUNING
+    n_frames = 150 if quick else 300
+    held = [accuracy(s, n_frames, ("full",), family=f) for f in HELD_OUT
+            for s in (HELD_OUT_SEEDS[:1] if quick else HELD_OUT_SEEDS)]
+    tuned = [] if quick else [accuracy(s, n_frames, ("full",), family=f) for f in TUNING for s in TUNING_SEEDS]
+    rows, worst = _family_rows(held, "held-out")
+    rows.insert(0, dict(benchmark="track held-out: worst family", value=worst["major"], unit="corrections/1000",
+                        baseline="paper 2.54 / 5.29 / 1.5 px",
+                        note=f"{worst['family']}: minor {worst['minor']:.2f}/1000, 2D median {worst['median']:.2f} px;"
+                             f" held-out families {', '.join(HELD_OUT)}; tuning {', '.join(TUNING)}"))
+    if tuned:
+        rows += _family_rows(tuned, "TUNING family (not held out)")[0]
+    # the methods side by side on the legacy scene (the simulator before families; tuned on)
+    legacy = [accuracy(0, n_frames)]
+    rows += _method_rows(legacy, n_frames)
+    total_frames = sum(r["full"]["frames"] for r in held)
+    track_s = sum(r["full"]["track_s"] for r in held)
+    io_s = sum(r["full"]["io_s"] for r in held)
+    fps = (total_frames - len(held)) / max(1e-9, track_s - io_s)
+    rows.append(dict(benchmark="track full: speed (held-out families)", value=fps, unit="4-camera frames/s",
+                     baseline="target 25; paper 1.06", note="1 process, excluding sim rendering"))
+    sp = superpixel_speed(10 if quick else 30)
+    rows.append(dict(benchmark="superpixels numba SLIC 141x81", value=sp["numba"], unit="ms",
+                     baseline=f"skimage {sp['skimage']:.2f} ms", note="~147 segments, paw crop from the sim"))
+    return rows
+
+
+def _method_rows(results: list[dict], n_frames: int) -> list[dict]:
     rows = []
     total_frames = sum(r["full"]["frames"] for r in results)
     per = 1000.0 / total_frames
     for m in METHODS:
-        maj = sum(r[m]["major"] for r in results) * per
-        mino = sum(r[m]["minor"] for r in results) * per
+        maj = sum(len(r[m]["major"]) for r in results) * per
+        mino = sum(len(r[m]["minor"]) for r in results) * per
         e2 = np.concatenate([r[m]["e2"] for r in results]); e2 = np.where(np.isfinite(e2), e2, 1e6)
         e3 = np.concatenate([r[m]["e3"] for r in results]); e3 = e3[np.isfinite(e3)]
-        note = f"{len(seeds)} seed(s) x {n_frames} frames x 4 cameras, sim rig"
-        rows += [
-            dict(benchmark=f"track {m}: major errors", value=maj, unit="per 1000 frames",
-                 baseline=f"paper {PAPER[m][0]}", note=note + "; corrected at truth after 25 wrong frames"),
-            dict(benchmark=f"track {m}: minor errors", value=mino, unit="per 1000 frames",
-                 baseline=f"paper {PAPER[m][1]}", note=note),
-            dict(benchmark=f"track {m}: 2D error median", value=float(np.median(e2)), unit="px", baseline="",
-                 note="own-side paws, all frames after init"),
-            dict(benchmark=f"track {m}: 2D error p95", value=float(np.percentile(e2, 95)), unit="px",
-                 baseline="", note="lost frames count as huge"),
-            dict(benchmark=f"track {m}: 3D error median", value=float(np.median(e3)) if e3.size else np.nan,
-                 unit="mm", baseline="", note=f"p95 {np.percentile(e3, 95):.1f} mm" if e3.size else ""),
-        ]
+        note = f"legacy scene (TUNED ON), {len(results)} seed(s) x {n_frames} frames"
         track_s = sum(r[m]["track_s"] for r in results)
         io_s = sum(r[m]["io_s"] for r in results)
-        fps = (total_frames - len(seeds)) / max(1e-9, track_s - io_s)
-        rows.append(dict(benchmark=f"track {m}: speed", value=fps, unit="4-camera frames/s",
-                         baseline="target 25; paper 1.06", note=f"1 process, excluding sim rendering "
-                         f"({io_s / max(1, total_frames - len(seeds)) * 1e3:.0f} ms/frame, paid once for all methods)"))
-    sp = superpixel_speed(10 if quick else 30)
-    rows.append(dict(benchmark="superpixels numba SLIC 141x81", value=sp["numba"], unit="ms",
-                     baseline=f"skimage {sp['skimage']:.2f} ms", note="~147 segments, paw crop from the sim"))
+        fps = (total_frames - len(results)) / max(1e-9, track_s - io_s)
+        rows += [
+            dict(benchmark=f"track {m} legacy: major / minor", value=maj, unit="per 1000 frames",
+                 baseline=f"paper {PAPER[m][0]} / {PAPER[m][1]}", note=f"minor {mino:.2f}; {note}"),
+            dict(benchmark=f"track {m} legacy: 2D median", value=float(np.median(e2)), unit="px", baseline="",
+                 note=f"p95 {np.percentile(e2, 95):.1f} px; 3D median {np.median(e3):.2f} mm; {fps:.1f} frames/s"),
+        ]
     return rows
 
 

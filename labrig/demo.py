@@ -23,6 +23,7 @@ import numpy as np
 from labrig.conventions import PAWS, paw_side
 
 N_SEED_MARKERS = 6
+DEMO_FAMILY = "agouti-grey-walk"
 
 
 def _say(msg: str) -> None:
@@ -88,8 +89,10 @@ def run_demo(out: Path, frames: int = 250, seed: int = 1, width: int = 2048, hei
     t_start = time.perf_counter()
 
     # 1. simulate
-    _say(f"[1/5] simulated rig: seed {seed}, {frames} frames at 250 Hz, 4 cameras {width}x{height}")
-    sim = SimRig(seed=seed, n_frames=frames, width=width, height=height)
+    # a scene family the tracker was not tuned on (labrig.sim.family.HELD_OUT)
+    sim = SimRig(seed=seed, n_frames=frames, width=width, height=height, family=DEMO_FAMILY)
+    _say(f"[1/5] simulated rig: seed {seed}, {frames} frames at 250 Hz, 4 cameras {width}x{height}; "
+         f"held-out scene {sim.scene.describe()}")
     counts = sim.truth.event_counts()
     _say("      scene events: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
 

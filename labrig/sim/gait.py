@@ -40,6 +40,8 @@ SWING_LIFT = np.array([7.5, 5.0, 7.5, 5.0])          # peak swing height above r
 SWING_TUCK = np.array([7.0, 2.0, 7.0, 2.0])          # inward tuck during swing
 WALK_OFFSETS = np.array([0.75, 0.5, 0.25, 0.0])
 TROT_OFFSETS = np.array([1.0, 0.5, 0.5, 0.0])
+GALLOP_OFFSETS = np.array([0.6, 0.1, 0.5, 0.0])      # transverse gallop: front pair, then hind pair
+GAITS = ("auto", "walk", "trot", "gallop")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,11 +55,18 @@ class GaitConfig:
     flick_mm: tuple[float, float] = (10.0, 15.0)
     warmup_frames: int = 250
     horizon_frames: int = 1000     # trials up to this long are prefixes of one scene
+    gait: str = "auto"             # auto: walk blending into trot with speed; walk | trot | gallop
+    body_scale: float = 1.0        # girdle and lateral positions, swing height
+    paw_half_height: tuple[float, ...] = tuple(PAW_HALF_HEIGHT)   # paw centre height on the belt, mm
 
     def __post_init__(self):
         lo, hi = self.speed_range
         if not 0 < lo <= hi:
             raise ValueError(f"speed_range must satisfy 0 < lo <= hi, got {self.speed_range}")
+        if self.gait not in GAITS:
+            raise ValueError(f"gait must be one of {', '.join(GAITS)}, got {self.gait!r}")
+        if not 0.5 <= self.body_scale <= 2.0 or len(self.paw_half_height) != 4:
+            raise ValueError("body_scale must be in 0.5..2 and paw_half_height 4 heights")
 
 
 @dataclasses.dataclass
@@ -130,10 +139,20 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
     vm = v / 1000.0
     freq = np.clip(2.5 + 9.5 * vm, 2.0, 10.0)
     duty = np.clip(0.75 - 0.4 * vm, 0.45, 0.75)
+    if cfg.gait == "gallop":
+        duty = np.clip(0.6 - 0.4 * vm, 0.3, 0.5)
     phi = np.cumsum(freq) * dt + rng.uniform()
     trot = np.clip((vm - 0.25) / 0.15, 0.0, 1.0)
     trot = trot * trot * (3 - 2 * trot)
-    offsets = WALK_OFFSETS[None] * (1 - trot[:, None]) + TROT_OFFSETS[None] * trot[:, None]
+    if cfg.gait in ("walk", "gallop"):
+        trot = np.zeros_like(trot)
+    elif cfg.gait == "trot":
+        trot = np.ones_like(trot)
+    walk = GALLOP_OFFSETS if cfg.gait == "gallop" else WALK_OFFSETS
+    offsets = walk[None] * (1 - trot[:, None]) + TROT_OFFSETS[None] * trot[:, None]
+    scale = cfg.body_scale
+    girdle_x, rest_y, lift, tuck = GIRDLE_X * scale, REST_Y * scale, SWING_LIFT * scale, SWING_TUCK * scale
+    half_h = np.asarray(cfg.paw_half_height, float)
     phase = np.mod(phi[:, None] + offsets, 1.0)
     stance = phase < duty[:, None]
 
@@ -150,19 +169,19 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
 
     def girdle_target(k, p):
         excursion = duty[k] * v[k] / freq[k]
-        local = np.array([GIRDLE_X[p] + 0.5 * excursion, REST_Y[p]])
+        local = np.array([girdle_x[p] + 0.5 * excursion, rest_y[p]])
         return body[k] + Rz[k] @ local
 
     paws = np.zeros((n, 4, 3))
     for p in range(4):
         pos = np.zeros((n, 3))
         start = girdle_target(0, p) - np.array([duty[0] * v[0] / freq[0] * phase[0, p] / duty[0], 0.0])
-        pos[0] = [start[0], start[1], PAW_HALF_HEIGHT[p]]
+        pos[0] = [start[0], start[1], half_h[p]]
         k = 1
         while k < n:
             if stance[k, p]:
                 pos[k] = pos[k - 1] - [belt_step[k], 0.0, 0.0]
-                pos[k, 2] = PAW_HALF_HEIGHT[p]
+                pos[k, 2] = half_h[p]
                 k += 1
                 continue
             b = k
@@ -172,17 +191,16 @@ def simulate_motion(rng: np.random.Generator, n_frames: int, rate_hz: float,
             p0 = pos[a0].copy()
             tb = min(b, n - 1)
             tgt = girdle_target(tb, p)
-            p1 = np.array([tgt[0], tgt[1], PAW_HALF_HEIGHT[p]])
+            p1 = np.array([tgt[0], tgt[1], half_h[p]])
             span = b - a0
             gain = float(np.clip(0.3 + 1.2 * vm[tb], 0.4, 1.1))     # faster strides: higher, more tucked
-            inward = -np.sign(REST_Y[p]) * SWING_TUCK[p] * gain
+            inward = -np.sign(rest_y[p]) * tuck[p] * gain
             left = Rz[tb] @ np.array([0.0, 1.0])
             for j in range(k, min(b, n)):
                 s = (j - a0) / span
                 m = _min_jerk(s)
                 pos[j] = p0 + m * (p1 - p0)
-                lift = np.sin(np.pi * s ** (0.7 if p in (0, 2) else 1.0))
-                pos[j, 2] = PAW_HALF_HEIGHT[p] + SWING_LIFT[p] * gain * lift
+                pos[j, 2] = half_h[p] + lift[p] * gain * np.sin(np.pi * s ** (0.7 if p in (0, 2) else 1.0))
                 pos[j, :2] += inward * np.sin(np.pi * s) * left
             k = min(b, n)
         paws[:, p] = pos

@@ -132,6 +132,22 @@ def default_cameras(width: int = 2048, height: int = 700, distortion: bool = Fal
     return cams
 
 
+def jittered(cams: list[Camera], rng: np.random.Generator, deg: float, mm: float, k1: float) -> list[Camera]:
+    """The cameras moved a little (each angle by up to ``deg``, the centre by up to ``mm`` per axis) and
+    given a radial distortion of magnitude ``k1`` (random sign): how a real rig differs from its drawing."""
+    out = []
+    for cam in cams:
+        a = np.radians(rng.uniform(-deg, deg, 3))
+        rx = np.array([[1, 0, 0], [0, np.cos(a[0]), -np.sin(a[0])], [0, np.sin(a[0]), np.cos(a[0])]])
+        ry = np.array([[np.cos(a[1]), 0, np.sin(a[1])], [0, 1, 0], [-np.sin(a[1]), 0, np.cos(a[1])]])
+        rz = np.array([[np.cos(a[2]), -np.sin(a[2]), 0], [np.sin(a[2]), np.cos(a[2]), 0], [0, 0, 1]])
+        R = rx @ ry @ rz @ cam.R
+        centre = cam.centre + rng.uniform(-mm, mm, 3)
+        sign = 1.0 if rng.uniform() < 0.5 else -1.0
+        out.append(dataclasses.replace(cam, R=R, t=-R @ centre, k1=sign * float(k1)))
+    return out
+
+
 def ellipsoid_conics(P: np.ndarray, centre: np.ndarray, A: np.ndarray) -> np.ndarray:
     """Image conics (..., 3, 3) of ellipsoids {centre + A u : |u| <= 1}.
 

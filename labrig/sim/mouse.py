@@ -6,10 +6,12 @@ whose poses follow the gait model. Ellipsoids (body, haunch, head, ears, nose,
 paws) project exactly to image ellipses; capsules (legs, tail segments) to
 thick image segments. Everything is vectorised over frames; no drawing here.
 
-Colours are RGB uint8: a dark (C57BL/6-like) body, pink paws - the tracked
-objects - and pink distractors (tail, ears, nose) as in the paper's Sec. 2.1.2.
-The paw "tip" of the ground truth is the centre of the paw ellipsoid (the
-pink blob at the end of the limb), which is always inside its own outline.
+Colours are RGB uint8: by default a dark (C57BL/6-like) body, pink paws - the
+tracked objects - and pink distractors (tail, ears, nose) as in the paper's
+Sec. 2.1.2. A :class:`Look` (from a scene family, labrig.sim.family) changes
+the fur, leg and paw colours, the body size and the paw size and shape.
+The paw tip of the ground truth is the lowest point of the paw ellipsoid (its
+sole; :func:`paw_tips`), the point the tracker reports (labrig/track/README.md).
 """
 from __future__ import annotations
 
@@ -48,6 +50,35 @@ TAIL_SEGMENTS = 9
 TAIL_LENGTH = 85.0
 
 
+@dataclasses.dataclass(frozen=True)
+class Look:
+    """The animal's colours and proportions (the default is the legacy C57BL/6-like mouse)."""
+    fur: tuple[int, int, int] = BODY
+    leg: tuple[int, int, int] = LEG
+    paw: tuple[int, int, int] = PINK_PAW
+    body_scale: float = 1.0
+    paw_scale: float = 1.0
+    paw_aspect: float = 1.0              # paw length / width, relative to the default shape
+
+    @property
+    def paw_axes(self) -> np.ndarray:
+        """(4, 3) paw semi-axes (length, width, height), mm."""
+        a = np.sqrt(self.paw_aspect)
+        return PAW_AXES * np.array([self.paw_scale * a, self.paw_scale / a, self.paw_scale])
+
+    @property
+    def paw_half_height(self) -> tuple[float, ...]:
+        return tuple(float(x) for x in self.paw_axes[:, 2])
+
+
+def paw_tips(prims: "Primitives") -> np.ndarray:
+    """(F, 4, 3) lowest point of each paw ellipsoid (centre + A u with u minimising z on the sphere)."""
+    A = prims.e_axes[:, prims.paw_index]                     # (F, 4, 3, 3)
+    row = A[..., 2, :]                                       # z = c_z + row . u
+    u = -row / np.linalg.norm(row, axis=-1, keepdims=True)
+    return prims.e_centre[:, prims.paw_index] + np.einsum("fpij,fpj->fpi", A, u)
+
+
 @dataclasses.dataclass
 class Primitives:
     """Fixed list of primitives, posed in every frame (F frames)."""
@@ -83,8 +114,11 @@ def _ry(pitch_deg):
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-def pose_mouse(motion: Motion) -> Primitives:
-    """Primitives of the mouse in every frame of ``motion``."""
+def pose_mouse(motion: Motion, look: Look | None = None) -> Primitives:
+    """Primitives of the mouse in every frame of ``motion`` (``look``: colours and proportions)."""
+    look = look or Look()
+    k = look.body_scale
+    recolour = {BODY: look.fur}
     F = motion.n_frames
     Rz = _rz(motion.yaw)                                             # (F, 3, 3)
     origin = np.concatenate([motion.body_xy, np.zeros((F, 1))], -1)  # (F, 3)
@@ -95,36 +129,37 @@ def pose_mouse(motion: Motion) -> Primitives:
     names, centres, axes, colours = [], [], [], []
     for name, c, ax, pitch, col in ELLIPSOIDS:
         names.append(name)
-        centres.append(to_world(np.array(c)[None])[:, 0])
-        axes.append(Rz @ (_ry(pitch) @ np.diag(ax)))
-        colours.append(col)
+        centres.append(to_world(k * np.array(c)[None])[:, 0])
+        axes.append(Rz @ (_ry(pitch) @ np.diag(k * np.array(ax))))
+        colours.append(recolour.get(col, col))
+    paw_axes = look.paw_axes
     paw_index = np.arange(len(names), len(names) + 4)
     for p in range(4):
         names.append(PAWS[p])
         centres.append(motion.paws[:, p])
-        axes.append(Rz @ np.diag(PAW_AXES[p]))
-        colours.append(PINK_PAW)
+        axes.append(Rz @ np.diag(paw_axes[p]))
+        colours.append(look.paw)
 
     # Legs: hip/shoulder joint to the back end of the paw.
     heading = Rz[:, :, 0]                                            # (F, 3)
     c_a, c_b, rad, ccol, leg_of, cnames = [], [], [], [], [], []
     for p in range(4):
-        joint = to_world(np.array([[GIRDLE_X[p] - 2.0, HIP_Y[p], HIP_Z[p]]]))[:, 0]
-        paw_back = motion.paws[:, p] - 0.55 * PAW_AXES[p, 0] * heading + [0.0, 0.0, 0.6]
-        c_a.append(joint); c_b.append(paw_back); rad.append(LEG_RADIUS[p]); ccol.append(LEG)
+        joint = to_world(k * np.array([[GIRDLE_X[p] - 2.0, HIP_Y[p], HIP_Z[p]]]))[:, 0]
+        paw_back = motion.paws[:, p] - 0.55 * paw_axes[p, 0] * heading + [0.0, 0.0, 0.6 * look.paw_scale]
+        c_a.append(joint); c_b.append(paw_back); rad.append(k * LEG_RADIUS[p]); ccol.append(look.leg)
         leg_of.append(p); cnames.append(f"leg_{p}")
     # Tail: from the base down to the belt, waving sideways with the stride.
     s = np.linspace(0.0, 1.0, TAIL_SEGMENTS + 1)
     phase = 2 * np.pi * motion.phase
-    for k in range(TAIL_SEGMENTS):
+    for seg in range(TAIL_SEGMENTS):
         pts = []
-        for sk in (s[k], s[k + 1]):
+        for sk in (s[seg], s[seg + 1]):
             wave = 7.0 * sk ** 1.3 * np.sin(phase - 3.0 * sk)
-            loc = np.stack([np.full(F, -36.0 - TAIL_LENGTH * sk), wave,
-                            np.full(F, 13.0 * (1 - sk) ** 1.6 + 1.2 * sk)], -1)
+            loc = k * np.stack([np.full(F, -36.0 - TAIL_LENGTH * sk), wave,
+                                np.full(F, 13.0 * (1 - sk) ** 1.6 + 1.2 * sk)], -1)
             pts.append(origin + np.einsum("fij,fj->fi", Rz, loc))
         c_a.append(pts[0]); c_b.append(pts[1])
-        rad.append(1.7 - 0.9 * (k + 0.5) / TAIL_SEGMENTS); ccol.append(PINK_TAIL)
+        rad.append(k * (1.7 - 0.9 * (seg + 0.5) / TAIL_SEGMENTS)); ccol.append(PINK_TAIL)
         leg_of.append(-1); cnames.append(f"tail_{k}")
     return Primitives(names=names + cnames,
                       e_centre=np.stack(centres, 1), e_axes=np.stack(axes, 1),

@@ -15,6 +15,13 @@ lens distortion (one remap) cost extra and are off by default.
 
 Every image is deterministic in (seed, camera, frame): the scene comes from
 the seed alone, and the per-frame sensor noise offset from (seed, camera, frame).
+
+Scene families (labrig.sim.family): ``SimRig(seed, family="white-blue-trot")``
+draws the fur, paws, belt, light, gain, noise, blur, camera pose changes, lens
+distortion, speed and gait from the family's ranges, and the calibration is
+then a simulated Lego calibration (the markers' projections with detection
+noise, fitted by the DLT), not the exact camera matrices. Without a family the
+scene is the legacy one (exact DLT), as before families existed.
 """
 from __future__ import annotations
 
@@ -25,16 +32,19 @@ import numpy as np
 
 from labrig.calibrate.model import RigCalibration
 from labrig.errors import ConfigError
+from labrig.calibrate.fit import fit_dlt
 from labrig.sim import lego
+from labrig.sim.family import Scene, draw_scene
 from labrig.sim.gait import GaitConfig, simulate_motion
-from labrig.sim.geometry import default_cameras, ellipsoid_conics, undistort_maps
-from labrig.sim.mouse import pose_mouse
+from labrig.sim.geometry import default_cameras, ellipsoid_conics, jittered, undistort_maps
+from labrig.sim.mouse import Look, paw_tips, pose_mouse
 from labrig.sim.scene import darken_conic, draw_frame, paw_visibility, project_scene, scene_bbox, shifted
 from labrig.sim.sensor import NoiseBank, check_pattern, mosaic
 from labrig.sim.treadmill import TreadmillView, belt_texture
 from labrig.sim.truth import GroundTruth, find_events
 
 SHADOW_AXES = (40.0, 15.0, 0.05)
+LEGO_CLICK_PX = 0.3        # simulated Lego calibration: marker detection noise (px, per axis)
 
 
 class SimRig:
@@ -42,7 +52,7 @@ class SimRig:
 
     def __init__(self, seed: int = 0, n_frames: int = 1000, rate_hz: float = 250.0, bayer: str = "RGGB",
                  width: int = 2048, height: int = 700, noise: float = 2.0, motion_blur: bool = False,
-                 distortion: bool = False, gait: GaitConfig | None = None):
+                 distortion: bool = False, gait: GaitConfig | None = None, family: str | None = None):
         try:
             check_pattern(bayer)
             if isinstance(seed, bool) or int(seed) != seed or seed < 0:
@@ -57,7 +67,20 @@ class SimRig:
                 raise ValueError(f"image size must be even for a Bayer mosaic, got {width}x{height}")
             if not noise >= 0 or not np.isfinite(noise):
                 raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
+            self.scene: Scene | None = draw_scene(family, int(seed)) if family is not None else None
             self.cameras = default_cameras(int(width), int(height), distortion)
+            sc = self.scene
+            if sc is not None:
+                noise, motion_blur = sc.noise, sc.blur
+                self.cameras = jittered(self.cameras, np.random.default_rng([int(seed), 23]), sc.pose_deg,
+                                        sc.pose_mm, sc.distortion)
+                distortion = any(c.k1 for c in self.cameras)
+                self.look = Look(fur=sc.fur, leg=sc.leg, paw=sc.paw, body_scale=sc.body_scale,
+                                 paw_scale=sc.paw_scale, paw_aspect=sc.paw_aspect)
+                gait = gait or GaitConfig(speed_range=sc.speed_mm_s, gait=sc.gait, body_scale=sc.body_scale,
+                                          paw_half_height=self.look.paw_half_height)
+            else:
+                self.look = Look()
         except (ValueError, TypeError) as exc:
             raise ConfigError(f"simulated rig: {exc}") from exc
         self.seed = int(seed)
@@ -71,7 +94,7 @@ class SimRig:
         streams = np.random.SeedSequence(self.seed).spawn(4)
         self._rng_motion, self._rng_texture, self._rng_bg, self._rng_noise = (np.random.default_rng(s) for s in streams)
         self.motion = simulate_motion(self._rng_motion, self.n_frames, self.rate_hz, gait)
-        self.primitives = pose_mouse(self.motion)
+        self.primitives = pose_mouse(self.motion, self.look)
         self._proj = [project_scene(cam, self.primitives) for cam in self.cameras]
         self._views: dict[int, TreadmillView] = {}
         self._maps: dict[int, tuple] = {}
@@ -86,8 +109,21 @@ class SimRig:
         return [c.side for c in self.cameras]
 
     @property
+    def family(self) -> str:
+        return self.scene.family if self.scene is not None else "legacy"
+
+    @functools.cached_property
     def calibration(self) -> RigCalibration:
-        """The exact DLT of every camera (pinhole; approximate when distortion is on)."""
+        """The DLT of every camera: exact (legacy scene), or a simulated Lego calibration (families)."""
+        if self.scene is not None and self.scene.lego_calibration:
+            rng = np.random.default_rng([self.seed, 29])
+            pts = self.lego_points
+            coefs = np.stack([fit_dlt(pts, cam.project(pts) + rng.normal(0.0, LEGO_CLICK_PX, (len(pts), 2)))
+                              for cam in self.cameras])
+            return RigCalibration(coefs=coefs, camera_names=self.camera_names, image_size=(self.width, self.height),
+                                  object_points=self.lego_points,
+                                  source=f"labrig.sim simulated Lego calibration (family {self.family}, "
+                                         f"seed={self.seed}, markers +-{LEGO_CLICK_PX} px)")
         return RigCalibration(coefs=np.stack([c.dlt for c in self.cameras]), camera_names=self.camera_names,
                               image_size=(self.width, self.height), object_points=self.lego_points,
                               source=f"labrig.sim exact camera matrices (seed={self.seed}"
@@ -96,14 +132,21 @@ class SimRig:
     # ---- ground truth ------------------------------------------------------------------------
     @functools.cached_property
     def truth(self) -> GroundTruth:
-        xyz = self.motion.paws
-        uv = np.stack([cam.project(xyz) for cam in self.cameras], axis=1)                # (F, C, 4, 2)
-        uv_pin = np.stack([cam.project(xyz, distort=False) for cam in self.cameras], axis=1)
+        """Paw tips (the lowest point of each paw, labrig/track/README.md) in 3D and in every camera.
+
+        A paw is visible in a camera when its centre pixel is painted by the paw itself.
+        """
+        centre = self.motion.paws
+        tip = paw_tips(self.primitives)
+        uv = np.stack([cam.project(tip) for cam in self.cameras], axis=1)                # (F, C, 4, 2)
+        centre_uv = np.stack([cam.project(centre) for cam in self.cameras], axis=1)
+        uv_pin = np.stack([cam.project(centre, distort=False) for cam in self.cameras], axis=1)
         vis = np.stack([paw_visibility(cam, pr, self.primitives, uv_pin[:, c])
                         for c, (cam, pr) in enumerate(zip(self.cameras, self._proj))], axis=1)
         events = find_events(uv, vis, self.sides, self.camera_names, self.width, self.height)
-        return GroundTruth(xyz=xyz.copy(), uv=uv, visible=vis, events=events, camera_names=self.camera_names,
-                           stance=self.motion.stance.copy(), belt_speed=self.motion.belt_speed.copy())
+        return GroundTruth(xyz=tip, uv=uv, visible=vis, events=events, camera_names=self.camera_names,
+                           stance=self.motion.stance.copy(), belt_speed=self.motion.belt_speed.copy(),
+                           centre_uv=centre_uv)
 
     # ---- rendering ---------------------------------------------------------------------------
     def _cam(self, c) -> int:
@@ -128,7 +171,9 @@ class SimRig:
 
     @functools.cached_property
     def _texture(self) -> np.ndarray:
-        return belt_texture(self._rng_texture)
+        if self.scene is None:
+            return belt_texture(self._rng_texture)
+        return belt_texture(self._rng_texture, self.scene.belt_rgb, self.scene.belt_contrast)
 
     @functools.cached_property
     def _noise(self) -> NoiseBank:
@@ -150,13 +195,26 @@ class SimRig:
         yaw = m.yaw[f]
         R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
         centre = np.array([m.body_xy[f, 0], m.body_xy[f, 1], 0.05])
-        darken_conic(img, ellipsoid_conics(cam.P, centre, R @ np.diag(SHADOW_AXES)), 0.35)
+        sc = self.scene
+        axes = SHADOW_AXES if sc is None else tuple(np.multiply(SHADOW_AXES, [sc.body_scale, sc.body_scale, 1.0]))
+        darken_conic(img, ellipsoid_conics(cam.P, centre, R @ np.diag(axes)), 0.35 if sc is None else sc.shadow)
+        return img
+
+    @property
+    def _light(self) -> tuple[float, float, float] | None:
+        sc = self.scene
+        return None if sc is None else (sc.light_dir[0], sc.light_dir[1], sc.light_strength)
+
+    def _exposed(self, img: np.ndarray) -> np.ndarray:
+        """The family's exposure / gain on the whole image (saturating)."""
+        if self.scene is not None and self.scene.gain != 1.0:
+            cv2.convertScaleAbs(img, dst=img, alpha=self.scene.gain)
         return img
 
     def _render_at(self, c: int, f: int, labels=None) -> np.ndarray:
         img = self._ground(c, f)
-        draw_frame(img, self._proj[c], self.primitives, f, labels=labels)
-        return img
+        draw_frame(img, self._proj[c], self.primitives, f, labels=labels, light=self._light)
+        return self._exposed(img) if labels is None else img
 
     def _render_blurred(self, c: int, f: int) -> np.ndarray:
         """Motion blur: the animal rendered at 3 instants over half a frame period, averaged.
@@ -167,22 +225,22 @@ class SimRig:
         base = self._ground(c, f)
         subs = []
         for d in (-0.25, 0.0, 0.25):
-            prims = pose_mouse(self.motion.at(f + d))
+            prims = pose_mouse(self.motion.at(f + d), self.look)
             subs.append((prims, project_scene(cam, prims)))
         boxes = [scene_bbox(pr, 0, self.width, self.height) for _, pr in subs]
         boxes = [b for b in boxes if b is not None]
         if not boxes:
-            draw_frame(base, self._proj[c], self.primitives, f)
-            return base
+            draw_frame(base, self._proj[c], self.primitives, f, light=self._light)
+            return self._exposed(base)
         x0, x1 = min(b[0] for b in boxes), max(b[1] for b in boxes)
         y0, y1 = min(b[2] for b in boxes), max(b[3] for b in boxes)
         acc = np.zeros((y1 - y0, x1 - x0, 3), np.float32)
         for prims, pr in subs:
             crop = base[y0:y1, x0:x1].copy()
-            draw_frame(crop, shifted(pr, 0, x0, y0), prims, 0)
+            draw_frame(crop, shifted(pr, 0, x0, y0), prims, 0, light=self._light)
             acc += crop
         base[y0:y1, x0:x1] = (acc / len(subs) + 0.5).astype(np.uint8)
-        return base
+        return self._exposed(base)
 
     def render_rgb(self, c, f) -> np.ndarray:
         """(H, W, 3) u8: camera c's frame f before the colour filter (no sensor noise)."""

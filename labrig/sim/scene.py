@@ -109,8 +109,13 @@ def _paint(img, labels, label, box, m, shade, colour) -> None:
         labels[y0:y1, x0:x1][m] = label
 
 
-def fill_conic(img: np.ndarray, C: np.ndarray, colour, shade=(0.6, 0.4), labels=None, label=0) -> None:
-    """Fill the pixels whose centres lie inside the conic, shaded brighter towards its centre."""
+def fill_conic(img: np.ndarray, C: np.ndarray, colour, shade=(0.6, 0.4), labels=None, label=0,
+               light: tuple[float, float, float] | None = None) -> None:
+    """Fill the pixels whose centres lie inside the conic, shaded brighter towards its centre.
+
+    ``light`` (dx, dy, strength): the side the light comes from in the image; the
+    shading rises by up to ``strength`` towards that side of the outline.
+    """
     box = _grid(*conic_bbox(C), img.shape[1], img.shape[0])
     if box is None:
         return
@@ -119,6 +124,13 @@ def fill_conic(img: np.ndarray, C: np.ndarray, colour, shade=(0.6, 0.4), labels=
     np.negative(q, out=q)
     np.clip(q, 0.0, 1.0, out=q)
     s = shade[0] + shade[1] * np.sqrt(q)
+    if light is not None and light[2] > 0:
+        u0, u1, v0, v1 = conic_bbox(C)
+        r = max(0.5 * (u1 - u0), 0.5 * (v1 - v0), 1.0)
+        x0, x1, y0, y1 = box
+        du = (np.arange(x0, x1) - 0.5 * (u0 + u1)) * (light[0] / r)
+        dv = (np.arange(y0, y1) - 0.5 * (v0 + v1)) * (light[1] / r)
+        s = np.clip(s * (1.0 + light[2] * np.add.outer(dv, du)), 0.0, 1.0)
     _paint(img, labels, label, box, m, s, colour)
 
 
@@ -157,7 +169,8 @@ def darken_conic(img: np.ndarray, C: np.ndarray, strength: float) -> None:
     sub[...] = (sub * k[..., None]).astype(np.uint8)
 
 
-def draw_frame(img: np.ndarray, proj: ProjectedScene, prims: Primitives, f: int, labels=None) -> None:
+def draw_frame(img: np.ndarray, proj: ProjectedScene, prims: Primitives, f: int, labels=None,
+               light: tuple[float, float, float] | None = None) -> None:
     """Paint frame f of the projected primitives into img (H, W, 3) in painter's order.
 
     labels, when given ((H, W) u8), receives 1 + primitive index for every painted pixel.
@@ -168,7 +181,7 @@ def draw_frame(img: np.ndarray, proj: ProjectedScene, prims: Primitives, f: int,
     order = np.argsort(proj.rank[f])
     for k in order:
         if k < E:
-            fill_conic(img, proj.conics[f, k], prims.e_colour[k], labels=labels, label=k + 1)
+            fill_conic(img, proj.conics[f, k], prims.e_colour[k], labels=labels, label=k + 1, light=light)
         else:
             s = k - E
             fill_capsule(img, proj.seg_a[f, s], proj.seg_b[f, s], proj.seg_r[f, s], prims.c_colour[s],

@@ -37,17 +37,18 @@ def _blur_periodic(img: np.ndarray, sigma: float) -> np.ndarray:
     return cv2.GaussianBlur(wide, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)[:, pad:-pad]
 
 
-def belt_texture(rng: np.random.Generator) -> np.ndarray:
-    """Periodic (in X) RGB belt texture, (2 W px, period px, 3) u8: fluorescent green paint."""
+def belt_texture(rng: np.random.Generator, colour: tuple[int, int, int] = BELT_GREEN,
+                 contrast: float = 1.0) -> np.ndarray:
+    """Periodic (in X) RGB belt texture, (2 W px, period px, 3) u8: by default fluorescent green paint."""
     h = int(2 * BELT_HALF_WIDTH * TEX_PX_PER_MM) + 8
     w = int(TEX_PERIOD_MM * TEX_PX_PER_MM)
-    base = np.array(BELT_GREEN, np.float32)
+    base = np.array(colour, np.float32)
     coarse = _blur_periodic(rng.standard_normal((h, w)).astype(np.float32), 18)
     coarse /= coarse.std() + 1e-9
     mid = _blur_periodic(rng.standard_normal((h, w)).astype(np.float32), 3)
     mid /= mid.std() + 1e-9
     fine = rng.standard_normal((h, w)).astype(np.float32)
-    light = 1.0 + 0.07 * coarse + 0.035 * mid + 0.02 * fine
+    light = 1.0 + (0.07 * contrast) * coarse + (0.035 * contrast) * mid + (0.02 * contrast) * fine
     # A few scuffs and a seam across the belt so its motion is visible.
     for _ in range(40):
         cx, cy = rng.uniform(0, w), rng.uniform(0, h)

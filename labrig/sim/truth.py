@@ -34,13 +34,14 @@ EVENT_KINDS = ("collision_type_II", "hidden_paw", "collision_type_I", "fast_move
 
 @dataclasses.dataclass
 class GroundTruth:
-    xyz: np.ndarray           # (F, 4, 3) paw centres, mm
-    uv: np.ndarray            # (F, C, 4, 2) pixels (0-based, upper-left; with lens distortion if on)
+    xyz: np.ndarray           # (F, 4, 3) paw tips (the lowest point of each paw), mm
+    uv: np.ndarray            # (F, C, 4, 2) the tips in pixels (0-based, upper-left; with lens distortion if on)
     visible: np.ndarray       # (F, C, 4) bool
     events: list[dict]
     camera_names: list[str]
     stance: np.ndarray | None = None       # (F, 4) bool, the gait's stance phase
     belt_speed: np.ndarray | None = None   # (F,) mm/s
+    centre_uv: np.ndarray | None = None    # (F, C, 4, 2) paw ellipsoid centres in pixels (visibility is tested there)
 
     @property
     def n_frames(self) -> int:

@@ -27,9 +27,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("trial", help="trial file (.h5), a session directory (tracks every untracked trial "
                                  "in it, in parallel), or the word 'template'")
     p.add_argument("rest", nargs="*", help="for 'template': the tracked trial file(s) (omit with --sim)")
-    p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions")
+    p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions (omit: found "
+                                 "automatically; the unsure paws are named and asked for)")
     p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
-    p.add_argument("--from-frame", type=int, default=None, help="resume the latest saved run from this frame")
+    p.add_argument("--from-frame", type=int, default=None, help="re-track the latest saved run from this frame (0: from its first frame, its clicks with --init/--corrections over them)")
     p.add_argument("--method", choices=("full", "slic3d", "slic2d"), default="full")
     p.add_argument("--config", default=None, help="rig.toml whose [tracking] section gives the parameters")
     p.add_argument("--params", help="JSON object of tracking parameters to override")
@@ -84,20 +85,43 @@ def _track(args: argparse.Namespace) -> int:
             raise TrackingError(f"{args.trial} has no tracking run to resume from")
         prior = read_tracking_run(args.trial)
         prior.params.setdefault("run_name", runs[-1])
-    elif not args.init:
-        raise TrackingError("--init INIT.csv is required (or --from-frame to resume a saved run)")
+    init = args.init
+    if args.from_frame is None and not init:
+        init = _automatic_start(args.trial)
 
     def progress(done: int, total: int) -> None:
         if done % 50 == 0 or done == total:
             print(f"\rframe {done}/{total}", end="", file=sys.stderr, flush=True)
 
-    run = track_trial(args.trial, args.init, method=args.method, params=params, corrections=args.corrections,
+    run = track_trial(args.trial, init, method=args.method, params=params, corrections=args.corrections,
                       from_run=prior, from_frame=args.from_frame, progress=progress)
     print(file=sys.stderr)
     name = write_tracking_run(args.trial, run)
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
     print(f"{args.trial}: stored {name} ({args.method}, {run.runtime_s:.1f} s): {counts}")
     return 0
+
+
+def _automatic_start(trial: str):
+    """The init points found without a click (labrig.track.autostart), or an error naming the unsure paws.
+
+    The sure points are written to TRIAL.init.csv either way, so the user adds only the unsure ones.
+    """
+    from pathlib import Path
+    from labrig.track.autostart import find_paws
+    from labrig.track.init import write_points
+    from labrig.track.source import as_source
+    src = as_source(trial)
+    found = find_paws(src)
+    path = Path(trial).with_suffix(".init.csv")
+    write_points(found.as_points(), path, src.camera_names)
+    if found.unsure:
+        cams = {side: [n for n, s in zip(src.camera_names, src.camera_sides) if s == side] for side in ("right", "left")}
+        which = "; ".join(f"{paw} (cameras {', '.join(cams[paw.split('_')[1]])})" for paw in found.unsure)
+        raise TrackingError(f"automatic start is unsure of {which} at frame {found.frame}: add their clicks to "
+                            f"{path} (the sure paws are in it) and run labrig track {trial} --init {path}")
+    print(f"automatic start: all four paws found at frame {found.frame} (written to {path})", file=sys.stderr)
+    return found.as_points()
 
 
 def _template(a: argparse.Namespace) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from labrig.track import features as ft
+from labrig.track.click import read_click
 from labrig.track.fusion import best_candidates, fuse
 
 if TYPE_CHECKING:
@@ -41,14 +42,15 @@ EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
 
 def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequence[float],
            weights: Sequence[float], *, params: TrackParams, superpixels: Superpixels, size: tuple[int, int],
-           forward: float, n_segments: int) -> Candidates | None:
+           forward: float, n_segments: int, widen: float = 1.0) -> Candidates | None:
     """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
 
     crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
     forward: +1 when the animal runs towards +u in this camera, -1 otherwise
     (the F7 corner B is the sub-image's bottom corner at the animal's rear).
+    widen: the window and the gate scaled by this (a lost paw is searched for wider).
     """
-    win = ft.crop_window(center, (params.window_x, params.window_y), size)
+    win = ft.crop_window(center, (int(params.window_x * widen), int(params.window_y * widen)), size)
     if win is None:
         return EMPTY
     x0, y0, x1, y1 = win
@@ -63,36 +65,34 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     score = fuse(F, weights)
     ok = (ft.hue_diff(st.h, ref0[1]) <= params.hue_tol) & \
          (np.abs(st.r - ref0[2]) <= params.red_tol) & (np.abs(st.g - ref0[0]) <= params.green_tol) & \
-         (np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px)
+         (np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px * widen)
     if not ok.any():
         return EMPTY
     idx = np.flatnonzero(ok)
     best = idx[best_candidates(score[idx], params.n_best)]
-    uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol,
-                                radius=params.tip_radius, kind=params.paw_point) for k in best])
+    pixels = ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red) if params.paw_point == "tip" else None
+    uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=params.tip_radius,
+                                kind=params.paw_point, pixels=pixels, tip_offset=params.tip_offset_px)
+                   for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
 
 
-def reference_colour(crop_fn: CropFn, xy: ArrayLike, *, params: TrackParams, superpixels: Superpixels,
-                     size: tuple[int, int], snap: bool) -> tuple[tuple[float, float, float] | None, tuple[float, float]]:
-    """(g, h, r) of the superpixel under a clicked point, and the point (snapped to the paw point if asked)."""
+def reference_colour(crop_fn: CropFn, xy: ArrayLike, *, params: TrackParams, size: tuple[int, int],
+                     snap: bool) -> tuple[tuple[float, float, float] | None, tuple[float, float]]:
+    """(g, h, r) of the clicked paw's own pixels, and the click (refined toward its tip if asked).
+
+    The click is a fact (labrig.track.click): a refinement moves it at most
+    ``snap_max_px`` toward the tip, inside the clicked paw's pixels.
+    """
     win = ft.crop_window(xy, (params.window_x, params.window_y), size)
     if win is None:
-        return None, xy
+        return None, (float(xy[0]), float(xy[1]))
     x0, y0, x1, y1 = win
     rgb = crop_fn(x0, y0, x1, y1)
     if rgb is None:
-        return None, xy
-    g, h, r = ft.channels(rgb, params.median_ksize)
-    n = params.n_segments(x1 - x0, y1 - y0, size[0], size[1])
-    labels = superpixels.segment(rgb, n, params.compactness, params.sigma)
-    st = ft.superpixel_stats(labels, g, h, r, x0, y0)
-    yy = min(max(int(round(xy[1])) - y0, 0), y1 - y0 - 1)
-    xx = min(max(int(round(xy[0])) - x0, 0), x1 - x0 - 1)
-    k = int(labels[yy, xx])               # the superpixel the user clicked on
-    colour = (float(st.g[k]), float(st.h[k]), float(st.r[k]))
-    if snap:
-        xy = ft.paw_point(labels, st, k, x0, y0, hue_tol=params.tip_hue_tol, radius=params.tip_radius,
-                          kind=params.paw_point)
-    return colour, (float(xy[0]), float(xy[1]))
+        return None, (float(xy[0]), float(xy[1]))
+    got = read_click(rgb, (x0, y0), xy, median_ksize=params.median_ksize, hue_tol=params.tip_hue_tol,
+                     min_red=params.tip_min_red, refine=snap, max_px=params.snap_max_px, on_tip_px=params.snap_on_tip_px,
+                     tip_offset=params.tip_offset_px)
+    return got.colour, got.point

@@ -130,14 +130,18 @@ def eq3_features(st: SuperpixelStats, ref0: ArrayLike, prev: ArrayLike, corner: 
 
 
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
-              radius: float = 30.0, kind: str = "centre", red_tol: float = 40.0) -> tuple[float, float]:
+              radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
+              tip_offset: float = 0.5) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
     whose hue and red are close to k's, cut to ``radius`` px around k's centre
     (so a paw touching another pink thing is not merged with all of it).
-    kind 'centre': the blob's centroid; 'tip': its lowest row (y is down) and
-    the mean column of its two lowest rows.
+    ``pixels`` ((H, W) bool, crop coordinates): the pixels coloured like the paw;
+    the blob is then cut to them (a superpixel straddling the paw's outline also
+    holds belt or leg pixels). kind 'centre': the blob's centroid; 'tip' (the
+    paper's tracked point, labrig/track/README.md): the bottom of its outline
+    below its centroid (:func:`outline_bottom`).
     """
     member = (hue_diff(st.h, st.h[k]) <= hue_tol) & (np.abs(st.r - st.r[k]) <= red_tol)
     member[k] = True
@@ -152,10 +156,36 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     own = own[own > 0]
     if own.size == 0:
         return st.point(k)
-    ys, xs = np.nonzero(comp == np.bincount(own).argmax())
+    blob = comp == np.bincount(own).argmax()
+    if pixels is not None:
+        cut = blob & pixels[by0:by1, bx0:bx1]
+        if cut.sum() >= 4:
+            _, parts = cv2.connectedComponents(cut.astype(np.uint8), connectivity=4)
+            sizes = np.bincount(parts[cut])
+            blob = parts == int(np.argmax(sizes[1:]) + 1) if len(sizes) > 1 else cut
+    ys, xs = np.nonzero(blob)
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
-    vmax = ys.max()
-    low = ys >= vmax - 1
-    return float(xs[low].mean() + x0), float(vmax + y0)
+    u, v = outline_bottom(xs, ys, tip_offset)
+    return u + x0, v + y0
+
+
+def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:
+    """The tip of a blob given by its pixels: its centroid column, and the lowest row of the
+    pixels within a column of it plus ``tip_offset`` (the bottom of the outline below the centre)."""
+    u = float(xs.mean())
+    near = np.abs(xs - u) <= 1.0
+    if not near.any():
+        near = np.abs(xs - u) <= np.abs(xs - u).min()
+    return u, float(ys[near].max()) + tip_offset
+
+
+def paw_pixels(g: np.ndarray, h: np.ndarray, r: np.ndarray, ref: ArrayLike, hue_tol: float,
+               min_red: float = 0.5) -> np.ndarray:
+    """(H, W) bool: pixels with the paw's hue (within hue_tol of ref's) and at least min_red of its red.
+
+    Hue does not change with shading, so the paw's darker outline is kept; the red
+    floor drops dark pixels whose hue is noise (fur, shadow).
+    """
+    return (hue_diff(h, ref[1]) <= hue_tol) & (r >= min_red * float(ref[2]))

@@ -116,13 +116,35 @@ def write_points(points: Points, path: str | os.PathLike, camera_names: Sequence
             w.writerow([camera_names[c], PAWS[p], f, f"{x:.2f}", f"{y:.2f}"])
 
 
+def missing_at(init: Points, frame: int, camera_sides: Sequence[str]) -> list[str]:
+    """The own-side paws of each camera that have no position at the frame ('front_right in camera 1')."""
+    given = init.at(frame)
+    return [f"{paw} in camera {c + 1}" for c, side in enumerate(camera_sides) for p, paw in enumerate(PAWS)
+            if paw_side(paw) == side and (c, p) not in given]
+
+
+def init_and_corrections(init: Points | None, corrections: Points, first_frame: int,
+                         camera_sides: Sequence[str]) -> tuple[Points | None, Points]:
+    """(the init clicks, the corrections after them) from an init file's rows and corrections.
+
+    A click is a fact at every frame: corrections at the first frame replace the
+    init's positions there; the frame after the first is part of the init (its
+    velocity) only when every camera has both its paws there, else its rows are
+    corrections of that frame.
+    """
+    rows = {**(init.rows if init is not None else {}), **corrections.rows}
+    first = {k: v for k, v in rows.items() if k[0] == first_frame}
+    second = {k: v for k, v in rows.items() if k[0] == first_frame + 1}
+    later = {k: v for k, v in rows.items() if k[0] > first_frame + 1}
+    if second and not missing_at(Points(second), first_frame + 1, camera_sides):
+        first.update(second)
+    else:
+        later.update(second)
+    return (Points(first) if first or init is not None else None), Points(later)
+
+
 def check_complete(init: Points, first_frame: int, camera_sides: Sequence[str]) -> None:
     """Every camera needs a position for both paws of its side at the first frame."""
-    given = init.at(first_frame)
-    missing = []
-    for c, side in enumerate(camera_sides):
-        for p, paw in enumerate(PAWS):
-            if paw_side(paw) == side and (c, p) not in given:
-                missing.append(f"{paw} in camera {c + 1}")
+    missing = missing_at(init, first_frame, camera_sides)
     if missing:
         raise TrackingError(f"init file has no position at frame {first_frame} for: " + ", ".join(missing))

@@ -58,9 +58,11 @@ class TrackParams:
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
     red_tol: float = 70.0              # absolute red distance to the initial paw colour
     green_tol: float = 70.0            # absolute green distance
-    paw_point: str = "centre"          # reported point: blob 'centre' (sim truth) or 'tip' (lowest point)
+    paw_point: str = "tip"             # reported point: the paw 'tip' (README: the lowest point) or blob 'centre'
     tip_hue_tol: float = 12.0
     tip_radius: float = 30.0
+    tip_offset_px: float = 1.0         # the tip lies this far below the lowest paw-coloured pixel centre
+    tip_min_red: float = 0.3           # paw pixels: the paw's hue and at least this share of its red (shading)
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
@@ -68,6 +70,8 @@ class TrackParams:
     fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
     smooth_window: int = 5             # full: frames of the local quadratic over finished 2D tracks (0: off)
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
+    recover_widen: float = 2.0         # a lost paw's window (and gate) is this much wider, centred at its
+    #                                    lateral reference at belt height (1: no recovery search)
     type3_other_mm: float = 8.0
     # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.
     # 13 mm: above a mouse's swing (<= 10 mm) and most of a flick; the nose is at ~15 mm and
@@ -85,8 +89,10 @@ class TrackParams:
     lateral_alpha: float = 0.05
     exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
-    snap: bool = True                  # snap init/corrections to the clicked superpixel's tip
-    snap_radius: float = 5.0           # px around a click searched for the paw's superpixel
+    snap: bool = True                  # refine a click toward the tip of its paw (labrig.track.click)
+    snap_max_px: float = 3.0           # ... by at most this, inside the clicked paw's own pixels
+    snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already
+    snap_radius: float = 5.0           # unused since the click refinement (kept: stored runs name it)
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):

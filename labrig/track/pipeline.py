@@ -13,14 +13,14 @@ import time
 from collections.abc import Callable
 
 from labrig.errors import TrackingError
-from labrig.track.init import Points, read_points
+from labrig.track.init import Points, init_and_corrections, read_points
 from labrig.track.params import METHODS, TrackParams
 from labrig.track.source import CallableSource, TrialSource, as_source
 
 FrameSource = CallableSource | TrialSource
 from labrig.track.templates import load_templates
 from labrig.track.tracker import Tracker
-from labrig.tracks import TrackingRun
+from labrig.tracks import STATUS, TrackingRun
 
 
 def _points(obj: Points | str | None, src: FrameSource) -> Points | None:
@@ -56,15 +56,22 @@ class TrackingSession:
         if method == "full" and templates is None:
             templates = load_templates()
         self._tr = tr = Tracker(src, method, self.params, templates)
-        first_init, later = (init_pts.split(first_frame) if init_pts is not None else (None, Points()))
-        self.corrections = later.merged(corr) if corr is not None else later
+        frame = None if from_run is None else (from_frame if from_frame is not None else from_run.n_frames)
+        if frame is not None and frame <= first_frame:
+            # re-track from the first frame: the earlier run's clicks, with the new ones over them
+            if frame < first_frame:
+                raise TrackingError(f"--from-frame {frame} is before the first frame {first_frame}")
+            init_pts = prior_init(from_run, first_frame).merged(init_pts or Points())
+        first_init, self.corrections = init_and_corrections(init_pts, corr or Points(), first_frame,
+                                                            src.camera_sides)
+        self.init_clicks = first_init or Points()
         self.first_frame = first_frame
-        if from_run is not None:
-            self.start = tr.resume(from_run, from_frame if from_frame is not None else from_run.n_frames,
-                                   first_init, first_frame)
-            tr.run.parent = from_run.params.get("run_name") or None
+        if frame is not None and frame > first_frame:
+            self.start = tr.resume(from_run, frame, first_init, first_frame)
         else:
             self.start = tr.initialise(first_init, first_frame)
+        if from_run is not None:
+            tr.run.parent = from_run.params.get("run_name") or None
         self.next_frame = self.start
         self.note = ""
 
@@ -96,9 +103,24 @@ class TrackingSession:
                       "forward": {str(c): v for c, v in tr.forward.items()},
                       "corrections": [[f, c, p, float(x), float(y)]
                                       for (f, c, p), (x, y) in sorted(self.corrections.rows.items())],
+                      "init": [[f, c, p, float(x), float(y)]
+                               for (f, c, p), (x, y) in sorted(self.init_clicks.rows.items())],
                       "timing_s": {"frame_io": tr.io_s, "total": run.runtime_s},
                       "frames_tracked": [int(self.start), int(self.next_frame)]}
         return run
+
+
+def prior_init(run: TrackingRun, first_frame: int) -> Points:
+    """The init clicks of a stored run (as the user gave them), or its corrected positions at the first frame."""
+    rows = run.params.get("init")
+    if rows:
+        return Points({(int(f), int(c), int(p)): (float(x), float(y)) for f, c, p, x, y in rows})
+    out = {}
+    for c in range(run.xy.shape[1]):
+        for p in range(run.xy.shape[2]):
+            if run.status[first_frame, c, p] == STATUS["corrected"]:
+                out[first_frame, c, p] = tuple(float(v) for v in run.xy[first_frame, c, p])
+    return Points(out)
 
 
 def track_trial(path_or_source: object, init: Points | str | None, *, method: str = "full",

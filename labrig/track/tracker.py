@@ -117,8 +117,8 @@ class Tracker:
         params = self.params
         for f in sorted({k[0] for k in init.rows}):
             for (cam, paw), xy in init.at(f).items():
-                colour, xy2 = reference_colour(self.crop_fn(cam, f), xy, params=params,
-                                               superpixels=self.superpixels, size=self.src.size, snap=params.snap)
+                colour, xy2 = reference_colour(self.crop_fn(cam, f), xy, params=params, size=self.src.size,
+                                               snap=params.snap)
                 if colour is None:
                     raise TrackingError(f"camera {self.src.camera_names[cam]} has no frame {f}: initialise "
                                         "on a frame every camera recorded")
@@ -190,8 +190,8 @@ class Tracker:
             self.filter2d[cam, paw].seed(a, a - b if np.all(np.isfinite(b)) else None)
 
     def resume(self, prior: TrackingRun, frame: int, init: Points | None, first: int) -> int:
-        if not 2 <= frame < self.src.n_frames:
-            raise TrackingError(f"--from-frame {frame} must be in 2..{self.src.n_frames - 1}")
+        if not 1 <= frame < self.src.n_frames:
+            raise TrackingError(f"--from-frame {frame} must be in 0..{self.src.n_frames - 1}")
         if prior.xy.shape != self.run.xy.shape:
             raise TrackingError(f"saved run has shape {prior.xy.shape}, this trial {self.run.xy.shape}")
         for name in ("xy", "status", "score", "xyz", "residual", "reproj"):
@@ -224,6 +224,7 @@ class Tracker:
                     centre[cam, paw] = (project(self.coefs[cam], pred3[paw]) if three_d
                                         else self.filter2d[cam, paw].predict())
             colliding = self._guide_windows(n, cams, front, hind, pred3, centre)
+            self._recovery_windows(cams, (front, hind), pred3, centre)
             cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam])
                      for cam in cams for paw in (front, hind)}
             if self.method == "full" and self.params.far_paw_px is not None:
@@ -256,11 +257,35 @@ class Tracker:
                                   pred3, centre)
         return colliding
 
+    def _lost(self, paw: int) -> bool:
+        return self.coasting[paw] > self.params.max_coast
+
+    def _recovery_windows(self, cams: list[int], paws: tuple[int, ...], pred3: dict, centre: dict) -> None:
+        """A lost paw is looked for where it can be: at its lateral reference, on the belt, between the
+        other paws' positions along the belt (not where its coasting filter has drifted to)."""
+        if self.params.recover_widen <= 1.0 or pred3[paws[0]] is None:
+            return
+        for paw in paws:
+            if not self._lost(paw) or not np.all(np.isfinite(pred3[paw])):
+                continue
+            at = np.array(pred3[paw], float)
+            others = [pred3[q] for q in range(4) if q != paw and not self._lost(q) and pred3[q] is not None
+                      and np.all(np.isfinite(pred3[q]))]
+            if others:
+                xs = [o[0] for o in others]
+                at[0] = float(np.clip(at[0], min(xs) - 40.0, max(xs) + 40.0))
+            at[2] = float(np.clip(at[2], 0.0, 4.0))
+            at = self.lateral.anchored(paw, at)
+            for cam in cams:
+                centre[cam, paw] = project(self.coefs[cam], at)
+
     def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool) -> Candidates | None:
         params = self.params
         front = paw_is_front(PAWS[paw])
         weights = params.weights_front if front else params.weights_hind
         nseg = params.n_segments(2 * params.window_x + 1, 2 * params.window_y + 1, *self.src.size)
+        if self._lost(paw) and params.recover_widen > 1.0:
+            nseg = int(round(nseg * params.recover_widen ** 2))
         if colliding:
             if params.adjust_weights:
                 weights = adjust_weights(weights, front)
@@ -268,7 +293,8 @@ class Tracker:
                 nseg = int(round(nseg * params.collision_segments))
         return detect(self.crop_fn(cam, n), centre_uv, self.ref_colour[cam, paw], self.last_colour[cam, paw],
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
-                      forward=self.forward[cam], n_segments=nseg)
+                      forward=self.forward[cam], n_segments=nseg,
+                      widen=params.recover_widen if self._lost(paw) and params.recover_widen > 1.0 else 1.0)
 
     def _far_positions(self, n: int, paws: tuple[int, ...], pred3: dict) -> list[np.ndarray]:
         """3D of the other side's paws: this frame's where that side is done already, else the prediction."""
@@ -333,7 +359,12 @@ class Tracker:
             xyz = self._take_pair(n, cams, paw, cands, choice) if choice is not None else \
                 self._take_one_view(n, cams, paw, cands, centre, ctx)
             if xyz is not None:
-                self.filter3d[paw].update(xyz)
+                if self._lost(paw) and self.params.recover_widen > 1.0:     # found again: restart its filter
+                    self.filter3d[paw].seed(xyz)
+                    self.run.events.append(dict(frame=n, camera="", kind="recovered", paws=[PAWS[paw]],
+                                                detail={"frames_lost": self.coasting[paw] - self.params.max_coast}))
+                else:
+                    self.filter3d[paw].update(xyz)
                 self.coasting[paw] = 0
                 if choice is not None and not choice.type3 and choice.residual <= self.params.res_tol:
                     self.lateral.follow(paw, xyz[1])

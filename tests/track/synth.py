@@ -3,7 +3,7 @@
 Independent of labrig.sim, so the tracker can be tested on its own: four
 pinhole cameras (two per side), exact DLT from their matrices, a periodic
 gait (stance: the tip slides back at belt speed on Z = 0; swing: forward and
-up), truth = projection of each paw sphere's centre (as labrig.sim's truth).
+up), truth = each paw sphere's lowest point, its tip (as labrig.sim's truth).
 """
 from __future__ import annotations
 
@@ -54,6 +54,8 @@ class SynthRig:
             z = np.where(st, 0.0, 8.0 * np.sin(np.pi * (ph - duty) / (1 - duty)))
             self.xyz[:, p] = np.column_stack([base_x[p] + x, np.full(n_frames, ys[p]), z])
         self.xyz[..., 2] += radius                     # sphere centres
+        self.centres = self.xyz.copy()
+        self.xyz = self.centres - [0.0, 0.0, radius]   # truth: the paw tip, the sphere's lowest point
         self.uv = project(coefs, self.xyz)            # (F, P, C, 2)
         self.uv = np.transpose(self.uv, (0, 2, 1, 3))  # (F, C, P, 2)
 
@@ -66,8 +68,8 @@ class SynthRig:
         for p, paw in enumerate(PAWS):
             if not paw.endswith(side):
                 continue
-            cu, cv = project(L, self.xyz[f, p])
-            tu, tv = project(L, self.xyz[f, p] - [0, 0, self.radius])
+            cu, cv = project(L, self.centres[f, p])
+            tu, tv = project(L, self.xyz[f, p])
             r = max(2, int(round(tv - cv)))
             cv2.circle(img, (int(round(cu * 4)), int(round(cv * 4))), r * 4, PINK, -1, cv2.LINE_AA, shift=2)
         if self.noise:

@@ -1,0 +1,74 @@
+"""A lost paw is searched for again (part 5); the paws are found without a click (part 6)."""
+from __future__ import annotations
+
+import numpy as np
+
+from labrig.track.autostart import find_paws
+from labrig.track.pipeline import TrackingSession
+from labrig.track.source import CallableSource
+from labrig.tracks import STATUS
+
+from .synth import SynthRig
+
+
+def _lose(ses, paw, shift_mm):
+    """Make a paw lost: its filter far off along the belt, not moving, coasting beyond max_coast."""
+    tr = ses._tr
+    tr.filter3d[paw].x[0] += shift_mm
+    tr.filter3d[paw].x[3:] = 0.0
+    tr.coasting[paw] = tr.params.max_coast + 1
+
+
+def _recovered_after(params, frames=6):
+    rig = SynthRig(n_frames=40)
+    ses = TrackingSession(rig, rig.init_csv(), method="slic3d", params=params)
+    _lose(ses, 0, 60.0)
+    for _ in range(frames):
+        ses.step()
+    run = ses.run
+    n = ses.next_frame - 1
+    return run, rig, n
+
+
+def test_a_lost_paw_is_found_again_by_the_wider_search():
+    run, rig, n = _recovered_after({})
+    assert any(e["kind"] == "recovered" and e["paws"] == ["front_right"] for e in run.events)
+    for c in (0, 1):
+        assert run.status[n, c, 0] == STATUS["detected"]
+        assert np.hypot(*(run.xy[n, c, 0] - rig.uv[n, c, 0])) < 4.0
+    off, rig, n = _recovered_after({"recover_widen": 1.0})                # without it: still lost
+    assert all(off.status[n, c, 0] == STATUS["lost"] for c in (0, 1))
+    assert not any(e["kind"] == "recovered" for e in off.events)
+
+
+def test_automatic_start_finds_the_four_paws_of_a_clear_first_frame():
+    from labrig.sim.rig import SimRig
+    from labrig.track.source import as_source
+    rig = SimRig(seed=0, n_frames=3)                # the simulated rig (its cameras at two heights per side)
+    found = find_paws(as_source(rig))
+    assert found.unsure == []
+    assert len(found.points) == 8
+    for (c, p), xy in found.points.items():
+        assert np.hypot(*(xy - rig.truth.uv[0, c, p])) < 2.5
+    assert max(found.reproj_px.values()) < 3.0
+
+
+def test_automatic_start_names_the_paw_it_is_unsure_of():
+    from labrig.sim.rig import SimRig
+    rig = SimRig(seed=0, n_frames=3)
+
+    def frame(c, f):
+        img = rig.render_recorded(c, f)
+        if c in (2, 3):                             # front_left is hidden (e.g. behind the chest) in both cameras
+            u, v = rig.truth.uv[f, c, 2]
+            img[max(0, int(v) - 22):int(v) + 4, max(0, int(u) - 24):int(u) + 25] = (104, 206, 64)
+        return img
+    src = CallableSource(frame, rig.n_frames, rig.calibration, camera_sides=rig.sides)
+    found = find_paws(src)
+    assert "front_left" in found.unsure
+    assert "front_right" not in found.unsure and "hind_right" not in found.unsure
+    assert (0, 0) in found.points and (2, 2) not in found.points
+
+
+def rig_source(rig):
+    return CallableSource(rig.render_rgb, rig.n_frames, rig.calibration, camera_sides=rig.sides)
