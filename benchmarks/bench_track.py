@@ -123,7 +123,7 @@ def auto_start(rig, src) -> dict:
 def stored_errors(run, truth, own, W, H, first, bands=None) -> tuple[list, list]:
     """The bands (speed band of the first frame; None without ``bands``) of the wrong runs of >= 25 frames
     not ended by a correction, and of the wrong runs ending by themselves, in a stored run."""
-    from labrig.tracks import STATUS
+    from labrig.store.tracks import STATUS
     long_runs, minor = [], []
     for c, p in own:
         k = 0

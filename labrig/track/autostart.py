@@ -23,7 +23,7 @@ import logging
 import cv2
 import numpy as np
 
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.track import features as ft

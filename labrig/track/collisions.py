@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from labrig.calibrate.dlt import reconstruct
+from labrig.geometry.dlt import reconstruct
 
 
 @dataclasses.dataclass

@@ -13,13 +13,13 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from labrig.calibrate.dlt import project
+from labrig.geometry.dlt import project
 from labrig.track.collisions import xyz_from_views
 from labrig.track.gaps import fill_gap
 from labrig.track.params import TrackParams
 from labrig.track.smooth import smooth_tracks
-from labrig.tracks import STATUS as S
-from labrig.tracks import TrackingRun
+from labrig.store.tracks import STATUS as S
+from labrig.store.tracks import TrackingRun
 
 
 def gap_kinds(params: TrackParams) -> tuple[int, ...]:

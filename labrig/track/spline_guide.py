@@ -14,14 +14,14 @@ import dataclasses
 
 import numpy as np
 
-from labrig.calibrate.dlt import project, reconstruct
+from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front
 from labrig.track import collisions as col
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior
 from labrig.track.splines import SplineFit, fit_best
-from labrig.tracks import STATUS, TrackingRun
+from labrig.store.tracks import STATUS, TrackingRun
 
 Fitted = tuple[SplineFit, int]          # the fit and the last history frame it was fitted on
 Key = tuple[int, int]                   # (camera index, paw index)

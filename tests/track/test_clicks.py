@@ -9,7 +9,7 @@ from labrig.track.click import read_click
 from labrig.track.detect import reference_colour
 from labrig.track.params import TrackParams
 from labrig.track.pipeline import TrackingSession, track_trial
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 from .synth import SynthRig
 

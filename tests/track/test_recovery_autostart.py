@@ -6,7 +6,7 @@ import numpy as np
 from labrig.track.autostart import find_paws
 from labrig.track.pipeline import TrackingSession
 from labrig.track.source import CallableSource
-from labrig.tracks import STATUS
+from labrig.store.tracks import STATUS
 
 from .synth import SynthRig
 
