@@ -231,9 +231,8 @@ def run(quick: bool) -> list[dict]:
                              f" held-out families {', '.join(HELD_OUT)}; tuning {', '.join(TUNING)}"))
     if tuned:
         rows += _family_rows(tuned, "TUNING family (not held out)")[0]
-    # the methods side by side on the legacy scene (the simulator before families; tuned on)
-    legacy = [accuracy(0, n_frames)]
-    rows += _method_rows(legacy, n_frames)
+    if not quick:      # the methods side by side on the legacy scene (the simulator before families; tuned on)
+        rows += _method_rows([accuracy(0, n_frames)], n_frames)
     total_frames = sum(r["full"]["frames"] for r in held)
     track_s = sum(r["full"]["track_s"] for r in held)
     io_s = sum(r["full"]["io_s"] for r in held)

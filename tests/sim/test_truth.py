@@ -1,4 +1,4 @@
-"""Ground truth against the renderer: visible paw centres are painted pink by the paw itself."""
+"""Ground truth against the renderer: visible paw centres are painted pink by the paw itself; the truth is the tip."""
 from __future__ import annotations
 
 import numpy as np
@@ -26,7 +26,7 @@ def test_visible_paws_are_pink_and_hidden_paws_are_covered(quiet_rig):
             rgb = rig.render_rgb(c, f)
             labels = rig.render_labels(c, f)
             for p in range(4):
-                x, y = np.rint(t.uv[f, c, p]).astype(int)
+                x, y = np.rint(t.centre_uv[f, c, p]).astype(int)
                 if not (0 <= x < rig.width and 0 <= y < rig.height):
                     assert not t.visible[f, c, p]
                     continue
@@ -83,7 +83,43 @@ def test_distorted_truth_follows_the_distorted_image():
             labels = d.render_labels(c, f)
             for p in range(4):
                 if t.visible[f, c, p]:
-                    x, y = np.rint(t.uv[f, c, p]).astype(int)
+                    x, y = np.rint(t.centre_uv[f, c, p]).astype(int)
                     total += 1
                     hits += labels[y, x] == d.primitives.paw_index[p] + 1
     assert total > 15 and hits / total > 0.9
+
+
+def test_the_truth_is_the_paw_tip_its_lowest_point(rig):
+    """The tip is the lowest point of the paw: on the belt (Z = 0) in stance, below the centre by the
+    paw's half height, and in the image the bottom of the paw's painted outline below its centre."""
+    t = rig.truth
+    st = t.stance
+    z = np.abs(t.xyz[..., 2][st])
+    assert (z < 1e-9).mean() > 0.95                          # (a flick lifts a stance paw for a few frames)
+    centre = rig.motion.paws
+    np.testing.assert_allclose(centre[..., 2] - t.xyz[..., 2], np.broadcast_to(rig.look.paw_axes[:, 2], st.shape))
+    labels = rig.render_labels(0, 120)
+    for p in (0, 1):
+        if not t.visible[120, 0, p]:
+            continue
+        ys, xs = np.nonzero(labels == rig.primitives.paw_index[p] + 1)
+        u, v = t.uv[120, 0, p]
+        col = np.abs(xs - u) <= 1.0
+        assert abs(ys[col].max() + 0.5 - v) < 1.5            # the lowest painted row below the centre
+
+
+def test_a_family_draws_its_scene_and_is_deterministic():
+    from labrig.sim.family import HELD_OUT, TUNING, draw_scene
+    from labrig.sim.rig import SimRig
+    assert set(HELD_OUT).isdisjoint(TUNING) and len(HELD_OUT) >= 3
+    a, b = draw_scene("white-blue-trot", 5), draw_scene("white-blue-trot", 5)
+    assert a == b and a.coat == "white" and a.gait == "trot" and a != draw_scene("white-blue-trot", 6)
+    r = SimRig(seed=5, n_frames=40, family="white-blue-trot")
+    assert "simulated Lego calibration" in r.calibration.source
+    exact = np.stack([c.dlt for c in r.cameras])
+    assert not np.allclose(r.calibration.coefs, exact)                  # not the exact matrices
+    uv = r.calibration.coefs                                            # ... but close to them
+    from labrig.geometry.dlt import project
+    err = np.linalg.norm(project(uv, r.truth.xyz[10]) - np.transpose(r.truth.uv[10], (1, 0, 2)), axis=-1)
+    assert np.median(err) < 3.0
+    assert 300.0 <= r.truth.belt_speed.min() and r.truth.belt_speed.max() <= 600.0

@@ -47,8 +47,10 @@ def test_track_cli_stores_runs_and_resumes(trial, capsys):
 
 def test_track_cli_errors_are_one_line(trial, capsys):
     rig, path, init, d = trial
-    assert main(["track", path]) == 2
-    assert "--init" in capsys.readouterr().err
+    code = main(["track", path])                      # no --init: the automatic start, or the paws to click
+    err = capsys.readouterr().err
+    assert "automatic start" in err
+    assert code == 0 or (code == 2 and "unsure of" in err and "--init" in err)
     bad = d / "bad.csv"; bad.write_text("camera,paw,frame,x,y\n1,front_right,0,9999,10\n")
     assert main(["track", path, "--init", str(bad)]) == 2
     assert "outside" in capsys.readouterr().err
