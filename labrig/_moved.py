@@ -33,6 +33,7 @@ MOVED: dict[str, str] = {
     "labrig.acquire.debayer": "labrig.bayer",
     "labrig.calibrate.dlt": "labrig.geometry.dlt",
     "labrig.calibrate.model": "labrig.geometry.calibration",
+    "labrig.calibrate.fit": "labrig.geometry.fit",
 }
 
 

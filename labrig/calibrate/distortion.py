@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from labrig.calibrate.fit import _pairs, fit_dlt
+from labrig.geometry.fit import _pairs, fit_dlt
 from labrig.errors import CalibrationError
 from labrig.geometry.distortion import distort, identity, project_distorted
 from labrig.geometry.dlt import project

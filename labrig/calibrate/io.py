@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from labrig.calibrate.fit import validate_object_points
+from labrig.geometry.fit import validate_object_points
 from labrig.errors import CalibrationError
 
 ORIGINS = ("upper-left", "lower-left")

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from labrig.geometry.dlt import project
-from labrig.calibrate.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt
+from labrig.geometry.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt
 from labrig.errors import CalibrationError
 
 

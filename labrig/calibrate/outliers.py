@@ -5,7 +5,7 @@ marker out still holds the other wrong one; the noise estimate is inflated
 and no single marker stands out (issue 14: exit 0, 69.7 px RMS, nothing
 flagged). Here the worst-predicted marker is set aside one at a time (up to
 a fifth of them); each marker set aside is then tested against the clean fit
-of the rest with the same F statistic as labrig.calibrate.fit.leave_one_out
+of the rest with the same F statistic as labrig.geometry.fit.leave_one_out
 (prediction error against the spread the clean fit predicts for it). Those
 that fail are flagged; two flagged markers each predicted where the other was
 marked are reported as a swapped pair.
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.stats import f as f_dist
 
-from labrig.calibrate.fit import dlt_jacobian, fit_dlt, marker_errors, rms_residual
+from labrig.geometry.fit import dlt_jacobian, fit_dlt, marker_errors, rms_residual
 from labrig.errors import CalibrationError
 
 IMPROVE = 0.8

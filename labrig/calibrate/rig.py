@@ -16,7 +16,7 @@ import numpy as np
 from labrig.calibrate._debayer import debayer
 from labrig.calibrate.distortion import choose_model, project_distorted
 from labrig.calibrate.finding import find_markers_scaled
-from labrig.calibrate.fit import fit_dlt, leave_one_out, rms_residual, validate_object_points
+from labrig.geometry.fit import fit_dlt, leave_one_out, rms_residual, validate_object_points
 from labrig.calibrate.gates import rig_gates
 from labrig.geometry.calibration import RigCalibration
 from labrig.calibrate.outliers import find_outliers
@@ -32,7 +32,7 @@ class CameraFit:
     errors: np.ndarray           # (M, 2) reprojected - observed
     rms: float                   # RMS over all u and v (DLTcal's residual)
     sigma: float                 # sqrt(SSE / (2M - 11)): the noise estimate
-    loo: dict                    # labrig.calibrate.fit.leave_one_out output
+    loo: dict                    # labrig.geometry.fit.leave_one_out output
     status: list[str]            # per marker: marked / marked+snapped / found / given, or why not used
     distortion: np.ndarray | None = None   # (7,) lens model (labrig.calibrate.distortion), None = plain
     predicted: np.ndarray | None = None    # (M, 2) every marker's position by the fit

@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from labrig.calibrate.fit import fit_pinhole_dlt
+from labrig.geometry.fit import fit_pinhole_dlt
 from labrig.calibrate.gates import rig_gates
 from labrig.calibrate.io import read_image, read_object_csv
 from labrig.calibrate.markers import detect_balls

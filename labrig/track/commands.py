@@ -9,12 +9,18 @@ which is how the default pair in labrig/track/data was made).
 from __future__ import annotations
 
 import json
+import argparse
+import sys
+from typing import TYPE_CHECKING
 
 from labrig.errors import ConfigError, TrackingError
 from labrig.progress import progress_for
 
+if TYPE_CHECKING:
+    from labrig.track.params import TrackParams
 
-def register(subparsers) -> None:
+
+def register(subparsers: argparse._SubParsersAction) -> None:
     """Add this area's sub-commands to the labrig parser."""
     p = subparsers.add_parser("track", help="track the four paws of a trial (or: labrig track template ...)",
                               description="Track paws in TRIAL.h5 and store a new tracking run in it. "
@@ -22,9 +28,12 @@ def register(subparsers) -> None:
     p.add_argument("trial", help="trial file (.h5), a session directory (tracks every untracked trial "
                                  "in it, in parallel), or the word 'template'")
     p.add_argument("rest", nargs="*", help="for 'template': the tracked trial file(s) (omit with --sim)")
-    p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions")
+    p.add_argument("--init", help="CSV camera,paw,frame,x,y with the first-frame positions (omit: found "
+                                 "automatically; the unsure paws are named and asked for)")
     p.add_argument("--corrections", help="CSV of corrections (same columns, later frames)")
-    p.add_argument("--from-frame", type=int, default=None, help="resume the latest saved run from this frame")
+    p.add_argument("--from-frame", type=int, default=None,
+                   help="re-track the latest saved run from this frame (0: from its first frame, its clicks "
+                        "with --init/--corrections over them)")
     p.add_argument("--method", choices=("full", "slic3d", "slic2d"), default="full")
     p.add_argument("--config", default=None, help="rig.toml whose [tracking] section gives the parameters")
     p.add_argument("--params", help="JSON object of tracking parameters to override")
@@ -43,7 +52,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=_track)
 
 
-def _params(args):
+def _params(args: argparse.Namespace) -> "TrackParams":
     """Tracker parameters: the tracker's defaults, or rig.toml's [tracking] (--config), then --params."""
     from labrig.track.params import TrackParams
     try:
@@ -58,7 +67,7 @@ def _params(args):
     return TrackParams.from_dict(overrides)
 
 
-def _track(args) -> int:
+def _track(args: argparse.Namespace) -> int:
     if args.trial == "template":
         return _template(args)
     if args.rest:
@@ -80,8 +89,9 @@ def _track(args) -> int:
             raise TrackingError(f"{args.trial} has no tracking run to resume from")
         prior = read_tracking_run(args.trial)
         prior.params.setdefault("run_name", runs[-1])
-    elif not args.init:
-        raise ConfigError("--init INIT.csv is required (or --from-frame to resume a saved run)")
+    init = args.init
+    if args.from_frame is None and not init:
+        init = _automatic_start(args.trial)    # finds the paws itself; asks only for the unsure ones
 
     progress = progress_for(args, "tracking")
 
@@ -91,7 +101,7 @@ def _track(args) -> int:
         raise TrackingError(f"another labrig run holds {args.trial} (lock {args.trial}{LOCK_SUFFIX}); "
                             "wait for it to finish")
     try:
-        stored = track_and_store(args.trial, args.init, method=args.method, params=params,
+        stored = track_and_store(args.trial, init, method=args.method, params=params,
                                  corrections=args.corrections, from_run=prior, from_frame=args.from_frame,
                                  progress=progress)
     finally:
@@ -103,7 +113,29 @@ def _track(args) -> int:
     return 0
 
 
-def _template(a) -> int:
+def _automatic_start(trial: str):
+    """The init points found without a click (labrig.track.autostart), or an error naming the unsure paws.
+
+    The sure points are written to TRIAL.init.csv either way, so the user adds only the unsure ones.
+    """
+    from pathlib import Path
+    from labrig.track.autostart import find_paws
+    from labrig.track.init import write_points
+    from labrig.track.source import as_source
+    src = as_source(trial)
+    found = find_paws(src)
+    path = Path(trial).with_suffix(".init.csv")
+    write_points(found.as_points(), path, src.camera_names)
+    if found.unsure:
+        cams = {side: [n for n, s in zip(src.camera_names, src.camera_sides) if s == side] for side in ("right", "left")}
+        which = "; ".join(f"{paw} (cameras {', '.join(cams[paw.split('_')[1]])})" for paw in found.unsure)
+        raise TrackingError(f"automatic start is unsure of {which} at frame {found.frame}: add their clicks to "
+                            f"{path} (the sure paws are in it) and run labrig track {trial} --init {path}")
+    print(f"automatic start: all four paws found at frame {found.frame} (written to {path})", file=sys.stderr)
+    return found.as_points()
+
+
+def _template(a: argparse.Namespace) -> int:
     if not a.output:
         raise ConfigError("labrig track template needs -o OUT.npz")
     if a.bins < 1:

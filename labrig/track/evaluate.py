@@ -55,9 +55,10 @@ def is_wrong(err_px: np.ndarray, wrong_px: float = WRONG_PX) -> np.ndarray:
     return ~(np.asarray(err_px, dtype=float) <= wrong_px)
 
 
-def count_error_runs(wrong: np.ndarray, scored: np.ndarray | None = None, corrected: np.ndarray | None = None,
-                     *, major_frames: int = MAJOR_FRAMES, unfinished: str = "major") -> tuple[int, int]:
-    """(minor, major) errors of one paw track in one camera, from its per-frame *wrong* flags.
+def error_runs(wrong: np.ndarray, scored: np.ndarray | None = None, corrected: np.ndarray | None = None,
+               *, major_frames: int = MAJOR_FRAMES, unfinished: str = "major") -> list[tuple[int, str]]:
+    """(first frame, "minor" | "major") of each error of one paw track in one camera, from its
+    per-frame *wrong* flags.
 
     Frames where *scored* is False (the true paw is outside the image) neither
     extend nor end a run. A run ended by a right frame that the user corrected
@@ -71,21 +72,27 @@ def count_error_runs(wrong: np.ndarray, scored: np.ndarray | None = None, correc
     wrong = np.asarray(wrong, bool)
     scored = np.ones_like(wrong) if scored is None else np.asarray(scored, bool)
     corrected = np.zeros_like(wrong) if corrected is None else np.asarray(corrected, bool)
-    minor = major = 0
-    k = 0
+    out: list[tuple[int, str]] = []
+    k, start = 0, -1
     for n in np.flatnonzero(scored):
         if wrong[n]:
+            if k == 0:
+                start = int(n)
             k += 1
             continue
         if k and not corrected[n]:
-            if k < major_frames:
-                minor += 1
-            else:
-                major += 1
+            out.append((start, "minor" if k < major_frames else "major"))
         k = 0
     if k and unfinished == "major":
-        major += 1
-    return minor, major
+        out.append((start, "major"))
+    return out
+
+
+def count_error_runs(wrong: np.ndarray, scored: np.ndarray | None = None, corrected: np.ndarray | None = None,
+                     *, major_frames: int = MAJOR_FRAMES, unfinished: str = "major") -> tuple[int, int]:
+    """(minor, major) errors of one paw track in one camera: :func:`error_runs`, counted."""
+    runs = error_runs(wrong, scored, corrected, major_frames=major_frames, unfinished=unfinished)
+    return sum(kind == "minor" for _, kind in runs), sum(kind == "major" for _, kind in runs)
 
 
 def wrong_runs(wrong: np.ndarray) -> list[tuple[int, int]]:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from labrig.geometry.dlt import project, reconstruct
-from labrig.calibrate.fit import fit_dlt, leave_one_out, marker_errors, rms_residual
+from labrig.geometry.fit import fit_dlt, leave_one_out, marker_errors, rms_residual
 from labrig.calibrate.io import read_dlt_csv, read_object_csv, write_dlt_csv
 from labrig.calibrate.rig import calibrate_images
 

@@ -153,8 +153,8 @@ def test_ls_table_is_left_aligned_and_lists_gaps(tmp_path):
 
 
 # ---------------------------------------------------------------- issue 16: --dlt, conventions, rates, grey, 16-bit
-from labrig.geometry.dlt import camera_matrix_from_dlt, dlt_from_camera_matrix, project  # noqa: E402
 from labrig.cli import main  # noqa: E402
+from labrig.geometry.dlt import camera_matrix_from_dlt, dlt_from_camera_matrix, project  # noqa: E402
 from tests.export import synth  # noqa: E402
 
 W, H = 64, 48
@@ -207,7 +207,7 @@ def test_cli_import_dlt_every_origin_and_pixel_base(tmp_path, args, A):
 
 
 def test_dltdv7_convention_is_exact():
-    from labrig.calibrate.io import from_labrig, convention
+    from labrig.calibrate.io import convention, from_labrig
     truth = _cal()
     d7 = from_labrig(truth, *convention("dltdv7")[:1], H, *convention("dltdv7")[1:])
     pts = np.array([[3.0, -4, 6], [10, 2, 1]])

@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from labrig.geometry.dlt import dlt_from_camera_matrix, project
 from labrig.errors import CalibrationError
+from labrig.geometry.dlt import decompose_dlt, dlt_from_camera_matrix, project
 
 MIN_MARKERS = 6
 _PLANAR_TOL = 1e-3     # smallest / largest spread of the 3D points (singular values)
@@ -241,7 +241,7 @@ def fit_pinhole_dlt(xyz: np.ndarray, uv: np.ndarray, image_size: tuple[int, int]
     """
     import cv2
 
-    from labrig.geometry.dlt import decompose_dlt
+
 
     X, x, _ = _pairs(xyz, uv, "pinhole fit")
     W, H = image_size
