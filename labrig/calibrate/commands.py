@@ -125,7 +125,7 @@ def _cmd_calibrate(args) -> int:
     if args.points is None:
         raise ConfigError("give --points with at least 6 marked markers per camera (camera,marker,x,y)")
     if (args.output / "calibration.json").exists() and not args.force:
-        raise CalibrationError(f"{args.output} already holds a calibration; choose another directory or "
+        raise ConfigError(f"{args.output} already holds a calibration; choose another directory or "
                                "overwrite it with --force")
     obj, diameter = read_object_file(args.object)
     seeds = read_points_csv(args.points, names, len(obj))

@@ -6,6 +6,7 @@ printed 300/300 while the file had ~100; the loser of a creation race deleted
 the winner's file; the free-space estimate ignored chunk padding).
 """
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -46,11 +47,10 @@ def _wait_for(proc, phase: str, done: int, timeout: float = 60.0) -> int:
             break
         buf += ch
         for part in reversed(buf.replace(b"\n", b"\r").split(b"\r")):
-            if part.startswith(phase.encode()) and b"]" in part:
-                try:
-                    n = int(part.rsplit(b"]", 1)[1].split(b"/")[0])
-                except ValueError:
-                    break
+            # labrig.progress: "capture: 60/600 (10%), eta 1 s" in a pipe, "capture [###...] 60/600" on a terminal
+            m = re.match(rb"%s(?::| \[[#.]*\]) (\d+)/\d+" % re.escape(phase.encode()), part)
+            if m:
+                n = int(m.group(1))
                 if n >= done:
                     return n
                 break

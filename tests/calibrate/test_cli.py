@@ -99,7 +99,8 @@ def test_bad_images_and_options_give_one_line_errors(inputs, tmp_path, capsys, c
                "--image", f"cam2={inputs / 'cam2.png'}", "--points", str(inputs / "seeds.csv"),
                "-o", str(tmp_path / "x"), *extra])
     err = capsys.readouterr().err
-    assert rc == 1 and message in err and "Traceback" not in err
+    usage = case == "negative_snap"        # a bad option is a usage error (2), a bad image a data error (1)
+    assert rc == (2 if usage else 1) and message in err and "Traceback" not in err
 
 
 def test_manual_marking_fallback(inputs, tmp_path):

@@ -44,7 +44,7 @@ def test_swapped_labels_are_flagged_and_refused(tmp_path, capsys):
             "-o", str(tmp_path / "cal")]
     for n in ("a", "b"):
         np.save(tmp_path / f"{n}.npy", np.zeros((H, W), np.uint8))
-    assert main(args) == 2
+    assert main(args) == 1                                          # a failed gate is a data error
     out = capsys.readouterr()
     assert "quality gates" in out.err and "flags marker(s)" in out.err and "Traceback" not in out.err
     assert not (tmp_path / "cal" / "calibration.json").exists()      # not accepted ...

@@ -172,7 +172,10 @@ def test_anipose_reads_the_calibration_and_the_dlc_tables(tmp_path, trial):
     # aniposelib toml` makes this test run. aniposelib's own projection (cv2.projectPoints through
     # its CameraGroup) of labrig's 3D must land on the DLC tables' 2D exactly as labrig's DLT
     # reprojection does (the per-camera reprojection errors stored in the run).
-    pytest.importorskip("aniposelib", reason="pip install --no-deps aniposelib toml")
+    if os.environ.get("LABRIG_REQUIRE_TOOLS") == "1":
+        import aniposelib  # noqa: F401 - CI installs it (.ci/run): missing there is a failure, not a skip
+    else:
+        pytest.importorskip("aniposelib", reason="pip install --no-deps aniposelib toml")
     from aniposelib.cameras import CameraGroup
 
     from labrig.calibrate.anipose import write_anipose_toml

@@ -50,7 +50,7 @@ def test_track_cli_errors_are_one_line(trial, capsys):
     code = main(["track", path])                      # no --init: the automatic start, or the paws to click
     err = capsys.readouterr().err
     assert "automatic start" in err
-    assert code == 0 or (code == 2 and "unsure of" in err and "--init" in err)
+    assert code == 0 or (code == 1 and "unsure of" in err and "--init" in err)   # the trial needs clicks
     bad = d / "bad.csv"; bad.write_text("camera,paw,frame,x,y\n1,front_right,0,9999,10\n")
     assert main(["track", path, "--init", str(bad)]) == 1   # a data error
     assert "outside" in capsys.readouterr().err

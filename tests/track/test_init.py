@@ -14,13 +14,20 @@ def _read(text, n_frames=100):
 
 def test_reads_numbers_names_and_corrections(tmp_path):
     text = ("camera,paw,frame,x,y\n1,front_right,0,10,20\ncam2,hind_right,0,30.5,40\n"
-            "# a comment\n3,front_left,7,1,2\n3,front_left,7,5,6\n")
+            "# a comment\n3,front_left,7,5,6\n3,front_left,7,5,6\n")
     p = tmp_path / "init.csv"; p.write_text(text)
     pts = _read(str(p))
     assert pts.rows[(0, 0, 0)] == (10, 20) and pts.rows[(0, 1, 1)] == (30.5, 40)
-    assert pts.rows[(7, 2, 2)] == (5, 6)                    # the later row replaces the earlier
+    assert pts.rows[(7, 2, 2)] == (5, 6)                    # a repeated identical row is one point
     init, corr = pts.split(0)
     assert set(init.frames()) == {0} and corr.frames() == [7]
+
+
+def test_two_different_rows_for_one_paw_are_refused(tmp_path):
+    p = tmp_path / "init.csv"
+    p.write_text("camera,paw,frame,x,y\n3,front_left,7,1,2\n3,front_left,7,5,6\n")
+    with pytest.raises(TrackingError, match="given twice with different positions"):
+        _read(str(p))
 
 
 @pytest.mark.parametrize("row,msg", [

@@ -33,7 +33,7 @@ from labrig.tui.widgets.eta import eta_text
 from labrig.tui.widgets.export import ExportDialog
 
 # (key, title, width): in order of importance; the last ones go first when the table is narrow
-COLUMNS = [("trial", "trial", 16), ("status", "status / problems", 26), ("tracking", "tracking", 10),
+COLUMNS = [("trial", "trial", 16), ("status", "status / problems", 24), ("tracking", "tracking", 12),
            ("frames", "frames", 6), ("init", "init", 4), ("calibration", "cal", 3), ("subject", "subject", 10),
            ("session", "session", 10)]
 
@@ -150,7 +150,8 @@ class TrackScreen(AreaScreen):
             table.add_column(title, key=key, width=width)
         self.paths = []
         if df is None or len(df) == 0:
-            self.query_one("#trackphase", Static).update(f"no trials in {self.app.data_dir}: record one (2)")
+            self.query_one("#trackphase", Static).update(
+                f"no trials in {self.app.data_dir}: record one (2) · {current_calibration(self.app)[1]}")
             return
         words = self.query_one("#trackfilter", Input).value.lower().split()
         for row in df.itertuples():
@@ -173,7 +174,8 @@ class TrackScreen(AreaScreen):
             phase.update(f"no trial matches {' '.join(words)!r} (of {len(df)}); edit the filter (/)")
             self._no_match = True
         elif getattr(self, "_no_match", False) or "no trials in" in str(phase.render()):
-            phase.update(f"{len(self.paths)} trial(s): t tracks the selected one, e exports it")
+            phase.update(f"{len(self.paths)} trial(s): t tracks the selected one, e exports it · "
+                         f"{current_calibration(self.app)[1]}")
             self._no_match = False
 
     def selected(self) -> str | None:
