@@ -159,7 +159,7 @@ def _handoff(trial: Path, data_dir: Path, bar):
     from labrig.store.trial import read_run_provenance, read_tracking_run
     done = [o for o in track_store_now(data_dir, WorkerSettings(poll=0.05, retries=1, options={"method": "full"},
                                                                 track_fn=functools.partial(track_trial, progress=bar)))
-            if o.path == str(trial)]
+            if Path(o.path).resolve() == Path(trial).resolve()]
     if not done or done[-1].outcome != "tracked":
         raise TrackingError(f"the lab worker did not track {trial}: {done[-1].message if done else 'not found'}")
     name = done[-1].run
