@@ -102,6 +102,7 @@ def test_rig_disconnected(snap_compare, tmp_path):
 def test_record_form(snap_compare, tmp_path):
     async def before(pilot):
         await pilot.press("2")
+        pilot.app.screen.query_one("#subject").cursor_blink = False   # focus is in the subject: a steady cursor
         await settle(pilot)
     assert snap_compare(make_app(tmp_path), run_before=before)
 
