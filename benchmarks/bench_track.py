@@ -99,7 +99,7 @@ def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = Non
         e2 = np.linalg.norm(d2, axis=-1)
         e3 = np.linalg.norm(run.xyz[1:] - truth.xyz[1:], axis=-1)
         good = cells & (e2 <= WRONG_PX)
-        bias = {p: (float(d2[..., 0][good[:, :, p]].mean()), float(d2[..., 1][good[:, :, p]].mean()))
+        bias = {p: (float(d2[:, :, p, 0][good[:, :, p]].mean()), float(d2[:, :, p, 1][good[:, :, p]].mean()))
                 for p in range(4) if good[:, :, p].any()}
         out[m] = dict(major=major[m] + long_runs, minor=minor, frames=n_frames, e2=e2[cells],
                       e2_band=[e2[f][cells[f]] for f in range(n_frames)], e3=e3.ravel(), bias=bias,

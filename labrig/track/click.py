@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
+from labrig.track import appearance as ap
 from labrig.track import features as ft
 
 SEED_PX = 2             # the paw's colour is looked for this near the click
@@ -36,6 +37,7 @@ class ClickedPaw:
     tip: tuple[float, float]             # the paw region's tip (frame pixels)
     n_pixels: int                        # size of the paw region
     on_paw: bool                         # the clicked pixel is one of the region's
+    sample: ap.ClickSample | None = None  # the region's and its surroundings' colours (learned appearance)
 
 
 def region_tip(mask: np.ndarray, tip_offset: float) -> tuple[float, float]:
@@ -45,23 +47,37 @@ def region_tip(mask: np.ndarray, tip_offset: float) -> tuple[float, float]:
 
 
 def read_click(rgb: np.ndarray, origin: tuple[int, int], xy: ArrayLike, *, median_ksize: int, hue_tol: float,
-               min_red: float, refine: bool, max_px: float, on_tip_px: float, tip_offset: float) -> ClickedPaw:
-    """The clicked paw in an RGB crop whose upper-left frame pixel is ``origin``."""
-    g, h, r = ft.channels(rgb, median_ksize)
+               min_red: float, refine: bool, max_px: float, on_tip_px: float, tip_offset: float,
+               learned: bool = False, cam: int = 0) -> ClickedPaw:
+    """The clicked paw in an RGB crop whose upper-left frame pixel is ``origin``.
+
+    ``learned``: the paw's region is grown by the colour statistics of the
+    region itself (labrig.track.appearance.click_region) instead of the fixed
+    ``hue_tol`` / ``min_red``, and the click's sample for learning the trial's
+    appearance is kept (camera index ``cam``).
+    """
+    g, h, r, b = ft.channels_b(rgb, median_ksize)
     x0, y0 = origin
     H, W = g.shape
     u, v = float(xy[0]), float(xy[1])
     px = min(max(int(round(u)) - x0, 0), W - 1)
     py = min(max(int(round(v)) - y0, 0), H - 1)
-    ya, yb, xa, xb = max(0, py - SEED_PX), min(H, py + SEED_PX + 1), max(0, px - SEED_PX), min(W, px + SEED_PX + 1)
+    up = SEED_PX + (2 if learned else 0)       # a click on the tip sits at the paw's bottom edge: look above it
+    ya, yb, xa, xb = max(0, py - up), min(H, py + SEED_PX + 1), max(0, px - SEED_PX), min(W, px + SEED_PX + 1)
     pink = r[ya:yb, xa:xb] - g[ya:yb, xa:xb]
     sy, sx = np.unravel_index(int(np.argmax(pink)), pink.shape)
     sy, sx = sy + ya, sx + xa
     seed = (float(g[sy, sx]), float(h[sy, sx]), float(r[sy, sx]))
-    ok = ft.paw_pixels(g, h, r, seed, hue_tol, min_red).astype(np.uint8)
-    ok[sy, sx] = 1
-    _, comp = cv2.connectedComponents(ok, connectivity=4)
-    mask = comp == comp[sy, sx]
+    smp = None
+    if learned:
+        x = ap.colour_space(r, g, b)
+        mask = ap.click_region(x, (int(sy), int(sx)))
+        smp = ap.sample(x, mask, cam)
+    else:
+        ok = ft.paw_pixels(g, h, r, seed, hue_tol, min_red).astype(np.uint8)
+        ok[sy, sx] = 1
+        _, comp = cv2.connectedComponents(ok, connectivity=4)
+        mask = comp == comp[sy, sx]
     ang = h[mask].astype(np.float64) * (2 * np.pi / ft.HUE_PERIOD)
     hue = float((np.arctan2(np.sin(ang).mean(), np.cos(ang).mean()) * ft.HUE_PERIOD / (2 * np.pi)) % ft.HUE_PERIOD)
     colour = (float(g[mask].mean()), hue, float(r[mask].mean()))
@@ -71,7 +87,7 @@ def read_click(rgb: np.ndarray, origin: tuple[int, int], xy: ArrayLike, *, media
     point = (u, v)
     if refine and on_paw:
         point = _toward(mask, origin, point, tip, max_px, on_tip_px, tip_offset)
-    return ClickedPaw(colour, point, tip, int(mask.sum()), on_paw)
+    return ClickedPaw(colour, point, tip, int(mask.sum()), on_paw, smp)
 
 
 def _toward(mask: np.ndarray, origin: tuple[int, int], click: tuple[float, float], tip: tuple[float, float],

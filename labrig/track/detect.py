@@ -1,9 +1,14 @@
 """One detection: sub-image around a prediction -> median filter -> superpixels -> Eq. 3 -> fusion -> best candidates.
 
 This is the per-camera, per-paw, per-frame step of Algorithm 3 (lines 12-20).
-Candidates are also gated by labrig: their hue, red and green must be within
-``hue_tol`` / ``red_tol`` / ``green_tol`` of the paw's initial colour (so the background never wins just by being the least
-bad superpixel), and they must lie within ``gate_px`` of the prediction.
+Candidates are also gated by labrig, so the background never wins just by
+being the least bad superpixel: with the trial's learned appearance
+(labrig.track.appearance, the default) a candidate's mean colour must be
+within the learned ``superpixel_max`` of the paw's colour model, and the
+paw's pixels (its tip's outline) are those within ``pixel_max``; with
+``appearance='fixed'`` its hue, red and green must be within ``hue_tol`` /
+``red_tol`` / ``green_tol`` of the paw's initial colour. Candidates must lie
+within ``gate_px`` of the prediction.
 """
 from __future__ import annotations
 
@@ -15,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from labrig.track import features as ft
+from labrig.track.appearance import Appearance
 from labrig.track.click import read_click
 from labrig.track.fusion import best_candidates, fuse
 
@@ -42,13 +48,15 @@ EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
 
 def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequence[float],
            weights: Sequence[float], *, params: TrackParams, superpixels: Superpixels, size: tuple[int, int],
-           forward: float, n_segments: int, widen: float = 1.0) -> Candidates | None:
+           forward: float, n_segments: int, widen: float = 1.0, appearance: Appearance | None = None,
+           cam: int = 0) -> Candidates | None:
     """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
 
     crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
     forward: +1 when the animal runs towards +u in this camera, -1 otherwise
     (the F7 corner B is the sub-image's bottom corner at the animal's rear).
     widen: the window and the gate scaled by this (a lost paw is searched for wider).
+    appearance: the trial's learned colour model (None: the fixed tolerances); cam: this camera's index.
     """
     win = ft.crop_window(center, (int(params.window_x * widen), int(params.window_y * widen)), size)
     if win is None:
@@ -57,33 +65,46 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     rgb = crop_fn(x0, y0, x1, y1)
     if rgb is None:
         return None
-    g, h, r = ft.channels(rgb, params.median_ksize)
+    g, h, r, b = ft.channels_b(rgb, params.median_ksize)
     labels = superpixels.segment(rgb, n_segments, params.compactness, params.sigma)
-    st = ft.superpixel_stats(labels, g, h, r, x0, y0)
+    st = ft.superpixel_stats(labels, g, h, r, x0, y0, blue=b if appearance is not None else None)
     corner = (x0 if forward > 0 else x1 - 1, y1 - 1)
     F = ft.eq3_features(st, ref0, prev, corner, center)
     score = fuse(F, weights)
-    ok = (ft.hue_diff(st.h, ref0[1]) <= params.hue_tol) & \
-         (np.abs(st.r - ref0[2]) <= params.red_tol) & (np.abs(st.g - ref0[0]) <= params.green_tol) & \
-         (np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px * widen)
+    near = np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px * widen
+    if appearance is not None:
+        assert st.b is not None
+        member = appearance.distance(st.r, st.g, st.b) <= appearance.superpixel_max
+        ok = member & near
+    else:
+        member = None
+        ok = (ft.hue_diff(st.h, ref0[1]) <= params.hue_tol) & \
+             (np.abs(st.r - ref0[2]) <= params.red_tol) & (np.abs(st.g - ref0[0]) <= params.green_tol) & near
     if not ok.any():
         return EMPTY
     idx = np.flatnonzero(ok)
     best = idx[best_candidates(score[idx], params.n_best)]
-    pixels = ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red) if params.paw_point == "tip" else None
-    uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=params.tip_radius,
-                                kind=params.paw_point, pixels=pixels, tip_offset=params.tip_offset_px)
+    pixels = None
+    if params.paw_point == "tip":
+        pixels = appearance.pixels(r, g, b) if appearance is not None else \
+            ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
+    radius = appearance.length(cam) if appearance is not None else params.tip_radius
+    uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
+                                kind=params.paw_point, pixels=pixels, tip_offset=params.tip_offset_px,
+                                member=member, recentre=appearance is not None)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
 
 
 def reference_colour(crop_fn: CropFn, xy: ArrayLike, *, params: TrackParams, size: tuple[int, int],
-                     snap: bool) -> tuple[tuple[float, float, float] | None, tuple[float, float]]:
+                     snap: bool, cam: int = 0, samples: list | None = None
+                     ) -> tuple[tuple[float, float, float] | None, tuple[float, float]]:
     """(g, h, r) of the clicked paw's own pixels, and the click (refined toward its tip if asked).
 
     The click is a fact (labrig.track.click): a refinement moves it at most
     ``snap_max_px`` toward the tip, inside the clicked paw's pixels.
+    ``samples``: with the learned appearance, the click's colour sample is appended to it.
     """
     win = ft.crop_window(xy, (params.window_x, params.window_y), size)
     if win is None:
@@ -94,5 +115,7 @@ def reference_colour(crop_fn: CropFn, xy: ArrayLike, *, params: TrackParams, siz
         return None, (float(xy[0]), float(xy[1]))
     got = read_click(rgb, (x0, y0), xy, median_ksize=params.median_ksize, hue_tol=params.tip_hue_tol,
                      min_red=params.tip_min_red, refine=snap, max_px=params.snap_max_px, on_tip_px=params.snap_on_tip_px,
-                     tip_offset=params.tip_offset_px)
+                     tip_offset=params.tip_offset_px, learned=params.appearance == "learned", cam=cam)
+    if samples is not None and got.sample is not None:
+        samples.append(got.sample)
     return got.colour, got.point

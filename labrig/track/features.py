@@ -55,6 +55,14 @@ def channels(rgb: np.ndarray, median_ksize: int = 3) -> tuple[np.ndarray, np.nda
     return rgb[..., 1].astype(np.float32), hue.astype(np.float32), rgb[..., 0].astype(np.float32)
 
 
+def channels_b(rgb: np.ndarray, median_ksize: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(green, hue, red, blue) float32 images of an RGB u8 crop after a median filter (labrig.track.appearance)."""
+    if median_ksize > 1 and rgb.dtype == np.uint8 and rgb.ndim == 3:
+        rgb = cv2.medianBlur(np.ascontiguousarray(rgb), int(median_ksize))
+    g, h, r = channels(rgb, 1)
+    return g, h, r, rgb[..., 2].astype(np.float32)
+
+
 @dataclasses.dataclass
 class SuperpixelStats:
     """Per-superpixel means; arrays of shape (K,). u, v in frame pixels."""
@@ -65,6 +73,7 @@ class SuperpixelStats:
     u: np.ndarray        # mean column
     v: np.ndarray        # mean row
     vmax: np.ndarray     # lowest row (max v): the tip of a paw's bottom superpixel
+    b: np.ndarray | None = None   # mean blue (when given: labrig.track.appearance)
 
     @property
     def n(self) -> int:
@@ -75,7 +84,7 @@ class SuperpixelStats:
 
 
 def superpixel_stats(labels: np.ndarray, green: np.ndarray, hue: np.ndarray, red: np.ndarray,
-                     x0: int = 0, y0: int = 0) -> SuperpixelStats:
+                     x0: int = 0, y0: int = 0, blue: np.ndarray | None = None) -> SuperpixelStats:
     """Means of the channels and coordinates per label (labels dense 0..K-1)."""
     lab = np.ascontiguousarray(labels, dtype=np.int32)
     K = int(lab.max()) + 1
@@ -85,8 +94,10 @@ def superpixel_stats(labels: np.ndarray, green: np.ndarray, hue: np.ndarray, red
     cnt = acc[:, 0]
     safe = np.maximum(cnt, 1)
     hmean = (np.arctan2(acc[:, 3], acc[:, 2]) * (HUE_PERIOD / (2 * np.pi))) % HUE_PERIOD
+    bmean = None if blue is None else np.bincount(lab.ravel(), weights=np.asarray(blue, np.float64).ravel(),
+                                                  minlength=K) / safe
     return SuperpixelStats(count=cnt, g=acc[:, 1] / safe, h=hmean, r=acc[:, 4] / safe,
-                           u=acc[:, 5] / safe + x0, v=acc[:, 6] / safe + y0, vmax=acc[:, 7] + y0)
+                           u=acc[:, 5] / safe + x0, v=acc[:, 6] / safe + y0, vmax=acc[:, 7] + y0, b=bmean)
 
 
 @njit(cache=True)
@@ -132,7 +143,8 @@ def eq3_features(st: SuperpixelStats, ref0: ArrayLike, prev: ArrayLike, corner: 
 
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
-              tip_offset: float = 0.5) -> tuple[float, float]:
+              tip_offset: float = 0.5, member: np.ndarray | None = None,
+              recentre: bool = False) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -143,8 +155,16 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     holds belt or leg pixels). kind 'centre': the blob's centroid; 'tip' (the
     paper's tracked point, labrig/track/README.md): the bottom of its outline
     below its centroid (:func:`outline_bottom`).
+
+    ``member`` ((K,) bool): the superpixels coloured like the paw (the learned
+    appearance; else hue and red near k's). ``recentre``: ``radius`` is the
+    paw's length; the blob is cut again to 0.6 of it around the first cut's
+    centroid (k may be at one end of the paw: a cut around k alone would drop
+    the other end and pull the tip toward k).
     """
-    member = (hue_diff(st.h, st.h[k]) <= hue_tol) & (np.abs(st.r - st.r[k]) <= red_tol)
+    if member is None:
+        member = (hue_diff(st.h, st.h[k]) <= hue_tol) & (np.abs(st.r - st.r[k]) <= red_tol)
+    member = member.copy()
     member[k] = True
     H, W = labels.shape
     cu, cv = st.u[k] - x0, st.v[k] - y0
@@ -165,6 +185,10 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
             sizes = np.bincount(parts[cut])
             blob = parts == int(np.argmax(sizes[1:]) + 1) if len(sizes) > 1 else cut
     ys, xs = np.nonzero(blob)
+    if recentre and ys.size:
+        near = np.hypot(xs - xs.mean(), ys - ys.mean()) <= 0.6 * radius
+        if near.sum() >= 4:
+            ys, xs = ys[near], xs[near]
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
@@ -174,7 +198,11 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
 
 def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:
     """The tip of a blob given by its pixels: its centroid column, and the lowest row of the
-    pixels within a column of it plus ``tip_offset`` (the bottom of the outline below the centre)."""
+    pixels within a column of it plus ``tip_offset`` (the bottom of the outline below the centre).
+
+    (The column of the outline's bottom part alone was measured worse: a camera looking along
+    the belt sees the sole's projection under the paw's centroid, not under its lowest edge.)
+    """
     u = float(xs.mean())
     near = np.abs(xs - u) <= 1.0
     if not near.any():

@@ -55,6 +55,9 @@ class TrackParams:
     kf2d_measurement_px: float = 2.0
     res_tol: float = 3.0               # px: DLT residual scale in the pair cost
     res_max: float = 10.0              # px: above this, the two cameras disagree
+    # 'learned': the paw's colour model and thresholds come from each trial's init clicks
+    # (labrig.track.appearance); 'fixed': the constants below (hue_tol ... tip_min_red, tip_radius)
+    appearance: str = "learned"
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
     red_tol: float = 70.0              # absolute red distance to the initial paw colour
     green_tol: float = 70.0            # absolute green distance
@@ -98,6 +101,8 @@ class TrackParams:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
             if getattr(self, name) < 1:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")
+        if self.appearance not in ("learned", "fixed"):
+            raise TrackingError(f"appearance must be 'learned' or 'fixed', got {self.appearance!r}")
         if self.paw_point not in ("centre", "tip"):
             raise TrackingError(f"paw_point must be 'centre' or 'tip', got {self.paw_point!r}")
         if self.smooth_window not in (0, 1) and (self.smooth_window < 3 or self.smooth_window % 2 == 0):

@@ -34,6 +34,7 @@ from labrig.store.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track import features as ft
 from labrig.track import post
+from labrig.track.appearance import Appearance, learn
 from labrig.track.detect import EMPTY, Candidates, detect, reference_colour
 from labrig.track.fusion import adjust_weights
 from labrig.track.init import Points, check_complete
@@ -86,6 +87,7 @@ class Tracker:
                          for s, cams in self.pairs.items() for cam in cams for paw in self.side_paws[s]}
         self.ref_colour: dict[Key, Colour] = {}        # the paw's colour at init
         self.last_colour: dict[Key, Colour] = {}       # ... at its latest detection
+        self.appearance: Appearance | None = None     # learned from the init clicks (params.appearance)
         self.forward: dict[int, float] = {}            # +1 when the animal runs towards +u in the camera
         self.coasting = dict.fromkeys(range(4), 0)     # frames a paw has been seen in neither camera
         full = method == "full"
@@ -115,10 +117,11 @@ class Tracker:
     def initialise(self, init: Points, first: int) -> int:
         check_complete(init, first, self.src.camera_sides)
         params = self.params
+        samples: list = []
         for f in sorted({k[0] for k in init.rows}):
             for (cam, paw), xy in init.at(f).items():
                 colour, xy2 = reference_colour(self.crop_fn(cam, f), xy, params=params, size=self.src.size,
-                                               snap=params.snap)
+                                               snap=params.snap, cam=cam, samples=samples if f == first else None)
                 if colour is None:
                     raise TrackingError(f"camera {self.src.camera_names[cam]} has no frame {f}: initialise "
                                         "on a frame every camera recorded")
@@ -127,6 +130,11 @@ class Tracker:
                 self.run.xy[f, cam, paw] = xy2
                 self.run.status[f, cam, paw] = S["corrected"]
         self._colour_consensus()
+        if params.appearance == "learned":
+            try:
+                self.appearance = learn(samples)
+            except ValueError as exc:
+                raise TrackingError(f"frame {first}: {exc}") from exc
         last = max(k[0] for k in init.rows)
         for side, cams in self.pairs.items():
             for paw in self.side_paws[side]:
@@ -198,7 +206,9 @@ class Tracker:
             getattr(self.run, name)[:frame] = getattr(prior, name)[:frame]
         self.run.events = [e for e in prior.events if e.get("frame", 0) < frame]
         refs = prior.params.get("reference_colours")
-        if refs:
+        if refs and prior.params.get("appearance"):
+            self.appearance = Appearance.from_dict(prior.params["appearance"])
+        if refs and (self.params.appearance == "fixed" or self.appearance is not None):
             for key, col3 in refs.items():
                 cam, paw = map(int, key.split(","))
                 self.ref_colour[cam, paw] = self.last_colour[cam, paw] = tuple(col3)
@@ -294,7 +304,8 @@ class Tracker:
         return detect(self.crop_fn(cam, n), centre_uv, self.ref_colour[cam, paw], self.last_colour[cam, paw],
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
                       forward=self.forward[cam], n_segments=nseg,
-                      widen=params.recover_widen if self._lost(paw) and params.recover_widen > 1.0 else 1.0)
+                      widen=params.recover_widen if self._lost(paw) and params.recover_widen > 1.0 else 1.0,
+                      appearance=self.appearance, cam=cam)
 
     def _far_positions(self, n: int, paws: tuple[int, ...], pred3: dict) -> list[np.ndarray]:
         """3D of the other side's paws: this frame's where that side is done already, else the prediction."""

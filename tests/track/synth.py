@@ -28,8 +28,9 @@ def _look_at(eye, target, up=(0, 0, 1)):
 
 class SynthRig:
     def __init__(self, n_frames=80, size=(480, 200), seed=0, radius=4.0, stride=40.0, period=40,
-                 offsets=(0.0, 0.5, 0.5, 0.0), noise=4.0):
+                 offsets=(0.0, 0.5, 0.5, 0.0), noise=4.0, paw=PINK, belt=GREEN):
         self.n_frames, self.size, self.seed, self.radius, self.noise = n_frames, size, seed, radius, noise
+        self.paw, self.belt = tuple(paw), tuple(belt)
         W, H = size
         f = 500.0
         K = np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1]])
@@ -62,7 +63,7 @@ class SynthRig:
     def render_rgb(self, c, f):
         W, H = self.size
         rng = np.random.default_rng((self.seed, c, f))
-        img = np.empty((H, W, 3), np.uint8); img[:] = GREEN
+        img = np.empty((H, W, 3), np.uint8); img[:] = self.belt
         side = self.sides[c]
         L = self.calibration.coefs[c]
         for p, paw in enumerate(PAWS):
@@ -71,7 +72,7 @@ class SynthRig:
             cu, cv = project(L, self.centres[f, p])
             tu, tv = project(L, self.xyz[f, p])
             r = max(2, int(round(tv - cv)))
-            cv2.circle(img, (int(round(cu * 4)), int(round(cv * 4))), r * 4, PINK, -1, cv2.LINE_AA, shift=2)
+            cv2.circle(img, (int(round(cu * 4)), int(round(cv * 4))), r * 4, self.paw, -1, cv2.LINE_AA, shift=2)
         if self.noise:
             img = np.clip(img + rng.normal(0, self.noise, img.shape), 0, 255).astype(np.uint8)
         return img

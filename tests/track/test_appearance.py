@@ -1,0 +1,39 @@
+"""The paw's colour model is learned per trial from the init clicks (issue 12, part 4)."""
+from __future__ import annotations
+
+import numpy as np
+
+from labrig.track.pipeline import track_trial
+
+from .synth import SynthRig
+
+# A belt close to the paw's hue (a reddish rubber belt): within the fixed hue_tol / red_tol /
+# green_tol of the paw's colour and within tip_hue_tol of its hue, so the constants take the belt
+# for paw; the paw's learned colour distribution is far from the belt's pixels.
+PINKISH_BELT = (180, 110, 150)
+
+
+def _errors(rig, run):
+    own = [(c, p) for c in range(4) for p in range(4) if (p < 2) == (rig.sides[c] == "right")]
+    e = np.array([np.hypot(*(run.xy[1:, c, p] - rig.uv[1:, c, p]).T) for c, p in own])
+    return np.where(np.isfinite(e), e, 1e6)
+
+
+def test_a_paw_on_a_belt_of_its_own_hue_is_tracked_with_the_learned_appearance_only():
+    rig = SynthRig(n_frames=25, belt=PINKISH_BELT)
+    learned = track_trial(rig, rig.init_csv(), method="slic3d")
+    e = _errors(rig, learned)
+    assert np.median(e) < 2.0 and e.max() < 5.0
+    a = learned.params["appearance"]
+    assert a["separation"] > 0.95                      # paw and belt pixels told apart at its threshold
+    fixed = track_trial(rig, rig.init_csv(), method="slic3d", params={"appearance": "fixed"})
+    assert np.median(_errors(rig, fixed)) > 15.0       # the constants follow the belt
+
+
+def test_the_learned_model_is_stored_and_a_resumed_run_uses_it():
+    rig = SynthRig(n_frames=14, belt=PINKISH_BELT)
+    first = track_trial(rig, rig.init_csv(), method="slic3d", last_frame=7)
+    assert first.params["appearance"] is not None
+    resumed = track_trial(rig, None, method="slic3d", from_run=first, from_frame=8)
+    assert resumed.params["appearance"] == first.params["appearance"]
+    assert np.median(_errors(rig, resumed)[:, 7:]) < 2.0
