@@ -67,12 +67,14 @@ def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = Non
     major = {m: [] for m in methods}            # the band of each major error's first frame
     pending = {m: {} for m in methods}
     t_track = dict.fromkeys(methods, 0.0)
+    t_cpu = dict.fromkeys(methods, 0.0)
     first = ses[methods[0]].next_frame
     for n in range(first, n_frames):
         for m in methods:
-            t = time.perf_counter()
+            t, tc = time.perf_counter(), time.process_time()
             ses[m].step(pending[m]); pending[m] = {}
             t_track[m] += time.perf_counter() - t
+            t_cpu[m] += time.process_time() - tc
             xy = ses[m].run.xy[n]
             for c, p in own:
                 tu, tv = truth.uv[n, c, p]
@@ -101,9 +103,11 @@ def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = Non
         good = cells & (e2 <= WRONG_PX)
         bias = {p: (float(d2[:, :, p, 0][good[:, :, p]].mean()), float(d2[:, :, p, 1][good[:, :, p]].mean()))
                 for p in range(4) if good[:, :, p].any()}
+        bias_cam = {(c, p): (float(d2[:, c, p, 0][good[:, c, p]].mean()), float(d2[:, c, p, 1][good[:, c, p]].mean()))
+                    for c, p in own if good[:, c, p].any()}
         out[m] = dict(major=major[m] + long_runs, minor=minor, frames=n_frames, e2=e2[cells],
                       e2_band=[e2[f][cells[f]] for f in range(n_frames)], e3=e3.ravel(), bias=bias,
-                      track_s=t_track[m], io_s=io, counts=run.status_counts())
+                      bias_cam=bias_cam, track_s=t_track[m], cpu_s=t_cpu[m], io_s=io, counts=run.status_counts())
     return out
 
 
@@ -198,9 +202,12 @@ def _family_rows(results: list[dict], role: str) -> tuple[list[dict], dict]:
             b = [r["full"]["bias"][p] for r in rs if p in r["full"]["bias"]]
             if b:
                 bias.append(f"{PAWS[p]} {np.mean([x for x, _ in b]):+.2f},{np.mean([y for _, y in b]):+.2f}")
+        worst_cam = max(((max(abs(x), abs(y)), c, p) for r in rs for (c, p), (x, y) in r["full"]["bias_cam"].items()),
+                        default=(np.nan, 0, 0))
         rows.append(dict(benchmark=f"track {fam}: 2D bias dx,dy per paw", value=float(max(
             max(abs(x), abs(y)) for r in rs for x, y in r["full"]["bias"].values())), unit="px (worst |mean|)",
-            baseline="target < 1", note="; ".join(bias)))
+            baseline="target < 1", note="; ".join(bias) + f"; worst camera-paw {worst_cam[0]:.2f} px "
+                                                          f"(cam{worst_cam[1] + 1} {PAWS[worst_cam[2]]})"))
         for _, _, band in BANDS:
             n_band = sum(r["bands"].count(band) for r in rs)
             if not n_band:
@@ -217,12 +224,39 @@ def _family_rows(results: list[dict], role: str) -> tuple[list[dict], dict]:
     return rows, worst
 
 
+HELD_OUT_FRAMES = 400          # one seed per family (the run must finish in ~15 min on a loaded 2-core machine)
+TUNING_FRAMES = 200
+
+
+def _accuracy_job(job: tuple) -> dict:
+    seed, n_frames, methods, fam = job
+    return accuracy(seed, n_frames, methods, family=fam)
+
+
+def _run_jobs(jobs: list[tuple]) -> list[dict]:
+    """The trials in up to 2 worker processes (each trial tracks in one process; speed is per process)."""
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+    workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
+    if workers == 1:
+        return [_accuracy_job(j) for j in jobs]
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as ex:
+        return list(ex.map(_accuracy_job, jobs))
+
+
 def run(quick: bool) -> list[dict]:
     from labrig.sim.family import HELD_OUT, TUNING
-    n_frames = 150 if quick else 300
-    held = [accuracy(s, n_frames, ("full",), family=f) for f in HELD_OUT
-            for s in (HELD_OUT_SEEDS[:1] if quick else HELD_OUT_SEEDS)]
-    tuned = [] if quick else [accuracy(s, n_frames, ("full",), family=f) for f in TUNING for s in TUNING_SEEDS]
+    n_held = 150 if quick else HELD_OUT_FRAMES
+    n_tune = TUNING_FRAMES
+    jobs = [(s, n_held, ("full",), f) for f in HELD_OUT for s in (HELD_OUT_SEEDS[:1] if quick else HELD_OUT_SEEDS)]
+    n_h = len(jobs)
+    if not quick:
+        jobs += [(s, n_tune, ("full",), f) for f in TUNING for s in TUNING_SEEDS]
+        jobs.append((0, n_tune, METHODS, None))    # the methods side by side on the legacy scene
+    results = _run_jobs(jobs)
+    held, tuned = results[:n_h], results[n_h:n_h + (len(TUNING) * len(TUNING_SEEDS) if not quick else 0)]
+    legacy = results[n_h + len(tuned):]
     rows, worst = _family_rows(held, "held-out")
     rows.insert(0, dict(benchmark="track held-out: worst family", value=worst["major"], unit="corrections/1000",
                         baseline="paper 2.54 / 5.29 / 1.5 px",
@@ -230,18 +264,30 @@ def run(quick: bool) -> list[dict]:
                              f" held-out families {', '.join(HELD_OUT)}; tuning {', '.join(TUNING)}"))
     if tuned:
         rows += _family_rows(tuned, "TUNING family (not held out)")[0]
-    if not quick:      # the methods side by side on the legacy scene (the simulator before families; tuned on)
-        rows += _method_rows([accuracy(0, n_frames)], n_frames)
+    if legacy:         # the methods side by side on the legacy scene (the simulator before families; tuned on)
+        rows += _method_rows(legacy, n_tune)
     total_frames = sum(r["full"]["frames"] for r in held)
     track_s = sum(r["full"]["track_s"] for r in held)
     io_s = sum(r["full"]["io_s"] for r in held)
+    cpu_s = sum(r["full"]["cpu_s"] for r in held)
     fps = (total_frames - len(held)) / max(1e-9, track_s - io_s)
+    fps_cpu = (total_frames - len(held)) / max(1e-9, cpu_s - io_s)
     rows.append(dict(benchmark="track full: speed (held-out families)", value=fps, unit="4-camera frames/s",
-                     baseline="target 25; paper 1.06", note="1 process, excluding sim rendering"))
+                     baseline="target 25; paper 1.06",
+                     note=f"1 process, wall clock, excluding sim rendering; {fps_cpu:.1f} frames/s by the "
+                          f"process's CPU time (the machine's load: {_load()})"))
     sp = superpixel_speed(10 if quick else 30)
     rows.append(dict(benchmark="superpixels numba SLIC 141x81", value=sp["numba"], unit="ms",
                      baseline=f"skimage {sp['skimage']:.2f} ms", note="~147 segments, paw crop from the sim"))
     return rows
+
+
+def _load() -> str:
+    import os
+    try:
+        return "load average " + " ".join(f"{x:.1f}" for x in os.getloadavg()) + f" on {os.cpu_count()} CPUs"
+    except OSError:
+        return "unknown"
 
 
 def _method_rows(results: list[dict], n_frames: int) -> list[dict]:

@@ -92,6 +92,13 @@ class Appearance:
     superpixel_max: float
     length_px: dict[int, float]            # camera index -> the clicked paws' largest extent, px
     separation: float                      # share of paw and background pixels told apart at pixel_max
+    spread: tuple[float, float, float] = (np.nan, np.nan, np.nan)   # (green, hue, red) std of the paw's pixels
+
+    def feature_scales(self, k: float) -> tuple[float, ...]:
+        """Scales of Eq. 3's eight features for the fusion (labrig.track.fusion.normalise): k spreads of
+        the paw's colour for F1-F6, min-max (NaN) for the distances F7, F8."""
+        g, h, r = self.spread
+        return (k * g, k * g, k * h, k * h, k * r, k * r, np.nan, np.nan)
 
     def distance(self, r: np.ndarray, g: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Mahalanobis distance to the paw's colour, of channel arrays of any (equal) shape."""
@@ -124,13 +131,13 @@ class Appearance:
     def to_dict(self) -> dict:
         return {"mean": list(self.mean), "icov": [list(r) for r in self.icov], "pixel_max": self.pixel_max,
                 "superpixel_max": self.superpixel_max, "length_px": {str(k): v for k, v in self.length_px.items()},
-                "separation": self.separation}
+                "separation": self.separation, "spread": list(self.spread)}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Appearance":
         return cls(tuple(d["mean"]), tuple(tuple(r) for r in d["icov"]), float(d["pixel_max"]),
                    float(d["superpixel_max"]), {int(k): float(v) for k, v in d["length_px"].items()},
-                   float(d.get("separation", 1.0)))
+                   float(d.get("separation", 1.0)), tuple(d.get("spread", (np.nan,) * 3)))
 
 
 @dataclasses.dataclass
@@ -190,4 +197,17 @@ def learn(samples: list[ClickSample]) -> Appearance:
     for s in good:
         lengths[s.cam] = max(lengths.get(s.cam, 0.0), s.extent_px)
     return Appearance(tuple(float(v) for v in mu), tuple(tuple(float(v) for v in r) for r in icov), t, 1.5 * t,
-                      lengths, float(1.0 - cost[i] / 2.0))
+                      lengths, float(1.0 - cost[i] / 2.0), _ghr_spread(core if core.shape[0] >= 6 else paw))
+
+
+def _ghr_spread(x: np.ndarray) -> tuple[float, float, float]:
+    """(green, hue, red) standard deviations of colour-space samples (floored at the noise)."""
+    g = x[:, 2] - (x[:, 0] - x[:, 1]) / 3.0
+    r = g + x[:, 0]
+    b = g - x[:, 1]
+    rgb = np.clip(np.stack([r, g, b], axis=-1), 0, 255).astype(np.uint8)[:, None, :]
+    hue = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)[:, 0, 0].astype(np.float64)
+    ang = hue * (2 * np.pi / 180.0)
+    c = np.hypot(np.cos(ang).mean(), np.sin(ang).mean())
+    hue_sd = float(np.sqrt(max(-2.0 * np.log(max(c, 1e-9)), 0.0)) * 180.0 / (2 * np.pi))
+    return (max(float(g.std()), NOISE_DN), max(hue_sd, 1.0), max(float(r.std()), NOISE_DN))

@@ -70,7 +70,8 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     st = ft.superpixel_stats(labels, g, h, r, x0, y0, blue=b if appearance is not None else None)
     corner = (x0 if forward > 0 else x1 - 1, y1 - 1)
     F = ft.eq3_features(st, ref0, prev, corner, center)
-    score = fuse(F, weights)
+    scales = appearance.feature_scales(params.colour_norm) if appearance is not None and params.colour_norm else None
+    score = fuse(F, weights, scales)
     near = np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px * widen
     if appearance is not None:
         assert st.b is not None

@@ -25,6 +25,8 @@ from numba import njit
 from labrig.errors import TrackingError
 
 HUE_PERIOD = 180.0
+_COS = np.cos(np.arange(180) * (2 * np.pi / 180.0))
+_SIN = np.sin(np.arange(180) * (2 * np.pi / 180.0))
 
 
 def crop_window(center: ArrayLike, half: tuple[int, int], size: tuple[int, int]) -> tuple[int, int, int, int] | None:
@@ -85,33 +87,35 @@ class SuperpixelStats:
 
 def superpixel_stats(labels: np.ndarray, green: np.ndarray, hue: np.ndarray, red: np.ndarray,
                      x0: int = 0, y0: int = 0, blue: np.ndarray | None = None) -> SuperpixelStats:
-    """Means of the channels and coordinates per label (labels dense 0..K-1)."""
+    """Means of the channels and coordinates per label (labels dense 0..K-1); blue's too when given."""
     lab = np.ascontiguousarray(labels, dtype=np.int32)
     K = int(lab.max()) + 1
-    ang = hue.astype(np.float64) * (2 * np.pi / HUE_PERIOD)
-    acc = _accumulate(lab, np.ascontiguousarray(green, np.float64), np.cos(ang), np.sin(ang),
-                      np.ascontiguousarray(red, np.float64), K)
+    f32 = np.float32
+    acc = _accumulate(lab, np.ascontiguousarray(green, f32), np.ascontiguousarray(hue, f32), _COS, _SIN,
+                      np.ascontiguousarray(red, f32), np.ascontiguousarray(green if blue is None else blue, f32), K)
     cnt = acc[:, 0]
     safe = np.maximum(cnt, 1)
     hmean = (np.arctan2(acc[:, 3], acc[:, 2]) * (HUE_PERIOD / (2 * np.pi))) % HUE_PERIOD
-    bmean = None if blue is None else np.bincount(lab.ravel(), weights=np.asarray(blue, np.float64).ravel(),
-                                                  minlength=K) / safe
     return SuperpixelStats(count=cnt, g=acc[:, 1] / safe, h=hmean, r=acc[:, 4] / safe,
-                           u=acc[:, 5] / safe + x0, v=acc[:, 6] / safe + y0, vmax=acc[:, 7] + y0, b=bmean)
+                           u=acc[:, 5] / safe + x0, v=acc[:, 6] / safe + y0, vmax=acc[:, 7] + y0,
+                           b=None if blue is None else acc[:, 8] / safe)
 
 
 @njit(cache=True)
-def _accumulate(lab: np.ndarray, g: np.ndarray, hc: np.ndarray, hs: np.ndarray, r: np.ndarray,
-                K: int) -> np.ndarray:
-    """One pass over the pixels: count, sums of g, cos h, sin h, r, col, row; max row (bincount in one loop)."""
-    acc = np.zeros((K, 8))
+def _accumulate(lab: np.ndarray, g: np.ndarray, hue: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray,
+                r: np.ndarray, b: np.ndarray, K: int) -> np.ndarray:
+    """One pass over the pixels: count, sums of g, cos h, sin h, r, col, row; max row; sum of b.
+
+    cos_t, sin_t: tables per whole hue (OpenCV's are integers 0..179; others are rounded)."""
+    acc = np.zeros((K, 9))
     acc[:, 7] = -1.0
     H, W = lab.shape
     for y in range(H):
         for x in range(W):
             k = lab[y, x]
-            acc[k, 0] += 1.0; acc[k, 1] += g[y, x]; acc[k, 2] += hc[y, x]; acc[k, 3] += hs[y, x]
-            acc[k, 4] += r[y, x]; acc[k, 5] += x; acc[k, 6] += y
+            i = int(hue[y, x] + 0.5) % 180
+            acc[k, 0] += 1.0; acc[k, 1] += g[y, x]; acc[k, 2] += cos_t[i]; acc[k, 3] += sin_t[i]
+            acc[k, 4] += r[y, x]; acc[k, 5] += x; acc[k, 6] += y; acc[k, 8] += b[y, x]
             if y > acc[k, 7]:
                 acc[k, 7] = y
     return acc

@@ -23,8 +23,13 @@ WEIGHTS_F: tuple[float, ...] = (2, 0, 4, 2, 2, 0, 1, 4)
 WEIGHTS_H: tuple[float, ...] = (2, 0, 4, 1, 2, 0, 2, 4)
 
 
-def normalise(F: np.ndarray) -> np.ndarray:
-    """Guarded min-max per column of (K, 8): 0 for the best (smallest) value, 1 for the worst."""
+def normalise(F: np.ndarray, scales: Sequence[float] | None = None) -> np.ndarray:
+    """Guarded min-max per column of (K, 8): 0 for the best (smallest) value, 1 for the worst.
+
+    ``scales`` (one per column, NaN: min-max): a column with a scale is F / scale clipped to
+    [0, 1] instead (the learned appearance's colour spread: a superpixel is judged against the
+    paw's colour, not only against the other superpixels of the window).
+    """
     F = np.asarray(F, dtype=np.float64)
     if F.ndim != 2:
         raise TrackingError(f"features must be (K, n), got {F.shape}")
@@ -33,17 +38,21 @@ def normalise(F: np.ndarray) -> np.ndarray:
     ok = span > 1e-12
     out = np.zeros_like(F)
     out[:, ok] = (F[:, ok] - lo[ok]) / span[ok]
+    if scales is not None:
+        sc = np.asarray(scales, dtype=np.float64)
+        use = np.isfinite(sc) & (sc > 0)
+        out[:, use] = np.minimum(F[:, use] / sc[use], 1.0)
     return out
 
 
-def fuse(F: np.ndarray, weights: Sequence[float]) -> np.ndarray:
-    """(K,) score = sum_k W_k (1 - N_k) / sum W  (= 1 - PF of Eq. 6); lower is better."""
+def fuse(F: np.ndarray, weights: Sequence[float], scales: Sequence[float] | None = None) -> np.ndarray:
+    """(K,) score = sum_k W_k (1 - N_k) / sum W  (= 1 - PF of Eq. 6); lower is better (scales: normalise)."""
     w = np.asarray(weights, dtype=np.float64)
     if w.shape != (F.shape[1],):
         raise TrackingError(f"{w.size} weights for {F.shape[1]} features")
     if w.sum() <= 0 or np.any(w < 0):
         raise TrackingError(f"weights must be non-negative with a positive sum, got {tuple(weights)}")
-    return normalise(F) @ w / w.sum()
+    return normalise(F, scales) @ w / w.sum()
 
 
 def best_candidates(score: np.ndarray, n: int = 3) -> np.ndarray:

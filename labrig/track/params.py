@@ -58,6 +58,8 @@ class TrackParams:
     # 'learned': the paw's colour model and thresholds come from each trial's init clicks
     # (labrig.track.appearance); 'fixed': the constants below (hue_tol ... tip_min_red, tip_radius)
     appearance: str = "learned"
+    colour_norm: float | None = 3.0    # learned: Eq. 3's colour features scaled by this many of the paw's
+    #                                    spreads in the fusion (None: the paper's min-max per window)
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
     red_tol: float = 70.0              # absolute red distance to the initial paw colour
     green_tol: float = 70.0            # absolute green distance

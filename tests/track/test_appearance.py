@@ -37,3 +37,12 @@ def test_the_learned_model_is_stored_and_a_resumed_run_uses_it():
     resumed = track_trial(rig, None, method="slic3d", from_run=first, from_frame=8)
     assert resumed.params["appearance"] == first.params["appearance"]
     assert np.median(_errors(rig, resumed)[:, 7:]) < 2.0
+
+
+def test_the_fusion_scales_colour_features_by_the_learned_spread():
+    from labrig.track.fusion import normalise
+    F = np.array([[0.0, 0, 1, 0, 2, 0, 5, 1], [4.0, 0, 10, 0, 40, 0, 9, 3]])
+    N = normalise(F, (3.0, 3.0, 3.0, 3.0, 30.0, 30.0, np.nan, np.nan))
+    assert np.allclose(N[:, 0], [0.0, 1.0]) and np.allclose(N[:, 2], [1 / 3, 1.0]) and np.allclose(N[:, 4], [2 / 30, 1.0])
+    assert np.allclose(N[:, 6], [0.0, 1.0])                      # distances stay min-max
+    assert np.allclose(normalise(F)[:, 2], [0.0, 1.0])           # the paper's min-max without scales
