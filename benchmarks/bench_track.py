@@ -234,15 +234,45 @@ def _accuracy_job(job: tuple) -> dict:
 
 
 def _run_jobs(jobs: list[tuple]) -> list[dict]:
-    """The trials in up to 2 worker processes (each trial tracks in one process; speed is per process)."""
+    """The trials in up to 2 forked worker processes (each trial tracks in one process; the speed
+    figure is per process). Jobs are shared out by their size (frames x methods)."""
     import multiprocessing as mp
     import os
-    from concurrent.futures import ProcessPoolExecutor
     workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
     if workers == 1:
         return [_accuracy_job(j) for j in jobs]
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as ex:
-        return list(ex.map(_accuracy_job, jobs))
+    share: list[list[int]] = [[] for _ in range(workers)]
+    load = [0] * workers
+    for i in sorted(range(len(jobs)), key=lambda i: -jobs[i][1] * len(jobs[i][2])):
+        w = load.index(min(load)); share[w].append(i); load[w] += jobs[i][1] * len(jobs[i][2])
+    ctx = mp.get_context("fork")               # forked: the workers need not import this file by name
+    q = ctx.Queue()
+
+    def work(idx: list[int]) -> None:
+        for i in idx:
+            try:
+                q.put((i, _accuracy_job(jobs[i])))
+            except Exception as exc:           # reported by the parent, not a silent hang
+                q.put((i, RuntimeError(f"trial {jobs[i]}: {exc!r}")))
+
+    procs = [ctx.Process(target=work, args=(idx,)) for idx in share]
+    for p in procs:
+        p.start()
+    out: dict[int, dict] = {}
+    import queue
+    while len(out) < len(jobs):
+        try:
+            i, res = q.get(timeout=60)
+        except queue.Empty:
+            if not any(p.is_alive() for p in procs):
+                raise RuntimeError("a benchmark worker died") from None
+            continue
+        if isinstance(res, Exception):
+            raise res
+        out[i] = res
+    for p in procs:
+        p.join()
+    return [out[i] for i in range(len(jobs))]
 
 
 def run(quick: bool) -> list[dict]:
