@@ -14,6 +14,12 @@ says which and writes the sure ones to an init file).
 
 A blob's point is its tip (labrig.track.features.outline_bottom), the point
 the tracker reports.
+
+``prior``: the paw colour model learned on a previous trial of the same
+subject (labrig.track.appearance, stored with its tracking run; found by
+labrig.track.subject_prior): the paw-coloured pixels are then those within
+its learned threshold, not the rig-wide constants (a belt or fur the
+constants take for paw no longer hides the paws).
 """
 from __future__ import annotations
 
@@ -27,6 +33,7 @@ from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.track import features as ft
+from labrig.track.appearance import Appearance
 from labrig.track.init import Points
 
 logger = logging.getLogger(__name__)
@@ -49,11 +56,13 @@ class FoundPaws:
         return Points({(self.frame, c, p): (float(xy[0]), float(xy[1])) for (c, p), xy in self.points.items()})
 
 
-def blobs(rgb: np.ndarray, median_ksize: int = 3) -> list[tuple[float, float, int]]:
-    """(u, v, area) of the tips of paw-coloured blobs in a full frame."""
-    g, h, r = ft.channels(rgb, median_ksize)
-    b = rgb[..., 2].astype(np.float32)
-    mask = ((r - g >= MIN_PINK) & (r >= MIN_RED) & (b >= g - 10.0)).astype(np.uint8)
+def blobs(rgb: np.ndarray, median_ksize: int = 3, prior: Appearance | None = None) -> list[tuple[float, float, int]]:
+    """(u, v, area) of the tips of paw-coloured blobs in a full frame (prior: a learned paw colour model)."""
+    g, h, r, b = ft.channels_b(rgb, median_ksize)
+    if prior is not None:
+        mask = prior.pixels(r, g, b).astype(np.uint8)
+    else:
+        mask = ((r - g >= MIN_PINK) & (r >= MIN_RED) & (b >= g - 10.0)).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
     out = []
     for k in range(1, n):
@@ -75,7 +84,8 @@ def _differs_side(a, b) -> bool:
     return any(float(np.linalg.norm(np.subtract(a[k][:3], b[k][:3]))) > 3.0 for k in (1, 2))
 
 
-def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: float, z_range, front_hind_mm):
+def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: float, z_range, front_hind_mm,
+                  prior: Appearance | None = None):
     """[(cost, front (x, y, z, pair), hind (x, y, z, pair))] of a side, best first."""
     W, H = src.size
     cams = [c for c, s in enumerate(src.camera_sides) if s == side]
@@ -85,7 +95,7 @@ def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: 
     if any(f is None for f in frames):
         raise TrackingError(f"camera {src.camera_names[cams[0]]} or {src.camera_names[cams[1]]} has no frame "
                             f"{frame}: start on a frame every camera recorded")
-    ba, bb = (blobs(np.ascontiguousarray(f)) for f in frames)
+    ba, bb = (blobs(np.ascontiguousarray(f), prior=prior) for f in frames)
     cands = []                                      # (reproj px, xyz, uv_a, uv_b)
     for ua in ba:
         for ub in bb:
@@ -118,14 +128,15 @@ def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: 
 
 
 def find_paws(src, frame: int = 0, max_reproj_px: float = 3.0, z_range=(-3.0, 11.0),
-              front_hind_mm=(15.0, 90.0)) -> FoundPaws:
-    """The paws of every side at ``frame`` (see module docstring)."""
+              front_hind_mm=(15.0, 90.0), prior: Appearance | None = None) -> FoundPaws:
+    """The paws of every side at ``frame`` (see module docstring; prior: the subject's learned colours)."""
     if src.calibration is None:
         raise TrackingError("automatic start needs a calibration: attach one (labrig calibrate)")
     coefs = np.asarray(src.calibration.coefs, float)
     options, pairs = {}, {}
     for side in ("right", "left"):
-        options[side], pairs[side] = _side_options(src, coefs, side, frame, max_reproj_px, z_range, front_hind_mm)
+        options[side], pairs[side] = _side_options(src, coefs, side, frame, max_reproj_px, z_range, front_hind_mm,
+                                                   prior)
     # the four paws together: the front paws of both sides, and the hind paws, are near each other in X
     # (a pink thing far behind, the tail's end on the belt, is not a paw)
     # a side may find nothing (both its paws hidden): its option is None, at a cost NOTHING

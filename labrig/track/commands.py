@@ -122,8 +122,15 @@ def _automatic_start(trial: str):
     from labrig.track.autostart import find_paws
     from labrig.track.init import write_points
     from labrig.track.source import as_source
+    from labrig.track.subject_prior import subject_appearance
     src = as_source(trial)
-    found = find_paws(src)
+    prior = subject_appearance(trial)
+    if prior is not None:
+        print(f"automatic start: the paw colours learned on {prior[1]} (same subject)", file=sys.stderr)
+    found = find_paws(src, prior=prior[0] if prior is not None else None)
+    if prior is not None and found.unsure:            # the subject's colours did not suit this trial: the rig's
+        plain = find_paws(src)
+        found = plain if len(plain.unsure) < len(found.unsure) else found
     path = Path(trial).with_suffix(".init.csv")
     write_points(found.as_points(), path, src.camera_names)
     if found.unsure:
@@ -132,7 +139,7 @@ def _automatic_start(trial: str):
         raise TrackingError(f"automatic start is unsure of {which} at frame {found.frame}: add their clicks to "
                             f"{path} (the sure paws are in it) and run labrig track {trial} --init {path}")
     print(f"automatic start: all four paws found at frame {found.frame} (written to {path})", file=sys.stderr)
-    return found.as_points()
+    return str(path)                   # the init file (track_and_store passes init on as a path)
 
 
 def _template(a: argparse.Namespace) -> int:

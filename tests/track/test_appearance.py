@@ -46,3 +46,24 @@ def test_the_fusion_scales_colour_features_by_the_learned_spread():
     assert np.allclose(N[:, 0], [0.0, 1.0]) and np.allclose(N[:, 2], [1 / 3, 1.0]) and np.allclose(N[:, 4], [2 / 30, 1.0])
     assert np.allclose(N[:, 6], [0.0, 1.0])                      # distances stay min-max
     assert np.allclose(normalise(F)[:, 2], [0.0, 1.0])           # the paper's min-max without scales
+
+
+def test_the_tip_of_a_long_paw_chosen_at_its_rear_end_is_under_its_centre():
+    """Part 2's hind-paw bias: the hind weights favour the rear superpixel; a blob cut to a fixed
+    radius around it lost the paw's front end and the tip moved back (~2 px on the simulator)."""
+    import cv2
+
+    from labrig.track import features as ft
+    from labrig.track.superpixels import NumbaSlic
+    img = np.zeros((60, 120, 3), np.uint8); img[:] = (70, 190, 60)
+    cv2.ellipse(img, (60, 30), (32, 9), 0, 0, 360, (235, 110, 170), -1)
+    labels = NumbaSlic().segment(img, 60)
+    g, h, r = ft.channels(img, 3)
+    st = ft.superpixel_stats(labels, g, h, r)
+    pink = (st.r - st.g) > 60
+    k = int(np.flatnonzero(pink)[np.argmin(st.u[pink])])         # the rearmost paw superpixel
+    pixels = (r - g) > 60
+    u_old, _ = ft.paw_point(labels, st, k, 0, 0, radius=30.0, pixels=pixels)
+    u_new, v_new = ft.paw_point(labels, st, k, 0, 0, radius=66.0, member=pink, recentre=True, pixels=pixels)
+    assert abs(u_new - 60) <= 1.0 and abs(v_new - 40) <= 1.0
+    assert u_old < 58.0                                          # the fixed cut: pulled toward k

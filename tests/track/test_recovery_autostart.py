@@ -72,3 +72,43 @@ def test_automatic_start_names_the_paw_it_is_unsure_of():
 
 def rig_source(rig):
     return CallableSource(rig.render_rgb, rig.n_frames, rig.calibration, camera_sides=rig.sides)
+
+
+def _write_trial(rig, path, n):
+    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
+    W, H = rig.size
+    cams = [CameraSpec(nm, W, H, bayer=None, side=s) for nm, s in zip(rig.camera_names, rig.sides)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    w = TrialWriter.create(path, cameras=cams, n_frames=n, rate_hz=250.0, meta=TrialMeta("m1", "s1", path.stem, "test"),
+                           calibration=rig.calibration, check_disk=False)
+    for f in range(n):
+        for c in range(4):
+            w.write_frame(c, f, rgb=rig.render_rgb(c, f), counter=f, cam_timestamp=f / 250, host_time=0.0, pulse=f)
+    return w.close(complete=True)
+
+
+def test_automatic_start_uses_the_colours_learned_on_a_previous_trial_of_the_subject(tmp_path, capsys):
+    """On a belt the rig-wide colour constants take for paw, nothing is found without a prior; with the
+    subject's previous trial (tracked from clicks: its learned appearance is stored) all four paws are."""
+    from labrig.cli import main
+    from labrig.store.trial import read_tracking_run
+    from labrig.track.subject_prior import subject_appearance
+    from labrig.track.source import as_source
+    belt = (180, 110, 150)
+    first = SynthRig(n_frames=4, belt=belt, seed=5)
+    p1 = _write_trial(first, tmp_path / "m1" / "s1" / "test-t1.h5", 4)
+    (tmp_path / "i.csv").write_text(first.init_csv())
+    assert main(["track", str(p1), "--init", str(tmp_path / "i.csv"), "--method", "slic3d"]) == 0
+    rig = SynthRig(n_frames=4, belt=belt, seed=1, offsets=(0.2, 0.7, 0.7, 0.2))
+    p2 = _write_trial(rig, tmp_path / "m1" / "s2" / "test-t2.h5", 4)
+    assert find_paws(as_source(str(p2))).points == {}              # without the prior: the belt hides the paws
+    prior = subject_appearance(p2)
+    assert prior is not None and prior[1].name == "test-t1.h5"
+    found = find_paws(as_source(str(p2)), prior=prior[0])
+    assert found.unsure == [] and len(found.points) == 8
+    for (c, p), xy in found.points.items():
+        assert np.hypot(*(xy - rig.uv[0, c, p])) < 2.5
+    capsys.readouterr()
+    assert main(["track", str(p2), "--method", "slic3d"]) == 0     # no --init: started from the prior, no click
+    assert "same subject" in capsys.readouterr().err
+    assert read_tracking_run(p2).status[0].max() >= 0
