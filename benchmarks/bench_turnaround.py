@@ -8,8 +8,12 @@ sequential O_DIRECT write measured in the same run (``measure_write_speed``,
 1 GiB): the ratio says how close saving gets to the disk. Trial sizes: RGB
 (raw dropped after debayering), raw-only, and Blosc2-LZ4 / Zstd compressed
 RGB measured on 40 frames of the same trial (hdf5plugin, read back with
-h5py). Tracking time (c) is not measured here (see bench_track.py for the
-tracker's per-frame cost). Set LABRIG_BENCH_DIR to choose the disk; the
+h5py). (c) last pulse -> tracked: the trial (calibrated, its init file from
+the scene's frame-0 truth, as a user's clicks) is handed to the lab worker in
+this process (``track_store_now``: scan, claim, track with the full method,
+store the run), timed from the moment RGB is ready; the replayed 8-frame loop
+makes the paws jump back every 8 frames, so the tracker's recovery runs more
+often than on a real trial. Set LABRIG_BENCH_DIR to choose the disk; the
 trial is deleted at once.
 """
 from __future__ import annotations
@@ -23,6 +27,8 @@ import numpy as np
 
 from labrig.acquire.rig import open_rig
 from labrig.config import default_config
+from labrig.demo import init_rows
+from labrig.service.worker import track_store_now
 from labrig.store.diskio import measure_write_speed
 from labrig.store.trial import TrialMeta, open_trial
 from labrig.sim.backend import scene_for_config
@@ -57,6 +63,20 @@ def _compressed(path: Path, frames: np.ndarray) -> list[tuple[str, float, float]
     return out
 
 
+def _warm_worker(rig, cfg, scene) -> None:
+    """Record, track and delete a 16-frame trial: compiles the tracker's kernels in this process."""
+    from labrig.store.trial import trial_path
+    meta = TrialMeta("bench", "bench", "warmup", cfg.rig_name)
+    tp = trial_path(cfg.data_dir, meta)
+    tp.parent.mkdir(parents=True, exist_ok=True)
+    init = tp.with_name(f"{tp.stem}.init.csv")
+    init.write_text(init_rows(scene.truth.uv, scene.camera_names, scene.sides, np.random.default_rng(0)))
+    s = rig.recorder(save_mode="after").record(meta, 16)
+    track_store_now(cfg.data_dir)
+    s.path.unlink()
+    init.unlink()
+
+
 def run(quick: bool) -> list[dict]:
     n = 200 if quick else 1000
     rows = []
@@ -64,8 +84,22 @@ def run(quick: bool) -> list[dict]:
         d = Path(d)
         plain = measure_write_speed(d, nbytes=1 << 30)
         cfg = default_config().model_copy(update={"data_dir": d / "data"})
-        with open_rig(cfg, sim_source=scene_for_config(cfg, scene_frames=PRERENDER), prerender=PRERENDER) as rig:
-            s = rig.recorder(save_mode="after").record(TrialMeta("bench", "bench", f"n{n}", cfg.rig_name), n)
+        scene = scene_for_config(cfg, scene_frames=PRERENDER)
+        (d / "cal.json").write_text(scene.calibration.to_json())
+        cfg = cfg.model_copy(update={"calibration": d / "cal.json"})
+        meta = TrialMeta("bench", "bench", f"n{n}", cfg.rig_name)
+        (d / "data").mkdir()
+        with open_rig(cfg, sim_source=scene, prerender=PRERENDER) as rig:
+            from labrig.store.trial import trial_path
+            tp = trial_path(cfg.data_dir, meta)
+            tp.parent.mkdir(parents=True, exist_ok=True)
+            tp.with_name(f"{tp.stem}.init.csv").write_text(
+                init_rows(scene.truth.uv, scene.camera_names, scene.sides, np.random.default_rng(0)))
+            _warm_worker(rig, cfg, scene)       # a running lab worker has its tracker compiled already
+            s = rig.recorder(save_mode="after").record(meta, n)
+            t_rgb = time.perf_counter()
+            outcomes = track_store_now(cfg.data_dir)
+            tracked_s = s.rgb_ready_s + (time.perf_counter() - t_rgb)
             rgb_size = s.path.stat().st_size
             with open_trial(s.path) as r:
                 sample = np.stack([r.rgb(0, k) for k in range(min(40, n))])
@@ -81,14 +115,23 @@ def run(quick: bool) -> list[dict]:
     note = f"{len(s.cameras)} cams x {n} frames 2048x700 @ {s.rate_hz:.0f} Hz, sim backend ({PRERENDER} pre-rendered)"
     rows.append({"benchmark": "turnaround: frames dropped", "value": float(dropped), "unit": "frames",
                  "baseline": "0 expected", "note": note + ("" if s.complete else f"; INCOMPLETE: {s.reason}")})
+    backlog_s = max(0.0, raw_gb * 1e9 / plain - n / s.rate_hz)     # raw not writable during the capture
     rows.append({"benchmark": "turnaround: (a) last pulse -> raw safe on disk", "value": s.raw_safe_s, "unit": "s",
-                 "baseline": "target < 1 s", "note": f"{raw_gb:.2f} GB raw written during the capture (O_DIRECT)"})
+                 "baseline": f"target < 1 s; disk-bound {backlog_s:.1f} s",
+                 "note": f"{raw_gb:.2f} GB raw written during the capture (O_DIRECT) at {raw_gb / (n / s.rate_hz):.2f}"
+                         f" GB/s needed; at the plain write speed {backlog_s:.1f} s would remain after the last "
+                         f"pulse (ratio {s.raw_safe_s / backlog_s if backlog_s else float('nan'):.2f}x)"})
     t_plain_rgb = (rgb_gb + raw_gb) * 1e9 / plain     # write RGB + read raw back, at the plain speed
     rows.append({"benchmark": "turnaround: (b) last pulse -> RGB ready", "value": s.rgb_ready_s, "unit": "s",
                  "baseline": f"plain write of the RGB {rgb_gb * 1e9 / plain:.1f} s",
                  "note": f"{rgb_gb:.2f} GB RGB; ratio to a plain write of the same bytes "
                          f"{s.rgb_ready_s / (rgb_gb * 1e9 / plain):.2f}x; raw read back + RGB written at "
                          f"the plain speed would be {t_plain_rgb:.1f} s"})
+    done = [o for o in outcomes if o.outcome == "tracked"]
+    rows.append({"benchmark": "turnaround: (c) last pulse -> trial tracked", "value": tracked_s, "unit": "s",
+                 "baseline": f"(b) {s.rgb_ready_s:.1f} s",
+                 "note": (f"lab worker in this process, full method, {n} frames: run stored"
+                          if done else f"NOT TRACKED: {[(o.outcome, o.message) for o in outcomes]}")})
     rows.append({"benchmark": "turnaround: plain sequential write, same disk", "value": plain / 1e6,
                  "unit": "MB/s", "baseline": "", "note": "measure_write_speed: 1 GiB O_DIRECT + fsync, same run"})
     per_frame = len(s.cameras) * n

@@ -28,6 +28,9 @@ def register(sub) -> None:
     p.add_argument("--tracker", default=None, metavar="MODULE:FUNCTION",
                    help="another tracker with the signature of labrig.track.pipeline.track_trial "
                         "(importable on every Dask worker)")
+    p.add_argument("--no-autostart", action="store_true",
+                   help="track only trials with an init file (default: the others start from the automatic "
+                        "start, and those it is unsure of are listed 'needs clicks')")
     p.add_argument("--until-idle", action="store_true", help="exit when nothing is left to track")
     p.add_argument("--retry-failed", action="store_true", help="forget the failed attempts first")
     p.add_argument("--log-level", default="INFO")
@@ -51,7 +54,8 @@ def _worker(args) -> int:
     settings = WorkerSettings(retries=args.retries, lease=args.lease, scan_interval=args.scan_interval,
                               poll=args.poll, backoff=args.backoff,
                               options={"method": args.method, "params": params},
-                              track_fn=_tracker(args.tracker) if args.tracker else None)
+                              track_fn=_tracker(args.tracker) if args.tracker else None,
+                              autostart=not args.no_autostart)
     if not args.data.is_dir():
         raise ConfigError(f"lab store {args.data} does not exist or is not a directory")
     if args.retry_failed:
@@ -68,7 +72,9 @@ def _worker(args) -> int:
         ex.close()
     n_ok = sum(o.outcome == "tracked" for o in out)
     n_bad = sum(o.outcome == "failed" for o in out)
-    logging.getLogger(__name__).info("lab worker stopped: %d trials tracked, %d failed attempts", n_ok, n_bad)
+    n_click = sum(o.outcome == "needs clicks" for o in out)
+    logging.getLogger(__name__).info("lab worker stopped: %d trials tracked, %d failed attempts, %d need clicks",
+                                     n_ok, n_bad, n_click)
     return 0
 
 

@@ -3,11 +3,15 @@
 A periodic scan walks ``DATA`` (``os.scandir`` via rglob: plain directory
 listings, which work on NFS and SMB where inotify sees nothing written by other
 machines). A trial is work when it is complete (not ``.partial``, its writer
-finished), has no readable tracking run, has an init file (``{stem}.init.csv``
-beside it, or ``init.csv`` in its directory), is not claimed by a live worker
-and has not used up its attempts. A cache of (size, mtime) keeps finished
-trials from being reopened on every scan. A trial without a calibration or an
-init file waits (listed so) and is looked at again at the next scan.
+finished), has no readable tracking run, is calibrated, is not claimed by a live worker
+and has not used up its attempts. It is tracked from its init file
+(``{stem}.init.csv`` beside it, or ``init.csv`` in its directory) when it has
+one, otherwise from the automatic start (labrig.track.autostart, run by the
+task); a trial whose automatic start was unsure of a paw is listed "needs
+clicks: PAWS" and waits, without counting as a failure, until someone writes
+its init file (the TUI's Track screen or a CSV). A cache of (size, mtime)
+keeps finished trials from being reopened on every scan. A trial without a
+calibration waits (listed so) and is looked at again at the next scan.
 """
 from __future__ import annotations
 
@@ -27,8 +31,10 @@ from labrig.store.trial import open_trial
 logger = logging.getLogger(__name__)
 
 # states of a trial, as `labrig ls` and the Track screen show them
-INCOMPLETE, UNREADABLE, DONE, WAITING_CAL, WAITING_INIT, RUNNING, FAILED, QUEUED = (
-    "incomplete", "unreadable", "done", "waiting for calibration", "waiting for init", "running", "failed", "queued")
+INCOMPLETE, UNREADABLE, DONE, WAITING_CAL, WAITING_INIT, RUNNING, FAILED, QUEUED, NEEDS_CLICKS = (
+    "incomplete", "unreadable", "done", "waiting for calibration", "waiting for init", "running", "failed", "queued",
+    "needs clicks")
+AUTO_START = "automatic start"
 
 
 def latest_run(path: str | Path) -> str | None:
@@ -52,7 +58,7 @@ class TrialState:
             return f"done {self.detail}"
         if self.state == RUNNING:
             return f"running on {self.detail}"
-        if self.state in (FAILED, UNREADABLE):
+        if self.state in (FAILED, UNREADABLE, NEEDS_CLICKS):
             return f"{self.state}: {self.detail}"
         if self.state == QUEUED and self.detail:
             return f"queued ({self.detail})"
@@ -73,9 +79,10 @@ class Classifier:
     """Works out each trial's state; keeps a cache of trials already done."""
 
     def __init__(self, data_dir: str | Path, *, retries: int = 3, init_pattern: str = DEFAULT_INIT_PATTERN,
-                 create: bool = True):
+                 create: bool = True, autostart: bool = True):
         self.root = Path(data_dir)
         self.retries = retries
+        self.autostart = autostart
         self.find_init = init_finder(None, init_pattern)
         self.records = AttemptRecords(data_dir, create)
         self.claims_dir = subdir(data_dir, "claims", create)
@@ -115,9 +122,13 @@ class Classifier:
         if attempts >= self.retries:
             return TrialState(path, key, FAILED, str(rec.get("last_error", "?"))[:200], attempts=attempts)
         init = self.find_init(path)
-        if init is None:
+        if init is None and not self.autostart:
             return TrialState(path, key, WAITING_INIT, attempts=attempts)
+        if init is None and rec.get("needs_clicks"):
+            return TrialState(path, key, NEEDS_CLICKS, str(rec["needs_clicks"])[:200], attempts=attempts)
         detail = f"retry {attempts + 1}/{self.retries} after: {rec.get('last_error', '')[:120]}" if attempts else ""
+        if init is None:
+            detail = AUTO_START + (f", {detail}" if detail else "")
         return TrialState(path, key, QUEUED, detail, init=init, attempts=attempts)
 
     def scan(self) -> list[TrialState]:

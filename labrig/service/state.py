@@ -2,7 +2,8 @@
 
     DATA/.labrig/inbox/<time>-<id>.json   a recorder saved a trial (labrig.service.inbox)
     DATA/.labrig/claims/<key>.claim       a worker is tracking the trial (labrig.service.claims)
-    DATA/.labrig/state/<key>.json         failed attempts of a trial: count, errors, next try
+    DATA/.labrig/state/<key>.json         failed attempts of a trial: count, errors, next try;
+                                          or the paws its automatic start needs clicked
 
 The trial key is the trial's path relative to DATA with ``/`` written ``__``,
 so every file names its trial. Everything is a small file written by rename,
@@ -84,6 +85,12 @@ class AttemptRecords:
         rec["errors"] = (list(rec.get("errors", [])) + [{"at": when, "host": host, "error": error}])[-MAX_ERRORS_KEPT:]
         rec["last_error"] = error
         rec["next_try"] = next_try
+        write_json(self.path(key), rec)
+        return rec
+
+    def needs_clicks(self, key: str, paws: str, suggestion: str, when: float) -> dict:
+        """The automatic start was unsure of *paws*: the trial waits for an init file (not a failure)."""
+        rec = {"needs_clicks": paws, "suggestion": suggestion, "at": when}
         write_json(self.path(key), rec)
         return rec
 

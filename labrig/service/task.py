@@ -6,6 +6,12 @@ version, see docs/lab-service.md). It raises on failure; the lab worker counts
 the attempt and stores the error. Before writing, it checks that its claim
 still holds and that no run appeared meanwhile, so a trial gets one run even
 when a worker presumed dead wakes up.
+
+A trial without an init file starts from the automatic start
+(labrig.track.autostart.find_paws). When it is unsure of a paw, nothing is
+tracked: the sure paws are written to ``{stem}.auto-init.csv`` beside the trial
+(a start for the user's clicks, never read as an init file by the scan) and
+the result says "needs clicks" with the paws and their cameras.
 """
 from __future__ import annotations
 
@@ -22,6 +28,12 @@ from labrig import __version__
 from labrig.errors import TrackingError, TrialFileError
 from labrig.service.claims import ClaimRef, holds
 from labrig.store.trial import open_trial, write_tracking_run
+from labrig.track.autostart import find_paws
+from labrig.track.batch import resolve_tracker
+from labrig.track.init import write_points
+from labrig.track.source import as_source
+
+AUTO_INIT_SUFFIX = ".auto-init.csv"
 
 logger = logging.getLogger(__name__)
 
@@ -69,14 +81,18 @@ def _params_dict(params) -> dict:
     return dict(params)
 
 
-def _resolve(track_fn):
-    if track_fn is not None:
-        return track_fn
-    try:
-        from labrig.track.pipeline import track_trial
-    except ImportError as exc:
-        raise TrackingError(f"the tracker (labrig.track.pipeline) cannot be imported: {exc}") from exc
-    return track_trial
+def automatic_start(trial: str, reader):
+    """(points, "") from the automatic start, or (None, "front_right (cameras cam1, cam2), ...") when unsure.
+
+    The sure paws are written to TRIAL.auto-init.csv either way.
+    """
+    src = as_source(reader)
+    found = find_paws(src)
+    write_points(found.as_points(), Path(trial).with_suffix(AUTO_INIT_SUFFIX), src.camera_names)
+    if not found.unsure:
+        return found.as_points(), ""
+    cams = {side: [n for n, s in zip(src.camera_names, src.camera_sides) if s == side] for side in ("right", "left")}
+    return None, ", ".join(f"{paw} (cameras {', '.join(cams[paw.split('_')[1]])})" for paw in found.unsure)
 
 
 def track_and_store(trial: str, init: str | None, claim: ClaimRef, options: dict | None = None,
@@ -87,10 +103,17 @@ def track_and_store(trial: str, init: str | None, claim: ClaimRef, options: dict
     timing = dict(timing or {})
     t_start = time.time()
     host = socket.gethostname()
-    fn = _resolve(track_fn)
+    fn = resolve_tracker(track_fn)
     with open_trial(trial) as reader:
         n_frames = reader.n_frames
-        run = fn(reader, init, **options)
+        start = init
+        if init is None:
+            start, unsure = automatic_start(trial, reader)
+            if start is None:
+                suggestion = str(Path(trial).with_suffix(AUTO_INIT_SUFFIX))
+                logger.info("%s: the automatic start is unsure of %s", Path(trial).name, unsure)
+                return {"outcome": "needs clicks", "paws": unsure, "suggestion": suggestion, "host": host}
+        run = fn(reader, start, **options)
     if not hasattr(run, "xy") or not hasattr(run, "status"):
         raise TrackingError(f"the tracker returned {type(run).__name__}, not a TrackingRun")
     t_tracked = time.time()
@@ -106,7 +129,8 @@ def track_and_store(trial: str, init: str | None, claim: ClaimRef, options: dict
         "claim_token": claim.token, "attempt": timing.pop("attempt", 1),
         "method": options.get("method", getattr(run, "method", "")),
         "parameters": _params_dict(options.get("params")) or dict(getattr(run, "params", {}) or {}),
-        "init_file": init or "", "init_sha256": file_digest(init),
+        "init_file": init or f"automatic start ({Path(trial).with_suffix(AUTO_INIT_SUFFIX).name})",
+        "init_sha256": file_digest(init or Path(trial).with_suffix(AUTO_INIT_SUFFIX)),
         "template_file": tmpl, "template_sha256": file_digest(tmpl) if tmpl and Path(tmpl).is_file() else "",
         "frames": n_frames, "track_s": round(t_tracked - t_start, 3),
         "started": _iso(t_start), "tracked": _iso(t_tracked),

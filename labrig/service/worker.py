@@ -34,7 +34,7 @@ logger = logging.getLogger(__name__)
 @dataclasses.dataclass
 class Outcome:
     path: str
-    outcome: str            # "tracked" | "failed" | "already"
+    outcome: str            # "tracked" | "failed" | "already" | "needs clicks"
     run: str = ""
     message: str = ""
     host: str = ""
@@ -50,6 +50,7 @@ class WorkerSettings:
     options: dict = dataclasses.field(default_factory=dict)   # tracker keyword arguments
     track_fn: object = None         # replaces the tracker (tests, benchmarks)
     init_pattern: str = "{stem}.init.csv"
+    autostart: bool = True          # trials without an init file start from the automatic start
 
 
 class LabWorker:
@@ -66,7 +67,8 @@ class LabWorker:
         self.clock, self.wall = clock, wall
         self.book = ClaimBook(subdir(self.root, "claims"), lease=self.s.lease, clock=clock, wall=wall)
         self.records = AttemptRecords(self.root)
-        self.classifier = Classifier(self.root, retries=self.s.retries, init_pattern=self.s.init_pattern)
+        self.classifier = Classifier(self.root, retries=self.s.retries, init_pattern=self.s.init_pattern,
+                                     autostart=self.s.autostart)
         self.pending: dict[Path, float] = {}          # trial -> time first seen (wall)
         self.saved: dict[Path, float] = {}            # trial -> saved time from its inbox note
         self.inflight: dict[str, tuple] = {}          # key -> (future, path, claim)
@@ -140,8 +142,14 @@ class LabWorker:
             except Exception as exc:  # noqa: BLE001 - any failure of a task is one failed attempt, stored
                 self._failed(key, path, f"{type(exc).__name__}: {exc}")
                 continue
-            self.records.clear(key)
             self.book.release(key)
+            if res["outcome"] == "needs clicks":
+                self.records.needs_clicks(key, res["paws"], res.get("suggestion", ""), self.wall())
+                self.outcomes.append(Outcome(str(path), "needs clicks", "", res["paws"], res.get("host", "")))
+                logger.warning("%s: needs clicks for %s (the sure paws are in %s)", path.name, res["paws"],
+                               res.get("suggestion", "?"))
+                continue
+            self.records.clear(key)
             self.outcomes.append(Outcome(str(path), res["outcome"], res.get("run", ""), "", res.get("host", "")))
             logger.info("%s: stored %s (tracked on %s)", path.name, res.get("run"), res.get("host"))
 
@@ -206,7 +214,7 @@ class LabWorker:
         timing = {"saved": float(saved), "queued": float(self.pending.get(path, self.wall())),
                   "claimed": self.wall(), "attempt": st.attempts + 1, "service_worker": self.book.worker_id}
         try:
-            fut = self.ex.submit(track_and_store, str(path), str(st.init), claim.ref, self.s.options,
+            fut = self.ex.submit(track_and_store, str(path), str(st.init) if st.init else None, claim.ref, self.s.options,
                                  self.s.track_fn, timing, key=f"labrig-track-{st.key}-{claim.token[:8]}")
         except Exception:
             self.book.release(st.key)

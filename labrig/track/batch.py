@@ -165,7 +165,8 @@ def _zombie(pid: int) -> bool:
 
 
 # ---------------------------------------------------------------- one trial (runs in a worker)
-def _resolve(track_fn):
+def resolve_tracker(track_fn):
+    """*track_fn*, or labrig's tracker (labrig.track.pipeline.track_trial) when None."""
     if track_fn is not None:
         return track_fn
     try:
@@ -193,7 +194,7 @@ def track_one(path: str | Path, init: str | Path | None, track_fn=None, options:
             done = tracked_run(path)          # tracked meanwhile by a batch that just finished
             if done:
                 return TrialResult(str(path), "skipped", done, "already tracked")
-            fn = _resolve(track_fn)
+            fn = resolve_tracker(track_fn)
             name = track_and_store(path, init, track=fn, **(options or {})).name
         finally:
             lock.unlink(missing_ok=True)

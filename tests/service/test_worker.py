@@ -68,20 +68,51 @@ def test_a_recorded_trial_is_tracked_once_with_its_provenance_and_listed_done(tm
     assert float(row["run_delay_s"]) >= 0 and "run_track_s" in df.columns
 
 
-def test_states_waiting_for_init_then_tracked_when_it_appears(tmp_path):
+def test_without_autostart_a_trial_waits_for_init_then_is_tracked_when_it_appears(tmp_path):
     store = tmp_path / "data"
     p = _trial(store, "a", init=False)
     q = synth.make_trial(store / "m1" / "s1" / "sim-b.h5.partial", n_frames=4, missing=(), trial="b")
-    assert _state(store, p) == "waiting for init"
     assert main(["ls", str(p)]) == 0
     assert not (store / ".labrig").exists()                  # listing a store never writes into it
-    w = _worker(store, scan_interval=0.0)
+    w = _worker(store, scan_interval=0.0, autostart=False)
     assert w.run(until_idle=True, timeout=120) == []
-    assert _state(store, p) == "waiting for init" and list_tracking_runs(p) == []
+    assert list_tracking_runs(p) == [] and not p.with_suffix(".auto-init.csv").exists()
     assert q.exists() and str(q) not in {r["path"] for r in store_status(store)}   # not a finished trial
     p.with_name(f"{p.stem}.init.csv").write_text(INIT)
     out = w.run(until_idle=True, timeout=120)                                    # found by the scan, no note
     assert [o.outcome for o in out] == ["tracked"] and _state(store, p) == "done run_001"
+
+
+def test_an_unsure_automatic_start_marks_needs_clicks_without_failing_then_the_init_file_is_used(tmp_path):
+    store = tmp_path / "data"
+    p = _trial(store, "a", init=False)               # synthetic frames: no paw-coloured blobs to find
+    assert _state(store, p) == "queued (automatic start)"
+    w = _worker(store, scan_interval=0.0)
+    out = w.run(until_idle=True, timeout=120)
+    assert [o.outcome for o in out] == ["needs clicks"] and list_tracking_runs(p) == []
+    state = _state(store, p)
+    assert state.startswith("needs clicks: front_right (cameras ") and "hind_left" in state
+    assert p.with_suffix(".auto-init.csv").exists()          # the sure paws (none here) as a start
+    rows = {r["path"]: r for r in store_status(store)}
+    assert rows[str(p)]["attempts"] == "" and rows[str(p)]["last_error"] == ""   # not a failed attempt
+    assert _worker(store, scan_interval=0.0).run(until_idle=True, timeout=120) == []   # not tried again
+    p.with_name(f"{p.stem}.init.csv").write_text(INIT)         # the user's clicks
+    out = _worker(store, scan_interval=0.0).run(until_idle=True, timeout=120)
+    assert [o.outcome for o in out] == ["tracked"] and _state(store, p) == "done run_001"
+    assert read_run_provenance(p, "run_001")["init_file"].endswith("sim-a.init.csv")
+
+
+def test_a_trial_without_init_is_tracked_from_the_automatic_start(tmp_path):
+    from tests.service.sim_store import record_trial
+    store = tmp_path / "data"
+    store.mkdir()
+    p = record_trial(store, "auto", seed=4, frames=3, width=2048, height=700, init=False)
+    out = _worker(store, scan_interval=0.0).run(until_idle=True, timeout=120)
+    assert [o.outcome for o in out] == ["tracked"], out
+    prov = read_run_provenance(p, "run_001")
+    assert prov["init_file"] == "automatic start (simrig-auto.auto-init.csv)" and len(prov["init_sha256"]) == 64
+    run = __import__("labrig.store.trial", fromlist=["read_tracking_run"]).read_tracking_run(p, "run_001")
+    assert "init=" in run.note and "None" not in run.note      # the tracker was given the found points
 
 
 def test_failed_attempts_are_bounded_and_their_error_stored(tmp_path):
