@@ -75,6 +75,7 @@ class _TrialState:
         self.warnings: list[str] = []
         self.after_last: list[str] = []     # frames after pulse N-1 (expected when the box sent extra pulses)
         self.pulses_started: float | None = None
+        self.halted_at: float | None = None    # the box stopped early (cancel, fault): no later pulses
         self.pulses_requested = threading.Event()
         self.deadline = float("inf")
 
@@ -264,6 +265,8 @@ class Recorder:
             except OSError as exc:
                 state.fault(f"flushing the trial file failed: {exc}")
             last_pulse = (state.pulses_started or time.monotonic()) + (n_frames - 1) / actual
+            if state.halted_at is not None:        # ended early: its last pulse came before the stop
+                last_pulse = min(last_pulse, state.halted_at)
             times["raw_safe_s"] = time.monotonic() - last_pulse
             for ev in saver.finished:
                 ev.set()
@@ -367,12 +370,21 @@ class Recorder:
                     t.join(0.05)
             if cancel.is_set():
                 state.fault(getattr(cancel, "reason", "") or "cancelled by the user")
+            if state.stop.is_set() and state.halted_at is None:
+                self._halt_box(state)      # the trial ended: no more pulses while the cameras drain
             received = tuple(b.n_received for b in buffers)
             # a pulse is missing in a camera once a later pulse's frame has been mapped there
             missing = tuple(max(0, m.last_index + 1 - r) for m, r in zip(mappers, received))
             if (received, missing) != last:
                 progress(Progress("capture", min(received), n, received=received, missing=missing))
                 last = (received, missing)
+
+    def _halt_box(self, state: _TrialState) -> None:
+        state.halted_at = time.monotonic()
+        try:
+            self.box.stop()
+        except DeviceError as exc:
+            logger.warning("stopping the triggerbox at the end of the trial failed: %s", exc)
 
     def _stop_devices(self, state: _TrialState) -> None:
         try:

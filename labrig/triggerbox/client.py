@@ -267,7 +267,11 @@ class TriggerBox:
             self.running = True
 
     def stop(self) -> None:
-        """Pause the pulses (S2): count and TCNT1 are kept."""
+        """Pause the pulses (S2): count and TCNT1 are kept. From the host, this also cancels a pending
+        host-timed stop (which would otherwise take a short count for an early S2 and start the box again)."""
+        hs = self.host_stop
+        if hs is not None and not hs.is_current_thread():
+            hs.cancel()
         with self._lock:
             self._write(p.CMD_PAUSE)
             self.running = False

@@ -44,6 +44,10 @@ class HostStop:
     def cancel(self) -> None:
         self._cancel.set()
 
+    def is_current_thread(self) -> bool:
+        """True when called from this stop's own thread (its S2 is not a cancel)."""
+        return threading.current_thread() is self._thread
+
     def join(self, timeout: float | None = None) -> bool:
         self._thread.join(timeout)
         return not self._thread.is_alive()
@@ -81,6 +85,8 @@ class HostStop:
                         self._cancel.wait(min(wait - COARSE_S / 2, 0.5))
                         continue
                     time.sleep(max(0.0, wait + GUARD_S))
+                if self._cancel.is_set():          # the host stopped the trial meanwhile (a cancel)
+                    return
                 box.stop()
                 _, count, tcnt, _ = box.query()
                 # stopped in the low gap: done. (TCNT1 = 0 is read as low: simavr reads 0 from a stopped
@@ -99,6 +105,8 @@ class HostStop:
                     self.restarts += 1
                     logger.warning("host stop: S2 came before the last pulse (count %d < %d): restarting",
                                    count, stop_at)
+                if self._cancel.is_set():
+                    return
                 box.start()
         except DeviceError as exc:
             self.error = exc

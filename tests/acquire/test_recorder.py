@@ -246,6 +246,9 @@ def test_cancel(make_rig):
     s = rig.recorder().record(meta(), 500, progress=progress, cancel=cancel)
     assert not s.complete and s.reason == "cancelled by the user"
     assert 20 <= s.cameras[0].received < 500
+    assert s.pulses_emitted < 500                       # the box is stopped at the cancel
+    # timed from the trial's real last pulse (the cancel), not from where 500 pulses would have ended
+    assert 0.0 <= s.raw_safe_s < 1.0 and 0.0 <= s.rgb_ready_s
     with open_trial(s.path) as r:
         n = s.cameras[0].received
         assert np.array_equal(frame_values(r, 0)[:n], expected(0, range(n)))

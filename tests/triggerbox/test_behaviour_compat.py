@@ -118,3 +118,26 @@ def test_unmodified_v14_box_stops_after_n_by_host_s2(kind, backend_factory):
         assert len(rising) == n + extra and edges[-1][1] == 0, "every electrical pulse is counted"
     print(f"\n{kind}: host stop after {n} pulses at 250 Hz: {extra} extra pulse(s), "
           f"{box.host_stop.restarts} restart(s)")
+
+
+@pytest.mark.parametrize("at", [10, 36])          # far from the end (coarse wait) and in the final wait
+def test_a_host_stop_during_the_train_is_final(kind, backend_factory, at):
+    """A cancelled trial: the host's S2 before pulse N-1 stops the box for good (the host-timed stop
+    must not take the short count for its own early S2 and start the box again)."""
+    kw = {} if kind == "python-strawlab" else {"use_extensions": False, "first_pulse_count": 0}
+    if kind == "simavr":
+        kw.update(realtime=True, speed=0.5)
+    b = backend_factory(kind, **kw)
+    box = b.box
+    box.set_rate(250)
+    box.query()
+    n = 40
+    box.pulses(n)
+    t_end = time.monotonic() + 5.0
+    while box.query()[1] - box.first_pulse_count < at and time.monotonic() < t_end:
+        time.sleep(0.001)
+    box.stop()
+    stopped = box.query()[1]
+    time.sleep(n / 250 + 0.15)                         # past where the train would have ended
+    assert box.query()[1] == stopped < n + box.first_pulse_count, "the box stays stopped"
+    assert box.host_stop.restarts == 0
