@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tomllib
 from pathlib import Path
 from typing import Literal
@@ -259,3 +260,16 @@ paw_y_window = 40
 weights_front = [2, 0, 4, 2, 2, 0, 1, 4]
 weights_hind = [2, 0, 4, 1, 2, 0, 2, 4]
 """
+
+
+def set_calibration_in_file(config_path: str | Path, calibration: str | Path) -> None:
+    """Write ``calibration = "PATH"`` into a rig.toml (replacing the key, keeping every other line)."""
+    path = Path(config_path)
+    text = path.read_text() if path.exists() else ""
+    line = f'calibration = "{calibration}"'
+    head, sep, rest = text.partition("\n[")                  # top-level keys come before any table
+    if re.search(r"(?m)^calibration\s*=.*$", head):
+        head = re.sub(r"(?m)^calibration\s*=.*$", line.replace("\\", "\\\\"), head)
+    else:
+        head = head.rstrip("\n") + ("\n" if head.strip() else "") + line + "\n"
+    path.write_text(head + sep + rest)

@@ -83,6 +83,7 @@ def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path):  # 
                 scr.seeds[c, CHOSEN] = sim.marker_uv[c, CHOSEN]
             scr.seeds[0, [0, 4]] = scr.seeds[0, [4, 0]]                   # two labels swapped in cam1
             await pilot.press("f")
+            assert "fitting the calibration ... " in str(scr.query_one("#calstatus").render())   # a wait shown
             await wait_for(pilot, lambda: scr.result is not None, 600, "the fit")
             no_error(app)
             table = scr.query_one("#residuals")
@@ -97,6 +98,9 @@ def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path):  # 
             saved = json.loads((app.saved_calibration / "calibration.json").read_text())
             assert saved["override"].startswith("accepted in labrig tui despite: cam1")
             assert f'calibration = "{app.saved_calibration}"' in toml.read_text()
-            assert app.saved_calibration.name in str(scr.query_one("#calstatus").render())
+            status = scr.query_one("#calstatus")
+            assert app.saved_calibration.name in str(status.render()) and "stored in" in str(status.render())
+            # the message is longer than the screen is wide: it wraps onto more lines, none of it cut
+            assert len(str(status.render())) > status.region.width and status.region.height >= 2
             no_error(app)
     asyncio.run(run())

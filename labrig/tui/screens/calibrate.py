@@ -13,7 +13,6 @@ camera of the object in place.
 from __future__ import annotations
 
 import datetime as _dt
-import re
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +24,13 @@ from textual.containers import Horizontal
 from textual.widgets import Button, DataTable, Input, Static
 
 from labrig.calibrate import service as calibration
+from labrig.config import set_calibration_in_file
 from labrig.errors import ConfigError
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
+from labrig.tui.widgets.eta import Wait
+from labrig.tui.widgets.objectmap import object_map
 
 SNAP_CELLS = 1.5      # a click names the detected ball within this many cells of it ...
 SNAP_MIN_PX = 4.0     # ... or this many pixels, whichever is larger
@@ -46,7 +48,7 @@ class CalibrateScreen(AreaScreen):
                 Binding("A", "accept(True)", "Save anyway", show=False),
                 Binding("o", "load", "Load", show=False)]
     DEFAULT_CSS = """
-    CalibrateScreen #calstatus { height: 1; padding: 0 1; }
+    CalibrateScreen #calstatus { height: auto; max-height: 3; padding: 0 1; }
     CalibrateScreen #calsource { height: 1; }
     CalibrateScreen #calsource Input { width: 1fr; height: 1; border: none; padding: 0 1; }
     CalibrateScreen #calsource Input:focus { border: none; background: $boost; }
@@ -77,6 +79,8 @@ class CalibrateScreen(AreaScreen):
         self.result = None                          # (RigCalibration, [CameraFit], images)
         self.gates = None                           # [labrig.calibrate.gates.Gate] of the fit
         self.predicted: dict[str, np.ndarray] = {}  # (M, 2) every marker predicted once >= 6 are named
+        self.wait = Wait()                          # loading / snapping / fitting / saving, with elapsed time
+        self.set_interval(0.25, self._tick)
         table = self.query_one("#residuals", DataTable)
         for col in ("camera", "markers", "rms px", "sigma px", "worst markers (px)", "flagged", "gate"):
             table.add_column(col, key=col)
@@ -92,7 +96,7 @@ class CalibrateScreen(AreaScreen):
 
     def action_load(self) -> None:
         folder = self.query_one("#caldir", Input).value.strip()
-        self.set_status("loading calibration images ...")
+        self.busy("loading calibration images" + (f" from {folder}" if folder else ""))
         self.load_worker(folder)
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
@@ -130,11 +134,12 @@ class CalibrateScreen(AreaScreen):
             dets = {n: detect_balls(img).centers for n, img in images.items()}
         except Exception as exc:
             self.fail(exc, "loading calibration images")
-            app.call_from_thread(self.set_status, "no calibration images")
+            app.call_from_thread(self.done, "no calibration images")
             return
         app.call_from_thread(self._loaded, images, dets, np.asarray(obj, float))
 
     def _loaded(self, images, dets, obj) -> None:
+        self.wait.stop()
         self.images, self.dets, self.obj = images, dets, obj
         self.seeds = np.full((len(self.names), len(obj), 2), np.nan)
         self.snapped, self.result = {}, None
@@ -229,6 +234,7 @@ class CalibrateScreen(AreaScreen):
         if self.seeds is None or self.named(self.cam) < NEED:
             self.set_status(f"{name}: name at least {NEED} markers first ({self.named(self.cam)} named)")
             return
+        self.busy(f"{name}: finding the other markers")
         self.snap_worker(self.cam)
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
@@ -239,12 +245,13 @@ class CalibrateScreen(AreaScreen):
             uv, status = find_markers(self.images[name], self.obj, self.seeds[cam])
         except Exception as exc:
             self.fail(exc, f"snapping the markers of {name}")
+            self.app.call_from_thread(self.done, f"{name}: snapping failed")
             return
         self.app.call_from_thread(self._snapped, name, np.asarray(uv, float), list(status))
 
     def _snapped(self, name, uv, status) -> None:
         self.snapped[name] = (uv, status)
-        self.show()
+        self.done()
 
     def action_fit(self) -> None:
         if self.seeds is None:
@@ -254,7 +261,7 @@ class CalibrateScreen(AreaScreen):
         if short:
             self.set_status(f"name at least {NEED} markers in: {', '.join(short)}")
             return
-        self.set_status("fitting ...")
+        self.busy("fitting the calibration")
         self.fit_worker(self.seeds.copy())
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
@@ -265,11 +272,12 @@ class CalibrateScreen(AreaScreen):
             result = calibrate_images(images, self.obj, seeds, bayer=None, source="labrig tui")
         except Exception as exc:
             self.fail(exc, "fitting the calibration")
-            self.app.call_from_thread(self.set_status, "fit failed")
+            self.app.call_from_thread(self.done, "fit failed")
             return
         self.app.call_from_thread(self._fitted, result)
 
     def _fitted(self, result) -> None:
+        self.wait.stop()
         self.result = result
         cal, fits, _ = result
         self.gates = calibration.rig_gates(fits, cal.image_size)
@@ -308,6 +316,7 @@ class CalibrateScreen(AreaScreen):
         cal.gates = [g.to_dict() for g in self.gates or []]
         cal.override = ("accepted in labrig tui despite: " + " | ".join(g.line() for g in bad)) if bad else ""
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        self.busy("saving the calibration")
         self.save_worker(self.app.data_dir / "calibration" / stamp)
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
@@ -318,14 +327,32 @@ class CalibrateScreen(AreaScreen):
             path = save_caldir(caldir, cal, fits, images)
         except Exception as exc:
             self.fail(exc, "saving the calibration")
+            self.app.call_from_thread(self.done, "not saved (see the error)")
             return
         self.app.saved_calibration = Path(path)
         note = remember_calibration(self.app, Path(path))
-        self.app.call_from_thread(self.show, f"saved {path}; {note}")
+        self.app.call_from_thread(self.done, f"saved {path}; {note}")
 
     # ---- display -------------------------------------------------------------------
     def set_status(self, text: str) -> None:
-        self.query_one("#calstatus", Static).update(Text(text))
+        """The status line (while a wait runs, its elapsed time is shown there instead)."""
+        if not self.wait.running:
+            self.query_one("#calstatus", Static).update(Text(text))
+
+    def done(self, text: str = "") -> None:
+        """A wait ended (its result, or its failure, in *text*; else the screen's status)."""
+        self.wait.stop()
+        if text:
+            self.set_status(text)
+        else:
+            self.show()
+
+    def busy(self, label: str) -> None:
+        self.query_one("#calstatus", Static).update(Text(self.wait.start(label)))
+
+    def _tick(self) -> None:
+        if self.wait.running:
+            self.query_one("#calstatus", Static).update(Text(self.wait.text()))
 
     def show(self, note: str = "") -> None:
         view = self.query_one("#calimg", ImageView)
@@ -362,37 +389,6 @@ class CalibrateScreen(AreaScreen):
                                 f"named {self.named(self.cam)}/{NEED}+ · found {n_snap} · {calibration_label(self.app)}")
 
 
-def object_map(obj: np.ndarray | None, current: int, named: np.ndarray, side: str = "right",
-               width: int = 72, height: int = 7) -> Text:
-    """A numbered map of the object from the side a camera films it (x along, z up; the
-    left-side cameras see x mirrored): the current id reversed, named ids green."""
-    if obj is None:
-        return Text("")
-    x = obj[:, 0] if side == "right" else -obj[:, 0]
-    z = obj[:, 2]
-    cols = np.rint((x - x.min()) / max(np.ptp(x), 1e-9) * (width - 3)).astype(int)
-    rows = np.rint((z.max() - z) / max(np.ptp(z), 1e-9) * (height - 1)).astype(int)
-    grid: list[list[tuple[str, str, int]]] = [[(" ", "", -1)] * width for _ in range(height)]
-    for m in np.argsort(obj[:, 1] if side == "right" else -obj[:, 1])[::-1]:   # near markers win
-        label = str(m + 1)
-        style = "reverse bold" if m == current else ("green" if np.isfinite(named[m, 0]) else "")
-        for k, ch in enumerate(label):
-            c = min(width - 1, cols[m] + k)
-            grid[rows[m]][c] = (ch, style, int(m))
-    text = Text()
-    for r, line in enumerate(grid):
-        k = 0
-        while k < len(line):                      # one run per label, so each id is one span
-            j = k
-            while j + 1 < len(line) and line[j + 1][2] == line[k][2] and line[k][2] >= 0:
-                j += 1
-            text.append("".join(ch for ch, _, _ in line[k:j + 1]), line[k][1])
-            k = j + 1
-        if r < height - 1:
-            text.append("\n")
-    return text
-
-
 def calibration_label(app) -> str:
     """What the rig calibrates with now: the accepted calibration, else rig.toml's, else how to get one."""
     path, label = current_calibration(app)
@@ -416,12 +412,5 @@ def remember_calibration(app, path: Path) -> str:
     cfg = getattr(app, "config_path", None)
     if cfg is None:
         return "no rig.toml open: set calibration = \"%s\" in yours" % path
-    text = Path(cfg).read_text() if Path(cfg).exists() else ""
-    line = f'calibration = "{path}"'
-    head, sep, rest = text.partition("\n[")                  # top-level keys come before any table
-    if re.search(r"(?m)^calibration\s*=.*$", head):
-        head = re.sub(r"(?m)^calibration\s*=.*$", line.replace("\\", "\\\\"), head)
-    else:
-        head = head.rstrip("\n") + ("\n" if head.strip() else "") + line + "\n"
-    Path(cfg).write_text(head + sep + rest)
+    set_calibration_in_file(cfg, path)
     return f"stored in {cfg}"

@@ -22,3 +22,28 @@ def eta_text(elapsed: float, done: float, total: float, since: float | None = No
     if total > 0 and moved > 0 and work > 0 and done < total:
         text += f", ~{clock((total - done) * work / moved)} left"
     return text
+
+
+class Wait:
+    """One wait without a known length (loading, fitting, saving) on a status line: 'fitting ... 2.3 s
+    elapsed'. The screen starts it, its timer asks ``text()`` and shows it, and any final message ends it."""
+
+    def __init__(self, clock_fn=None) -> None:
+        import time
+        self._now = clock_fn or time.monotonic
+        self.label = ""
+        self._t0 = 0.0
+
+    def start(self, label: str) -> str:
+        self.label, self._t0 = label, self._now()
+        return self.text()
+
+    def stop(self) -> None:
+        self.label = ""
+
+    @property
+    def running(self) -> bool:
+        return bool(self.label)
+
+    def text(self) -> str:
+        return f"{self.label} ... {clock(self._now() - self._t0)} elapsed" if self.label else ""
