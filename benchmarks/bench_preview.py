@@ -81,8 +81,8 @@ async def _session(cfg, screen: str, n: int, idle_s: float, share: float | None)
 
 
 def run(quick: bool) -> list[dict]:
-    n, idle = (250, 4.0) if quick else (1000, 10.0)
-    width, height = (512, 176) if quick else (1024, 352)
+    n, idle = (250, 4.0) if quick else (500, 10.0)
+    width, height = (512, 176) if quick else (2048, 700)       # full: the real sensor, 5.7 MB a frame-set
     rows = []
     with tempfile.TemporaryDirectory(dir=os.environ.get("LABRIG_BENCH_DIR", "."), prefix=".bench-prev-") as d:
         cfg = _config(Path(d) / "data", width, height)

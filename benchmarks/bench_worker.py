@@ -76,7 +76,7 @@ def _warm(trial: str, init: str) -> bool:
 def _throughput(tmp: Path, quick: bool) -> list[dict]:
     from labrig.service.executors import DaskExecutor
     from labrig.service.worker import LabWorker, WorkerSettings
-    n_trials, frames = (2, 10) if quick else (4, 30)
+    n_trials, frames = (2, 10) if quick else (8, 30)
     sizes = (1, 2) if quick else (1, 2, 4, 1)       # 1 again at the end: the machine's drift
     src = tmp / "src"
     _write_trials(src, n_trials, frames)
