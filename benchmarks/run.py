@@ -20,6 +20,8 @@ import traceback
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+if str(HERE.parent) not in sys.path:          # benchmarks share the tests' simulated-store helpers
+    sys.path.insert(0, str(HERE.parent))
 
 
 def load(path: Path):
