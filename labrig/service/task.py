@@ -28,12 +28,8 @@ from labrig import __version__
 from labrig.errors import TrackingError, TrialFileError
 from labrig.service.claims import ClaimRef, holds
 from labrig.store.trial import open_trial, write_tracking_run
-from labrig.track.autostart import find_paws
 from labrig.track.batch import resolve_tracker
-from labrig.track.init import write_points
-from labrig.track.source import as_source
-
-AUTO_INIT_SUFFIX = ".auto-init.csv"
+from labrig.track.service import auto_init_path, automatic_start
 
 logger = logging.getLogger(__name__)
 
@@ -81,20 +77,6 @@ def _params_dict(params) -> dict:
     return dict(params)
 
 
-def automatic_start(trial: str, reader):
-    """(points, "") from the automatic start, or (None, "front_right (cameras cam1, cam2), ...") when unsure.
-
-    The sure paws are written to TRIAL.auto-init.csv either way.
-    """
-    src = as_source(reader)
-    found = find_paws(src)
-    write_points(found.as_points(), Path(trial).with_suffix(AUTO_INIT_SUFFIX), src.camera_names)
-    if not found.unsure:
-        return found.as_points(), ""
-    cams = {side: [n for n, s in zip(src.camera_names, src.camera_sides) if s == side] for side in ("right", "left")}
-    return None, ", ".join(f"{paw} (cameras {', '.join(cams[paw.split('_')[1]])})" for paw in found.unsure)
-
-
 def track_and_store(trial: str, init: str | None, claim: ClaimRef, options: dict | None = None,
                     track_fn=None, timing: dict | None = None) -> dict:
     """Track *trial* from *init*, store the run (provenance attached); returns a result dict."""
@@ -110,9 +92,8 @@ def track_and_store(trial: str, init: str | None, claim: ClaimRef, options: dict
         if init is None:
             start, unsure = automatic_start(trial, reader)
             if start is None:
-                suggestion = str(Path(trial).with_suffix(AUTO_INIT_SUFFIX))
-                logger.info("%s: the automatic start is unsure of %s", Path(trial).name, unsure)
-                return {"outcome": "needs clicks", "paws": unsure, "suggestion": suggestion, "host": host}
+                return {"outcome": "needs clicks", "paws": ", ".join(unsure),
+                        "suggestion": str(auto_init_path(trial)), "host": host}
         run = fn(reader, start, **options)
     if not hasattr(run, "xy") or not hasattr(run, "status"):
         raise TrackingError(f"the tracker returned {type(run).__name__}, not a TrackingRun")
@@ -129,8 +110,8 @@ def track_and_store(trial: str, init: str | None, claim: ClaimRef, options: dict
         "claim_token": claim.token, "attempt": timing.pop("attempt", 1),
         "method": options.get("method", getattr(run, "method", "")),
         "parameters": _params_dict(options.get("params")) or dict(getattr(run, "params", {}) or {}),
-        "init_file": init or f"automatic start ({Path(trial).with_suffix(AUTO_INIT_SUFFIX).name})",
-        "init_sha256": file_digest(init or Path(trial).with_suffix(AUTO_INIT_SUFFIX)),
+        "init_file": init or f"automatic start ({auto_init_path(trial).name})",
+        "init_sha256": file_digest(init or auto_init_path(trial)),
         "template_file": tmpl, "template_sha256": file_digest(tmpl) if tmpl and Path(tmpl).is_file() else "",
         "frames": n_frames, "track_s": round(t_tracked - t_start, 3),
         "started": _iso(t_start), "tracked": _iso(t_tracked),

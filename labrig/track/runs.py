@@ -12,6 +12,7 @@ from typing import Callable
 
 from labrig.errors import TrackingError
 from labrig.store.tracks import TrackingRun
+from labrig.track.init import Points
 from labrig.store.trial import open_trial, write_tracking_run
 from labrig.track.pipeline import track_trial
 
@@ -34,7 +35,7 @@ def track_and_store(path: str | Path, init, *, track: Callable = track_trial, **
     leaves no half-written run.
     """
     with open_trial(path) as reader:
-        run = track(reader, None if init is None else str(init), **options)
+        run = track(reader, init if init is None or isinstance(init, Points) else str(init), **options)
     if not hasattr(run, "xy") or not hasattr(run, "status"):
         raise TrackingError(f"the tracker returned {type(run).__name__}, not a TrackingRun")
     name = write_tracking_run(path, run)

@@ -4,7 +4,7 @@ Each function is one thing a user asks for: track a trial and store the run
 (:func:`track_and_store`, from labrig.track.runs so the batch below can use it too),
 re-track from corrections (:func:`retrack`) and
 store it later (:func:`save_run`), where a trial's init file is
-(:func:`init_path`), what a run says (:func:`summarize`, :class:`RunSummary`)
+(:func:`init_path`), the automatic start (:func:`automatic_start`), what a run says (:func:`summarize`, :class:`RunSummary`)
 and which frames deserve a look (:func:`frames_to_review`). "Track, then
 write_tracking_run" lives here only.
 """
@@ -18,16 +18,18 @@ import numpy as np
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
 from labrig.errors import TrackingError
+from labrig.track.autostart import find_paws
 from labrig.track.init import Points, check_complete, read_points, write_points
 from labrig.track.params import METHODS, TrackParams
 from labrig.track.pipeline import track_trial
 from labrig.track.runs import StoredRun, track_and_store
+from labrig.track.source import as_source
 from labrig.store.tracks import STATUS, TrackingRun
 from labrig.store.trial import list_tracking_runs, read_tracking_run, write_tracking_run
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["METHODS", "RunSummary", "StoredRun", "camera_sides", "frames_to_review", "init_path",
+__all__ = ["METHODS", "RunSummary", "StoredRun", "auto_init_path", "automatic_start", "camera_sides", "frames_to_review", "init_path",
            "latest_run", "read_init", "retrack", "save_run", "summarize", "track_and_store", "tracking_params", "write_init"]
 
 WARN_SHARE = 0.2
@@ -46,9 +48,33 @@ def init_path(trial: str | Path) -> Path:
     return p.with_name(p.name.split(".h5")[0] + ".init.csv")
 
 
+def auto_init_path(trial: str | Path) -> Path:
+    """Where the automatic start writes the paws it is sure of: ``<trial>.auto-init.csv`` (never read as
+    an init file by the tracker or the lab worker; a start for the user's clicks)."""
+    p = Path(trial)
+    return p.with_name(p.name.split(".h5")[0] + ".auto-init.csv")
+
+
+def automatic_start(trial: str | Path, reader=None) -> tuple[Points | None, list[str]]:
+    """(the four paws' init points, []) found without a click, or (None, the paws it is unsure of).
+
+    The sure paws are written to :func:`auto_init_path` either way, so a user places only the others
+    (the Review screen starts from them)."""
+    src = as_source(reader if reader is not None else str(trial))
+    found = find_paws(src)
+    write_points(found.as_points(), auto_init_path(trial), src.camera_names)
+    if found.unsure:
+        logger.info("%s: the automatic start is unsure of %s", Path(trial).name, ", ".join(found.unsure))
+        return None, list(found.unsure)
+    return found.as_points(), []
+
+
 def read_init(path: str | Path, reader) -> dict:
-    """The trial's initial paw positions {(frame, cam, paw): (x, y)} ({} when it has no init file)."""
+    """The trial's initial paw positions {(frame, cam, paw): (x, y)}: its init file, else the sure paws of
+    its automatic start ({} when it has neither)."""
     ip = init_path(path)
+    if not ip.exists():
+        ip = auto_init_path(path)
     if not ip.exists():
         return {}
     pts = read_points(str(ip), reader.camera_names, [c.side for c in reader.cameras],

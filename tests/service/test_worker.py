@@ -91,7 +91,7 @@ def test_an_unsure_automatic_start_marks_needs_clicks_without_failing_then_the_i
     out = w.run(until_idle=True, timeout=120)
     assert [o.outcome for o in out] == ["needs clicks"] and list_tracking_runs(p) == []
     state = _state(store, p)
-    assert state.startswith("needs clicks: front_right (cameras ") and "hind_left" in state
+    assert state == "needs clicks: front_right, hind_right, front_left, hind_left"
     assert p.with_suffix(".auto-init.csv").exists()          # the sure paws (none here) as a start
     rows = {r["path"]: r for r in store_status(store)}
     assert rows[str(p)]["attempts"] == "" and rows[str(p)]["last_error"] == ""   # not a failed attempt

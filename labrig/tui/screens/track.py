@@ -5,7 +5,9 @@ Every worker is one call to a use case: labrig.track.service.track_and_store
 stored as a new run, never over an older one), .latest_run and .summarize
 for the highlighted trial, labrig.calibrate.service.attach_to_trial, and the
 export dialog (labrig.export.service). The initial paw positions are the
-trial's init file (track.service.init_path), placed on the Review screen.
+trial's init file (track.service.init_path), placed on the Review screen;
+without one, ``t`` starts from the automatic start and, when it is unsure of a
+paw, says which to place on Review (the sure ones are placed already).
 Columns are shown by importance (trial with its rig, status/problems,
 tracking first); the rest are dropped first when the terminal is narrow.
 """
@@ -264,13 +266,10 @@ class TrackScreen(AreaScreen):
         if path is None or self._cancel is not None:
             return
         row = self._row(path)
-        if not tracking.init_path(path).exists():
-            self._phase(f"{Path(path).name}: no initial paw positions yet: press v to place them on Review "
-                        "(click or enter per paw, then w)")
-            return
-        if row is not None and str(row.calibration) != "yes" and self.method != "slic2d":
+        has_init = tracking.init_path(path).exists()
+        if row is not None and str(row.calibration) != "yes" and (self.method != "slic2d" or not has_init):
             self._phase(f"{Path(path).name} has no calibration: press k to attach the one accepted on the "
-                        "Calibrate screen (3), or m for the 2D method")
+                        "Calibrate screen (3)" + (", or m for the 2D method" if has_init else ""))
             return
         self._cancel = threading.Event()
         self.refresh_bindings()
@@ -287,7 +286,13 @@ class TrackScreen(AreaScreen):
     def track_worker(self, path: str, method: str, cancel: threading.Event) -> None:
         stored = None
         try:
-            stored = tracking.track_and_store(path, tracking.init_path(path), method=method,
+            init = tracking.init_path(path)
+            if not init.exists():         # no clicks yet: the automatic start finds the paws
+                init, unsure = tracking.automatic_start(path)
+                if init is None:
+                    self.app.call_from_thread(self._unsure, path, unsure)
+                    return
+            stored = tracking.track_and_store(path, init, method=method,
                                               params=tracking.tracking_params(self.app.config),
                                               progress=lambda d, t: self.post_message(self.Progressed(d, t)),
                                               cancel=cancel.is_set)
@@ -309,6 +314,14 @@ class TrackScreen(AreaScreen):
         what = f"frame {w['done']}/{w['total']}" if w["total"] else "loading the trial"
         stop = "cancelling" if self._cancel is not None and self._cancel.is_set() else "c cancels"
         self._phase(f"tracking {w['name']}: {what} · {eta_text(elapsed, w['done'], w['total'])} · {stop}")
+
+    def _unsure(self, path: str, unsure: list[str]) -> None:
+        self._cancel = None
+        self._wait = None
+        self.refresh_bindings()
+        self._phase(f"{Path(path).name}: the automatic start is unsure of {', '.join(unsure)}: press v to place "
+                    "them on Review (the sure paws are placed; w saves), then t")
+        self.action_reload()
 
     def _tracked(self, path: str, stored) -> None:
         self._cancel = None

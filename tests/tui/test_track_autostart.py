@@ -1,0 +1,67 @@
+"""The Track screen without an init file: `t` starts from the automatic start; when it is unsure of a paw it
+says which, and the Review screen opens with the sure paws placed (issues 12 and 17)."""
+from __future__ import annotations
+
+import asyncio
+
+from labrig.sim.rig import SimRig
+from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, list_tracking_runs
+from labrig.tui.app import LabrigApp
+from labrig.tui.screens.review import ReviewScreen
+from labrig.tui.screens.track import TrackScreen
+
+from .conftest import small_config, wait_for
+
+
+def _sim_trial(data, seed: int, n: int = 3):
+    """A full-frame calibrated trial of the simulated rig (its recorded-frame renders), no init file."""
+    sim = SimRig(seed=seed, n_frames=n, width=2048, height=700)
+    cams = [CameraSpec(name, 2048, 700, None, side) for name, side in zip(sim.camera_names, sim.sides)]
+    w = TrialWriter.create(data / "m1" / "s1" / "simrig-001.h5", cameras=cams, n_frames=n, rate_hz=250.0,
+                           meta=TrialMeta("m1", "s1", "001", "simrig"), calibration=sim.calibration,
+                           check_disk=False)
+    for f in range(n):
+        for c in range(4):
+            w.write_frame(c, f, rgb=sim.render_recorded(c, f), counter=f + 1, cam_timestamp=f / 250,
+                          host_time=f / 250, pulse=f)
+    return w.close()
+
+
+def _phase(scr) -> str:
+    return str(scr.query_one("#trackphase").render())
+
+
+async def _track(app, pilot):
+    await pilot.press("4")
+    await wait_for(pilot, lambda: isinstance(app.screen, TrackScreen) and app.screen.paths, 30, "the trial list")
+    scr = app.screen
+    while scr.method != "slic3d":
+        await pilot.press("m")
+    await pilot.press("t")
+    await wait_for(pilot, lambda: any(w in _phase(scr) for w in ("saved", "unsure", "failed")), 120, "tracking")
+    return scr
+
+
+def test_track_without_init_uses_the_automatic_start_and_names_the_unsure_paws(tmp_path):
+    sure, unsure = tmp_path / "a" / "data", tmp_path / "b" / "data"
+    p_sure, p_unsure = _sim_trial(sure, seed=4), _sim_trial(unsure, seed=5)
+
+    async def run():
+        app = LabrigApp(small_config(sure), autoconnect=False, live_preview=False)
+        async with app.run_test(size=(100, 30)) as pilot:
+            scr = await _track(app, pilot)
+            assert "saved run_001" in _phase(scr), _phase(scr)
+        assert list_tracking_runs(p_sure) == ["run_001"]
+
+        app = LabrigApp(small_config(unsure), autoconnect=False, live_preview=False)
+        async with app.run_test(size=(100, 30)) as pilot:
+            scr = await _track(app, pilot)
+            assert "the automatic start is unsure of front_right" in _phase(scr), _phase(scr)
+            assert list_tracking_runs(p_unsure) == []
+            await pilot.press("v")
+            await wait_for(pilot, lambda: isinstance(app.screen, ReviewScreen) and app.screen.reader is not None,
+                           30, "the Review screen")
+            rev = app.screen
+            placed = {(c, p) for (_, c, p) in rev.init}
+            assert len(placed) == 6 and (0, 0) not in placed and (1, 0) not in placed   # front_right: cam1, cam2
+    asyncio.run(run())
