@@ -29,8 +29,9 @@ from labrig.store.trial import list_tracking_runs, read_tracking_run, write_trac
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["METHODS", "RunSummary", "StoredRun", "auto_init_path", "automatic_start", "camera_sides", "frames_to_review", "init_path",
-           "latest_run", "read_init", "retrack", "save_run", "summarize", "track_and_store", "tracking_params", "write_init"]
+__all__ = ["METHODS", "RunSummary", "StoredRun", "auto_init_path", "automatic_start", "camera_sides",
+           "frames_to_review", "init_path", "latest_run", "read_init", "retrack", "save_run", "summarize",
+           "track_and_store", "tracking_params", "write_init"]
 
 WARN_SHARE = 0.2
 """A run whose frames with a remapped, predicted or interpolated own paw exceed this share gets a warning."""
