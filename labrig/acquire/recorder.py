@@ -50,6 +50,7 @@ from labrig.store.caldir import load_caldir
 from labrig.store.inbox import notify_saved
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_space, estimate_trial_bytes, trial_path
 
+DRAIN_S = 2.0                 # after a cancel: s the cameras may take to deliver frames of pulses already sent
 SPEED_CHECK_ABOVE = 100e6     # bytes/s of raw frames above which the disk's write speed is measured first
 logger = logging.getLogger(__name__)
 
@@ -68,7 +69,8 @@ class _TrialState:
     """Shared by the capture threads and the main thread: the first fault ends the trial."""
 
     def __init__(self):
-        self.stop = threading.Event()
+        self.stop = threading.Event()          # the trial has ended (first fault, cancel, signal)
+        self.quit = threading.Event()          # capture threads leave now (a device fault, or the drain is over)
         self.lock = threading.Lock()
         self.reason = ""
         self.camera_errors: dict[int, str] = {}
@@ -83,13 +85,17 @@ class _TrialState:
         with self.lock:
             self.warnings.append(text)
 
-    def fault(self, reason: str, cam: int | None = None) -> None:
+    def fault(self, reason: str, cam: int | None = None, drain: bool = False) -> None:
+        """End the trial. ``drain``: an end asked for (cancel, Ctrl-C, a signal) with the devices fine: the
+        cameras still deliver the frames of the pulses already sent (captured, queued in the driver)."""
         with self.lock:
             if cam is not None:
                 self.camera_errors.setdefault(cam, reason)
             if not self.reason:
                 self.reason = reason
         logger.warning("trial fault%s: %s", "" if cam is None else f" (camera {cam + 1})", reason)
+        if not drain:
+            self.quit.set()
         self.stop.set()
 
 
@@ -251,7 +257,7 @@ class Recorder:
                 state.deadline = state.pulses_started + n_frames / actual + max(1.0, stall)
                 self._wait(threads, buffers, mappers, n_frames, state, cancel, progress, saver)
             except KeyboardInterrupt:
-                state.fault("interrupted (Ctrl-C)")
+                state.fault("interrupted (Ctrl-C)", drain=True)
                 self._wait(threads, buffers, mappers, n_frames, state, cancel, progress, saver)
             except LabrigError as exc:
                 state.fault(f"could not run the trial: {exc}")
@@ -300,14 +306,16 @@ class Recorder:
         last_frame = None
         slot = None
         try:
-            while not state.stop.is_set():
+            while not state.quit.is_set():
                 if mapper.expected_next() >= n:
                     return
                 if slot is None:
-                    slot = buf.ring.take(state.stop)
+                    slot = buf.ring.take(state.quit)
                 try:
                     _, meta = cam.get_frame(out=slot, timeout_s=min(0.1, stall))
                 except DeviceTimeoutError:
+                    if state.stop.is_set():
+                        return          # the trial was ended and the camera has nothing more queued
                     now = time.monotonic()
                     if state.pulses_started is None:
                         continue
@@ -368,10 +376,12 @@ class Recorder:
             for t in threads:
                 if t.ident is not None:
                     t.join(0.05)
-            if cancel.is_set():
-                state.fault(getattr(cancel, "reason", "") or "cancelled by the user")
+            if cancel.is_set() and not state.stop.is_set():
+                state.fault(getattr(cancel, "reason", "") or "cancelled by the user", drain=True)
             if state.stop.is_set() and state.halted_at is None:
                 self._halt_box(state)      # the trial ended: no more pulses while the cameras drain
+            if state.halted_at is not None and time.monotonic() > state.halted_at + DRAIN_S:
+                state.quit.set()           # frames still not delivered by now are missing rows
             received = tuple(b.n_received for b in buffers)
             # a pulse is missing in a camera once a later pulse's frame has been mapped there
             missing = tuple(max(0, m.last_index + 1 - r) for m, r in zip(mappers, received))

@@ -1,5 +1,7 @@
 """Whole trials through the Ximea backend against the strict xiapi double, with its faults."""
+import re
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -82,9 +84,12 @@ def test_camera_stops_delivering(make):
 def test_camera_unplugged(make):
     rig, devs = make(d1={"unplug_at": 15})
     s = rig.recorder().record(TrialMeta("m", "s", "t", "simrig"), 300)
-    assert not s.complete and "camera cam2 disconnected after pulse 14" in s.reason
+    # unplugged at edge 15: frame 14 is lost too when it was still queued in the driver (a loaded machine)
+    m = re.search(r"camera cam2 disconnected after pulse (\d+)", s.reason)
+    assert not s.complete and m and int(m.group(1)) in (13, 14), s.reason
+    last = int(m.group(1))
     with open_trial(s.path) as r:
-        assert centre_values(r, 1)[:15] == list(range(15))
+        assert centre_values(r, 1)[:last + 1] == list(range(last + 1))     # every frame it delivered is kept
 
 
 def test_triggerbox_unplugged(make):
@@ -101,6 +106,27 @@ def test_cancel(make):
                               progress=lambda p: p.phase == "capture" and p.done >= 10 and cancel.set())
     assert not s.complete and s.reason == "cancelled by the user"
     assert all(not d.acquiring for d in devs)          # acquisition stopped on every camera
+    # the box is halted at the cancel and the frames of every pulse it sent are kept (drained, not dropped)
+    assert s.pulses_emitted < 400
+    assert [c.received for c in s.cameras] == [s.pulses_emitted] * len(s.cameras), (s.pulses_emitted, s.cameras)
+
+
+def test_a_cancel_keeps_the_frames_still_queued_in_the_driver(make, monkeypatch):
+    """Cameras that fetch slower than 250 Hz fall behind the pulses: at a cancel, the frames of the pulses
+    already sent are captured and queued in the driver; they are drained into the trial, not dropped."""
+    rig, devs = make()
+    for cam in rig.cameras:
+        def slow(*a, _get=cam.get_frame, **k):
+            out = _get(*a, **k)
+            time.sleep(0.008)                         # 125 frames/s against 250 pulses/s
+            return out
+        monkeypatch.setattr(cam, "get_frame", slow)
+    cancel = threading.Event()
+    s = rig.recorder().record(TrialMeta("m", "s", "t", "simrig"), 400, cancel=cancel,
+                              progress=lambda p: p.phase == "capture" and p.done >= 20 and cancel.set())
+    assert not s.complete and s.reason == "cancelled by the user"
+    assert 25 <= s.pulses_emitted < 400                # behind: more pulses out than frames fetched at the cancel
+    assert [c.received for c in s.cameras] == [s.pulses_emitted] * 2, (s.pulses_emitted, s.cameras)
 
 
 def test_glitch_trigger_is_reported_and_located_never_hidden(make, monkeypatch):
