@@ -159,6 +159,9 @@ async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=Non
         no_error(app)
         assert list_tracking_runs(path) == ["run_001"]
         assert "collisions resolved" in str(scr.query_one("#tracksummary").render())
+        trials = scr.query_one("#trials")
+        await wait_for(pilot, lambda: str(trials.get_cell(str(path), "tracking")).startswith("done"), 30,
+                       "the list to show the stored run")      # the list is the store's state, not a guess
         shoot(app, "track")
 
         # ---- review: correct a paw at frame 10, re-track forward, save as a new run ----------
