@@ -24,26 +24,11 @@ from labrig.conventions import PAWS
 
 
 def _session(root: Path, n_trials: int, n_frames: int) -> None:
-    from labrig.sim.rig import SimRig
-    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
+    from labrig.store.trial import TrialMeta
+    from tests.service.sim_store import write_sim_trial
     for k in range(n_trials):
-        rig = SimRig(seed=k, n_frames=n_frames, width=640, height=220)
-        cams = [CameraSpec(n, 640, 220, bayer=None, side=s) for n, s in zip(rig.camera_names, rig.sides)]
-        path = root / f"sim-t{k}.h5"
-        w = TrialWriter.create(path, cameras=cams, n_frames=n_frames, rate_hz=250.0,
-                               meta=TrialMeta("bench", "bench", f"t{k}", "sim"),
-                               calibration=rig.calibration, check_disk=False)
-        for f in range(n_frames):
-            for c in range(4):
-                w.write_frame(c, f, rgb=rig.render_rgb(c, f))
-        w.close()
-        rows = ["camera,paw,frame,x,y"]
-        for c in range(4):
-            for p, paw in enumerate(PAWS):
-                if paw.endswith(rig.sides[c]):
-                    x, y = rig.truth.uv[0, c, p]
-                    rows.append(f"{c + 1},{paw},0,{x:.2f},{y:.2f}")
-        path.with_name(f"{path.stem}.init.csv").write_text("\n".join(rows) + "\n")
+        write_sim_trial(root / f"sim-t{k}.h5", seed=k, frames=n_frames, width=640, height=220,
+                        meta=TrialMeta("bench", "bench", f"t{k}", "sim"))
 
 
 def _batch_rows(quick: bool) -> list[dict]:

@@ -40,30 +40,11 @@ W, H = 640, 220
 
 
 def _write_trials(root: Path, n: int, frames: int, seed0: int = 0) -> list[Path]:
-    from labrig.sim.rig import SimRig
-    from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter
-    out = []
-    for k in range(n):
-        rig = SimRig(seed=seed0 + k, n_frames=frames, width=W, height=H)
-        cams = [CameraSpec(nm, W, H, bayer=None, side=s) for nm, s in zip(rig.camera_names, rig.sides)]
-        path = root / "bench" / "s1" / f"sim-t{seed0 + k}.h5"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        w = TrialWriter.create(path, cameras=cams, n_frames=frames, rate_hz=250.0,
-                               meta=TrialMeta("bench", "s1", f"t{seed0 + k}", "sim"),
-                               calibration=rig.calibration, check_disk=False)
-        for f in range(frames):
-            for c in range(4):
-                w.write_frame(c, f, rgb=rig.render_rgb(c, f))
-        w.close()
-        rows = ["camera,paw,frame,x,y"]
-        for c in range(4):
-            for p, paw in enumerate(PAWS):
-                if paw.endswith(rig.sides[c]):
-                    x, y = rig.truth.uv[0, c, p]
-                    rows.append(f"{rig.camera_names[c]},{paw},0,{x:.2f},{y:.2f}")
-        path.with_name(f"{path.stem}.init.csv").write_text("\n".join(rows) + "\n")
-        out.append(path)
-    return out
+    from labrig.store.trial import TrialMeta
+    from tests.service.sim_store import write_sim_trial
+    return [write_sim_trial(root / "bench" / "s1" / f"sim-t{seed0 + k}.h5", seed=seed0 + k, frames=frames,
+                            width=W, height=H, meta=TrialMeta("bench", "s1", f"t{seed0 + k}", "sim"))
+            for k in range(n)]
 
 
 def _warm(trial: str, init: str) -> bool:

@@ -4,27 +4,19 @@ from __future__ import annotations
 
 import asyncio
 
-from labrig.sim.rig import SimRig
-from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, list_tracking_runs
+from labrig.store.trial import TrialMeta, list_tracking_runs
 from labrig.tui.app import LabrigApp
 from labrig.tui.screens.review import ReviewScreen
 from labrig.tui.screens.track import TrackScreen
+from tests.service.sim_store import write_sim_trial
 
 from .conftest import small_config, wait_for
 
 
 def _sim_trial(data, seed: int, n: int = 3):
-    """A full-frame calibrated trial of the simulated rig (its recorded-frame renders), no init file."""
-    sim = SimRig(seed=seed, n_frames=n, width=2048, height=700)
-    cams = [CameraSpec(name, 2048, 700, None, side) for name, side in zip(sim.camera_names, sim.sides)]
-    w = TrialWriter.create(data / "m1" / "s1" / "simrig-001.h5", cameras=cams, n_frames=n, rate_hz=250.0,
-                           meta=TrialMeta("m1", "s1", "001", "simrig"), calibration=sim.calibration,
-                           check_disk=False)
-    for f in range(n):
-        for c in range(4):
-            w.write_frame(c, f, rgb=sim.render_recorded(c, f), counter=f + 1, cam_timestamp=f / 250,
-                          host_time=f / 250, pulse=f)
-    return w.close()
+    """A full-frame calibrated trial of the simulated rig (the frames as recorded), no init file."""
+    return write_sim_trial(data / "m1" / "s1" / "simrig-001.h5", seed=seed, frames=n, width=2048, height=700,
+                           meta=TrialMeta("m1", "s1", "001", "simrig"), init=False, recorded=True)
 
 
 def _phase(scr) -> str:
