@@ -14,10 +14,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from labrig.export.video import CODECS, encode_frames, have_pyav
+from labrig.export.video import CODECS, encode_frames, have_pyav, read_video
 from labrig.sim.rig import SimRig
 
 
@@ -25,18 +24,6 @@ def _frames(n: int) -> list[np.ndarray]:
     from labrig.bayer import debayer
     rig = SimRig(seed=0, n_frames=max(n, 10))
     return [debayer(rig.render_bayer(0, f), rig.bayer) for f in range(n)]
-
-
-def _decode(path: Path) -> list[np.ndarray]:
-    cap = cv2.VideoCapture(str(path))
-    out = []
-    while True:
-        ok, img = cap.read()
-        if not ok:
-            break
-        out.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
-    cap.release()
-    return out
 
 
 def _psnr(a: list[np.ndarray], b: list[np.ndarray]) -> tuple[float, int]:
@@ -64,7 +51,7 @@ def run(quick: bool) -> list[dict]:
             c0 = time.process_time()
             encode_frames(path, frames, rate_hz=250.0, width=w, height=h, codec=name)
             fps = n / max(time.process_time() - c0, 1e-9)
-            back = _decode(path)
+            back, _ = read_video(path)
             psnr, worst = _psnr(frames, back)
             mb = path.stat().st_size / 1e6
             rows.append({"benchmark": f"video {name} ({codec.codec} {codec.pix_fmt}) encode", "value": round(fps, 1),

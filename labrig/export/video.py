@@ -121,6 +121,21 @@ def encode_frames(path: str | Path, frames: Iterable[np.ndarray], *, rate_hz: fl
     return path
 
 
+def read_video(path: str | Path) -> tuple[list[np.ndarray], float]:
+    """Every frame of a video as RGB, and its frame rate, read the way DLC and SLEAP read videos (OpenCV)."""
+    import cv2
+    cap = cv2.VideoCapture(str(path))
+    out = []
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        out.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+    fps = float(cap.get(cv2.CAP_PROP_FPS))
+    cap.release()
+    return out, fps
+
+
 def camera_frames(reader, cam: int) -> Iterable[np.ndarray]:
     """Every row of one camera as (H, W, 3) u8 RGB; black where the frame is missing."""
     spec = reader.cameras[cam]

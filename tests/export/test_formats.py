@@ -5,8 +5,9 @@ import datetime as _dt
 import os
 from pathlib import Path
 
-import cv2
 import numpy as np
+
+from labrig.export.video import read_video
 import nwbinspector
 import pandas as pd
 import pynwb
@@ -33,19 +34,6 @@ def trial(tmp_path):
     return path, run
 
 
-def _decode(path: Path) -> list[np.ndarray]:
-    cap = cv2.VideoCapture(str(path))
-    out = []
-    while True:
-        ok, img = cap.read()
-        if not ok:
-            break
-        out.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
-    fps = cap.get(cv2.CAP_PROP_FPS)
-    cap.release()
-    return out, fps
-
-
 @pytest.mark.parametrize("codec, tol", [("h264", 3.0), ("ffv1", 0.0)])
 def test_plain_videos_hold_every_row_at_the_trial_rate(tmp_path, trial, codec, tol):
     path, _ = trial
@@ -53,14 +41,14 @@ def test_plain_videos_hold_every_row_at_the_trial_rate(tmp_path, trial, codec, t
     videos = [p for p in paths if p.name != "VIDEOS.txt"]
     assert [p.name for p in videos] == [f"m1_t1_cam{i}{'.mp4' if codec == 'h264' else '.mkv'}" for i in range(1, 5)]
     for c, p in enumerate(videos):
-        frames, fps = _decode(p)                       # OpenCV, as DLC and SLEAP read videos
+        frames, fps = read_video(p)                       # OpenCV, as DLC and SLEAP read videos
         assert len(frames) == N and fps == pytest.approx(250.0, abs=0.01)
         for f in (0, 7, N - 1):
             if (c, f) == (3, 20):
                 continue
             err = np.abs(frames[f].astype(int) - synth.frame_rgb(c, f)).mean()
             assert err <= tol, (p.name, f, err)
-    frames, _ = _decode(videos[3])
+    frames, _ = read_video(videos[3])
     assert frames[20].max() <= 2                       # the missing frame is black, later frames keep their rows
     assert np.abs(frames[21].astype(int) - synth.frame_rgb(3, 21)).mean() <= tol
 
