@@ -127,6 +127,17 @@ def test_80x24_shows_an_incomplete_trials_problem_and_the_rig(tmp_path):
     asyncio.run(run())
 
 
+async def _review_with_a_correction(pilot, app):
+    """From the Track screen to Review of the first trial's run, with one correction made there."""
+    await _track_screen(pilot, app, 1)
+    await pilot.press("v")
+    await wait_for(pilot, lambda: isinstance(app.screen, ReviewScreen) and app.screen.run is not None,
+                   what="review")
+    rev = app.screen
+    rev.corrections[(2, 0, 0)] = (120.0, 60.0)
+    return rev
+
+
 def test_quit_asks_when_review_work_is_unsaved(tmp_path):
     data = tmp_path / "data"
     make_trial(data, run=_remapped)
@@ -134,12 +145,7 @@ def test_quit_asks_when_review_work_is_unsaved(tmp_path):
     async def run():
         app = _app(data)
         async with app.run_test(size=(80, 24)) as pilot:
-            await _track_screen(pilot, app, 1)
-            await pilot.press("v")
-            await wait_for(pilot, lambda: isinstance(app.screen, ReviewScreen) and app.screen.run is not None,
-                           what="review")
-            rev = app.screen
-            rev.corrections[(2, 0, 0)] = (120.0, 60.0)
+            rev = await _review_with_a_correction(pilot, app)
             await pilot.press("ctrl+q")
             await pilot.pause()
             assert isinstance(app.screen, ConfirmDialog) and "correction" in app.screen.consequence
@@ -174,12 +180,7 @@ def test_a_retrack_can_be_cancelled_with_c(tmp_path, monkeypatch):
     async def run():
         app = _app(data)
         async with app.run_test(size=(80, 24)) as pilot:
-            await _track_screen(pilot, app, 1)
-            await pilot.press("v")
-            await wait_for(pilot, lambda: isinstance(app.screen, ReviewScreen) and app.screen.run is not None,
-                           what="review")
-            rev = app.screen
-            rev.corrections[(2, 0, 0)] = (120.0, 60.0)
+            rev = await _review_with_a_correction(pilot, app)
             await pilot.press("r")
             await wait_for(pilot, lambda: started.is_set(), what="the re-track to start")
             await pilot.pause(0.5)
