@@ -119,18 +119,13 @@ def _automatic_start(trial: str):
     The sure points are written to TRIAL.init.csv either way, so the user adds only the unsure ones.
     """
     from pathlib import Path
-    from labrig.track.autostart import find_paws
     from labrig.track.init import write_points
     from labrig.track.source import as_source
-    from labrig.track.subject_prior import subject_appearance
+    from labrig.track.subject_prior import find_paws_of_subject
     src = as_source(trial)
-    prior = subject_appearance(trial)
+    found, prior = find_paws_of_subject(trial, src)
     if prior is not None:
-        print(f"automatic start: the paw colours learned on {prior[1]} (same subject)", file=sys.stderr)
-    found = find_paws(src, prior=prior[0] if prior is not None else None)
-    if prior is not None and found.unsure:            # the subject's colours did not suit this trial: the rig's
-        plain = find_paws(src)
-        found = plain if len(plain.unsure) < len(found.unsure) else found
+        print(f"automatic start: the paw colours learned on {prior} (same subject)", file=sys.stderr)
     path = Path(trial).with_suffix(".init.csv")
     write_points(found.as_points(), path, src.camera_names)
     if found.unsure:
@@ -139,7 +134,7 @@ def _automatic_start(trial: str):
         raise TrackingError(f"automatic start is unsure of {which} at frame {found.frame}: add their clicks to "
                             f"{path} (the sure paws are in it) and run labrig track {trial} --init {path}")
     print(f"automatic start: all four paws found at frame {found.frame} (written to {path})", file=sys.stderr)
-    return str(path)                   # the init file (track_and_store passes init on as a path)
+    return found.as_points()
 
 
 def _template(a: argparse.Namespace) -> int:

@@ -18,12 +18,12 @@ import numpy as np
 
 from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
 from labrig.errors import TrackingError
-from labrig.track.autostart import find_paws
 from labrig.track.init import Points, check_complete, read_points, write_points
 from labrig.track.params import METHODS, TrackParams
 from labrig.track.pipeline import track_trial
 from labrig.track.runs import StoredRun, track_and_store
 from labrig.track.source import as_source
+from labrig.track.subject_prior import find_paws_of_subject
 from labrig.store.tracks import STATUS, TrackingRun
 from labrig.store.trial import list_tracking_runs, read_tracking_run, write_tracking_run
 
@@ -62,7 +62,7 @@ def automatic_start(trial: str | Path, reader=None) -> tuple[Points | None, list
     The sure paws are written to :func:`auto_init_path` either way, so a user places only the others
     (the Review screen starts from them)."""
     src = as_source(reader if reader is not None else str(trial))
-    found = find_paws(src)
+    found, _ = find_paws_of_subject(trial, src)       # with the subject's learned colours if a trial has them
     write_points(found.as_points(), auto_init_path(trial), src.camera_names)
     if found.unsure:
         logger.info("%s: the automatic start is unsure of %s", Path(trial).name, ", ".join(found.unsure))

@@ -13,20 +13,34 @@ import logging
 from pathlib import Path
 
 from labrig.errors import LabrigError
-from labrig.store.reader import list_tracking_runs, read_tracking_run
+from labrig.store.reader import list_tracking_runs, open_trial, read_tracking_run
 from labrig.track.appearance import Appearance
+from labrig.track.autostart import FoundPaws, find_paws
 
 logger = logging.getLogger(__name__)
 
 MAX_TRIALS = 10          # the newest trials looked at
 
 
+def _subject(path: Path) -> str | None:
+    try:
+        with open_trial(path) as r:
+            return str(r.meta.subject)
+    except (LabrigError, OSError, KeyError, ValueError, AttributeError):
+        return None
+
+
 def subject_trials(trial: str | Path) -> list[Path]:
-    """The subject's other trial files, newest first (none when the trial is not in a store layout)."""
+    """The subject's other trial files, newest first: in the subject's folder of the store layout, and
+    recorded with the same subject (none when the trial is not in a store layout)."""
     path = Path(trial).resolve()
     subject_dir = path.parent.parent
-    found = [p for p in subject_dir.glob("*/*.h5") if p.resolve() != path]
-    return sorted(found, key=lambda p: p.stat().st_mtime, reverse=True)[:MAX_TRIALS]
+    subject = _subject(path)
+    if subject is None or subject_dir.name != subject:
+        return []
+    found = sorted((p for p in subject_dir.glob("*/*.h5") if p.resolve() != path),
+                   key=lambda p: p.stat().st_mtime, reverse=True)
+    return [p for p in found[:MAX_TRIALS] if _subject(p) == subject]
 
 
 def subject_appearance(trial: str | Path) -> tuple[Appearance, Path] | None:
@@ -42,3 +56,18 @@ def subject_appearance(trial: str | Path) -> tuple[Appearance, Path] | None:
         if d:
             return Appearance.from_dict(d), other
     return None
+
+
+def find_paws_of_subject(trial: str | Path, src) -> tuple[FoundPaws, Path | None]:
+    """The automatic start on ``src`` (the trial's frames) with the subject's learned colours when a
+    previous trial has them (and the rig's constants when those find more paws); the prior's trial."""
+    prior = subject_appearance(trial)
+    found = find_paws(src, prior=prior[0] if prior is not None else None)
+    if prior is None:
+        return found, None
+    logger.info("%s: automatic start with the paw colours learned on %s", Path(trial).name, prior[1])
+    if found.unsure:                  # the subject's colours did not suit this trial: try the rig's
+        plain = find_paws(src)
+        if len(plain.unsure) < len(found.unsure):
+            return plain, None
+    return found, prior[1]
