@@ -143,6 +143,38 @@ def stored_errors(run, truth, own, W, H, first, bands=None) -> tuple[list, list]
     return long_runs, minor
 
 
+def track_speed(n_frames: int, family: str = "black-green-walk", seed: int = 1) -> dict:
+    """Four-camera frames per second of method full in this process, on frames rendered beforehand
+    (the simulator's rendering is not the tracker's time); wall clock and the process's CPU time; the
+    baseline in the same run: the fixed colour constants (appearance='fixed') instead of the learned."""
+    learned = _speed(n_frames, family, seed, None)
+    fixed = _speed(n_frames, family, seed, {"appearance": "fixed"})
+    return dict(benchmark="track full: speed", value=learned[0], unit="4-camera frames/s",
+                baseline=f"fixed colours {fixed[0]:.1f}; target 25",
+                note=f"1 process, {learned[2]} frames of {family} rendered beforehand; by the process's CPU "
+                     f"time {learned[1]:.1f} (fixed colours {fixed[1]:.1f}); {_load()}")
+
+
+def _speed(n_frames: int, family: str, seed: int, params: dict | None) -> tuple[float, float, int]:
+    from labrig.sim.rig import SimRig
+    from labrig.track.pipeline import TrackingSession
+    from labrig.track.source import as_source
+    rig = SimRig(seed=seed, n_frames=n_frames, family=family)
+    frames = {(c, f): rig.render_rgb(c, f) for c in range(4) for f in range(n_frames)}
+    src = as_source(rig)
+    src.crop = lambda c, n, x0, y0, x1, y1: frames[c, n][y0:y1, x0:x1]
+    ses = TrackingSession(src, _init_csv(rig), params=params)
+    for _ in range(10):                              # warm-up (numba, caches)
+        ses.step()
+    t, tc = time.perf_counter(), time.process_time()
+    n0 = ses.next_frame
+    while ses.next_frame < n_frames:
+        ses.step()
+    wall, cpu = time.perf_counter() - t, time.process_time() - tc
+    n = ses.next_frame - n0
+    return n / wall, n / cpu, n
+
+
 def superpixel_speed(reps: int = 30) -> dict:
     from labrig.sim.rig import SimRig
     from labrig.track.superpixels import NumbaSlic, SkimageSlic
@@ -296,16 +328,7 @@ def run(quick: bool) -> list[dict]:
         rows += _family_rows(tuned, "TUNING family (not held out)")[0]
     if legacy:         # the methods side by side on the legacy scene (the simulator before families; tuned on)
         rows += _method_rows(legacy, n_tune)
-    total_frames = sum(r["full"]["frames"] for r in held)
-    track_s = sum(r["full"]["track_s"] for r in held)
-    io_s = sum(r["full"]["io_s"] for r in held)
-    cpu_s = sum(r["full"]["cpu_s"] for r in held)
-    fps = (total_frames - len(held)) / max(1e-9, track_s - io_s)
-    fps_cpu = (total_frames - len(held)) / max(1e-9, cpu_s - io_s)
-    rows.append(dict(benchmark="track full: speed (held-out families)", value=fps, unit="4-camera frames/s",
-                     baseline="target 25; paper 1.06",
-                     note=f"1 process, wall clock, excluding sim rendering; {fps_cpu:.1f} frames/s by the "
-                          f"process's CPU time (the machine's load: {_load()})"))
+    rows.append(track_speed(40 if quick else 120))
     sp = superpixel_speed(10 if quick else 30)
     rows.append(dict(benchmark="superpixels numba SLIC 141x81", value=sp["numba"], unit="ms",
                      baseline=f"skimage {sp['skimage']:.2f} ms", note="~147 segments, paw crop from the sim"))
