@@ -35,7 +35,7 @@ from labrig.tui.widgets.eta import eta_text
 from labrig.tui.widgets.export import ExportDialog
 
 # (key, title, width): in order of importance; the last ones go first when the table is narrow
-COLUMNS = [("trial", "trial", 16), ("status", "status / problems", 24), ("tracking", "tracking", 12),
+COLUMNS = [("trial", "trial", 18), ("status", "status / problems", 22), ("tracking", "tracking", 12),
            ("frames", "frames", 6), ("init", "init", 4), ("calibration", "cal", 3), ("subject", "subject", 10),
            ("session", "session", 10)]
 
