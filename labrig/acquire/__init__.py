@@ -8,7 +8,7 @@ Debayering is labrig.bayer (below every layer).
 """
 _EXPORTS = {
     "ROI": "camera", "Camera": "camera", "CameraSettings": "camera", "Capabilities": "camera",
-    "FrameMeta": "camera", "Preview": "preview", "Progress": "recorder",
+    "FrameMeta": "camera", "Preview": "preview", "Progress": "capture",
     "Recorder": "recorder", "Rig": "rig", "open_rig": "rig", "CameraSummary": "summary",
     "TrialSummary": "summary",
 }

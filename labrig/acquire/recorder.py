@@ -27,7 +27,6 @@ thread with a ``cancel`` Event and a ``progress`` callback.
 from __future__ import annotations
 
 import logging
-import dataclasses
 import threading
 import time
 from pathlib import Path
@@ -38,12 +37,13 @@ import numpy as np
 from labrig.acquire import boxcheck, sensor_timing
 from labrig.acquire.buffers import BufferPool, available_memory
 from labrig.acquire.camera import Camera
+from labrig.acquire.capture import Progress, TrialState, capture_camera
 from labrig.acquire.diskwriter import DiskWriter
-from labrig.acquire.mapping import MappingEvent, PulseMapper, cross_check
+from labrig.acquire.mapping import PulseMapper, cross_check
 from labrig.acquire.saving import Saver, live_decider
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
 from labrig.store.diskio import measure_write_speed
-from labrig.errors import (DeviceDisconnectedError, DeviceError, DeviceTimeoutError, LabrigError,
+from labrig.errors import (DeviceError, LabrigError,
                            RecordingError)
 from labrig.protocols import TriggerSource
 from labrig.store.caldir import load_caldir
@@ -53,50 +53,6 @@ from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, check_free_sp
 DRAIN_S = 2.0                 # after a cancel: s the cameras may take to deliver frames of pulses already sent
 SPEED_CHECK_ABOVE = 100e6     # bytes/s of raw frames above which the disk's write speed is measured first
 logger = logging.getLogger(__name__)
-
-
-@dataclasses.dataclass
-class Progress:
-    phase: str      # "capture" or "save"
-    done: int
-    total: int
-    message: str = ""
-    received: tuple[int, ...] = ()   # capture: frames received so far, per camera
-    missing: tuple[int, ...] = ()    # capture: pulses passed without a frame so far, per camera
-
-
-class _TrialState:
-    """Shared by the capture threads and the main thread: the first fault ends the trial."""
-
-    def __init__(self):
-        self.stop = threading.Event()          # the trial has ended (first fault, cancel, signal)
-        self.quit = threading.Event()          # capture threads leave now (a device fault, or the drain is over)
-        self.lock = threading.Lock()
-        self.reason = ""
-        self.camera_errors: dict[int, str] = {}
-        self.warnings: list[str] = []
-        self.after_last: list[str] = []     # frames after pulse N-1 (expected when the box sent extra pulses)
-        self.pulses_started: float | None = None
-        self.halted_at: float | None = None    # the box stopped early (cancel, fault): no later pulses
-        self.pulses_requested = threading.Event()
-        self.deadline = float("inf")
-
-    def warn(self, text: str) -> None:
-        with self.lock:
-            self.warnings.append(text)
-
-    def fault(self, reason: str, cam: int | None = None, drain: bool = False) -> None:
-        """End the trial. ``drain``: an end asked for (cancel, Ctrl-C, a signal) with the devices fine: the
-        cameras still deliver the frames of the pulses already sent (captured, queued in the driver)."""
-        with self.lock:
-            if cam is not None:
-                self.camera_errors.setdefault(cam, reason)
-            if not self.reason:
-                self.reason = reason
-        logger.warning("trial fault%s: %s", "" if cam is None else f" (camera {cam + 1})", reason)
-        if not drain:
-            self.quit.set()
-        self.stop.set()
 
 
 class Recorder:
@@ -213,7 +169,7 @@ class Recorder:
                                      rig_config=_config_dict(cfg), calibration=calibration, check_disk=False)
         logger.info("recording %d frames at %.4f Hz from %d cameras into %s", n_frames, actual,
                     len(self.cameras), writer.path)
-        state = _TrialState()
+        state = TrialState()
         for w in self.pre_warnings:
             state.warn(w)
         mb_s = sum(c.width * c.height for c in self.cameras) * actual / 1e6
@@ -228,8 +184,9 @@ class Recorder:
         saver.last_index, saver.finished = last_index, finished
         mappers = [PulseMapper(n_frames, actual, c.capabilities.first_counter) for c in self.cameras]
         stall = self.stall_timeout_s or max(0.5, 25.0 / actual)
-        threads = [threading.Thread(target=self._capture, name=f"capture-{c.name}",
-                                    args=(i, c, buffers[i], mappers[i], state, saver, stall, disk), daemon=True)
+        threads = [threading.Thread(target=capture_camera, name=f"capture-{c.name}",
+                                    args=(i, c, buffers[i], mappers[i], state, saver, stall, disk, self.box,
+                                          self.preview), daemon=True)
                    for i, c in enumerate(self.cameras)]
         save_thread = None
         t_capture = time.perf_counter()
@@ -300,76 +257,6 @@ class Recorder:
                 writer.close(complete=False, reason=state.reason or "recorder failed", final=False)
             raise
 
-    def _capture(self, ci: int, cam: Camera, buf, mapper: PulseMapper, state: _TrialState, saver: Saver,
-                 stall: float, disk: DiskWriter) -> None:
-        n = buf.shape[0]
-        last_frame = None
-        slot = None
-        try:
-            while not state.quit.is_set():
-                if mapper.expected_next() >= n:
-                    return
-                if slot is None:
-                    slot = buf.ring.take(state.quit)
-                try:
-                    _, meta = cam.get_frame(out=slot, timeout_s=min(0.1, stall))
-                except DeviceTimeoutError:
-                    if state.stop.is_set():
-                        return          # the trial was ended and the camera has nothing more queued
-                    now = time.monotonic()
-                    if state.pulses_started is None:
-                        continue
-                    if now > state.deadline:
-                        return          # trial over: whatever did not come is missing
-                    if now - (last_frame or state.pulses_started) > stall:
-                        reason = boxcheck.diagnose_stall(self.box, cam.name, mapper.last_index, stall, n)
-                        if reason is None:
-                            return      # the box sent all n pulses: what did not come is a missing row
-                        state.fault(reason, ci)
-                        return
-                    continue
-                except DeviceDisconnectedError as exc:
-                    state.fault(f"camera {cam.name} disconnected after pulse {mapper.last_index}: {exc}", ci)
-                    return
-                except DeviceError as exc:
-                    state.fault(f"camera {cam.name} failed after pulse {mapper.last_index}: {exc}", ci)
-                    return
-                last_frame = time.monotonic()
-                if not state.pulses_requested.is_set():
-                    # The box was reset and checked stopped before arming: this frame has no pulse.
-                    mapper.events.append(MappingEvent("stray_frame", -1, f"frame (counter {meta.counter}) "
-                                                      "before the trial's pulses were requested: discarded"))
-                    mapper.first_counter = meta.counter + 1
-                    continue
-                k = mapper.add(meta.counter, meta.cam_timestamp)
-                if k is None:
-                    continue
-                buf.store(k, meta.counter, meta.cam_timestamp, meta.host_time)
-                saver.last_index[ci] = k
-                if self.preview is not None:
-                    self.preview.offer(ci, slot, meta, k)
-                disk.put(ci, k, slot)           # the disk writer owns the slot now
-                slot = None
-                if k == n - 1:
-                    self._probe_extra(cam, mapper, state, buf.scratch)
-                    return
-        except Exception as exc:     # a bug must end the trial visibly, not hang it
-            state.fault(f"capture thread of camera {cam.name} crashed: {exc!r}", ci)
-        finally:
-            if slot is not None:
-                buf.ring.give(slot)
-            saver.finished[ci].set()
-
-    def _probe_extra(self, cam: Camera, mapper: PulseMapper, state: _TrialState, scratch) -> None:
-        """After the last pulse, no frame may follow: one that does means a stray trigger shifted frames."""
-        try:
-            _, meta = cam.get_frame(out=scratch, timeout_s=3.0 / mapper.rate_hz)
-        except DeviceError:
-            return                       # timeout (the normal case) or the camera went away afterwards
-        mapper.add(meta.counter, meta.cam_timestamp)     # records an extra_frame (or stray_frame) event
-        state.after_last.append(f"camera {cam.name} delivered a frame after the trial's last pulse (counter "
-                                f"{meta.counter}): a stray trigger may have shifted its frames; check its events")
-
     def _wait(self, threads, buffers, mappers, n, state, cancel, progress, saver) -> None:
         last = None
         while any(t.is_alive() for t in threads if t.ident is not None):
@@ -389,14 +276,14 @@ class Recorder:
                 progress(Progress("capture", min(received), n, received=received, missing=missing))
                 last = (received, missing)
 
-    def _halt_box(self, state: _TrialState) -> None:
+    def _halt_box(self, state: TrialState) -> None:
         state.halted_at = time.monotonic()
         try:
             self.box.stop()
         except DeviceError as exc:
             logger.warning("stopping the triggerbox at the end of the trial failed: %s", exc)
 
-    def _stop_devices(self, state: _TrialState) -> None:
+    def _stop_devices(self, state: TrialState) -> None:
         try:
             self.box.stop()
         except DeviceError as exc:
