@@ -196,8 +196,12 @@ def learn(samples: list[ClickSample]) -> Appearance:
     lengths: dict[int, float] = {}
     for s in good:
         lengths[s.cam] = max(lengths.get(s.cam, 0.0), s.extent_px)
-    return Appearance(tuple(float(v) for v in mu), tuple(tuple(float(v) for v in r) for r in icov), t, 1.5 * t,
+    return Appearance(_three(mu), tuple(_three(row) for row in icov), t, 1.5 * t,
                       lengths, float(1.0 - cost[i] / 2.0), _ghr_spread(core if core.shape[0] >= 6 else paw))
+
+
+def _three(v: np.ndarray) -> tuple[float, float, float]:
+    return float(v[0]), float(v[1]), float(v[2])
 
 
 def _ghr_spread(x: np.ndarray) -> tuple[float, float, float]:
