@@ -359,7 +359,9 @@ def test_clock_model_converges(realtime_backend):
     # truth: when each pulse happened in host time. A throttled simavr on a loaded machine
     # may run a little slower than real time, so compare with the measured gain, not 1/250.
     true_gain, true_offset = np.polyfit(idx, host, 1)
-    assert clock.gain == pytest.approx(true_gain, rel=2e-2 if backend.name == "simavr" else 2e-3)
+    # ... and its speed varies while the machine's load does (seen: 2.5% between the model's window and
+    # the whole run at a load of 4-7 on 2 cores); the prediction errors below are the real check there
+    assert clock.gain == pytest.approx(true_gain, rel=5e-2 if backend.name == "simavr" else 2e-3)
     if backend.name == "python":
         assert clock.gain == pytest.approx(1 / 250, rel=5e-4)
     err = np.abs(clock.pulse_to_time(idx) - host)
