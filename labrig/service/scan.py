@@ -21,7 +21,7 @@ import os
 import time
 from pathlib import Path
 
-from labrig.track.batch import init_finder, tracked_run
+from labrig.track.trialfiles import init_finder, tracked_run
 from labrig.track.batch_args import DEFAULT_INIT_PATTERN
 from labrig.errors import LabrigError
 from labrig.service.claims import CLAIM_SUFFIX, read_claim

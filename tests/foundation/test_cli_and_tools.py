@@ -62,10 +62,14 @@ def test_lazy_package_exports_still_resolve():
 
 
 def test_ls_into_a_closed_pipe_is_not_a_traceback(tmp_path):
-    for i in range(700):     # > 64 KiB of table: more than a pipe buffers, so the write must fail
-        m = TrialMeta("m1", "s1", f"t{i}", "r")
-        TrialWriter.create(tmp_path / f"r-t{i}.h5", cameras=[CameraSpec("cam1", 16, 16)], n_frames=1,
+    long = "x" * 160                 # long names: > 64 KiB of table (more than a pipe buffers) from 300 rows
+    for i in range(300):
+        m = TrialMeta("m1", "s1", f"t{i}{long}", "r")
+        TrialWriter.create(tmp_path / f"r-t{i}{long}.h5", cameras=[CameraSpec("cam1", 16, 16)], n_frames=1,
                            rate_hz=250, meta=m).close()
     p = subprocess.run(f"{sys.executable} -m labrig.cli ls {tmp_path} | head -1", shell=True,
                        capture_output=True, text=True)
     assert p.stdout.startswith("subject") and "Traceback" not in p.stderr, p.stderr
+    full = subprocess.run([sys.executable, "-m", "labrig.cli", "ls", str(tmp_path)], capture_output=True,
+                          text=True).stdout
+    assert len(full.encode()) > 65536                           # the pipe really overflowed
