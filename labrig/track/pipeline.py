@@ -104,7 +104,7 @@ class TrackingSession:
         run.params = {**self.params.to_dict(), "first_frame": self.first_frame,
                       "reference_colours": {f"{c},{p}": list(map(float, v)) for (c, p), v in tr.ref_colour.items()},
                       "forward": {str(c): v for c, v in tr.forward.items()},
-                      "appearance": tr.appearance.to_dict() if tr.appearance is not None else None,
+                      "appearance_model": tr.appearance.to_dict() if tr.appearance is not None else None,
                       "corrections": [[f, c, p, float(x), float(y)]
                                       for (f, c, p), (x, y) in sorted(self.corrections.rows.items())],
                       "init": [[f, c, p, float(x), float(y)]

@@ -49,7 +49,7 @@ def subject_appearance(trial: str | Path) -> tuple[Appearance, Path] | None:
         try:
             if not list_tracking_runs(other):
                 continue
-            d = read_tracking_run(other).params.get("appearance")
+            d = read_tracking_run(other).params.get("appearance_model")
         except (LabrigError, OSError, KeyError, ValueError) as exc:   # an unreadable sibling is not this trial's
             logger.warning("previous trial %s not usable as a prior: %s", other, exc)
             continue

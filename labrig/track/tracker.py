@@ -206,8 +206,8 @@ class Tracker:
             getattr(self.run, name)[:frame] = getattr(prior, name)[:frame]
         self.run.events = [e for e in prior.events if e.get("frame", 0) < frame]
         refs = prior.params.get("reference_colours")
-        if refs and prior.params.get("appearance"):
-            self.appearance = Appearance.from_dict(prior.params["appearance"])
+        if refs and prior.params.get("appearance_model"):
+            self.appearance = Appearance.from_dict(prior.params["appearance_model"])
         if refs and (self.params.appearance == "fixed" or self.appearance is not None):
             for key, col3 in refs.items():
                 cam, paw = map(int, key.split(","))

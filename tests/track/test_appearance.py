@@ -24,7 +24,7 @@ def test_a_paw_on_a_belt_of_its_own_hue_is_tracked_with_the_learned_appearance_o
     learned = track_trial(rig, rig.init_csv(), method="slic3d")
     e = _errors(rig, learned)
     assert np.median(e) < 2.0 and e.max() < 5.0
-    a = learned.params["appearance"]
+    a = learned.params["appearance_model"]
     assert a["separation"] > 0.95                      # paw and belt pixels told apart at its threshold
     fixed = track_trial(rig, rig.init_csv(), method="slic3d", params={"appearance": "fixed"})
     assert np.median(_errors(rig, fixed)) > 15.0       # the constants follow the belt
@@ -33,10 +33,16 @@ def test_a_paw_on_a_belt_of_its_own_hue_is_tracked_with_the_learned_appearance_o
 def test_the_learned_model_is_stored_and_a_resumed_run_uses_it():
     rig = SynthRig(n_frames=14, belt=PINKISH_BELT)
     first = track_trial(rig, rig.init_csv(), method="slic3d", last_frame=7)
-    assert first.params["appearance"] is not None
+    assert first.params["appearance_model"] is not None
     resumed = track_trial(rig, None, method="slic3d", from_run=first, from_frame=8)
-    assert resumed.params["appearance"] == first.params["appearance"]
+    assert resumed.params["appearance_model"] == first.params["appearance_model"]
     assert np.median(_errors(rig, resumed)[:, 7:]) < 2.0
+    # a re-track takes the stored run's parameters (its keys that are TrackParams fields): the model is not one
+    import dataclasses
+
+    from labrig.track.params import TrackParams
+    names = {f.name for f in dataclasses.fields(TrackParams)}
+    assert TrackParams.from_dict({k: v for k, v in first.params.items() if k in names}).appearance == "learned"
 
 
 def test_the_fusion_scales_colour_features_by_the_learned_spread():
