@@ -13,12 +13,22 @@ L9..L11 (the denominator) are unchanged. 3D points and DLT residuals do not
 change. (The shift itself is labrig.calibrate.io.shift_pixels; this module
 writes the files DLTdv8 loads.)
 
+Lens distortion: DLTdv8's camera model is the plain 11-parameter DLT. When the
+calibration has a lens model (RigCalibration.distortion) the coefficients
+written are its DLT part, xypts.csv still holds the pixels of the videos (so
+points sit on the paws in DLTdv8), and a second table
+xypts_undistorted.csv holds the same points undistorted by the lens model:
+those are the points DLTdv8's DLT reconstructs to xyzpts.csv. Reconstructing
+xypts.csv itself in DLTdv8 is off by the lens bending; the README written with
+the files and a logged warning say so, with the largest shift in pixels.
+
 Points: pt1..pt4 = labrig.conventions.PAWS = front_right, hind_right,
 front_left, hind_left. One row per frame (row 1 = labrig frame 0), NaN where
 a camera has no position for a paw.
 """
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +37,10 @@ from labrig.calibrate.io import shift_pixels, write_dlt_csv
 from labrig.conventions import PAWS
 from labrig.errors import TrackingError
 from labrig.export.tidy import camera_names
+from labrig.geometry.lens import undistort_cameras
 from labrig.store.tracks import STATUS, TrackingRun
+
+logger = logging.getLogger(__name__)
 
 PIXEL_BASE = 1          # DLTdv8 / MATLAB
 ORIGIN = "upper-left"   # DLTdv8's default
@@ -37,13 +50,17 @@ def xypts_header(n_cameras: int, n_points: int = len(PAWS)) -> list[str]:
     return [f"pt{i + 1}_cam{j + 1}_{a}" for i in range(n_points) for j in range(n_cameras) for a in "XY"]
 
 
-def xypts_array(run: TrackingRun, statuses: tuple[str, ...] | None = None) -> np.ndarray:
+def xypts_array(run: TrackingRun, statuses: tuple[str, ...] | None = None, lens=None) -> np.ndarray:
     """(F, P*C*2) DLTdv8 xypts values (1-based pixels, NaN = missing).
 
     ``statuses``: keep only cells with these status names (None = every cell
-    that has a position).
+    that has a position). ``lens``: a LensDLT (RigCalibration.lens_coefs) whose
+    lens model undistorts the points first (None: the pixels as tracked).
     """
-    xy = run.xy.astype(np.float64) + PIXEL_BASE               # (F, C, P, 2)
+    xy = run.xy.astype(np.float64)                            # (F, C, P, 2)
+    if lens is not None:
+        xy = undistort_cameras(lens, xy.transpose(0, 2, 1, 3)).transpose(0, 2, 1, 3)
+    xy = xy + PIXEL_BASE
     if statuses is not None:
         unknown = set(statuses) - set(STATUS)
         if unknown:
@@ -71,7 +88,8 @@ def _write_table(path: Path, header: list[str], values: np.ndarray, fmt: str) ->
             fh.write(",".join("NaN" if not np.isfinite(v) else fmt % v for v in row) + "\n")
 
 
-def readme_text(run: TrackingRun, cams: list[str], have_coefs: bool, prefix: str, source: str) -> str:
+def readme_text(run: TrackingRun, cams: list[str], have_coefs: bool, prefix: str, source: str,
+                lens_shift_px: float | None = None) -> str:
     lines = [
         "labrig -> DLTdv8 export",
         "=======================",
@@ -94,6 +112,13 @@ def readme_text(run: TrackingRun, cams: list[str], have_coefs: bool, prefix: str
         "  Row r (1-based) = labrig frame r - 1 = trigger pulse r - 1. NaN = no position.",
         "Points:",
     ]
+    if lens_shift_px is not None:
+        lines[-1:-1] = [f"Lens distortion: the calibration has a lens model and DLTdv8 has none. {prefix}DLTcoefs.csv",
+                  "  is its DLT part; xypts.csv holds the pixels in the videos (up to "
+                  f"{lens_shift_px:.2f} px from the undistorted ones);",
+                  f"  {prefix}xypts_undistorted.csv holds the same points undistorted by the lens model: those",
+                  "  reconstruct in DLTdv8 to xyzpts.csv. xypts.csv reconstructed with DLTcoefs.csv is off by",
+                  "  the lens bending (labrig's own xyzpts.csv are through the lens model)."]
     lines += [f"  pt{i + 1} = {p}" for i, p in enumerate(PAWS)]
     lines.append("Cameras:")
     lines += [f"  cam{j + 1} = {n}" for j, n in enumerate(cams)]
@@ -116,6 +141,7 @@ def write_dltdv(run: TrackingRun, out_dir: str | Path, *, calibration=None, pref
     _write_table(paths[1], [f"pt{i + 1}_{a}" for i in range(P) for a in "XYZ"], xyzpts_array(run), "%.6f")
     _write_table(paths[2], [f"pt{i + 1}_dltres" for i in range(P)],
                  run.residual.astype(np.float64).reshape(F, P), "%.6f")
+    shift = None
     if calibration is not None:
         coefs = np.asarray(calibration.coefs, dtype=float)
         if coefs.shape[0] != C:
@@ -123,6 +149,15 @@ def write_dltdv(run: TrackingRun, out_dir: str | Path, *, calibration=None, pref
         p = write_dlt_csv(out / f"{prefix}DLTcoefs.csv", coefs, ORIGIN, calibration.image_size[1],
                           pixel_base=PIXEL_BASE, camera_names=cams)
         paths += [p, p.with_name(p.name + ".convention.json")]
+        if getattr(calibration, "distortion", None) is not None:
+            und = xypts_array(run, statuses, lens=calibration.lens_coefs)
+            d = np.abs(und - xypts_array(run, statuses))
+            shift = float(np.nanmax(d)) if np.isfinite(d).any() else 0.0
+            paths.append(out / f"{prefix}xypts_undistorted.csv")
+            _write_table(paths[-1], xypts_header(C), und, "%.6f")
+            logger.warning("DLTdv8 has no lens model: %sDLTcoefs.csv is the calibration's DLT part; reconstruct "
+                           "%sxypts_undistorted.csv (not xypts.csv, up to %.2f px off) in DLTdv8 to get xyzpts.csv",
+                           prefix, prefix, shift)
     readme = out / "README.txt"
-    readme.write_text(readme_text(run, cams, calibration is not None, prefix, source))
+    readme.write_text(readme_text(run, cams, calibration is not None, prefix, source, shift))
     return paths + [readme]

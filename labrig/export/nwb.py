@@ -12,8 +12,11 @@ checked with nwbinspector in the tests. Contents:
   relative to the session start; a trial without a valid clock fit (an
   import) gets k / rate_hz and says so in every series' description;
 * devices: one ``CalibratedCamera`` per camera (K, R, t from decomposing its
-  DLT; distortion none) whose description also holds the exact 11 DLT
-  coefficients (the decomposition drops the DLT's skew);
+  DLT; distortion_coefficients the calibration's lens model as OpenCV's
+  k1, k2, p1, p2, k3 = 0, zeros for a plain DLT) whose description also holds
+  the exact 11 DLT coefficients and labrig's lens row [cx, cy, f, k1, k2, p1, p2]
+  (labrig.geometry.lens: the distortion acts in the DLT's normalised
+  coordinates, centre cx, cy and scale f), which reproduce the tracks exactly;
 * raw frames referenced, not copied: one external ``ImageSeries`` per
   camera in ``acquisition``, pointing (relative path) at the plain video
   of :mod:`labrig.export.video`, and the trial HDF5 named in the file's
@@ -86,7 +89,7 @@ def frame_times(reader) -> tuple[float, float, float, str]:
                                          f"{reader.rate_hz:g} Hz"
 
 
-def _camera_device(ndx_pose, name: str, L: np.ndarray, spec) -> object:
+def _camera_device(ndx_pose, name: str, L: np.ndarray, spec, lens: np.ndarray | None = None) -> object:
     try:
         K, R, t = decompose_dlt(L)
     except CalibrationError:
@@ -94,9 +97,12 @@ def _camera_device(ndx_pose, name: str, L: np.ndarray, spec) -> object:
     desc = json.dumps({"dlt_coefficients_L1_L11": [float(v) for v in L],
                        "dlt_convention": "labrig: 0-based pixel centres, upper-left origin, x right, y down",
                        "image_size_wh": [spec.width, spec.height], "side": spec.side, "bayer": spec.bayer,
-                       "note": "K, R, t decompose the DLT; the DLT's skew K[0,1] is kept in K"})
+                       "lens_cx_cy_f_k1_k2_p1_p2": None if lens is None else [float(v) for v in lens],
+                       "note": "K, R, t decompose the DLT; the DLT's skew K[0,1] is kept in K; pixels = "
+                               "the DLT's, then Brown's distortion (lens row) about cx, cy with scale f"})
+    dist = np.zeros(5) if lens is None else np.r_[np.asarray(lens, float)[3:7], 0.0]
     return ndx_pose.CalibratedCamera(name=name, intrinsic_matrix=K, rotation_matrix=R, translation_vector=t,
-                                     distortion_coefficients=np.zeros(5), description=desc,
+                                     distortion_coefficients=dist, description=desc,
                                      serial_number=spec.serial or None)
 
 
@@ -132,7 +138,9 @@ def build_nwbfile(run: TrackingRun, reader, videos: list[Path], *, calibration=N
         source_script_file_name=str(trial_path) if trial_path else None)
     nwb.subject = Subject(subject_id=meta.subject, species=species, sex=sex, age=age,
                           description=subject_description or f"labrig subject {meta.subject}")
-    cams = [_camera_device(ndx_pose, spec.name, L, spec) for spec, L in zip(reader.cameras, calibration.coefs)]
+    lens = getattr(calibration, "distortion", None)
+    cams = [_camera_device(ndx_pose, spec.name, L, spec, None if lens is None else lens[c])
+            for c, (spec, L) in enumerate(zip(reader.cameras, calibration.coefs))]
     for cam in cams:
         nwb.add_device(cam)
     rel = [os.path.relpath(v, nwb_dir) if nwb_dir is not None else str(v) for v in videos]
@@ -169,8 +177,9 @@ def build_nwbfile(run: TrackingRun, reader, videos: list[Path], *, calibration=N
         behavior.add(pe)
         per_camera.append(pe)
     xyz = run.xyz.astype(np.float64)
+    lens_note = " (pixels undistorted by the lens model first)" if lens is not None else ""
     series3 = [ndx_pose.PoseEstimationSeries(
-        name=paw, description=f"{paw} 3D position by DLT from the cameras that saw it; {how}", data=xyz[:, p],
+        name=paw, description=f"{paw} 3D position by DLT from the cameras that saw it{lens_note}; {how}", data=xyz[:, p],
         unit="millimeters", reference_frame="calibration world frame: X along the treadmill in the running direction, "
                                    "Y across the belt towards the animal's left, Z up from the belt",
         confidence=np.isfinite(xyz[:, p, 0]).astype(float),

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from labrig.geometry.dlt import project
+from labrig.geometry.lens import LensDLT
 from labrig.errors import TrackingError
 from labrig.store.tracks import STATUS, TrackingRun
 
@@ -35,7 +36,8 @@ def paw_marks(run: TrackingRun, coefs: np.ndarray | None = None, project_3d: boo
 
     FILLED where the camera's own status is detected/predicted/corrected,
     HOLLOW where it is remapped, and (``project_3d`` with ``coefs`` (C, 11))
-    HOLLOW at the projected 3D point where the camera has no 2D position.
+    HOLLOW at the projected 3D point where the camera has no 2D position
+    (through the lens model when ``coefs`` is a LensDLT: RigCalibration.lens_coefs).
     """
     uv = run.xy.astype(np.float64).copy()
     has = np.all(np.isfinite(uv), axis=-1)
@@ -43,7 +45,8 @@ def paw_marks(run: TrackingRun, coefs: np.ndarray | None = None, project_3d: boo
     kind[has & np.isin(run.status, OWN)] = FILLED
     kind[has & np.isin(run.status, (STATUS["remapped"], STATUS["interpolated"]))] = HOLLOW
     if project_3d and coefs is not None:
-        coefs = np.asarray(coefs, dtype=float)
+        if not isinstance(coefs, LensDLT):
+            coefs = np.asarray(coefs, dtype=float)
         if coefs.shape != (run.n_cameras, 11):
             raise TrackingError(f"coefficients {coefs.shape} do not match {run.n_cameras} cameras")
         proj = project(coefs, run.xyz.astype(np.float64))           # (F, P, C, 2)
@@ -147,7 +150,7 @@ def write_overlay(reader, run: TrackingRun, out_path: str | Path, *, camera="mon
     if any((reader.cameras[c].width, reader.cameras[c].height) != (spec.width, spec.height) for c in cams):
         raise TrackingError("a montage needs cameras of one image size")
     calib = reader.calibration
-    uv, kind = paw_marks(run, None if calib is None else calib.coefs, project_3d)
+    uv, kind = paw_marks(run, None if calib is None else calib.lens_coefs, project_3d)
     missing = np.stack([reader.missing(c) for c in range(len(names))])
     idx = range(run.n_frames)[frames] if frames is not None else range(run.n_frames)
     if len(idx) == 0:

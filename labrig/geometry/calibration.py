@@ -19,7 +19,7 @@ import numpy as np
 from labrig.conventions import SIDES, default_camera_sides
 from labrig.errors import CalibrationError
 from labrig.geometry import dlt
-from labrig.geometry.distortion import distort, undistort
+from labrig.geometry.lens import LensDLT, undistort_cameras
 
 
 @dataclasses.dataclass
@@ -66,24 +66,24 @@ class RigCalibration:
     def distorted(self) -> bool:
         return self.distortion is not None
 
+    @property
+    def lens_coefs(self) -> LensDLT:
+        """The coefficients with each camera's lens model attached: what the tracker, the overlay
+        and the exports project and reconstruct with (labrig.geometry.dlt honours it)."""
+        return LensDLT(self.coefs, self.distortion)
+
     def project(self, xyz: np.ndarray) -> np.ndarray:
         """(..., C, 2) pixels of world points (..., 3), through each camera's lens model."""
-        uv = dlt.project(self.coefs, xyz)
-        if self.distortion is not None:
-            uv = np.stack([distort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
-        return uv
+        return dlt.project(self.lens_coefs, xyz)
 
     def undistort(self, uv: np.ndarray) -> np.ndarray:
         """(..., C, 2) observed pixels -> the ideal DLT pixels (identity for a plain DLT)."""
-        uv = np.asarray(uv, dtype=float)
-        if self.distortion is None:
-            return uv
-        return np.stack([undistort(uv[..., c, :], self.distortion[c]) for c in range(self.n_cameras)], axis=-2)
+        return undistort_cameras(self.lens_coefs, uv)
 
     def reconstruct(self, uv: np.ndarray, min_cameras: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pixels (..., C, 2), NaN where unseen -> (xyz (..., 3), residual (...,), reprojection error (..., C)),
-        through each camera's lens model (labrig.geometry.dlt.reconstruct on the undistorted pixels)."""
-        return dlt.reconstruct(self.coefs, self.undistort(uv), min_cameras=min_cameras)
+        through each camera's lens model (undistorted pixels into the DLT; errors in observed pixels)."""
+        return dlt.reconstruct(self.lens_coefs, uv, min_cameras=min_cameras)
 
     @property
     def n_cameras(self) -> int:

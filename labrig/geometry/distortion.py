@@ -14,7 +14,9 @@ taken from the DLT's own intrinsics (RQ decomposition) and then held fixed:
 which is OpenCV's model (distCoeffs k1, k2, p1, p2), so the anipose export
 carries it. A camera's distortion is a (7,) row [cx, cy, f, k1, k2, p1, p2];
 all-zero k's are the plain DLT. Reconstruction undistorts the observed
-pixels (fixed-point inversion) and then solves the DLT as before.
+pixels (fixed-point inversion) and then solves the DLT as before. The maths
+and the coefficients that carry the model everywhere (LensDLT) are in
+labrig.geometry.lens.
 
 Fitting it (and choosing it by leave-one-out) is labrig.calibrate.distortion's.
 """
@@ -24,8 +26,9 @@ import numpy as np
 
 from labrig.errors import CalibrationError
 from labrig.geometry.dlt import decompose_dlt, project
+from labrig.geometry.lens import N_DIST, distort, is_plain, undistort
 
-N_DIST = 7
+__all__ = ["N_DIST", "distort", "identity", "is_plain", "project_distorted", "undistort"]
 
 
 def identity(L: np.ndarray) -> np.ndarray:
@@ -35,39 +38,6 @@ def identity(L: np.ndarray) -> np.ndarray:
         return np.array([K[0, 2], K[1, 2], 0.5 * (K[0, 0] + K[1, 1]), 0, 0, 0, 0], float)
     except CalibrationError:
         return np.array([0.0, 0.0, 1.0, 0, 0, 0, 0])
-
-
-def is_plain(d) -> bool:
-    return d is None or not np.any(np.asarray(d, float)[..., 3:])
-
-
-def distort(uv: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Pixels (..., 2) of the ideal DLT -> the distorted pixels the camera sees."""
-    d = np.asarray(d, float)
-    cx, cy, f, k1, k2, p1, p2 = d
-    x = (uv[..., 0] - cx) / f
-    y = (uv[..., 1] - cy) / f
-    r2 = x * x + y * y
-    rad = 1 + k1 * r2 + k2 * r2 * r2
-    xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return np.stack([cx + f * xd, cy + f * yd], axis=-1)
-
-
-def undistort(uv: np.ndarray, d: np.ndarray, iterations: int = 20) -> np.ndarray:
-    """Inverse of :func:`distort` (fixed-point iteration; mild distortion). NaN stays NaN."""
-    d = np.asarray(d, float)
-    cx, cy, f, k1, k2, p1, p2 = d
-    uv = np.asarray(uv, float)
-    xd = (uv[..., 0] - cx) / f
-    yd = (uv[..., 1] - cy) / f
-    x, y = xd.copy(), yd.copy()
-    for _ in range(iterations):
-        r2 = x * x + y * y
-        rad = 1 + k1 * r2 + k2 * r2 * r2
-        x = (xd - 2 * p1 * x * y - p2 * (r2 + 2 * x * x)) / rad
-        y = (yd - p1 * (r2 + 2 * y * y) - 2 * p2 * x * y) / rad
-    return np.stack([cx + f * x, cy + f * y], axis=-1)
 
 
 def project_distorted(L: np.ndarray, d, xyz: np.ndarray) -> np.ndarray:

@@ -6,6 +6,12 @@ to image coordinates in labrig's convention (0-based, upper-left origin):
 
     u = (L1 X + L2 Y + L3 Z + L4) / (L9 X + L10 Y + L11 Z + 1)
     v = (L5 X + L6 Y + L7 Z + L8) / (L9 X + L10 Y + L11 Z + 1)
+
+Coefficients that carry a lens model (labrig.geometry.lens.LensDLT, from
+RigCalibration.lens_coefs) go through it: :func:`project` distorts after the
+DLT, :func:`reconstruct` undistorts the observed pixels before solving and
+measures its reprojection errors in observed pixels. A plain array is the
+plain DLT.
 """
 from __future__ import annotations
 
@@ -13,6 +19,7 @@ import numpy as np
 from scipy.linalg import rq
 
 from labrig.errors import CalibrationError
+from labrig.geometry.lens import distort_cameras, distortion_of, undistort_cameras
 
 
 def dlt_from_camera_matrix(P: np.ndarray) -> np.ndarray:
@@ -56,8 +63,9 @@ def project(L: np.ndarray, xyz: np.ndarray) -> np.ndarray:
 
     L: (11,) -> returns (..., 2) for xyz (..., 3).
     L: (C, 11) -> returns (..., C, 2).
-    NaN in xyz gives NaN out.
+    NaN in xyz gives NaN out. Through the lens model of a LensDLT.
     """
+    lens = L
     L = _check_coefs(L)
     xyz = np.asarray(xyz, dtype=float)
     if xyz.shape[-1] != 3:
@@ -69,7 +77,8 @@ def project(L: np.ndarray, xyz: np.ndarray) -> np.ndarray:
     u = (Lc[:, 0] * X + Lc[:, 1] * Y + Lc[:, 2] * Z + Lc[:, 3]) / den
     v = (Lc[:, 4] * X + Lc[:, 5] * Y + Lc[:, 6] * Z + Lc[:, 7]) / den
     out = np.stack([u, v], axis=-1)                     # (..., C, 2)
-    return out[..., 0, :] if single else out
+    out = out[..., 0, :] if single else out
+    return out if distortion_of(lens) is None else distort_cameras(lens, out)
 
 
 def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -81,7 +90,9 @@ def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2) -> tuple[np
       reproj   = per-camera reprojection error in pixels (NaN where unused).
     Points seen by fewer than ``min_cameras`` cameras give NaN.
     Vectorised: two rows per camera, normal equations solved in one batch.
+    A LensDLT's observed pixels are undistorted first; reproj is in observed pixels.
     """
+    lens = L
     L = _check_coefs(L)
     if L.ndim != 2:
         raise CalibrationError("reconstruct needs (C, 11) coefficients")
@@ -90,7 +101,8 @@ def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2) -> tuple[np
     if uv.shape[-2:] != (C, 2):
         raise CalibrationError(f"uv must have shape (..., {C}, 2), got {uv.shape}")
     lead = uv.shape[:-2]
-    flat = uv.reshape(-1, C, 2)
+    observed = uv.reshape(-1, C, 2)
+    flat = undistort_cameras(lens, observed)
     seen = np.all(np.isfinite(flat), axis=-1)          # (N, C)
     u = np.where(seen, flat[..., 0], 0.0)
     v = np.where(seen, flat[..., 1], 0.0)
@@ -111,8 +123,8 @@ def reconstruct(L: np.ndarray, uv: np.ndarray, min_cameras: int = 2) -> tuple[np
         good = np.abs(det) > 1e-300
         idx = np.flatnonzero(ok)[good]
         xyz[idx] = np.linalg.solve(AtA[idx], Atb[idx][..., None])[..., 0]
-    proj = project(L, xyz)                               # (N, C, 2)
-    err = np.linalg.norm(proj - flat, axis=-1)
+    proj = project(lens, xyz)                            # (N, C, 2), observed pixels
+    err = np.linalg.norm(proj - observed, axis=-1)
     reproj = np.where(seen & np.isfinite(xyz[:, :1]), err, np.nan)
     sse = np.nansum(reproj ** 2, axis=1)
     dof = 2 * n - 3

@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from labrig.geometry.dlt import project, reconstruct
+from labrig.geometry.lens import lens_coefs_of
 from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.track import features as ft
@@ -122,7 +123,7 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 3.0, z_range=(-3.0, 11
     """The paws of every side at ``frame`` (see module docstring)."""
     if src.calibration is None:
         raise TrackingError("automatic start needs a calibration: attach one (labrig calibrate)")
-    coefs = np.asarray(src.calibration.coefs, float)
+    coefs = lens_coefs_of(src.calibration)                 # through the calibration's lens model
     options, pairs = {}, {}
     for side in ("right", "left"):
         options[side], pairs[side] = _side_options(src, coefs, side, frame, max_reproj_px, z_range, front_hind_mm)

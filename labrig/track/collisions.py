@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from labrig.geometry.dlt import reconstruct
+from labrig.geometry.lens import undistort_cameras
 
 
 @dataclasses.dataclass
@@ -141,6 +142,7 @@ def placed_elsewhere(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, z_ran
 
 def ray_point(L: np.ndarray, uv: ArrayLike, prior_xyz: ArrayLike) -> np.ndarray:
     """Point on camera L's back-projected ray through uv nearest to prior_xyz (mm)."""
+    uv = undistort_cameras(L, uv)                 # a LensDLT's observed pixel -> the DLT's
     L = np.asarray(L, float)
     u, v = float(uv[0]), float(uv[1])
     A = np.array([[u * L[8] - L[0], u * L[9] - L[1], u * L[10] - L[2]],

@@ -28,6 +28,7 @@ import numpy as np
 
 from labrig import __version__
 from labrig.geometry.dlt import project
+from labrig.geometry.lens import lens_coefs_of
 from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.store.tracks import STATUS, TrackingRun
@@ -67,7 +68,7 @@ class Tracker:
         if src.calibration is None:
             raise TrackingError("the trial has no calibration: attach one (labrig calibrate) before tracking")
         self.src, self.method, self.params = src, method, params
-        self.coefs = np.asarray(src.calibration.coefs, float)
+        self.coefs = lens_coefs_of(src.calibration)           # through the calibration's lens model
         if self.coefs.shape[0] != len(src.camera_names):
             raise TrackingError(f"calibration has {self.coefs.shape[0]} cameras, the trial {len(src.camera_names)}")
         self.pairs: dict[str, list[int]] = {}
