@@ -1,9 +1,13 @@
 """Fitting the lens-distortion model (labrig.geometry.distortion) and choosing it by leave-one-out.
 
-:func:`fit_distorted` fits the 15 numbers (11 DLT + k1, k2, p1, p2) by
-Levenberg-Marquardt from the plain DLT; :func:`choose_model` keeps the
-distortion only when it lowers the leave-one-out prediction error (it has 4
-more parameters to overfit with).
+:func:`fit_distorted` fits the 11 DLT numbers and some of k1, k2, p1, p2 by
+Levenberg-Marquardt from the plain DLT. :func:`choose_model` tries nested
+models, k1, then k1 k2, then k1 k2 p1 p2, and keeps a richer one only when it
+lowers the leave-one-out prediction error of the one before by LOO_GAIN
+(the plain DLT first): each term is another way to overfit, and on a small
+object k2 is nearly the same as k1 where the markers are, so fitting both
+freely gave k2 values 30x too large that bent the paw volume outside the
+markers (issue 15: the model was worse than the plain DLT there).
 """
 from __future__ import annotations
 
@@ -15,32 +19,42 @@ from labrig.errors import CalibrationError
 from labrig.geometry.distortion import distort, identity, project_distorted
 from labrig.geometry.dlt import project
 
-__all__ = ["LOO_GAIN", "choose_model", "fit_distorted", "loo_rms", "project_distorted"]
+__all__ = ["LOO_GAIN", "MODELS", "choose_model", "fit_distorted", "loo_rms", "project_distorted"]
 
 LOO_GAIN = 0.95
-"""The distortion model is chosen when its leave-one-out RMS is below 0.95x the plain DLT's."""
+"""A richer model is chosen when its leave-one-out RMS is below 0.95x the simpler one's."""
+MODELS: dict[str, tuple[int, ...]] = {"k1": (0,), "k1 k2": (0, 1), "k1 k2 p1 p2": (0, 1, 2, 3)}
+"""The nested lens models tried, by name: indices into (k1, k2, p1, p2) that are fitted."""
+ALL_TERMS = MODELS["k1 k2 p1 p2"]
 
 
-def fit_distorted(xyz: np.ndarray, uv: np.ndarray, L0: np.ndarray | None = None):
-    """(L (11,), d (7,)) minimising the reprojection error with distortion (LM)."""
+def fit_distorted(xyz: np.ndarray, uv: np.ndarray, L0: np.ndarray | None = None,
+                  terms: tuple[int, ...] = ALL_TERMS):
+    """(L (11,), d (7,)) minimising the reprojection error with the distortion terms
+    ``terms`` (indices into k1, k2, p1, p2; the others stay 0) free (LM)."""
     X, x, _ = _pairs(xyz, uv, "distortion fit")
     if len(X) < 10:
         raise CalibrationError(f"distortion fit: {len(X)} markers; the 15-parameter model needs >= 10")
     L0 = fit_dlt(xyz, uv) if L0 is None else np.asarray(L0, float)
     d0 = identity(L0)
     scale = np.where(np.abs(L0) > 0, np.abs(L0), 1.0)
+    free = list(terms)
+
+    def dist(p):
+        k = np.zeros(4)
+        k[free] = p[11:]
+        return np.r_[d0[:3], k]
 
     def fun(p):
-        d = np.r_[d0[:3], p[11:]]
-        return (distort(project(p[:11] * scale, X), d) - x).ravel()
+        return (distort(project(p[:11] * scale, X), dist(p)) - x).ravel()
 
-    res = least_squares(fun, np.r_[L0 / scale, 0.0, 0.0, 0.0, 0.0], method="lm", x_scale="jac")
+    res = least_squares(fun, np.r_[L0 / scale, np.zeros(len(free))], method="lm", x_scale="jac")
     if not np.all(np.isfinite(res.x)):
         raise CalibrationError(f"distortion fit did not converge: {res.message}")
-    return res.x[:11] * scale, np.r_[d0[:3], res.x[11:]]
+    return res.x[:11] * scale, dist(res.x)
 
 
-def loo_rms(xyz: np.ndarray, uv: np.ndarray, distorted: bool) -> float:
+def loo_rms(xyz: np.ndarray, uv: np.ndarray, distorted: bool, terms: tuple[int, ...] = ALL_TERMS) -> float:
     """RMS over markers of the prediction error of each marker from a fit without it."""
     uv = np.asarray(uv, float)
     seen = np.flatnonzero(np.all(np.isfinite(uv), axis=1))
@@ -50,7 +64,7 @@ def loo_rms(xyz: np.ndarray, uv: np.ndarray, distorted: bool) -> float:
         u[m] = np.nan
         try:
             if distorted:
-                L, d = fit_distorted(xyz, u)
+                L, d = fit_distorted(xyz, u, terms=terms)
                 p = project_distorted(L, d, xyz[m])
             else:
                 p = project(fit_dlt(xyz, u), xyz[m])
@@ -61,16 +75,25 @@ def loo_rms(xyz: np.ndarray, uv: np.ndarray, distorted: bool) -> float:
 
 
 def choose_model(xyz: np.ndarray, uv: np.ndarray, allow: bool = True):
-    """(L, d or None, {"loo_plain": px, "loo_distorted": px or NaN}) for one camera:
-    the distortion model when it lowers the leave-one-out error by LOO_GAIN, else the plain DLT."""
+    """(L, d or None, info) for one camera: the plain DLT unless a lens model of MODELS lowers the
+    leave-one-out error by LOO_GAIN (each richer one against the one chosen before it).
+    info: {"loo_plain": px, "loo_distorted": px of the chosen lens model (or the best tried),
+    "model": "plain" or the MODELS name, "loo_models": {name: px}}."""
     L = fit_dlt(xyz, uv)
-    info = {"loo_plain": float("nan"), "loo_distorted": float("nan")}
+    info: dict = {"loo_plain": float("nan"), "loo_distorted": float("nan"), "model": "plain", "loo_models": {}}
     n = int(np.all(np.isfinite(np.asarray(uv, float)), axis=1).sum())
     if not allow or n < 12:
         return L, None, info
-    info["loo_plain"] = loo_rms(xyz, uv, False)
-    info["loo_distorted"] = loo_rms(xyz, uv, True)
-    if info["loo_distorted"] < LOO_GAIN * info["loo_plain"]:
-        Ld, d = fit_distorted(xyz, uv, L)
-        return Ld, d, info
-    return L, None, info
+    best = info["loo_plain"] = loo_rms(xyz, uv, False)
+    chosen = None
+    for name, terms in MODELS.items():
+        e = info["loo_models"][name] = loo_rms(xyz, uv, True, terms)
+        if e < LOO_GAIN * best:
+            best, chosen = e, name
+    tried = [v for v in info["loo_models"].values() if np.isfinite(v)]
+    info["loo_distorted"] = info["loo_models"][chosen] if chosen else (min(tried) if tried else float("nan"))
+    if chosen is None:
+        return L, None, info
+    info["model"] = chosen
+    Ld, d = fit_distorted(xyz, uv, L, MODELS[chosen])
+    return Ld, d, info

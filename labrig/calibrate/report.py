@@ -44,9 +44,11 @@ def text_report(cal: RigCalibration, fits) -> str:
     for f in fits:
         if f.distortion is not None or (f.model_loo and np.isfinite(f.model_loo.get("loo_distorted", np.nan))):
             ml = f.model_loo or {}
-            lines.append(f"  {f.name}: lens model {'DLT + distortion' if f.distortion is not None else 'plain DLT'} "
+            tried = ", ".join(f"{k} {v:.3f}" for k, v in ml.get("loo_models", {}).items())
+            lines.append(f"  {f.name}: lens model "
+                         f"{'DLT + ' + ml.get('model', 'distortion') if f.distortion is not None else 'plain DLT'} "
                          f"(leave-one-out rms plain {ml.get('loo_plain', np.nan):.3f} px, "
-                         f"with distortion {ml.get('loo_distorted', np.nan):.3f} px)")
+                         f"with distortion {tried or format(ml.get('loo_distorted', np.nan), '.3f')} px)")
     lines.append("")
     lines.append(f"{'camera':10s} {'markers':>7s} {'rms px':>8s} {'sigma px':>9s} {'max px':>7s}  flagged (leave-one-out)")
     for f in fits:

@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from labrig.calibrate._debayer import debayer
-from labrig.calibrate.distortion import choose_model, project_distorted
+from labrig.calibrate.distortion import MODELS, choose_model, project_distorted
 from labrig.calibrate.finding import find_markers_scaled
 from labrig.geometry.fit import fit_dlt, leave_one_out, rms_residual, validate_object_points
 from labrig.calibrate.gates import rig_gates
@@ -83,8 +83,9 @@ def fit_camera(name: str, object_points: np.ndarray, uv: np.ndarray, refine: boo
     err = pred - np.asarray(uv, float)
     seen = np.all(np.isfinite(uv), axis=1)
     status = status or ["given" if s else "not given" for s in seen]
+    n_lens = 0 if d is None else len(MODELS.get((model_loo or {}).get("model", ""), MODELS["k1 k2 p1 p2"]))
     return CameraFit(name, L, np.asarray(uv, float), err, rms_residual(err),
-                     rms_residual(err, 11 if d is None else 15), loo, status, d, pred, model_loo)
+                     rms_residual(err, 11 + n_lens), loo, status, d, pred, model_loo)
 
 
 def find_markers(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,

@@ -4,6 +4,7 @@ import numpy as np
 from labrig.calibrate.distortion import choose_model
 from labrig.geometry.distortion import distort, identity, undistort
 from labrig.geometry.dlt import project
+from labrig.geometry.fit import fit_dlt
 from labrig.geometry.calibration import RigCalibration
 from labrig.calibrate.rig import calibrate_rig
 from labrig.sim.lego_scenes import LegoScene
@@ -63,3 +64,27 @@ def test_anipose_export_carries_the_distortion():
     zero = cal.subset(cal.camera_names)
     zero.distortion = None                      # what a zero-distortion export would do
     assert err.max() < 0.5 * np.abs(cal.project(GRID) - zero.project(GRID)).max()
+
+
+def test_lens_model_does_not_bend_the_paw_volume():
+    """Issue 15 part 5: fitting k1, k2, p1, p2 freely on the markers of a small object gave k2 ~30x
+    too large, which LOO on the markers does not see but which bends the paw volume outside them
+    (the model was worse there than the plain DLT). Nested models (k1, then k2, then p1 p2) fix it."""
+    from labrig.sim.lego_scenes import random_scene
+
+    grid = np.stack(np.meshgrid(np.linspace(-90, 90, 10), np.linspace(-30, 30, 5), np.linspace(0, 40, 5)),
+                    -1).reshape(-1, 3)
+    plain, model = [], []
+    for seed in (1, 3):                               # tuning scenes (< HELD_OUT_FROM)
+        sc = random_scene(seed, distortion=True)
+        rng = np.random.default_rng(seed)
+        for c, cam in enumerate(sc.cameras()):
+            t = sc.truth(c)
+            uv = np.where(t["full"][:, None], t["uv"] + rng.normal(0, 0.3, (25, 2)), np.nan)
+            exact = cam.project(grid)
+            L, d, info = choose_model(sc.object_points, uv)
+            plain.append(np.sqrt(np.mean(np.sum((project(fit_dlt(sc.object_points, uv), grid) - exact) ** 2, -1))))
+            p = project(L, grid) if d is None else distort(project(L, grid), d)
+            model.append(np.sqrt(np.mean(np.sum((p - exact) ** 2, -1))))
+            assert d is None or abs(d[4]) < 0.5, d               # no runaway k2
+    assert np.mean(model) < 0.75 * np.mean(plain), (np.mean(model), np.mean(plain))
