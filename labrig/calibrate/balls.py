@@ -32,7 +32,8 @@ import numpy as np
 
 MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
 MAX_GAP_DEG = 75.0
-OUTERMOST = 0.4             # on a ray, the outermost edge at least this share of the strongest one
+SMOOTH_MAX_PX = 0.5         # the rays' image smoothing at most (ray_smoothing)
+FIT_ROUNDS = 6              # rays re-cast from the new centre at most this often
 
 
 @dataclasses.dataclass
@@ -110,10 +111,14 @@ def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3)
     mid = 0.5 * (s[1:] + s[:-1])
     prior = np.exp(-0.5 * ((mid - r) / (radius_sd * r)) ** 2)
     score = der * prior[None]
-    k = np.argmax(score, axis=1)
+    k = np.argmax(score, axis=1)               # the prior chooses which edge ...
     kk = np.clip(k, 1, len(mid) - 2)
     rows = np.arange(n_rays)
-    a, b, cc = score[rows, kk - 1], score[rows, kk], score[rows, kk + 1]
+    # ... but the edge's sub-pixel place is the change itself: locating the peak of der * prior
+    # pulled every edge towards the expected radius about the current centre (by about half the
+    # offset when the edge is as wide as the prior), so the fit stopped short of the outline's
+    # centre, on the side the start came from (the lit side: 0.2-0.35 px too high, tuning scenes)
+    a, b, cc = der[rows, kk - 1], der[rows, kk], der[rows, kk + 1]
     den = a - 2 * b + cc
     off = np.where(np.abs(den) > 1e-9, 0.5 * (a - cc) / np.where(den == 0, 1, den), 0.0)
     dist = mid[kk] + np.clip(off, -1, 1) * step
@@ -141,11 +146,20 @@ def _fit_circle(p: np.ndarray, w: np.ndarray, c0, r0: float):
     return c, r
 
 
-def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_sd: float = 0.3) -> Ball:
+def ray_smoothing(r: float) -> float:
+    """Gaussian sigma (px) of the image the rays read. Smoothing moves an outline whose inside is
+    shaded (brighter towards the lit rim): the wider the blur, the farther the edge's peak moves
+    off the rim (r / 10 put the lit side 0.3 px out on 15 px balls, tuning scenes 7-9)."""
+    return float(np.clip(r / 25.0, 0.5, SMOOTH_MAX_PX))
+
+
+def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_sd: float = 0.3,
+              smooth: float | None = None) -> Ball:
     """The ball of about ``radius`` px whose centre lies within ``search`` px of ``guess``.
 
     image_f: (H, W, 3) float32 (:func:`as_float_rgb`). radius_sd: how well the radius
-    is known (relative): the edge search on each ray prefers that band.
+    is known (relative): the edge search on each ray prefers that band. smooth: the rays'
+    image smoothing (px; default :func:`ray_smoothing`).
     """
     r = float(max(radius, 1.5))
     half = int(np.ceil(search + 1.9 * r + 4))
@@ -155,11 +169,11 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
         return none
     g = np.array([guess[0] - x0, guess[1] - y0], float)
     c = _hough(win, r, g, max(search, 1.0))
-    sm = cv2.GaussianBlur(win, (0, 0), max(0.5, r / 10.0))
+    sm = cv2.GaussianBlur(win, (0, 0), ray_smoothing(r) if smooth is None else smooth)
     n_rays = int(np.clip(round(2 * np.pi * r / 1.5), 24, 96))
     rr = r
     inl = np.zeros(n_rays, bool)
-    for it in range(3):
+    for it in range(FIT_ROUNDS):
         ang, dist, strength = _ray_edges(sm, c, rr if it == 0 else 0.5 * (rr + r), n_rays, radius_sd)
         ok = np.isfinite(dist)
         if ok.sum() < 6:
@@ -182,7 +196,7 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
             return none
         moved = float(np.linalg.norm(cn - c))
         c, rr = cn, rn
-        if moved < 0.02 and it >= 1:
+        if moved < 0.01 and it >= 1:
             break
     frac = float(inl.mean())
     a = np.sort(ang[inl])
@@ -200,7 +214,9 @@ def ball_size_at(image_f: np.ndarray, click, radii=None) -> Ball:
     radii = np.geomspace(2.5, 36.0, 10) if radii is None else radii
     cands = []
     for r in radii:
-        b = find_ball(image_f, click, r, search=max(3.0, 0.6 * r))
+        # the size only: a wide smoothing keeps fine structure (a lit stud ring, a column edge)
+        # from making a larger outline look well supported
+        b = find_ball(image_f, click, r, search=max(3.0, 0.6 * r), smooth=max(0.5, r / 10.0))
         if b.status == "none" or not (0.8 * r <= b.radius <= 1.25 * r):
             continue
         cands.append((b.strength * b.inliers * (1.0 if b.status == "ok" else 0.5), b))

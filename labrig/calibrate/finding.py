@@ -25,7 +25,7 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_size_at, find_ball
-from labrig.geometry.dlt import project
+from labrig.geometry.dlt import decompose_dlt, project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt, leave_one_out
 from labrig.errors import CalibrationError
 
@@ -58,6 +58,53 @@ def _camera(obj, uv, image_size):
 
 
 MAX_DOUBT = 3
+SNAP_MIN_PX, SNAP_RADII, SNAP_TOL_PX = 3.0, 0.4, 0.75
+"""A seed snaps to a ball centred within max(3 px, 0.4 radius) of the click (a click is on the ball;
+0.8 radius let a click snap to a neighbour or a column edge: tuning scenes 1-5, 5 seeds > 3 px off)."""
+
+
+def sphere_offset(L: np.ndarray, obj: np.ndarray, diameter_mm: np.ndarray) -> np.ndarray:
+    """(M, 2) px from the projected centre of each ball to the centre of its outline.
+
+    A sphere's outline in a perspective image is an ellipse whose centre lies a little farther
+    from the principal point than the projection of the sphere's centre: for the centre at
+    camera coordinates (X, Y, Z) and radius R, at (X, Y) Z / (Z^2 - R^2) instead of (X, Y) / Z
+    (normalised). That is ~0.05 px on the rig's 20 px balls near the image edge: small, but the
+    finder is below 0.1 px and the DLT cannot absorb it. (K, R, t from the fitted DLT.)"""
+    try:
+        K, Rm, t = decompose_dlt(L)
+    except CalibrationError:
+        return np.zeros((len(obj), 2))
+    C = np.asarray(obj, float) @ Rm.T + t
+    z = C[:, 2:]
+    R2 = (0.5 * np.asarray(diameter_mm, float)[:, None]) ** 2
+    ok = np.isfinite(R2[:, 0]) & (z[:, 0] ** 2 > 4 * R2[:, 0])
+    dn = np.where(ok[:, None], C[:, :2] * z / np.where(ok[:, None], z * z - R2, 1.0) - C[:, :2] / z, 0.0)
+    return dn @ K[:2, :2].T
+
+
+def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> None:
+    """A snapped seed the camera fitted on every other marker does not put where it snapped (a
+    neighbouring ball, an outline pulled by the column behind it) is looked for again at that
+    prediction; if no ball is found there that fits, the click itself is kept ("marked")."""
+    for m in [k for k in range(len(obj)) if status[k] == "marked+snapped"]:
+        others = uv.copy()
+        others[m] = np.nan
+        if np.all(np.isfinite(others), axis=1).sum() < PINHOLE_BELOW:
+            return
+        L = _camera(obj, others, image_size)
+        p = project(L, obj[m])
+        r = 0.5 * diam[m] * px_per_mm(L, obj[m:m + 1])[0]
+        res = np.linalg.norm(project(L, obj) - others, axis=1)
+        spread = 1.4826 * float(np.nanmedian(res))             # how well the others fit (px)
+        tol = max(SNAP_TOL_PX, 4.0 * spread)
+        if np.linalg.norm(uv[m] - p) <= tol:
+            continue
+        b = find_ball(img, p, r, max(1.5, 0.3 * r), radius_sd=0.12)
+        if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL and np.linalg.norm(b.centre - p) <= tol:
+            uv[m], radius[m] = b.centre, b.radius
+        else:
+            uv[m], radius[m], status[m] = seeds[m], np.nan, "marked"
 
 
 def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) -> int:
@@ -129,7 +176,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         estimated = False
     for m in np.flatnonzero(marked):
         r = 0.5 * diam[m] * scale[m]
-        b = find_ball(img, seeds[m], r, search=max(3.0, 0.8 * r), radius_sd=0.12)
+        b = find_ball(img, seeds[m], r, search=max(SNAP_MIN_PX, SNAP_RADII * r), radius_sd=0.12)
         if b.status == "ok":
             uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
         else:
@@ -165,6 +212,10 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         added = len(new) - _drop_inconsistent(obj, uv, radius, status, new, r_pred, (W, H), doubt)
         if added == 0:
             break
+    _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H))
+    balls = np.array([s in ("found", "marked+snapped") for s in status])
+    if balls.any():
+        uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
     if loo_reject:
         for _ in range(M):
