@@ -15,6 +15,8 @@ visible markers with 1.5 px error, then labrig.calibrate.rig.find_markers.
 """
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 from labrig.calibrate.distortion import choose_model, project_distorted
@@ -38,7 +40,7 @@ def _camera_figures(scene, c, rng, distortion_model: bool):
     seeds = np.full((25, 2), np.nan)
     ids = rng.choice(np.flatnonzero(full), 6, replace=False)
     seeds[ids] = t["uv"][ids] + rng.normal(0, 1.5, (6, 2))
-    uv, _ = find_markers(img, obj, seeds)
+    uv, status = find_markers(img, obj, seeds)
     used = np.all(np.isfinite(uv), axis=1)
     err = np.linalg.norm(uv - t["uv"], axis=1)
     good = used & (err <= 1.5)
@@ -55,7 +57,8 @@ def _camera_figures(scene, c, rng, distortion_model: bool):
     paw = _rms(project_distorted(L, d, GRID), cam.project(GRID))
     return {"share": used[full].sum() / full.sum(), "wrong": int((used & ~(err <= 1.5)).sum()),
             "centre_px": float(np.sqrt(np.mean(noise ** 2))), "true_rms": true_rms, "base_rms": base_rms,
-            "paw_rms": paw[0], "paw_max": paw[1], "chosen": d is not None}
+            "paw_rms": paw[0], "paw_max": paw[1], "chosen": d is not None,
+            "unfound": [status[m] for m in np.flatnonzero(full & ~used)]}
 
 
 def run(quick: bool) -> list[dict]:
@@ -71,12 +74,15 @@ def run(quick: bool) -> list[dict]:
                 for c in range(4):
                     figs.append(_camera_figures(sc, c, rng, model))
             share = np.array([f["share"] for f in figs])
+            why = Counter(s for f in figs for s in f["unfound"])
+            why_txt = ", ".join(f"{k} {v}" for k, v in why.most_common()) or "none"
             ratio = np.array([f["true_rms"] / f["base_rms"] for f in figs])
             name = f"calibrate objects ({label}, {'model offered' if model else 'plain DLT'})"
             src = f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + (n if not dist else max(1, n // 2 + 1)) - 1}, 4 cams"
             rows += [
                 {"benchmark": f"{name}: visible markers found", "value": float(share.mean()), "unit": "fraction",
-                 "baseline": f"min camera {share.min():.2f}", "note": f"target >= 0.95; wrong {sum(f['wrong'] for f in figs)}; {src}"},
+                 "baseline": f"min camera {share.min():.2f}", "note": f"target >= 0.95; wrong {sum(f['wrong'] for f in figs)}; "
+                                                                           f"unfound whole balls: {why_txt}; {src}"},
                 {"benchmark": f"{name}: centre error", "value": float(np.median([f['centre_px'] for f in figs])),
                  "unit": "px", "baseline": "", "note": "median over cameras of the per-axis RMS vs truth"},
                 {"benchmark": f"{name}: true markers reprojection RMS", "value": float(np.median([f['true_rms'] for f in figs])),

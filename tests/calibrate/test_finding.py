@@ -42,3 +42,27 @@ def test_the_global_detector_misses_them(scene):
                              (img.shape[1], img.shape[0]))
     ok = np.all(np.isfinite(found), axis=1) & (np.linalg.norm(found - t["uv"], axis=1) < 1.0)
     assert ok[t["full"]].mean() < 0.8
+
+
+def test_ball_centres_are_not_pulled_to_the_lit_side():
+    """Issue 15: centres sat 0.2-0.35 px towards the lit side (the edge's sub-pixel peak was taken
+    on edge x radius prior, which pulls it to the expected radius about the current centre, and the
+    rays' smoothing moved the shaded rim). A tuning scene lit from above: per-camera mean error
+    (the bias a DLT fit passes on whole) and spread of every whole ball's centre."""
+    from labrig.calibrate.balls import as_float_rgb, find_ball
+    from labrig.sim.lego_scenes import random_scene
+
+    sc = random_scene(7)                                  # 6.5 mm balls, ~19 px radius, tuning seed
+    rng = np.random.default_rng(0)
+    for c in (0, 2):
+        img, t = as_float_rgb(sc.render(c)), sc.truth(c)
+        err = []
+        for m in np.flatnonzero(t["full"]):
+            r = 0.5 * t["diameter_px"][m]
+            b = find_ball(img, t["uv"][m] + rng.normal(0, 0.1 * r, 2), r * (1 + rng.normal(0, 0.02)),
+                          search=0.5 * r, radius_sd=0.12)
+            assert b.status == "ok"
+            err.append(b.centre - t["uv"][m])
+        err = np.array(err)
+        assert np.all(np.abs(err.mean(axis=0)) < 0.1), err.mean(axis=0)
+        assert np.sqrt(np.mean((err - err.mean(axis=0)) ** 2)) < 0.15
