@@ -4,7 +4,7 @@
 Levenberg-Marquardt from the plain DLT. :func:`choose_model` tries nested
 models, k1, then k1 k2, then k1 k2 p1 p2, and keeps a richer one only when it
 lowers the leave-one-out prediction error of the one before by LOO_GAIN
-(the plain DLT first): each term is another way to overfit, and on a small
+(the plain DLT first; the first that does not stops the search): each term is another way to overfit, and on a small
 object k2 is nearly the same as k1 where the markers are, so fitting both
 freely gave k2 values 30x too large that bent the paw volume outside the
 markers (issue 15: the model was worse than the plain DLT there).
@@ -88,8 +88,9 @@ def choose_model(xyz: np.ndarray, uv: np.ndarray, allow: bool = True):
     chosen = None
     for name, terms in MODELS.items():
         e = info["loo_models"][name] = loo_rms(xyz, uv, True, terms)
-        if e < LOO_GAIN * best:
-            best, chosen = e, name
+        if not e < LOO_GAIN * best:
+            break                                   # forward selection: no gain, no richer model
+        best, chosen = e, name
     tried = [v for v in info["loo_models"].values() if np.isfinite(v)]
     info["loo_distorted"] = info["loo_models"][chosen] if chosen else (min(tried) if tried else float("nan"))
     if chosen is None:
