@@ -84,10 +84,12 @@ def sphere_offset(L: np.ndarray, obj: np.ndarray, diameter_mm: np.ndarray) -> np
 
 
 def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> None:
-    """A snapped seed the camera fitted on every other marker does not put where it snapped (a
-    neighbouring ball, an outline pulled by the column behind it) is looked for again at that
-    prediction; if no ball is found there that fits, the click itself is kept ("marked")."""
-    for m in [k for k in range(len(obj)) if status[k] == "marked+snapped"]:
+    """A seed whose ball was not found at the click, or that the camera fitted on every other
+    marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
+    behind it), is looked for again at that prediction. If no ball fits there, the seed is not
+    used (status "occluded" / "no ball found", like any marker): a click is 1-3 px off where a
+    found ball is ~0.1 px, and one such click was the worst error of a camera (tuning scene 3)."""
+    for m in [k for k in range(len(obj)) if status[k] in ("marked+snapped", "marked")]:
         others = uv.copy()
         others[m] = np.nan
         if np.all(np.isfinite(others), axis=1).sum() < PINHOLE_BELOW:
@@ -98,13 +100,14 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> Non
         res = np.linalg.norm(project(L, obj) - others, axis=1)
         spread = 1.4826 * float(np.nanmedian(res))             # how well the others fit (px)
         tol = max(SNAP_TOL_PX, 4.0 * spread)
-        if np.linalg.norm(uv[m] - p) <= tol:
+        if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
         b = find_ball(img, p, r, max(1.5, 0.3 * r), radius_sd=0.12)
         if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL and np.linalg.norm(b.centre - p) <= tol:
-            uv[m], radius[m] = b.centre, b.radius
+            uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
         else:
-            uv[m], radius[m], status[m] = seeds[m], np.nan, "marked"
+            uv[m], radius[m] = np.nan, np.nan
+            status[m] = "occluded" if b.status == "occluded" else "no ball found"
 
 
 def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) -> int:

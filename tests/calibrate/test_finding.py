@@ -66,3 +66,27 @@ def test_ball_centres_are_not_pulled_to_the_lit_side():
         err = np.array(err)
         assert np.all(np.abs(err.mean(axis=0)) < 0.1), err.mean(axis=0)
         assert np.sqrt(np.mean((err - err.mean(axis=0)) ** 2)) < 0.15
+
+
+def test_sphere_outline_offset_matches_the_silhouette():
+    """finding.sphere_offset against the silhouette of the sphere traced ray by ray."""
+    from labrig.calibrate.finding import sphere_offset
+    from labrig.sim.lego_scenes import LegoScene
+
+    cam = LegoScene().cameras()[0]
+    obj = np.array([[-60.0, -20, 5], [0, 0, 20], [70, 25, 35]])
+    off = sphere_offset(cam.dlt, obj, np.full(3, 9.0))
+    for X, o in zip(obj, off):
+        C = cam.R @ X + cam.t
+        d = np.linalg.norm(C)
+        c = C / d
+        sa = 4.5 / d
+        a = np.cross(c, [0, 0, 1.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(c, a)
+        th = np.linspace(0, 2 * np.pi, 4000, endpoint=False)
+        rays = np.sqrt(1 - sa * sa) * c + sa * (np.cos(th)[:, None] * a + np.sin(th)[:, None] * b)
+        px = (rays @ cam.K.T)[:, :2] / (rays @ cam.K.T)[:, 2:]
+        centre = 0.5 * (px.max(axis=0) + px.min(axis=0))   # an ellipse is centred in its bounding box
+        np.testing.assert_allclose(cam.project(X[None])[0] + o, centre, atol=2e-3)
+    assert np.abs(off).max() > 0.01                 # not zero on the rig
