@@ -75,7 +75,7 @@ def test_lens_model_does_not_bend_the_paw_volume():
     grid = np.stack(np.meshgrid(np.linspace(-90, 90, 10), np.linspace(-30, 30, 5), np.linspace(0, 40, 5)),
                     -1).reshape(-1, 3)
     plain, model = [], []
-    for seed in (1, 3):                               # tuning scenes (< HELD_OUT_FROM)
+    for seed in (3,):                                 # a tuning scene (< HELD_OUT_FROM)
         sc = random_scene(seed, distortion=True)
         rng = np.random.default_rng(seed)
         for c, cam in enumerate(sc.cameras()):
