@@ -21,6 +21,7 @@ from pathlib import Path
 from labrig.acquire import service as acquisition
 from labrig.acquire.rig import open_rig
 from labrig.config import default_config
+from labrig.sim.backend import scene_for_config
 from labrig.store.trial import TrialMeta
 
 PRERENDER = 8
@@ -35,7 +36,8 @@ def _config(data: Path, width: int, height: int):
 
 async def _session(cfg, screen: str, n: int, idle_s: float, share: float | None) -> dict:
     from labrig.tui.app import LabrigApp
-    app = LabrigApp(cfg, rig_factory=lambda c: open_rig(c, prerender=PRERENDER, scene_frames=PRERENDER),
+    app = LabrigApp(cfg, rig_factory=lambda c: open_rig(c, sim_source=scene_for_config(c, scene_frames=PRERENDER),
+                                                        prerender=PRERENDER),
                     live_preview=True, log_path=Path(cfg.data_dir) / "tui.log")
     out: dict = {}
     async with app.run_test(size=(120, 40)) as pilot:
@@ -82,7 +84,7 @@ async def _session(cfg, screen: str, n: int, idle_s: float, share: float | None)
 
 def run(quick: bool) -> list[dict]:
     n, idle = (250, 4.0) if quick else (500, 10.0)
-    width, height = (512, 176) if quick else (2048, 700)       # full: the real sensor, 5.7 MB a frame-set
+    width, height = (512, 176) if quick else (2048, 700)       # full: the real sensor
     rows = []
     with tempfile.TemporaryDirectory(dir=os.environ.get("LABRIG_BENCH_DIR", "."), prefix=".bench-prev-") as d:
         cfg = _config(Path(d) / "data", width, height)
