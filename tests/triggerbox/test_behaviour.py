@@ -114,8 +114,8 @@ def test_counts_equal_edges_including_first_pulse(backend):
     box.synchronize()
     s0 = start_ref(backend, last_rx(backend, b"S0", n0))
     replies = []
-    for _ in range(12):
-        time.sleep(0.013)
+    for k in range(20):                 # 20 samples at phases that do not repeat with the 4 ms period
+        time.sleep(0.013 + 0.0007 * (k % 5))
         _, count, tcnt, _ = box.query()
         replies.append((count, tcnt))
     box.stop()
