@@ -23,7 +23,6 @@ import logging
 import dataclasses
 import errno
 import os
-import socket
 import time
 from pathlib import Path
 from typing import Callable
@@ -33,11 +32,11 @@ from labrig.progress import Progress
 from labrig.store import layout
 from labrig.track.runs import track_and_store
 from labrig.track.batch_args import DEFAULT_INIT_PATTERN, add_batch_arguments  # noqa: F401 (re-exported)
+from labrig.track.locking import LOCK_SUFFIX, trial_lock
 from labrig.track.trialfiles import init_finder, tracked_run
 
 logger = logging.getLogger(__name__)
 
-LOCK_SUFFIX = ".tracking.lock"
 
 
 @dataclasses.dataclass
@@ -82,53 +81,6 @@ def _busy(exc: BaseException) -> bool:
     return getattr(exc.__cause__, "errno", None) in (errno.EAGAIN, errno.EWOULDBLOCK)
 
 
-# ---------------------------------------------------------------- locking
-def _lock(path: Path) -> Path | None:
-    """Create the trial's lock file; None when another live batch holds it."""
-    lock = path.with_name(path.name + LOCK_SUFFIX)
-    me = f"{socket.gethostname()} {os.getpid()}\n"
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            if _stale(lock):
-                lock.unlink(missing_ok=True)
-                continue
-            return None
-        with os.fdopen(fd, "w") as fh:
-            fh.write(me)
-        return lock
-    return None
-
-
-def _stale(lock: Path) -> bool:
-    """A lock left by a dead process of this host (another host's lock is never taken over)."""
-    try:
-        host, pid = lock.read_text().split()
-        pid = int(pid)
-    except (OSError, ValueError):
-        return False
-    if host != socket.gethostname():
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    except PermissionError:
-        return False
-    return _zombie(pid)
-
-
-def _zombie(pid: int) -> bool:
-    """True when pid has exited but was not reaped yet (a killed worker whose parent died too,
-    in a container whose init does not reap): it answers signals but will never unlock."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False                       # no /proc (not Linux): trust the signal
-    return stat.rpartition(")")[2].split()[:1] in (["Z"], ["X"])
-
-
 # ---------------------------------------------------------------- one trial (runs in a worker)
 def resolve_tracker(track_fn):
     """*track_fn*, or labrig's tracker (labrig.track.pipeline.track_trial) when None."""
@@ -152,7 +104,7 @@ def track_one(path: str | Path, init: str | Path | None, track_fn=None, options:
         done = tracked_run(path)
         if done:
             return TrialResult(str(path), "skipped", done, "already tracked")
-        lock = _lock(path)
+        lock = trial_lock(path)
         if lock is None:
             return TrialResult(str(path), "skipped", "", f"locked by another batch ({path.name}{LOCK_SUFFIX})")
         try:

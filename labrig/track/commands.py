@@ -89,23 +89,24 @@ def _track(args: argparse.Namespace) -> int:
             raise TrackingError(f"{args.trial} has no tracking run to resume from")
         prior = read_tracking_run(args.trial)
         prior.params.setdefault("run_name", runs[-1])
-    init = args.init
-    if args.from_frame is None and not init:
-        init = _automatic_start(args.trial)    # finds the paws itself; asks only for the unsure ones
-
-    progress = progress_for(args, "tracking")
-
-    from labrig.track.batch import LOCK_SUFFIX, _lock
-    lock = _lock(Path(args.trial))       # before any work: a second run on this trial refuses at once
+    from labrig.track.locking import LOCK_SUFFIX, lock_holder, trial_lock
+    lock = trial_lock(Path(args.trial))   # before any work: a second run on this trial refuses at once
     if lock is None:
-        raise TrackingError(f"another labrig run holds {args.trial} (lock {args.trial}{LOCK_SUFFIX}); "
+        holder = lock_holder(args.trial)
+        raise TrackingError(f"another labrig run holds {args.trial} ({holder or 'lock'}: {args.trial}{LOCK_SUFFIX}); "
                             "wait for it to finish")
+    progress = None
     try:
+        init = args.init
+        if args.from_frame is None and not init:
+            init = _automatic_start(args.trial)    # finds the paws itself; asks only for the unsure ones
+        progress = progress_for(args, "tracking")
         stored = track_and_store(args.trial, init, method=args.method, params=params,
                                  corrections=args.corrections, from_run=prior, from_frame=args.from_frame,
                                  progress=progress)
     finally:
-        progress.close()
+        if progress is not None:
+            progress.close()
         lock.unlink(missing_ok=True)
     run, name = stored.run, stored.name
     counts = ", ".join(f"{k} {v}" for k, v in run.status_counts().items() if v)
@@ -114,27 +115,18 @@ def _track(args: argparse.Namespace) -> int:
 
 
 def _automatic_start(trial: str):
-    """The init points found without a click (labrig.track.autostart), or an error naming the unsure paws.
-
-    The sure points are written to TRIAL.init.csv either way, so the user adds only the unsure ones.
-    """
-    from pathlib import Path
-    from labrig.track.init import write_points
-    from labrig.track.source import as_source
-    from labrig.track.subject_prior import find_paws_of_subject
-    src = as_source(trial)
-    found, prior = find_paws_of_subject(trial, src)
-    if prior is not None:
-        print(f"automatic start: the paw colours learned on {prior} (same subject)", file=sys.stderr)
-    path = Path(trial).with_suffix(".init.csv")
-    write_points(found.as_points(), path, src.camera_names)
-    if found.unsure:
-        cams = {side: [n for n, s in zip(src.camera_names, src.camera_sides) if s == side] for side in ("right", "left")}
-        which = "; ".join(f"{paw} (cameras {', '.join(cams[paw.split('_')[1]])})" for paw in found.unsure)
-        raise TrackingError(f"automatic start is unsure of {which} at frame {found.frame}: add their clicks to "
-                            f"{path} (the sure paws are in it) and run labrig track {trial} --init {path}")
-    print(f"automatic start: all four paws found at frame {found.frame} (written to {path})", file=sys.stderr)
-    return found.as_points()
+    """The init points found without a click (the use case labrig.track.service.automatic_start, as the
+    lab worker and the Track screen use it), or an error naming the unsure paws and the file to complete."""
+    from labrig.track.service import auto_init_path, automatic_start, init_path
+    points, unsure = automatic_start(trial)
+    found = auto_init_path(trial)
+    if unsure:
+        which = ", ".join(unsure)
+        raise TrackingError(f"automatic start is unsure of {which}: the sure paws are in {found}; add clicks for "
+                            f"{which} (the TUI's Review screen starts from that file, or save a completed copy "
+                            f"as {init_path(trial)}) and run labrig track {trial} --init {init_path(trial)}")
+    print(f"automatic start: all four paws found (written to {found})", file=sys.stderr)
+    return points
 
 
 def _template(a: argparse.Namespace) -> int:

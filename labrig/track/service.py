@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from labrig import conventions
 from labrig.conventions import DEFAULT_CAMERA_SIDES, PAWS, paw_side
 from labrig.errors import TrackingError
 from labrig.track.init import Points, check_complete, read_points, write_points
@@ -33,6 +34,9 @@ __all__ = ["METHODS", "RunSummary", "StoredRun", "auto_init_path", "automatic_st
            "frames_to_review", "init_path", "latest_run", "read_init", "retrack", "save_run", "summarize",
            "track_and_store", "tracking_params", "write_init"]
 
+AUTO_INIT_PATTERN = "{stem}.auto-init.csv"
+"""Where the automatic start writes the paws it is sure of, beside the trial."""
+
 WARN_SHARE = 0.2
 """A run whose frames with a remapped, predicted or interpolated own paw exceed this share gets a warning."""
 
@@ -44,16 +48,15 @@ LOW_SCORE_PERCENTILE = 95.0
 
 
 def init_path(trial: str | Path) -> Path:
-    """Where a trial's initial paw positions live: ``<trial>.init.csv`` beside the trial file."""
-    p = Path(trial)
-    return p.with_name(p.name.split(".h5")[0] + ".init.csv")
+    """Where a trial's initial paw positions live: ``<trial>.init.csv`` beside the trial file (the one rule,
+    labrig.conventions.init_path, that the batch and the lab worker use too)."""
+    return conventions.init_path(trial)
 
 
 def auto_init_path(trial: str | Path) -> Path:
     """Where the automatic start writes the paws it is sure of: ``<trial>.auto-init.csv`` (never read as
     an init file by the tracker or the lab worker; a start for the user's clicks)."""
-    p = Path(trial)
-    return p.with_name(p.name.split(".h5")[0] + ".auto-init.csv")
+    return conventions.init_path(trial, AUTO_INIT_PATTERN)
 
 
 def automatic_start(trial: str | Path, reader=None) -> tuple[Points | None, list[str]]:
@@ -62,7 +65,9 @@ def automatic_start(trial: str | Path, reader=None) -> tuple[Points | None, list
     The sure paws are written to :func:`auto_init_path` either way, so a user places only the others
     (the Review screen starts from them)."""
     src = as_source(reader if reader is not None else str(trial))
-    found, _ = find_paws_of_subject(trial, src)       # with the subject's learned colours if a trial has them
+    found, prior = find_paws_of_subject(trial, src)   # with the subject's learned colours if a trial has them
+    if prior is not None:
+        logger.info("%s: automatic start with the paw colours learned on %s (same subject)", Path(trial).name, prior)
     write_points(found.as_points(), auto_init_path(trial), src.camera_names)
     if found.unsure:
         logger.info("%s: the automatic start is unsure of %s", Path(trial).name, ", ".join(found.unsure))

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from labrig.track import batch
+from labrig.track import batch, locking
 from labrig.errors import ConfigError
 from labrig.store.tracks import STATUS
 from labrig.store.trial import list_tracking_runs, read_tracking_run, write_tracking_run
@@ -95,15 +95,15 @@ def test_a_lock_of_an_exited_but_unreaped_process_is_stale(tmp_path):
     zombie = subprocess.Popen([sys.executable, "-c", "pass"])       # not waited for: a zombie once it exits
     try:
         for _ in range(500):
-            if batch._zombie(zombie.pid):
+            if locking.is_zombie(zombie.pid):
                 break
             time.sleep(0.01)
-        assert batch._zombie(zombie.pid)
+        assert locking.is_zombie(zombie.pid)
         lock = tmp_path / "t.h5.lock"
         lock.write_text(f"{socket.gethostname()} {zombie.pid}\n")
-        assert batch._stale(lock)
+        assert locking.is_stale(lock)
         lock.write_text(f"{socket.gethostname()} {os.getpid()}\n")  # this process: alive
-        assert not batch._stale(lock)
+        assert not locking.is_stale(lock)
     finally:
         zombie.wait()
 

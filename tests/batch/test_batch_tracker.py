@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from labrig.track import batch
 from labrig.store.trial import CameraSpec, TrialMeta, TrialWriter, read_tracking_run

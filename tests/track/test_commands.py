@@ -51,6 +51,10 @@ def test_track_cli_errors_are_one_line(trial, capsys):
     err = capsys.readouterr().err
     assert "automatic start" in err
     assert code == 0 or (code == 1 and "unsure of" in err and "--init" in err)   # the trial needs clicks
+    # one init-file rule for the CLI, the lab worker and the TUI: the automatic start's paws go to
+    # TRIAL.auto-init.csv, never to the user's TRIAL.init.csv
+    from labrig.track.service import auto_init_path, init_path
+    assert auto_init_path(path).exists() and not init_path(path).exists()
     bad = d / "bad.csv"; bad.write_text("camera,paw,frame,x,y\n1,front_right,0,9999,10\n")
     assert main(["track", path, "--init", str(bad)]) == 1   # a data error
     assert "outside" in capsys.readouterr().err
