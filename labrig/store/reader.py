@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from pathlib import Path
 
 import h5py
@@ -108,13 +109,35 @@ def _status_codes():
 
 
 # ---------------------------------------------------------------- reader
+IN_PROCESS_WAIT_S = 3.0
+"""How long a write waits for this process's own readers of the trial to close it (a list or summary
+being read in a UI thread takes well under a second)."""
+
+
+def _h5_open(path: Path, mode: str) -> h5py.File:
+    """h5py.File, waiting up to IN_PROCESS_WAIT_S while this process's own readers hold the file
+    (HDF5 refuses to open for writing a file the process has open read-only)."""
+    deadline = time.monotonic() + IN_PROCESS_WAIT_S
+    while True:
+        try:
+            return h5py.File(path, mode)
+        except OSError as exc:
+            if "already open for read-only" not in str(exc) or time.monotonic() > deadline:
+                raise
+        time.sleep(0.05)
+
+
 def _open(path: str | Path, mode: str) -> h5py.File:
     path = Path(path)
     if not path.exists():
         raise TrialFileError(f"no such trial file: {path}")
     try:
-        f = h5py.File(path, mode)
+        f = _h5_open(path, mode)
     except OSError as exc:
+        if "already open for read-only" in str(exc):
+            raise TrialFileError(f"{path} is open for reading elsewhere in this labrig process (e.g. a list "
+                                 f"or a screen showing it) and stayed open for {IN_PROCESS_WAIT_S:.0f} s; "
+                                 "close that view and try again") from exc
         if "lock" in str(exc).lower():
             raise TrialFileError(f"{path} is in use by another labrig process (it holds the file lock); "
                                  "wait for it to finish") from exc

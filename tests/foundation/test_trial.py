@@ -203,3 +203,32 @@ def test_damaged_trial_gives_clear_errors_and_ls_goes_on(tmp_path):
     df = catalogue(tmp_path)
     assert len(df) == 2 and df.set_index("path").loc[str(p), "problems"].startswith("damaged: ")
     assert df.set_index("path").loc[str(good), "trial"] == "t2"
+
+
+def _small_trial(tmp_path):
+    p = trial_path(tmp_path, _meta())
+    w = TrialWriter.create(p, cameras=CAMS, n_frames=2, rate_hz=250, meta=_meta())
+    for i in range(2):
+        for c in range(2):
+            w.write_frame(c, i, rgb=_frame(i, c), counter=i, pulse=i, cam_timestamp=i / 250, host_time=i / 250)
+    return w.close()
+
+
+def test_a_write_waits_for_this_process_s_brief_readers_and_names_one_that_stays(tmp_path, monkeypatch):
+    """The TUI lists and summarizes trials in threads while a key writes to one (k attaches a calibration):
+    HDF5 refuses to open a file for writing that the process has open read-only. A brief reader is waited
+    for; one that stays open gives an error that says so (before: "not a readable HDF5 file (corrupt?)")."""
+    import threading
+    from labrig.store import reader as store_reader
+    from labrig.store.tracks import TrackingRun
+    from labrig.store.trial import list_tracking_runs, write_tracking_run
+    p = _small_trial(tmp_path)
+    run = TrackingRun.empty(2, 2, camera_names=["cam1", "cam2"], method="slic3d")
+    r = open_trial(p)
+    threading.Timer(0.3, r.close).start()                   # a list being read in another thread
+    assert write_tracking_run(p, run) == "run_001"
+    monkeypatch.setattr(store_reader, "IN_PROCESS_WAIT_S", 0.2)
+    with open_trial(p):                                     # a view that keeps the trial open
+        with pytest.raises(TrialFileError, match="open for reading elsewhere in this labrig process"):
+            write_tracking_run(p, run)
+    assert list_tracking_runs(p) == ["run_001"]

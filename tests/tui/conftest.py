@@ -17,13 +17,15 @@ def small_config(data_dir):
     return cfg.model_copy(update={"data_dir": data_dir})
 
 
-def sim_factory(n_frames: int = 40):
-    """open_rig with a small SimRig (the config's ROI is the sim frame size)."""
+def sim_factory(n_frames: int = 40, prerender: int | None = None):
+    """open_rig with a small SimRig (the config's ROI is the sim frame size). ``prerender``: the sim cameras
+    replay that many frames rendered at arm (a real camera's capture thread waits in the driver, with the
+    GIL released; four threads rendering in Python instead slow a long trial's UI down to 1-3 s a key)."""
     from labrig.acquire.rig import open_rig
     from labrig.sim.rig import SimRig
 
     def factory(config):
-        return open_rig(config, sim_source=SimRig(seed=0, n_frames=n_frames, width=W, height=H))
+        return open_rig(config, sim_source=SimRig(seed=0, n_frames=n_frames, width=W, height=H), prerender=prerender)
     return factory
 
 
@@ -38,6 +40,24 @@ async def wait_for(pilot, cond, timeout: float = 60.0, what: str = "condition"):
         if time.monotonic() - t0 > timeout:
             raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
         await pilot.pause(0.05)
+
+
+@pytest.fixture
+def busy_process_pilot(monkeypatch):
+    """Pilot steps that do not wait a whole second each while the rig's threads run.
+
+    Textual's pilot waits after each key until the *process* looks idle (under 5% CPU), for at most 1 s.
+    With a rig open in the test process (emulated triggerbox, simulated cameras, disk writer) it never
+    looks idle, so every press and pause took 1 s (a 20-step test: 25 s of waiting). This caps that wait
+    at 0.1 s; the tests wait for what they check with :func:`wait_for`, not for the process to be idle."""
+    import textual.app
+    import textual.pilot
+    from textual._wait import wait_for_idle
+
+    async def short(min_sleep: float = 1 / 50, max_sleep: float = 1) -> None:
+        await wait_for_idle(min_sleep, min(max_sleep, 0.1))
+    monkeypatch.setattr(textual.pilot, "wait_for_idle", short)   # pause()
+    monkeypatch.setattr(textual.app, "wait_for_idle", short)     # press(): App._press_keys
 
 
 @pytest.fixture

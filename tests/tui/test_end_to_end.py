@@ -52,7 +52,7 @@ async def record(pilot, app, subject="m1", trial="001") -> Path:
     return Path(app.review_trial)
 
 
-def test_record_calibrate_track_correct_retrack(cfg):
+def test_record_calibrate_track_correct_retrack(cfg, busy_process_pilot):
     asyncio.run(_record_calibrate_track_correct_retrack(cfg))
 
 

@@ -51,7 +51,7 @@ def test_camera_unplugged_mid_trial_keeps_the_frames(cfg):
         assert int((~r.missing("cam1")).sum()) > 0          # what was recorded is in the file
 
 
-def test_a_ui_error_during_a_trial_does_not_lose_it(cfg, monkeypatch):
+def test_a_ui_error_during_a_trial_does_not_lose_it(cfg, monkeypatch, busy_process_pilot):
     """A bug in a UI handler ends the app; the trial is still stopped cleanly and its file closed."""
     def broken(self, msg):
         raise ZeroDivisionError("a bug in the progress display")

@@ -16,9 +16,9 @@ def _text(widget) -> str:
     return str(widget.render())
 
 
-def test_esc_keeps_recording_stop_asks_and_quit_asks(cfg):
+def test_esc_keeps_recording_stop_asks_and_quit_asks(cfg, busy_process_pilot):
     async def run():
-        app = LabrigApp(cfg, rig_factory=sim_factory(), live_preview=False, log_path=cfg.data_dir / "tui.log")
+        app = LabrigApp(cfg, rig_factory=sim_factory(prerender=20), live_preview=False, log_path=cfg.data_dir / "tui.log")
         async with app.run_test(size=(80, 24)) as pilot:
             await wait_for(pilot, lambda: app.rig is not None, 60, "the rig to open")
             await pilot.press("2")

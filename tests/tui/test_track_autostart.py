@@ -34,7 +34,7 @@ async def _track(app, pilot):
     return scr
 
 
-def test_track_without_init_uses_the_automatic_start_and_names_the_unsure_paws(tmp_path):
+def test_track_without_init_uses_the_automatic_start_and_names_the_unsure_paws(tmp_path, busy_process_pilot):
     sure, unsure = tmp_path / "a" / "data", tmp_path / "b" / "data"
     p_sure, p_unsure = _sim_trial(sure, seed=4), _sim_trial(unsure, seed=5)
 

@@ -145,6 +145,7 @@ class RecordScreen(AreaScreen):
         self._cancel: threading.Event | None = None
         self._form_problem = False          # the problem line shows a form error (cleared once fixed)
         self._wait: dict | None = None      # the running trial: t0, phase, done, total, phase start
+        self._latest: RecordScreen.Progressed | None = None   # the newest progress, not drawn yet
         self._stopping = False
         table = self.query_one("#percam", DataTable)
         for col in ("camera", "expected", "received", "missing", "missing pulses",):
@@ -277,7 +278,8 @@ class RecordScreen(AreaScreen):
             no="Keep recording (n / esc)"), answered)
 
     def _tick(self) -> None:
-        """Every 0.25 s while a trial runs: the phase line with elapsed and remaining time."""
+        """Every 0.25 s while a trial runs: the progress widgets, the phase line with elapsed and remaining time."""
+        self._draw_progress()
         w = self._wait
         if w is None:
             return
@@ -316,8 +318,10 @@ class RecordScreen(AreaScreen):
                                           getattr(p, "received", ()), getattr(p, "missing", ())))
 
     def on_record_screen_progressed(self, msg: Progressed) -> None:
-        bar = self.query_one("#capture", ProgressBar)
-        bar.update(total=max(msg.total, 1), progress=msg.done)
+        """Keep the latest counts; the widgets are drawn from them by :meth:`_tick` (4 times a second).
+
+        The recorder reports up to 20 times a second; redrawing the bar and the per-camera table
+        for each report kept the event loop so busy that a key took 1-3 s to act during a trial."""
         w = self._wait
         if w is not None:
             elapsed = time.monotonic() - w["t0"]
@@ -326,17 +330,24 @@ class RecordScreen(AreaScreen):
             w.update(done=msg.done, total=msg.total)
             verb = {"capture": "capturing", "save": "saving"}.get(msg.phase, msg.phase)
             self.app.recording_what = f"{w['trial']}: {verb}, {msg.done}/{msg.total} frames"
+        self._latest = msg
+
+    def _draw_progress(self) -> None:
+        """The bar and the live per-camera counters (frames mapped to their pulses, pulses missed)."""
+        msg, self._latest = self._latest, None
+        if msg is None:
+            return
+        self.query_one("#capture", ProgressBar).update(total=max(msg.total, 1), progress=msg.done)
         rig = self.app.rig
         if msg.phase == "capture" and rig is not None and self._cancel is not None and msg.received:
-            # live per-camera counters from the recorder (frames mapped to their pulses, pulses missed)
             table = self.query_one("#percam", DataTable)
             for i, c in enumerate(rig.cameras):
                 if i < len(msg.received):
                     table.update_cell(c.name, "received", str(msg.received[i]), update_width=True)
                     table.update_cell(c.name, "missing", str(msg.missing[i]), update_width=True)
-        self._tick()
 
     def _finished(self, meta: TrialMeta, report, path) -> None:
+        self._draw_progress()                        # the last counts, before the trial's state is cleared
         self._cancel = None
         self._wait = None
         self._stopping = False
