@@ -118,7 +118,7 @@ def _automatic_start(trial: str):
     """The init points found without a click (the use case labrig.track.service.automatic_start, as the
     lab worker and the Track screen use it), or an error naming the unsure paws and the file to complete."""
     from labrig.track.service import auto_init_path, automatic_start, init_path
-    points, unsure = automatic_start(trial)
+    points, unsure = automatic_start(trial, report=lambda text: print(text, file=sys.stderr))
     found = auto_init_path(trial)
     if unsure:
         which = ", ".join(unsure)

@@ -59,15 +59,17 @@ def auto_init_path(trial: str | Path) -> Path:
     return conventions.init_path(trial, AUTO_INIT_PATTERN)
 
 
-def automatic_start(trial: str | Path, reader=None) -> tuple[Points | None, list[str]]:
+def automatic_start(trial: str | Path, reader=None, report=None) -> tuple[Points | None, list[str]]:
     """(the four paws' init points, []) found without a click, or (None, the paws it is unsure of).
 
     The sure paws are written to :func:`auto_init_path` either way, so a user places only the others
-    (the Review screen starts from them)."""
+    (the Review screen starts from them). ``report(text)`` is told when the subject's earlier trial lent
+    its colours."""
     src = as_source(reader if reader is not None else str(trial))
     found, prior = find_paws_of_subject(trial, src)   # with the subject's learned colours if a trial has them
     if prior is not None:
-        logger.info("%s: automatic start with the paw colours learned on %s (same subject)", Path(trial).name, prior)
+        if report is not None:         # (subject_prior logs it)
+            report(f"automatic start: the paw colours learned on {prior} (same subject)")
     write_points(found.as_points(), auto_init_path(trial), src.camera_names)
     if found.unsure:
         logger.info("%s: the automatic start is unsure of %s", Path(trial).name, ", ".join(found.unsure))
