@@ -35,8 +35,14 @@ def is_plain(d: Any) -> bool:
 
 
 def distort(uv: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Pixels (..., 2) of the ideal DLT -> the distorted pixels the camera sees."""
+    """Pixels (..., 2) of the ideal DLT -> the distorted pixels the camera sees.
+
+    A plain row (all-zero k and p) is the identity whatever its centre and scale:
+    a calibration where only some cameras have a lens model stores zeros (f = 0)
+    for the others."""
     uv = np.asarray(uv, float)
+    if is_plain(d):
+        return uv
     cx, cy, f, k1, k2, p1, p2 = np.asarray(d, float)
     x = (uv[..., 0] - cx) / f
     y = (uv[..., 1] - cy) / f
@@ -48,9 +54,11 @@ def distort(uv: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 
 def undistort(uv: np.ndarray, d: np.ndarray, iterations: int = 20) -> np.ndarray:
-    """Inverse of :func:`distort` (fixed-point iteration; mild distortion). NaN stays NaN."""
-    cx, cy, f, k1, k2, p1, p2 = np.asarray(d, float)
+    """Inverse of :func:`distort` (fixed-point iteration; mild distortion). NaN stays NaN; a plain row is the identity."""
     uv = np.asarray(uv, float)
+    if is_plain(d):
+        return uv
+    cx, cy, f, k1, k2, p1, p2 = np.asarray(d, float)
     xd = (uv[..., 0] - cx) / f
     yd = (uv[..., 1] - cy) / f
     x, y = xd.copy(), yd.copy()

@@ -131,3 +131,19 @@ def test_a_plain_dlt_file_stays_plain(tmp_path, field):
     from labrig.calibrate.io import read_dlt_csv, write_dlt_csv
     p = write_dlt_csv(tmp_path / "DLTcoefs.csv", WITH_LENS.coefs, "upper-left", 700, camera_names=NAMES)
     np.testing.assert_allclose(read_dlt_csv(p, origin="upper-left", height=700), getattr(WITH_LENS, field))
+
+
+def test_a_camera_without_lens_model_beside_one_with_it():
+    """labrig.calibrate.rig stores all-zero rows (f = 0) for the cameras whose fit chose the plain DLT when
+    another camera has a lens model; those cameras must project and reconstruct as the plain DLT (they
+    gave NaN: the TUI session's tracker could not seed a paw from two clicks, 'cannot seed front_right')."""
+    dist = np.zeros((4, 7))
+    dist[0] = WITH_LENS.distortion[0]
+    coefs = np.array([WITH_LENS.coefs[0], *PLAIN.coefs[1:]])
+    mixed = RigCalibration(coefs=coefs, camera_names=NAMES, image_size=(2048, 700), distortion=dist)
+    L = _tracker_coefs(mixed)
+    np.testing.assert_allclose(project(L[[2, 3]], GRID), project(PLAIN.coefs[[2, 3]], GRID))
+    np.testing.assert_allclose(reconstruct(L[[2, 3]], SEEN[:, [2, 3]])[0],
+                               reconstruct(PLAIN.coefs[[2, 3]], SEEN[:, [2, 3]])[0])
+    xyz = col.xyz_from_views(L, [0, 1], list(SEEN[0, [0, 1]]), None)
+    assert np.all(np.isfinite(xyz)) and np.linalg.norm(xyz - GRID[0]) < 1.0, xyz

@@ -5,6 +5,7 @@ import cv2
 import numpy as np
 import pytest
 
+from labrig.conventions import PAWS
 from labrig.track.click import read_click
 from labrig.track.detect import reference_colour
 from labrig.track.params import TrackParams
@@ -101,3 +102,27 @@ def test_a_partial_correction_at_frame_1_is_a_correction_not_an_init():
     corr = f"camera,paw,frame,x,y\n3,front_left,1,{x + 2:.3f},{y:.3f}\n"
     run = track_trial(rig, rig.init_csv(), method="slic3d", corrections=corr)
     assert run.xy[1, 2, 2] == pytest.approx([x + 2, y], abs=0.01) and run.status[1, 2, 2] == STATUS["corrected"]
+
+
+def test_clicks_off_the_paw_seed_every_paw_with_a_lens_model_on_one_camera_only():
+    """The TUI session's failure ('cannot seed front_right at frame 0: it needs a position in both
+    cameras'): unzoomed clicks a few px off the paws, and a calibration whose fit chose a lens model
+    for one camera only (labrig.calibrate.rig stores all-zero rows, f = 0, for the others). Every click
+    is used where it was put (refined by at most snap_max_px) and every paw is seeded."""
+    rig = SynthRig(n_frames=8)
+    dist = np.zeros((4, 7))
+    dist[0] = [240.0, 100.0, 500.0, 1e-6, 0, 0, 0]          # camera 1: a lens model (practically straight)
+    rig.calibration.distortion = dist
+    rows = ["camera,paw,frame,x,y"]
+    clicks = {}
+    for c in range(4):
+        for p in range(4):
+            if (p < 2) == (c < 2):
+                x, y = rig.uv[0, c, p] + [(-3.0, 2.0), (2.5, -2.5), (3.0, 1.0), (-2.0, -3.0)][p]
+                rows.append(f"{c + 1},{PAWS[p]},0,{x:.2f},{y:.2f}")
+                clicks[c, p] = (x, y)
+    params = TrackParams()
+    run = track_trial(rig, "\n".join(rows) + "\n", method="slic3d")
+    for (c, p), xy in clicks.items():
+        assert np.hypot(*(run.xy[0, c, p] - xy)) <= params.snap_max_px + 0.01, (c, p, run.xy[0, c, p], xy)
+    assert np.all(np.isfinite(run.xyz[0]))
