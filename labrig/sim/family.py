@@ -106,6 +106,9 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     # tuning families for the appearance learned per trial (issue 12 part 4): pale paws on white fur, a dark belt
     Family("white-green-walk", ("white",), ("green",), (10.0, 35.0), "walk", _PALE, role="tuning", **_COMMON),
     Family("brown-dark-trot", ("brown",), ("dark",), (30.0, 60.0), "trot", _PINKS, role="tuning", **_COMMON),
+    # a tuning family for white fur at speed: pale paws hidden behind a pale body, brighter exposures
+    Family("white-grey-fast", ("white",), ("grey",), (40.0, 70.0), "trot", _PALE, role="tuning",
+           **{**_COMMON, "gain": (0.9, 1.3)}),
     # held-out families: never used to choose a parameter
     Family("agouti-grey-walk", ("agouti",), ("grey",), (10.0, 35.0), "walk", _PINKS, role="held-out", **_COMMON),
     Family("white-blue-trot", ("white",), ("blue",), (30.0, 60.0), "trot", _PALE, role="held-out", **_COMMON),

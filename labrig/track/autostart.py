@@ -4,9 +4,16 @@
 blobs (the rig's colour model: a paw is pink or pale, redder than green, unlike
 fur, legs and belts), pairs the blobs of the two cameras of each side by the
 DLT (reprojection error), keeps the 3D points at a paw's height above the
-belt and on that side of the animal (world Y: right < 0 < left, relative to
-the side's median), and names the foremost (world X, the running direction)
-front and the other hind. A paw is *unsure* when no pair reprojects within
+belt and on that side of the animal, and names the foremost (world X, the
+running direction) front and the other hind. The side comes from the body
+as the camera pairs see it (:func:`head_point`): the largest paw-coloured
+blob of each camera (the snout and ears), paired, is the head; when both
+sides' pairs put it at the same place its world Y is the body's midline, and
+a side keeps only the pairs on its own side of the midline and at most
+``MAX_OUT_MM`` out (a pair beyond the midline is the other side's paw seen
+under the body; the right cameras of a trial offset across the belt named
+the left front paw front_right). A side's front and hind paws lie about as
+far out (``LATERAL_COST`` per mm beyond ``LATERAL_TOL_MM``). A paw is *unsure* (``FoundPaws.why`` says why) when no pair reprojects within
 ``max_reproj_px``, when a second pair explains it almost as well, or when the
 two paws of a side are not a plausible front/hind distance apart; the caller
 asks the user to click only those (``labrig track TRIAL`` without ``--init``
@@ -44,6 +51,12 @@ MIN_RED = 90.0
 MIN_AREA = 25            # px: smaller blobs are noise
 MAX_AREA = 6000          # px: larger ones are not a paw (a pink belt, the whole animal)
 NOTHING = 12.0           # cost of finding nothing on a side (a good pair of paws costs about -10..5)
+HEAD_Z_MM = (10.0, 45.0)  # the snout and ears (the largest paw-coloured blob) are this high above the belt
+HEAD_AGREE_MM = 8.0      # ... and the two sides' head points agree this well in X and Y (one head)
+HEAD_REPROJ_PX = 10.0    # ... and their tips pair this well (not corresponding points exactly: a blob's bottom)
+MAX_OUT_MM = 20.0        # a paw is at most this far out from the body's midline (world Y)
+LATERAL_TOL_MM = 5.0     # a side's front and hind paws lie about as far out (world Y) ...
+LATERAL_COST = 0.3       # ... each mm of lateral offset beyond the tolerance costs this
 
 
 @dataclasses.dataclass
@@ -52,6 +65,7 @@ class FoundPaws:
     points: dict[tuple[int, int], np.ndarray]     # {(camera index, paw index): (u, v)} of the sure paws
     unsure: list[str]                             # "front_right" ...: the paws to click
     reproj_px: dict[int, float]                   # paw index -> worst reprojection error of its pair
+    why: dict[str, str] = dataclasses.field(default_factory=dict)   # unsure paw -> the reason
 
     def as_points(self) -> Points:
         return Points({(self.frame, c, p): (float(xy[0]), float(xy[1])) for (c, p), xy in self.points.items()})
@@ -85,9 +99,8 @@ def _differs_side(a, b) -> bool:
     return any(float(np.linalg.norm(np.subtract(a[k][:3], b[k][:3]))) > 3.0 for k in (1, 2))
 
 
-def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: float, z_range, front_hind_mm,
-                  prior: Appearance | None = None):
-    """[(cost, front (x, y, z, pair), hind (x, y, z, pair))] of a side, best first."""
+def _side_blobs(src, side: str, frame: int, prior: Appearance | None) -> tuple[list[int], list[list]]:
+    """The side's two cameras and the paw-coloured blobs of each at ``frame``."""
     W, H = src.size
     cams = [c for c, s in enumerate(src.camera_sides) if s == side]
     if len(cams) != 2:
@@ -96,7 +109,34 @@ def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: 
     if any(f is None for f in frames):
         raise TrackingError(f"camera {src.camera_names[cams[0]]} or {src.camera_names[cams[1]]} has no frame "
                             f"{frame}: start on a frame every camera recorded")
-    ba, bb = (blobs(np.ascontiguousarray(f), prior=prior) for f in frames)
+    return cams, [blobs(np.ascontiguousarray(f), prior=prior) for f in frames]
+
+
+def head_point(coefs: np.ndarray, cams: list[int], side_blobs: list[list]) -> np.ndarray | None:
+    """3D of the head (the largest paw-coloured blob of each camera, paired: snout and ears), or None.
+
+    Its world Y is the body's midline (within ~3 mm on the simulated families): which side of the
+    animal a paw seen by this camera pair is on."""
+    if not all(side_blobs):
+        return None
+    big = [max(b, key=lambda t: t[2]) for b in side_blobs]
+    uv = np.array([[big[0][:2], big[1][:2]]], float)
+    xyz = reconstruct(coefs[cams], uv)[0][0]
+    if not np.all(np.isfinite(xyz)) or not HEAD_Z_MM[0] <= xyz[2] <= HEAD_Z_MM[1]:
+        return None
+    err = float(np.linalg.norm(project(coefs[cams], xyz) - uv[0], axis=-1).max())
+    return xyz if err <= HEAD_REPROJ_PX else None
+
+
+def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs: list[list], max_reproj_px: float,
+                  z_range, front_hind_mm, lateral_cost: float = LATERAL_COST, midline: float | None = None,
+                  max_out_mm: float = MAX_OUT_MM):
+    """[(cost, front (x, y, z, pair), hind (x, y, z, pair))] of a side, best first.
+
+    ``midline``: the body's world Y (:func:`head_point`); a pair on the other side of it is the other
+    side's paw seen under the body, not one of this side's."""
+    ba, bb = side_blobs
+    sign = -1.0 if side == "right" else 1.0
     cands = []                                      # (reproj px, xyz, uv_a, uv_b)
     for ua in ba:
         for ub in bb:
@@ -107,12 +147,13 @@ def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: 
             xyz = xyz[0]
             if not np.all(np.isfinite(xyz)) or not z_range[0] <= xyz[2] <= z_range[1]:
                 continue
+            if midline is not None and not 0.0 < sign * (xyz[1] - midline) <= max_out_mm:
+                continue                            # beyond the body's midline: the other side's paw; too far out: no paw
             err = float(np.linalg.norm(project(coefs[cams], xyz) - uv[0], axis=-1).max())
             if err <= 2.0 * max_reproj_px:
                 cands.append((err, xyz, np.array(ua[:2]), np.array(ub[:2])))
     logger.info("automatic start, %s side: %d blobs in %s, %d in %s, %d pairs", side, len(ba),
                 src.camera_names[cams[0]], len(bb), src.camera_names[cams[1]], len(cands))
-    sign = -1.0 if side == "right" else 1.0
     out = []
     for i, a in enumerate(cands):
         for j, b in enumerate(cands):
@@ -123,21 +164,32 @@ def _side_options(src, coefs: np.ndarray, side: str, frame: int, max_reproj_px: 
                 continue                            # one blob is one paw
             # this side's paws lie farthest to this side (the other side's, seen under the body, ~20 mm across)
             cost = a[0] + b[0] - 0.2 * sign * (a[1][1] + b[1][1])
+            # ... and both about as far out: a front paw of this side and a far-side paw seen under the
+            # body are 15-25 mm apart across (the body's side, from the camera pair's 3D)
+            cost += lateral_cost * max(0.0, abs(float(a[1][1] - b[1][1])) - LATERAL_TOL_MM)
             out.append((cost, (*a[1], a), (*b[1], b)))
     out.sort(key=lambda t: t[0])
     return out[:12], cands
 
 
-def find_paws(src, frame: int = 0, max_reproj_px: float = 3.0, z_range=(-3.0, 11.0),
-              front_hind_mm=(15.0, 90.0), prior: Appearance | None = None) -> FoundPaws:
+def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11.0),
+              front_hind_mm=(15.0, 90.0), prior: Appearance | None = None,
+              lateral_cost: float = LATERAL_COST, use_midline: bool = True, max_out_mm: float = MAX_OUT_MM) -> FoundPaws:
     """The paws of every side at ``frame`` (see module docstring; prior: the subject's learned colours)."""
     if src.calibration is None:
         raise TrackingError("automatic start needs a calibration: attach one (labrig calibrate)")
     coefs = lens_coefs_of(src.calibration)                 # through the calibration's lens model
     options, pairs = {}, {}
+    seen = {side: _side_blobs(src, side, frame, prior) for side in ("right", "left")}
+    heads = [head_point(coefs, *seen[side]) for side in seen]
+    midline = None
+    if use_midline and heads[0] is not None and heads[1] is not None \
+            and float(np.linalg.norm(heads[0][:2] - heads[1][:2])) <= HEAD_AGREE_MM:
+        midline = float(0.5 * (heads[0][1] + heads[1][1]))     # both sides see the same head
+    logger.info("automatic start: the body's midline at world Y %s", "unknown" if midline is None else f"{midline:.1f} mm")
     for side in ("right", "left"):
-        options[side], pairs[side] = _side_options(src, coefs, side, frame, max_reproj_px, z_range, front_hind_mm,
-                                                   prior)
+        options[side], pairs[side] = _side_options(src, coefs, side, *seen[side], max_reproj_px, z_range,
+                                                   front_hind_mm, lateral_cost, midline, max_out_mm)
     # the four paws together: the front paws of both sides, and the hind paws, are near each other in X
     # (a pink thing far behind, the tail's end on the belt, is not a paw)
     # a side may find nothing (both its paws hidden): its option is None, at a cost NOTHING
@@ -156,6 +208,7 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 3.0, z_range=(-3.0, 11
     points: dict[tuple[int, int], np.ndarray] = {}
     unsure: list[str] = []
     reproj: dict[int, float] = {}
+    why: dict[str, str] = {}
     best = joint[0]
     close = [j for j in joint[1:] if j[0] <= best[0] + 1.0]
     picks = {}
@@ -168,6 +221,7 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 3.0, z_range=(-3.0, 11
         paws = [p for p, name in enumerate(PAWS) if paw_side(name) == side]
         if side not in picks:
             unsure += [PAWS[p] for p in paws]
+            why.update({PAWS[p]: "no pair of paws on the side" for p in paws})
             continue
         opt, other = picks[side]
         sure = other is None
@@ -181,7 +235,12 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 3.0, z_range=(-3.0, 11
                           or (np.allclose(c[3], ub) and not np.allclose(c[2], ua)))]
             if not sure or err > max_reproj_px or alike:
                 unsure.append(PAWS[paw])
+                why[PAWS[paw]] = ("another choice of the side is almost as good" if not sure else
+                                  f"reprojection {err:.1f} px" if err > max_reproj_px else
+                                  "one of its blobs pairs almost as well with another")
                 continue
             points[cams[0], paw] = ua
             points[cams[1], paw] = ub
-    return FoundPaws(frame, points, unsure, reproj)
+    if why:
+        logger.info("automatic start: unsure %s", "; ".join(f"{k}: {v}" for k, v in why.items()))
+    return FoundPaws(frame, points, unsure, reproj, why)

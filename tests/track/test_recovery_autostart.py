@@ -112,3 +112,30 @@ def test_automatic_start_uses_the_colours_learned_on_a_previous_trial_of_the_sub
     assert main(["track", str(p2), "--method", "slic3d"]) == 0     # no --init: started from the prior, no click
     assert "same subject" in capsys.readouterr().err
     assert read_tracking_run(p2).status[0].max() >= 0
+
+
+def test_automatic_start_tells_the_sides_apart_by_the_body_midline():
+    """The body's side from the camera pair (issue 12 part 6): the head's 3D (its paw-coloured snout and
+    ears, paired) gives the animal's midline; a pair of blobs beyond it is the other side's paw seen
+    under the body, one far out is no paw. On this tuning scene (brown-green-trot seed 3) the right
+    cameras' best pair of pairs was the LEFT front paw with the right hind one: named front_right and
+    hind_right and not marked unsure (169 px off); and a tuning scene whose first frame is clear
+    (black-green-walk seed 3) is started without a click."""
+    from labrig.sim.rig import SimRig
+    from labrig.track.autostart import head_point, _side_blobs
+    from labrig.track.source import as_source
+    from labrig.geometry.lens import lens_coefs_of
+    rig = SimRig(seed=3, n_frames=2, family="brown-green-trot")
+    src = as_source(rig)
+    mid = float(np.mean(rig.truth.xyz[0, :, 1]))
+    for side in ("right", "left"):
+        head = head_point(lens_coefs_of(rig.calibration), *_side_blobs(src, side, 0, None))
+        assert head is not None and abs(head[1] - mid) < 4.0, (head, mid)
+    found = find_paws(src)
+    for (c, p), xy in found.points.items():
+        assert np.hypot(*(xy - rig.truth.uv[0, c, p])) < 15.0, (c, p)
+    clear = SimRig(seed=3, n_frames=2, family="black-green-walk")
+    found = find_paws(as_source(clear))
+    assert found.unsure == [] and len(found.points) == 8, found.why
+    for (c, p), xy in found.points.items():
+        assert np.hypot(*(xy - clear.truth.uv[0, c, p])) < 15.0         # the benchmark's WRONG_PX
