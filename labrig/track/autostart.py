@@ -13,7 +13,8 @@ a side keeps only the pairs on its own side of the midline and at most
 ``MAX_OUT_MM`` out (a pair beyond the midline is the other side's paw seen
 under the body; the right cameras of a trial offset across the belt named
 the left front paw front_right). A side's front and hind paws lie about as
-far out (``LATERAL_COST`` per mm beyond ``LATERAL_TOL_MM``). A paw is *unsure* (``FoundPaws.why`` says why) when no pair reprojects within
+far out (``LATERAL_COST`` per mm beyond ``LATERAL_TOL_MM``). A paw is
+*unsure* (``FoundPaws.why`` says why) when no pair reprojects within
 ``max_reproj_px``, when a second pair explains it almost as well, or when the
 two paws of a side are not a plausible front/hind distance apart; the caller
 asks the user to click only those (``labrig track TRIAL`` without ``--init``

@@ -1,0 +1,229 @@
+"""How one side's two paws are chosen and resolved at a frame (used by labrig.track.tracker.Tracker).
+
+Why this module exists: the tracker's per-frame state machine (prediction,
+windows, detection) and its per-side decision are separate concerns; this is
+the decision. For each paw of the side: the pair of candidates of the two
+cameras that reconstructs best (labrig.track.collisions.choose_pair: the type
+III guard, the lateral gate), the two paws exclusive (both chose one blob:
+the worse fit chooses again without it), then the paw's 2D points, status and
+3D at the frame: a correction as given (the filters re-seeded), the chosen
+pair, one camera's credible view placed on its ray at the lateral prior (the
+other camera remapped), or coasting on the prediction (predicted; lost after
+``max_coast``; a lost paw found again restarts its filter). Method slic2d
+resolves each camera alone with its 2D filter (:meth:`SideResolution._resolve2d`).
+
+:class:`SideResolution` is a mixin of the Tracker: it reads and writes the
+tracker's run, filters, coasting counts and lateral prior (declared below).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from labrig.conventions import PAWS, paw_is_front, paw_side
+from labrig.geometry.dlt import project
+from labrig.store.tracks import STATUS, TrackingRun
+from labrig.track import collisions as col
+from labrig.track.detect import EMPTY, Candidates
+from labrig.track.kalman import KalmanCV
+from labrig.track.params import TrackParams
+from labrig.track.priors import LateralPrior
+
+S = STATUS
+Colour = tuple[float, float, float]          # (green, hue, red) means of a paw's superpixel
+Key = tuple[int, int]                        # (camera index, paw index)
+
+
+@dataclasses.dataclass(frozen=True)
+class PawContext:
+    """The 3D predictions a paw's choice is judged against at one frame."""
+    pred: np.ndarray                     # this paw's
+    other_side: np.ndarray               # the other side's paw of the same girdle (type III)
+    rest: tuple[np.ndarray, np.ndarray]  # its mate on this side and the diagonal paw
+
+    @property
+    def rivals(self) -> tuple[np.ndarray, ...]:
+        return (self.other_side, *self.rest)
+
+
+class SideResolution:
+    """The per-side choice and resolution of labrig.track.tracker.Tracker (a mixin: the state is the tracker's)."""
+
+    params: TrackParams
+    run: TrackingRun
+    coefs: np.ndarray
+    coasting: dict[int, int]
+    filter3d: dict[int, KalmanCV]
+    filter2d: dict[Key, KalmanCV]
+    last_colour: dict[Key, Colour]
+    lateral: LateralPrior
+
+    def _xyz_from(self, cams: list[int], uvs: list, prior: np.ndarray | None) -> np.ndarray:
+        return col.xyz_from_views(self.coefs, cams, uvs, prior)
+
+    def _lost(self, paw: int) -> bool:
+        return self.coasting[paw] > self.params.max_coast
+
+    def _context(self, side: str, paw: int, front: int, hind: int, pred3: dict) -> PawContext:
+        other = next(q for q in range(4) if q != paw and paw_is_front(PAWS[q]) == paw_is_front(PAWS[paw])
+                     and paw_side(PAWS[q]) != side)
+        mate = hind if paw == front else front
+        diag = next(q for q in range(4) if q not in (paw, other, mate))
+        return PawContext(pred3[paw], pred3[other], (pred3[mate], pred3[diag]))
+
+    def _choose_and_resolve(self, n: int, side: str, cams: list[int], front: int, hind: int, cands: dict,
+                            centre: dict, pred3: dict, colliding: dict[int, bool], given: dict) -> None:
+        ctx = {paw: self._context(side, paw, front, hind, pred3) for paw in (front, hind)}
+        choice = {paw: self._choose(cams, paw, cands, ctx[paw], colliding) for paw in (front, hind)}
+        cf, ch = choice[front], choice[hind]
+        if cf is not None and ch is not None and np.linalg.norm(cf.xyz - ch.xyz) < self.params.exclusive_mm:
+            # both paws chose the same blob: the worse fit yields and chooses again without it
+            loser, won = (front, ch) if cf.cost > ch.cost else (hind, cf)
+            choice[loser] = self._choose(cams, loser, cands, ctx[loser], colliding, exclude=(won.xyz,))
+        for paw in (front, hind):
+            self._resolve3d(n, cams, paw, cands, centre, ctx[paw], choice[paw], given)
+
+    def _accept(self, n: int, cam: int, paw: int, cand: Candidates, k: int, status: int = S["detected"]) -> None:
+        self.run.xy[n, cam, paw] = cand.uv[k]
+        self.run.score[n, cam, paw] = cand.score[k]
+        self.run.status[n, cam, paw] = status
+        self.last_colour[cam, paw] = tuple(cand.colour[k])
+
+    def _choose(self, cams: list[int], paw: int, cands: dict, ctx: PawContext, colliding: dict[int, bool],
+                exclude: tuple = ()) -> col.PairChoice | None:
+        a, b = cams
+        ca = cands[a, paw] if cands[a, paw] is not None else EMPTY
+        cb = cands[b, paw] if cands[b, paw] is not None else EMPTY
+        front = paw_is_front(PAWS[paw])
+        params = self.params
+        return col.choose_pair(self.coefs[[a, b]], ca.uv, cb.uv, ca.score, cb.score, pred_xyz=ctx.pred,
+                               other_xyz=ctx.other_side, rivals=ctx.rivals,
+                               gate_mm=params.gate_mm + params.gate_growth_mm * self.coasting[paw],
+                               expected_dir=(1.0 if front and (colliding[a] or colliding[b]) else None),
+                               res_tol=params.res_tol, res_max=params.res_max,
+                               other_min_mm=params.type3_other_mm, pred_tol_mm=params.pred_tol_mm,
+                               exclude=exclude, exclude_mm=params.exclusive_mm,
+                               z_range=params.z_range, lateral=self.lateral.gate(paw))
+
+    # -- resolving one paw of a side (3D) ------------------------------------------------------------
+    def _resolve3d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, ctx: PawContext,
+                   choice: col.PairChoice | None, given: dict) -> None:
+        """The paw's 2D points, status and 3D at frame n: given, a pair, one camera's view, or coasting."""
+        fixed = {cam: given[cam, paw] for cam in cams if (cam, paw) in given}
+        xyz: np.ndarray | None
+        if fixed:
+            xyz = self._take_given(n, cams, paw, cands, fixed, ctx.pred)
+        else:
+            xyz = self._take_pair(n, cams, paw, cands, choice) if choice is not None else \
+                self._take_one_view(n, cams, paw, cands, centre, ctx)
+            if xyz is not None:
+                if self._lost(paw) and self.params.recover_widen > 1.0:     # found again: restart its filter
+                    self.filter3d[paw].seed(xyz)
+                    self.run.events.append(dict(frame=n, camera="", kind="recovered", paws=[PAWS[paw]],
+                                                detail={"frames_lost": self.coasting[paw] - self.params.max_coast}))
+                else:
+                    self.filter3d[paw].update(xyz)
+                self.coasting[paw] = 0
+                if choice is not None and not choice.type3 and choice.residual <= self.params.res_tol:
+                    self.lateral.follow(paw, xyz[1])
+            else:
+                xyz = self._coast(n, cams, paw, cands, centre, ctx.pred)
+        self.lateral.hold(paw, self.filter3d[paw])
+        self.run.xyz[n, paw] = xyz
+        for cam in cams:
+            if cands[cam, paw] is None and (cam, paw) not in fixed:
+                self.run.status[n, cam, paw] = S["missing_frame"]
+                self.run.xy[n, cam, paw] = np.nan
+
+    def _take_given(self, n: int, cams: list[int], paw: int, cands: dict, fixed: dict,
+                    pred: np.ndarray) -> np.ndarray:
+        """A correction: the given points as they are, the other camera's best candidate, filters re-seeded."""
+        run = self.run
+        for cam, xy in fixed.items():
+            run.xy[n, cam, paw] = xy; run.status[n, cam, paw] = S["corrected"]
+        seen = [cam for cam in cams if cam not in fixed and cands[cam, paw] is not None and cands[cam, paw].n]
+        for cam in seen:
+            self._accept(n, cam, paw, cands[cam, paw], 0)
+        use = list(fixed) + seen
+        xyz = self._xyz_from(use, [run.xy[n, cam, paw] for cam in use], pred)
+        self.filter3d[paw].seed(xyz, self.filter3d[paw].velocity)
+        self.coasting[paw] = 0
+        return xyz
+
+    def _take_pair(self, n: int, cams: list[int], paw: int, cands: dict, choice: col.PairChoice) -> np.ndarray:
+        a, b = cams
+        assert choice.i is not None and choice.j is not None       # choose_pair names a candidate of each
+        self._accept(n, a, paw, cands[a, paw] if cands[a, paw] is not None else EMPTY, choice.i)
+        self._accept(n, b, paw, cands[b, paw] if cands[b, paw] is not None else EMPTY, choice.j)
+        if choice.type3:
+            self.run.events.append(dict(frame=n, camera="", kind="collision_III", paws=[PAWS[paw]],
+                                        detail={"residual": choice.residual}))
+        return choice.xyz
+
+    def _take_one_view(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict,
+                       ctx: PawContext) -> np.ndarray | None:
+        """One camera's credible view placed on its ray at the lateral prior; the other camera remapped."""
+        a, b = cams
+        ca = cands[a, paw] if cands[a, paw] is not None else EMPTY
+        cb = cands[b, paw] if cands[b, paw] is not None else EMPTY
+        prior = self.lateral.anchored(paw, ctx.pred)
+        assert prior is not None                                     # a 3D prediction has its anchored prior
+        away = col.placed_elsewhere(self.coefs[[a, b]], ca.uv, cb.uv, self.params.z_range, self.params.res_tol)
+        seen = []
+        for cam, cd, bad in ((a, ca, away[0]), (b, cb, away[1])):
+            k = next((k for k in range(cd.n) if not bad[k]), None)  # the camera's best not placed elsewhere
+            if k is not None and self._credible_view(cam, paw, cd.uv[k], centre, ctx, prior):
+                seen.append((float(np.hypot(*(cd.uv[k] - centre[cam, paw]))), cam, cd, k))
+        if not seen:
+            return None
+        _, cam, cd, k = min(seen, key=lambda t: t[0])
+        self._accept(n, cam, paw, cd, k)
+        xyz = col.ray_point(self.coefs[cam], cd.uv[k], prior)
+        other = b if cam == a else a
+        if cands[other, paw] is not None:
+            self.run.xy[n, other, paw] = project(self.coefs[other], xyz)
+            self.run.status[n, other, paw] = S["remapped"]
+        return xyz
+
+    def _credible_view(self, cam: int, paw: int, uv: np.ndarray, centre: dict, ctx: PawContext,
+                       prior: np.ndarray) -> bool:
+        """One camera alone is weaker evidence: near its own window centre and nearer than any other paw's
+        (else it is the paw hiding this one), and its ray near the prior at a height a paw can be at."""
+        params = self.params
+        d_own = float(np.hypot(*(uv - centre[cam, paw])))
+        d_rival = min(float(np.hypot(*(uv - project(self.coefs[cam], r)))) for r in ctx.rivals)
+        if not (d_own < d_rival and d_own <= params.single_gate_px + 3.0 * self.coasting[paw]):
+            return False
+        rp = col.ray_point(self.coefs[cam], uv, prior)
+        return bool(np.linalg.norm(rp - prior) <= params.single_gate_mm + params.gate_growth_mm * self.coasting[paw]
+                    and params.z_range[0] <= rp[2] <= params.z_range[1])
+
+    def _coast(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, pred: np.ndarray) -> np.ndarray:
+        """Seen in neither camera: the prediction (status predicted), the filter slowing down."""
+        self.coasting[paw] += 1
+        self.filter3d[paw].x[3:] *= self.params.coast_damping      # a hidden paw slows down, it does not fly on
+        for cam in cams:
+            if cands[cam, paw] is not None:
+                self.run.xy[n, cam, paw] = centre[cam, paw]
+                self.run.status[n, cam, paw] = S["predicted"]
+        return pred
+
+    def _resolve2d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, given: dict) -> None:
+        run = self.run
+        for cam in cams:
+            cd = cands[cam, paw]
+            kf = self.filter2d[cam, paw]
+            if (cam, paw) in given:
+                run.xy[n, cam, paw] = given[cam, paw]; run.status[n, cam, paw] = S["corrected"]
+                kf.seed(given[cam, paw], kf.velocity)
+            elif cd is None:
+                run.status[n, cam, paw] = S["missing_frame"]
+            elif cd.n:
+                self._accept(n, cam, paw, cd, 0)
+                kf.update(cd.uv[0])
+            else:
+                run.xy[n, cam, paw] = centre[cam, paw]; run.status[n, cam, paw] = S["predicted"]
+        uv = run.xy[n, cams, paw].astype(float)
+        if np.all(np.isfinite(uv)):
+            run.xyz[n, paw] = self._xyz_from(cams, list(uv), None)
