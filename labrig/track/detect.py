@@ -73,9 +73,13 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     scales = appearance.feature_scales(params.colour_norm) if appearance is not None and params.colour_norm else None
     score = fuse(F, weights, scales)
     near = np.hypot(st.u - center[0], st.vmax - center[1]) <= params.gate_px * widen
+    paw_px = appearance.pixels(r, g, b) if appearance is not None else None
     if appearance is not None:
-        assert st.b is not None
+        assert st.b is not None and paw_px is not None
         member = appearance.distance(st.r, st.g, st.b) <= appearance.superpixel_max
+        if params.paw_share_min > 0:
+            share = np.bincount(labels.ravel(), weights=paw_px.ravel(), minlength=st.count.size)[:st.count.size]
+            member &= share >= params.paw_share_min * np.maximum(st.count, 1)
         ok = member & near
     else:
         member = None
@@ -87,7 +91,7 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     best = idx[best_candidates(score[idx], params.n_best)]
     pixels = None
     if params.paw_point == "tip":
-        pixels = appearance.pixels(r, g, b) if appearance is not None else \
+        pixels = paw_px if paw_px is not None else \
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,

@@ -60,6 +60,9 @@ class TrackParams:
     appearance: str = "learned"
     colour_norm: float | None = 3.0    # learned: Eq. 3's colour features scaled by this many of the paw's
     #                                    spreads in the fusion (None: the paper's min-max per window)
+    paw_share_min: float = 0.3         # learned: a candidate superpixel needs this share of paw-coloured pixels
+    #                                    (pixel_max; a superpixel of pale fur whose mean is near a pale paw's has none;
+    #                                    chosen on the tuning families: 0 / 0.3 / 0.5)
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
     red_tol: float = 70.0              # absolute red distance to the initial paw colour
     green_tol: float = 70.0            # absolute green distance

@@ -1,6 +1,7 @@
 """The paw's colour model is learned per trial from the init clicks (issue 12, part 4)."""
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from labrig.track.pipeline import track_trial
@@ -73,3 +74,37 @@ def test_the_tip_of_a_long_paw_chosen_at_its_rear_end_is_under_its_centre():
     u_new, v_new = ft.paw_point(labels, st, k, 0, 0, radius=66.0, member=pink, recentre=True, pixels=pixels)
     assert abs(u_new - 60) <= 1.0 and abs(v_new - 40) <= 1.0
     assert u_old < 58.0                                          # the fixed cut: pulled toward k
+
+
+def test_pale_fur_whose_mean_is_near_a_pale_paw_is_no_candidate():
+    """White fur next to pale paws (white-blue-trot, the worst held-out family): a superpixel of fur whose
+    mean colour is within the learned superpixel_max of the paw's model, while none of its pixels is
+    within pixel_max, was taken for the paw hidden behind the body (detected on the body, 20-40 px above
+    the paw). With paw_share_min a candidate needs that share of paw-coloured pixels; the paw stays one."""
+    from labrig.track import appearance as ap
+    from labrig.track.detect import detect
+    from labrig.track.params import TrackParams
+    from labrig.track.superpixels import make_superpixels
+    paw, fur, belt = (244, 200, 200), (226, 216, 208), (60, 96, 170)
+    mu = ap.colour_space(*[np.array([float(v)]) for v in paw])[0]
+    icov = np.eye(3) / 16.0                                      # 4 DN per axis
+    A = ap.Appearance(tuple(mu), tuple(tuple(r) for r in icov), 4.0, 9.0, {0: 24.0}, 0.99, (4.0, 2.0, 4.0))
+    d_fur = float(A.distance(*[np.array([float(v)]) for v in fur])[0])
+    assert A.pixel_max < d_fur <= A.superpixel_max              # the fur's mean passes the superpixel gate
+    img = np.empty((120, 200, 3), np.uint8); img[:] = belt
+    img[:50, :] = fur                                            # the body above the window's centre
+    crop = lambda x0, y0, x1, y1: img[y0:y1, x0:x1]              # noqa: E731
+    centre = np.array([100.0, 60.0])
+    sp = make_superpixels(TrackParams().superpixels)
+
+    def cands(share, image=None):
+        p = TrackParams(paw_share_min=share)
+        fn = crop if image is None else (lambda x0, y0, x1, y1: image[y0:y1, x0:x1])
+        return detect(fn, centre, (200.0, 0.0, 244.0), (200.0, 0.0, 244.0), p.weights_front, params=p,
+                      superpixels=sp, size=(200, 120), forward=1.0, n_segments=60, appearance=A)
+    assert cands(0.0).n > 0 and np.all(cands(0.0).uv[:, 1] < 52)  # the paw hidden: the fur is taken for it
+    assert cands(0.3).n == 0                                       # ... not any more
+    with_paw = img.copy()
+    cv2.ellipse(with_paw, (100, 70), (12, 6), 0, 0, 360, paw, -1)
+    got = cands(0.3, with_paw)
+    assert got.n > 0 and abs(got.uv[0][0] - 100) < 6 and abs(got.uv[0][1] - 77) < 3   # the paw's tip
