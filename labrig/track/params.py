@@ -78,6 +78,8 @@ class TrackParams:
     fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
     smooth_window: int = 5             # full: frames of the local quadratic over finished 2D tracks (0: off)
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
+    recover_after: int | None = None   # ... and before the recovery search starts (None: max_coast; 8 on
+    #                                    white-grey-fast seed 1: corrections 4 -> 2, minor 21 -> 25: not adopted)
     recover_widen: float = 2.0         # a lost paw's window (and gate) is this much wider, centred at its
     #                                    lateral reference at belt height (1: no recovery search)
     type3_other_mm: float = 8.0

@@ -65,6 +65,11 @@ class SideResolution:
     def _lost(self, paw: int) -> bool:
         return self.coasting[paw] > self.params.max_coast
 
+    def _searching(self, paw: int) -> bool:
+        """The paw is searched for more widely (recovery): coasting longer than recover_after."""
+        after = self.params.max_coast if self.params.recover_after is None else self.params.recover_after
+        return self.coasting[paw] > after
+
     def _context(self, side: str, paw: int, front: int, hind: int, pred3: dict) -> PawContext:
         other = next(q for q in range(4) if q != paw and paw_is_front(PAWS[q]) == paw_is_front(PAWS[paw])
                      and paw_side(PAWS[q]) != side)
@@ -118,7 +123,7 @@ class SideResolution:
             xyz = self._take_pair(n, cams, paw, cands, choice) if choice is not None else \
                 self._take_one_view(n, cams, paw, cands, centre, ctx)
             if xyz is not None:
-                if self._lost(paw) and self.params.recover_widen > 1.0:     # found again: restart its filter
+                if self._searching(paw) and self.params.recover_widen > 1.0:   # found again: restart its filter
                     self.filter3d[paw].seed(xyz)
                     self.run.events.append(dict(frame=n, camera="", kind="recovered", paws=[PAWS[paw]],
                                                 detail={"frames_lost": self.coasting[paw] - self.params.max_coast}))

@@ -257,7 +257,7 @@ class Tracker(SideResolution):
         if self.params.recover_widen <= 1.0 or pred3[paws[0]] is None:
             return
         for paw in paws:
-            if not self._lost(paw) or not np.all(np.isfinite(pred3[paw])):
+            if not self._searching(paw) or not np.all(np.isfinite(pred3[paw])):
                 continue
             at = np.array(pred3[paw], float)
             others = [pred3[q] for q in range(4) if q != paw and not self._lost(q) and pred3[q] is not None
@@ -275,7 +275,7 @@ class Tracker(SideResolution):
         front = paw_is_front(PAWS[paw])
         weights = params.weights_front if front else params.weights_hind
         nseg = params.n_segments(2 * params.window_x + 1, 2 * params.window_y + 1, *self.src.size)
-        if self._lost(paw) and params.recover_widen > 1.0:
+        if self._searching(paw) and params.recover_widen > 1.0:
             nseg = int(round(nseg * params.recover_widen ** 2))
         if colliding:
             if params.adjust_weights:
@@ -285,7 +285,7 @@ class Tracker(SideResolution):
         return detect(self.crop_fn(cam, n), centre_uv, self.ref_colour[cam, paw], self.last_colour[cam, paw],
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
                       forward=self.forward[cam], n_segments=nseg,
-                      widen=params.recover_widen if self._lost(paw) and params.recover_widen > 1.0 else 1.0,
+                      widen=params.recover_widen if self._searching(paw) and params.recover_widen > 1.0 else 1.0,
                       appearance=self.appearance, cam=cam)
 
     def _far_positions(self, n: int, paws: tuple[int, ...], pred3: dict) -> list[np.ndarray]:
