@@ -60,6 +60,9 @@ class TrackParams:
     appearance: str = "learned"
     colour_norm: float | None = 3.0    # learned: Eq. 3's colour features scaled by this many of the paw's
     #                                    spreads in the fusion (None: the paper's min-max per window)
+    paw_share_min: float = 0.3         # learned: a candidate superpixel needs this share of paw-coloured pixels
+    #                                    (pixel_max; a superpixel of pale fur whose mean is near a pale paw's has none;
+    #                                    chosen on the tuning families: 0 / 0.3 / 0.5)
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
     red_tol: float = 70.0              # absolute red distance to the initial paw colour
     green_tol: float = 70.0            # absolute green distance
@@ -75,6 +78,8 @@ class TrackParams:
     fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
     smooth_window: int = 5             # full: frames of the local quadratic over finished 2D tracks (0: off)
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
+    recover_after: int | None = None   # ... and before the recovery search starts (None: max_coast; 8 on
+    #                                    white-grey-fast seed 1: corrections 4 -> 2, minor 21 -> 25: not adopted)
     recover_widen: float = 2.0         # a lost paw's window (and gate) is this much wider, centred at its
     #                                    lateral reference at belt height (1: no recovery search)
     type3_other_mm: float = 8.0
