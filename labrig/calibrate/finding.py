@@ -25,6 +25,7 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_size_at, find_ball
+from labrig.calibrate.shading import shading_offset
 from labrig.geometry.dlt import decompose_dlt, project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt, leave_one_out
 from labrig.errors import CalibrationError
@@ -133,7 +134,7 @@ def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) 
 
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
                         ball_diameter: np.ndarray | float | None = None, max_rounds: int = 12,
-                        loo_reject: bool = True):
+                        loo_reject: bool = True, shaded: bool = True):
     """Name every marker of one camera image from >= 6 seeds (M, 2) (NaN = not marked).
 
     ball_diameter: mm per marker (M,) or one number, or None to estimate it from
@@ -217,6 +218,9 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
             break
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H))
     balls = np.array([s in ("found", "marked+snapped") for s in status])
+    if shaded:
+        for m in np.flatnonzero(balls):
+            uv[m] -= shading_offset(img, uv[m], radius[m]).offset
     if balls.any():
         uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
