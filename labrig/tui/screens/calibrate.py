@@ -1,10 +1,8 @@
 """Calibrate screen: each camera's Lego-object image, detected balls, naming 6, snap, fit, residuals, save.
 
-The work is labrig.calibrate's: ``prepare_image``/``detect_balls`` to find
-the balls, ``find_markers`` to name the rest from the six (or more) the
-user named, ``calibrate_images`` to fit every camera, ``save_caldir`` to
-write the calibration directory. The screen only keeps the user's marks
-(seeds, (C, M, 2) pixels, NaN = unnamed) and shows results.
+The work is labrig.calibrate's (find the balls, name the rest from the six or more the user
+named, fit, save); the screen keeps the user's marks (seeds, (C, M, 2) px, NaN = unnamed)
+and shows results (the fit's table: labrig.tui.widgets.residuals).
 Images come from a folder of ``<camera>.png`` files when one is given
 (``labrig sim -o DIR`` writes such files), else from the open rig: the
 simulator's Lego-object images, or one software-triggered frame per real
@@ -21,7 +19,7 @@ from textual import work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal
-from textual.widgets import Button, DataTable, Input, Static
+from textual.widgets import Button, Input, Static
 
 from labrig.calibrate import service as calibration
 from labrig.config import set_calibration_in_file
@@ -31,6 +29,7 @@ from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
 from labrig.tui.widgets.eta import Wait
 from labrig.tui.widgets.objectmap import object_map
+from labrig.tui.widgets.residuals import ResidualTable
 
 SNAP_CELLS = 1.5      # a click names the detected ball within this many cells of it ...
 SNAP_MIN_PX = 4.0     # ... or this many pixels, whichever is larger
@@ -64,7 +63,7 @@ class CalibrateScreen(AreaScreen):
         yield Static("", id="calstatus")
         yield Static("", id="calmap")
         yield image_view(self.app, id="calimg")
-        yield DataTable(id="residuals", cursor_type="row")
+        yield ResidualTable(id="residuals", cursor_type="row")
 
     def on_mount(self) -> None:
         self.names = list(self.app.config.camera_names)
@@ -81,9 +80,6 @@ class CalibrateScreen(AreaScreen):
         self.predicted: dict[str, np.ndarray] = {}  # (M, 2) every marker predicted once >= 6 are named
         self.wait = Wait()                          # loading / snapping / fitting / saving, with elapsed time
         self.set_interval(0.25, self._tick)
-        table = self.query_one("#residuals", DataTable)
-        for col in ("camera", "markers", "rms px", "sigma px", "worst markers (px)", "flagged", "gate"):
-            table.add_column(col, key=col)
         self.show()
 
     # ---- loading ---------------------------------------------------------------
@@ -283,21 +279,7 @@ class CalibrateScreen(AreaScreen):
         self.gates = calibration.rig_gates(fits, cal.image_size)
         for f in fits:
             self.snapped[f.name] = (np.asarray(f.uv, float), list(f.status))
-        table = self.query_one("#residuals", DataTable)
-        table.clear()
-        for f in fits:
-            res = np.linalg.norm(np.asarray(f.errors, float), axis=1)
-            order = [int(i) for i in np.argsort(-np.nan_to_num(res, nan=-1.0))[:3] if np.isfinite(res[i])]
-            worst = ", ".join(f"{i + 1}:{res[i]:.2f}" for i in order)
-            bad = bool(f.flagged)
-            style = "bold red" if bad else ""
-            g = next(g for g in self.gates if g.camera == f.name)
-            style = "" if g.ok else "bold red"
-            table.add_row(Text(f.name, style), Text(f"{f.n_markers}/{g.predicted_visible}", style),
-                          Text(f"{f.rms:.3f}", style), f"{f.sigma:.3f}",
-                          Text(worst, "red" if bad else "yellow"),
-                          Text(", ".join(map(str, f.flagged)) or "none", style),
-                          Text("ok" if g.ok else "; ".join(g.problems), "green" if g.ok else "bold red"), key=f.name)
+        self.query_one("#residuals", ResidualTable).show_fit(fits, self.gates)
         bad = [g.camera for g in self.gates if not g.ok]
         self.show("fitted: every camera passes its gates; a saves the calibration" if not bad else
                   f"fitted: {', '.join(bad)} FAIL the quality gates (red): re-name and fit again, "
