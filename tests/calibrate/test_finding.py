@@ -90,3 +90,79 @@ def test_sphere_outline_offset_matches_the_silhouette():
         centre = 0.5 * (px.max(axis=0) + px.min(axis=0))   # an ellipse is centred in its bounding box
         np.testing.assert_allclose(cam.project(X[None])[0] + o, centre, atol=2e-3)
     assert np.abs(off).max() > 0.01                 # not zero on the rig
+
+
+def _synthetic_camera(missing=()):
+    """(image, object, true uv, diameter mm) of one synthetic camera: 25 white balls of ~5 px radius."""
+    from labrig.calibrate.finding import px_per_mm
+    from labrig.geometry.dlt import dlt_from_camera_matrix, project
+    from tests.calibrate.synth import ball_radii, lego_object, render_balls, rig_matrices
+
+    L = dlt_from_camera_matrix(rig_matrices()[0])
+    obj = lego_object()
+    uv = project(L, obj)
+    r = ball_radii(L, obj)
+    shown = uv.copy()
+    shown[list(missing)] = np.nan
+    img = render_balls(shown, r, rng=np.random.default_rng(1))
+    return img, obj, uv, 2.0 * r / px_per_mm(L, obj)
+
+
+def test_a_seed_snapped_off_its_ball_is_looked_for_again_at_the_prediction():
+    """finding._check_snapped: a seed that snapped 3 px off its ball (a column edge, a neighbour)
+    is not where the camera fitted on every other marker puts it: it is found again there."""
+    from labrig.calibrate.balls import as_float_rgb
+    from labrig.calibrate.finding import _check_snapped
+
+    img, obj, true, diam = _synthetic_camera()
+    m = 7
+    uv = true + np.random.default_rng(2).normal(0, 0.05, true.shape)
+    uv[m] = true[m] + [2.5, -1.5]
+    status = ["found"] * 25
+    status[m] = "marked+snapped"
+    radius = np.full(25, 5.0)
+    _check_snapped(as_float_rgb(img), obj, uv.copy(), uv, radius, status, diam, (img.shape[1], img.shape[0]))
+    assert status[m] == "marked+snapped"
+    assert np.linalg.norm(uv[m] - true[m]) < 0.3
+
+
+def test_a_seed_with_no_ball_is_not_used():
+    """finding._check_snapped: a seed clicked where no ball is found (kept as "marked" at the click,
+    1-3 px off) is dropped once the other markers give a camera and no ball is at its prediction."""
+    from labrig.calibrate.balls import as_float_rgb
+    from labrig.calibrate.finding import _check_snapped
+
+    m = 11
+    img, obj, true, diam = _synthetic_camera(missing=[m])
+    uv = true + np.random.default_rng(3).normal(0, 0.05, true.shape)
+    uv[m] = true[m] + [0.8, -0.6]
+    status = ["found"] * 25
+    status[m] = "marked"
+    radius = np.full(25, 5.0)
+    _check_snapped(as_float_rgb(img), obj, uv.copy(), uv, radius, status, diam, (img.shape[1], img.shape[0]))
+    assert status[m] == "no ball found"
+    assert np.all(np.isnan(uv[m]))
+    assert all(s == "found" for k, s in enumerate(status) if k != m)
+
+
+def test_shading_bias_of_found_centres_is_taken_off():
+    """labrig.calibrate.shading: balls lit from one side; the outline finder's centres sit ~0.09 px
+    towards one side in y (the shaded limb moves the blurred edges), the same for every ball, a bias
+    a DLT fit passes on whole. With the shading model's offset taken off they are within 0.03 px."""
+    from labrig.calibrate.balls import as_float_rgb, find_ball
+    from labrig.calibrate.finding import sphere_offset
+    from labrig.calibrate.shading import shading_offset
+    from labrig.sim.lego_scenes import random_scene
+
+    sc = random_scene(8)                                  # tuning seed: ~20 px yellow balls, blur 1.15 px
+    cam, t = sc.cameras()[0], sc.truth(0)
+    img = as_float_rgb(sc.render(0))
+    outline_centre = t["uv"] + sphere_offset(cam.dlt, sc.object_points, np.full(25, sc.ball_diameter))
+    raw, corrected = [], []
+    for m in np.flatnonzero(t["full"])[::2]:
+        b = find_ball(img, outline_centre[m] + 0.5, 0.5 * t["diameter_px"][m], 3.0, radius_sd=0.12)
+        assert b.status == "ok"
+        raw.append(b.centre - outline_centre[m])
+        corrected.append(b.centre - shading_offset(img, b.centre, b.radius).offset - outline_centre[m])
+    assert abs(np.mean(raw, axis=0)[1]) > 0.05            # the scene does show the bias
+    assert np.all(np.abs(np.mean(corrected, axis=0)) < 0.03), np.mean(corrected, axis=0)
