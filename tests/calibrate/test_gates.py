@@ -41,7 +41,7 @@ def test_swapped_labels_are_flagged_and_refused(tmp_path, capsys):
     write_points_csv(tmp_path / "p.csv", uv, ["cam1", "cam2"])
     args = ["calibrate", "--object", str(tmp_path / "obj.csv"), "--image", f"cam1={tmp_path / 'a.npy'}",
             "--image", f"cam2={tmp_path / 'b.npy'}", "--points", str(tmp_path / "p.csv"), "--no-detect",
-            "-o", str(tmp_path / "cal")]
+            "--no-distortion", "-o", str(tmp_path / "cal")]   # the gates, not the lens model (13 s a run)
     for n in ("a", "b"):
         np.save(tmp_path / f"{n}.npy", np.zeros((H, W), np.uint8))
     assert main(args) == 1                                          # a failed gate is a data error
