@@ -44,8 +44,8 @@ def trial_lock(path: str | Path) -> Path | None:
 def is_stale(lock: Path) -> bool:
     """A lock left by a dead process of this host (another host's lock is never taken over)."""
     try:
-        host, pid = lock.read_text().split()
-        pid = int(pid)
+        host, pid_text = lock.read_text().split()
+        pid = int(pid_text)
     except (OSError, ValueError):
         return False
     if host != socket.gethostname():
