@@ -192,7 +192,7 @@ def superpixel_speed(reps: int = 30) -> dict:
     return res
 
 
-HELD_OUT_SEEDS = (101,)
+HELD_OUT_SEEDS = (101, 102)
 TUNING_SEEDS = (1,)
 
 
@@ -256,7 +256,7 @@ def _family_rows(results: list[dict], role: str) -> tuple[list[dict], dict]:
     return rows, worst
 
 
-HELD_OUT_FRAMES = 400          # one seed per family (the run must finish in ~15 min on a loaded 2-core machine)
+HELD_OUT_FRAMES = 400          # two seeds per family (~25 min on a loaded 2-core machine)
 TUNING_FRAMES = 200
 
 

@@ -36,7 +36,7 @@ async def _track(app, pilot):
 
 def test_track_without_init_uses_the_automatic_start_and_names_the_unsure_paws(tmp_path):
     sure, unsure = tmp_path / "a" / "data", tmp_path / "b" / "data"
-    p_sure, p_unsure = _sim_trial(sure, seed=4), _sim_trial(unsure, seed=5)
+    p_sure, p_unsure = _sim_trial(sure, seed=4), _sim_trial(unsure, seed=15)   # 15: front_left unsure
 
     async def run():
         app = LabrigApp(small_config(sure), autoconnect=False, live_preview=False)
@@ -48,12 +48,12 @@ def test_track_without_init_uses_the_automatic_start_and_names_the_unsure_paws(t
         app = LabrigApp(small_config(unsure), autoconnect=False, live_preview=False)
         async with app.run_test(size=(100, 30)) as pilot:
             scr = await _track(app, pilot)
-            assert "the automatic start is unsure of front_right" in _phase(scr), _phase(scr)
+            assert "the automatic start is unsure of front_left" in _phase(scr), _phase(scr)
             assert list_tracking_runs(p_unsure) == []
             await pilot.press("v")
             await wait_for(pilot, lambda: isinstance(app.screen, ReviewScreen) and app.screen.reader is not None,
                            30, "the Review screen")
             rev = app.screen
             placed = {(c, p) for (_, c, p) in rev.init}
-            assert len(placed) == 6 and (0, 0) not in placed and (1, 0) not in placed   # front_right: cam1, cam2
+            assert len(placed) == 6 and (2, 2) not in placed and (3, 2) not in placed   # front_left: cam3, cam4
     asyncio.run(run())
