@@ -218,9 +218,13 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
             break
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H))
     balls = np.array([s in ("found", "marked+snapped") for s in status])
-    if shaded:
-        for m in np.flatnonzero(balls):
-            uv[m] -= shading_offset(img, uv[m], radius[m]).offset
+    if shaded and balls.sum() >= MIN_MARKERS:
+        # the bias is the camera's (its balls share the light): the median of the balls' offsets,
+        # which keeps one ball's model misfit (a column behind it, a hard-edged render) out
+        fits = [shading_offset(img, uv[m], radius[m]) for m in np.flatnonzero(balls)]
+        offsets = np.array([f.offset for f in fits if f.ok])
+        if len(offsets) >= MIN_MARKERS:
+            uv[balls] -= np.median(offsets, axis=0)
     if balls.any():
         uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)

@@ -23,8 +23,11 @@ the model's centre is the finder's bias for this ball's light, blur and size, an
 off the found centre. The model's own centre is not used: the background around a real ball
 (columns, studs) moves it more than the bias it corrects (tuning scenes 1, 4, 8), while the
 bias it predicts depends on the shading and blur, which the ball's inside pins down.
-Tuning scenes 1, 2, 4, 6-8: centre bias 0.03-0.09 px -> <= 0.02 px; reprojection of the
-true markers 0.051 -> 0.042 px median (ratio to the fit on true 2D + same noise 1.27 -> 0.98).
+labrig.calibrate.finding takes the median offset of a camera's balls off all of them (the
+bias is the camera's: its balls share the light; one ball's misfit stays out). A ball with
+little shading gets none (MIN_SHADING). Tuning scenes 1, 2, 4, 6-8: centre bias 0.03-0.09 px
+-> <= 0.02 px; reprojection of the true markers 0.051 -> 0.040 px median (ratio to the fit on
+the true 2D positions + the same noise 1.27 -> 1.04).
 """
 from __future__ import annotations
 
@@ -37,6 +40,7 @@ from scipy.optimize import least_squares
 from labrig.calibrate.balls import find_ball
 
 BG_ORDER = 4        # the background around the ball: a Fourier series in angle of this order
+MIN_SHADING = 0.25  # share of the ball's contrast the shading must have for an offset (flat balls: none)
 MAX_OFFSET = 0.5    # px (per 10 px of radius above 10): a larger offset is not a shading bias
 
 
@@ -151,7 +155,11 @@ def shading_offset(image_f: np.ndarray, centre, radius: float, blur0: float = 0.
             u = res / (4.685 * max(1.0, 1.4826 * float(np.median(res))))
             mod.weights = np.where(u < 1, (1 - u * u) ** 2, 0.0) + 1e-6
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
-    model = mod.render(q, mod.coef(q))
+    coef = mod.coef(q)
+    shade, flat = np.linalg.norm(coef[1]), np.linalg.norm(coef[0] - coef[2])
+    if shade < MIN_SHADING * (shade + flat):         # an evenly lit (or flat-coloured) ball: no bias to take off
+        return ShadedFit(np.zeros(2), float(q[2]), float(np.exp(q[3])), _light(q[4], q[5]), rms, False)
+    model = mod.render(q, coef)
     b = find_ball(model, lc, r0, max(1.5, 0.3 * r0), radius_sd=0.12)
     offset = b.centre - q[:2]
     ok = bool(b.status == "ok" and np.linalg.norm(offset) <= MAX_OFFSET * max(1.0, 0.1 * r0))
