@@ -52,7 +52,7 @@ def band_of(speed_mm_s: float) -> str:
     return next(name for lo, hi, name in BANDS if lo <= speed_mm_s < hi)
 
 
-def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = None) -> dict:
+def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = None, params: dict | None = None) -> dict:
     from labrig.sim.rig import SimRig
     from labrig.track.pipeline import TrackingSession
     from labrig.track.source import as_source
@@ -62,7 +62,7 @@ def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = Non
     own = [(c, p) for c in range(4) for p in range(4) if (p < 2) == (rig.sides[c] == "right")]
     W, H = rig.width, rig.height
     bands = [band_of(v) for v in truth.belt_speed]
-    ses = {m: TrackingSession(src, _init_csv(rig), method=m) for m in methods}
+    ses = {m: TrackingSession(src, _init_csv(rig), method=m, params=params) for m in methods}
     runlen = {m: dict.fromkeys(own, 0) for m in methods}
     major = {m: [] for m in methods}            # the band of each major error's first frame
     pending = {m: {} for m in methods}

@@ -93,6 +93,7 @@ class Appearance:
     length_px: dict[int, float]            # camera index -> the clicked paws' largest extent, px
     separation: float                      # share of paw and background pixels told apart at pixel_max
     spread: tuple[float, float, float] = (np.nan, np.nan, np.nan)   # (green, hue, red) std of the paw's pixels
+    n_samples: int = 0                     # paw regions it was learned from (init clicks + confident detections)
 
     def feature_scales(self, k: float) -> tuple[float, ...]:
         """Scales of Eq. 3's eight features for the fusion (labrig.track.fusion.normalise): k spreads of
@@ -131,13 +132,13 @@ class Appearance:
     def to_dict(self) -> dict:
         return {"mean": list(self.mean), "icov": [list(r) for r in self.icov], "pixel_max": self.pixel_max,
                 "superpixel_max": self.superpixel_max, "length_px": {str(k): v for k, v in self.length_px.items()},
-                "separation": self.separation, "spread": list(self.spread)}
+                "separation": self.separation, "spread": list(self.spread), "n_samples": self.n_samples}
 
     @classmethod
     def from_dict(cls, d: dict) -> "Appearance":
         return cls(tuple(d["mean"]), tuple(tuple(r) for r in d["icov"]), float(d["pixel_max"]),
                    float(d["superpixel_max"]), {int(k): float(v) for k, v in d["length_px"].items()},
-                   float(d.get("separation", 1.0)), tuple(d.get("spread", (np.nan,) * 3)))
+                   float(d.get("separation", 1.0)), tuple(d.get("spread", (np.nan,) * 3)), int(d.get("n_samples", 0)))
 
 
 @dataclasses.dataclass
@@ -197,7 +198,7 @@ def learn(samples: list[ClickSample]) -> Appearance:
     for s in good:
         lengths[s.cam] = max(lengths.get(s.cam, 0.0), s.extent_px)
     return Appearance(_three(mu), tuple(_three(row) for row in icov), t, 1.5 * t,
-                      lengths, float(1.0 - cost[i] / 2.0), _ghr_spread(core if core.shape[0] >= 6 else paw))
+                      lengths, float(1.0 - cost[i] / 2.0), _ghr_spread(core if core.shape[0] >= 6 else paw), len(good))
 
 
 def _three(v: np.ndarray) -> tuple[float, float, float]:

@@ -60,6 +60,11 @@ class TrackParams:
     appearance: str = "learned"
     colour_norm: float | None = 3.0    # learned: Eq. 3's colour features scaled by this many of the paw's
     #                                    spreads in the fusion (None: the paper's min-max per window)
+    appearance_update_at: int = 0      # learned: frames after the first at which the model is learned again from the
+    #                                    init clicks plus the confident detections so far (0: from the clicks only).
+    #                                    Off by default: on the tuning families (seed 1 x 200 frames) 0 / 10 / 25 gave
+    #                                    2D medians 0.77/0.79/0.79, 0.82/0.69/0.79, 0.87/0.75/0.78, 0.65/0.67/0.63,
+    #                                    0.99/1.00/1.08 px and minor errors 39 / 42 / 44 in all: no clear gain
     paw_share_min: float = 0.3         # learned: a candidate superpixel needs this share of paw-coloured pixels
     #                                    (pixel_max; a superpixel of pale fur whose mean is near a pale paw's has none;
     #                                    chosen on the tuning families: 0 / 0.3 / 0.5)
@@ -108,6 +113,8 @@ class TrackParams:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
             if getattr(self, name) < 1:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")
+        if self.appearance_update_at < 0:
+            raise TrackingError(f"appearance_update_at must be >= 0 frames, got {self.appearance_update_at}")
         if self.appearance not in ("learned", "fixed"):
             raise TrackingError(f"appearance must be 'learned' or 'fixed', got {self.appearance!r}")
         if self.paw_point not in ("centre", "tip"):

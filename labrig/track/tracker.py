@@ -20,6 +20,8 @@ recomputed).
 """
 from __future__ import annotations
 
+import logging
+
 import time
 from collections.abc import Callable
 
@@ -47,6 +49,7 @@ from labrig.track.spline_guide import SplineGuide
 from labrig.track.superpixels import make_superpixels
 
 S = STATUS
+logger = logging.getLogger(__name__)
 
 
 class Tracker(SideResolution):
@@ -114,6 +117,7 @@ class Tracker(SideResolution):
                 self.run.xy[f, cam, paw] = xy2
                 self.run.status[f, cam, paw] = S["corrected"]
         self._colour_consensus()
+        self._init_samples, self._first = samples, first
         if params.appearance == "learned":
             try:
                 self.appearance = learn(samples)
@@ -234,6 +238,33 @@ class Tracker(SideResolution):
                 self.guide.follow(self.run, n, cams, front, hind)
                 post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind))
         self._finish_frame(n)
+        at = self.params.appearance_update_at
+        if at and self.appearance is not None and n == getattr(self, "_first", -1) + at:
+            self._update_appearance(n)
+
+    def _update_appearance(self, n: int) -> None:
+        """The appearance learned again from the init clicks and the confident detections of frames
+        first+1..n (issue 12 part 4: "the init clicks and the first confident frames"): own paws detected
+        in both cameras of their side, each within 1.5 px of its 3D point's reprojection. The clicks'
+        samples stay in, and the consensus of :func:`learn` drops a sample whose colour disagrees."""
+        run, params, first = self.run, self.params, self._first
+        new: list = []
+        for cams, paws in self._sides.values():
+            for paw in paws:
+                frames = [f for f in range(first + 1, n + 1)
+                          if all(run.status[f, c, paw] == S["detected"] and run.reproj[f, paw, c] <= 1.5 for c in cams)]
+                for f in frames[::max(1, len(frames) // 3)][:3]:        # up to 3 frames per paw, spread out
+                    for cam in cams:
+                        reference_colour(self.crop_fn(cam, f), run.xy[f, cam, paw], params=params, size=self.src.size,
+                                         snap=False, cam=cam, samples=new)
+        if not new:
+            return
+        try:
+            self.appearance = learn(self._init_samples + new)
+        except ValueError:
+            return
+        logger.info("frame %d: paw colours learned again from %d clicks and %d confident detections",
+                    n, len(self._init_samples), len(new))
 
     def _guide_windows(self, n: int, cams: list[int], front: int, hind: int, pred3: dict,
                        centre: dict) -> dict[int, bool]:

@@ -108,3 +108,16 @@ def test_pale_fur_whose_mean_is_near_a_pale_paw_is_no_candidate():
     cv2.ellipse(with_paw, (100, 70), (12, 6), 0, 0, 360, paw, -1)
     got = cands(0.3, with_paw)
     assert got.n > 0 and abs(got.uv[0][0] - 100) < 6 and abs(got.uv[0][1] - 77) < 3   # the paw's tip
+
+
+def test_the_model_is_learned_again_from_the_first_confident_frames():
+    """Part 4: "from the init clicks and the first confident frames": with appearance_update_at=K the model
+    is learned again at frame first+K from the clicks plus confident detections (both cameras detected,
+    reprojection <= 1.5 px), and tracking goes on with it."""
+    rig = SynthRig(n_frames=20, belt=PINKISH_BELT)
+    clicks_only = track_trial(rig, rig.init_csv(), method="slic3d")
+    updated = track_trial(rig, rig.init_csv(), method="slic3d", params={"appearance_update_at": 6})
+    n_clicks = clicks_only.params["appearance_model"]["n_samples"]
+    assert 0 < n_clicks <= 8
+    assert updated.params["appearance_model"]["n_samples"] > n_clicks
+    assert np.median(_errors(rig, updated)) < 2.0
