@@ -219,6 +219,7 @@ def test_a_write_waits_for_this_process_s_brief_readers_and_names_one_that_stays
     HDF5 refuses to open a file for writing that the process has open read-only. A brief reader is waited
     for; one that stays open gives an error that says so (before: "not a readable HDF5 file (corrupt?)")."""
     import threading
+
     from labrig.store import reader as store_reader
     from labrig.store.tracks import TrackingRun
     from labrig.store.trial import list_tracking_runs, write_tracking_run
