@@ -94,8 +94,11 @@ def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path, monk
             for c in range(4):
                 scr.seeds[c, CHOSEN] = sim.marker_uv[c, CHOSEN]
             scr.seeds[0, [0, 4]] = scr.seeds[0, [4, 0]]                   # two labels swapped in cam1
-            await pilot.press("f")
-            assert "fitting the calibration ... " in str(scr.query_one("#calstatus").render())   # a wait shown
+            shown = []                                     # what the status line says from the first moment
+            busy = scr.busy
+            scr.busy = lambda label: (busy(label), shown.append(str(scr.query_one("#calstatus").render())))
+            await pilot.press("f")                         # (a fast fit may be done before the key returns)
+            assert any("fitting the calibration ... " in t for t in shown), shown   # a wait shown
             await wait_for(pilot, lambda: scr.result is not None, 600, "the fit")
             no_error(app)
             table = scr.query_one("#residuals")
