@@ -78,6 +78,8 @@ class Tracker(SideResolution):
         self.ref_colour: dict[Key, Colour] = {}        # the paw's colour at init
         self.last_colour: dict[Key, Colour] = {}       # ... at its latest detection
         self.appearance: Appearance | None = None     # learned from the init clicks (params.appearance)
+        self._init_samples: list = []                  # the init clicks' colour samples (appearance_update_at)
+        self._update_at: int | None = None             # the frame the appearance is learned again at
         self.forward: dict[int, float] = {}            # +1 when the animal runs towards +u in the camera
         self.coasting = dict.fromkeys(range(4), 0)     # frames a paw has been seen in neither camera
         full = method == "full"
@@ -117,7 +119,9 @@ class Tracker(SideResolution):
                 self.run.xy[f, cam, paw] = xy2
                 self.run.status[f, cam, paw] = S["corrected"]
         self._colour_consensus()
-        self._init_samples, self._first = samples, first
+        self._init_samples = samples
+        if params.appearance_update_at:
+            self._update_at = first + params.appearance_update_at
         if params.appearance == "learned":
             try:
                 self.appearance = learn(samples)
@@ -238,8 +242,7 @@ class Tracker(SideResolution):
                 self.guide.follow(self.run, n, cams, front, hind)
                 post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind))
         self._finish_frame(n)
-        at = self.params.appearance_update_at
-        if at and self.appearance is not None and n == getattr(self, "_first", -1) + at:
+        if n == self._update_at and self.appearance is not None:
             self._update_appearance(n)
 
     def _update_appearance(self, n: int) -> None:
@@ -247,7 +250,8 @@ class Tracker(SideResolution):
         first+1..n (issue 12 part 4: "the init clicks and the first confident frames"): own paws detected
         in both cameras of their side, each within 1.5 px of its 3D point's reprojection. The clicks'
         samples stay in, and the consensus of :func:`learn` drops a sample whose colour disagrees."""
-        run, params, first = self.run, self.params, self._first
+        run, params = self.run, self.params
+        first = n - params.appearance_update_at
         new: list = []
         for cams, paws in self._sides.values():
             for paw in paws:
