@@ -34,6 +34,11 @@ MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
 MAX_GAP_DEG = 75.0
 SMOOTH_MAX_PX = 0.5         # the rays' image smoothing at most (ray_smoothing)
 FIT_ROUNDS = 6              # rays re-cast from the new centre at most this often
+ROUND_TOL = 0.12            # ball_size_at: a ray is on the circle within max(0.5 px, 12%)
+ROUND_MIN = 0.75            # ball_size_at: share of rays on the circle (a stud seen from the side: 0.2-0.7)
+OUTER_EDGE = 0.3            # ball_size_at: a ray's edge is its outermost peak of >= 0.3 of its strongest
+SIZE_SUPPORT = 0.3          # ball_size_at: support of the chosen outline relative to the best (a ball's
+                            # dim rim behind its lit cap: 0.38-0.6 of the cap's)
 
 
 @dataclasses.dataclass
@@ -44,6 +49,7 @@ class Ball:
     inliers: float            # share of rays on the outline
     gap_deg: float            # largest angular gap between outline rays
     strength: float           # median edge strength on the outline (grey levels per px)
+    roundness: float = 1.0    # share of rays whose edge is within max(0.5 px, 8%) of the circle
 
 
 def as_float_rgb(image: np.ndarray) -> np.ndarray:
@@ -96,8 +102,11 @@ def _hough(win, r: float, guess_local, search: float) -> np.ndarray:
     return np.array([i, j], float)
 
 
-def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3):
-    """Per ray: (angle, edge distance from c (NaN = none), edge strength)."""
+def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3, outer: float = 0.0,
+               climb: bool = True):
+    """Per ray: (angle, edge distance from c (NaN = none), edge strength). outer > 0: the
+    outermost local peak of at least ``outer`` times the ray's strongest, not the strongest
+    (a ball's dim rim on its dark side, outside the stronger edge of its lit cap)."""
     ang = np.arange(n_rays) * (2 * np.pi / n_rays)
     step = max(0.2, r / 20.0)
     s = np.arange(0.45 * r, 1.65 * r + step, step)
@@ -112,8 +121,24 @@ def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3)
     prior = np.exp(-0.5 * ((mid - r) / (radius_sd * r)) ** 2)
     score = der * prior[None]
     k = np.argmax(score, axis=1)               # the prior chooses which edge ...
-    kk = np.clip(k, 1, len(mid) - 2)
+    if outer > 0 and score.shape[1] >= 3:
+        peak = np.zeros_like(score, bool)
+        peak[:, 1:-1] = (score[:, 1:-1] >= score[:, :-2]) & (score[:, 1:-1] >= score[:, 2:])
+        peak &= score >= outer * score.max(axis=1, keepdims=True)
+        last = score.shape[1] - 1 - np.argmax(peak[:, ::-1], axis=1)
+        k = np.where(peak.any(axis=1), last, k)
     rows = np.arange(n_rays)
+    if climb:
+        # ... and the edge is the peak of the change itself, climbed to from there: where a
+        # blurred edge is wider than the prior (small balls), der * prior peaks anywhere on its
+        # flank and every start radius looked right (tuning scene 5: 6 px balls, blur 1.3 px)
+        for _ in range(int(np.ceil(2.0 * radius_sd * r / step)) + 1):
+            up = (k < len(mid) - 1) & (der[rows, np.minimum(k + 1, len(mid) - 1)] > der[rows, k])
+            down = ~up & (k > 0) & (der[rows, np.maximum(k - 1, 0)] > der[rows, k])
+            if not (up.any() or down.any()):
+                break
+            k = k + up - down
+    kk = np.clip(k, 1, len(mid) - 2)
     # ... but the edge's sub-pixel place is the change itself: locating the peak of der * prior
     # pulled every edge towards the expected radius about the current centre (by about half the
     # offset when the edge is as wide as the prior), so the fit stopped short of the outline's
@@ -154,7 +179,7 @@ def ray_smoothing(r: float) -> float:
 
 
 def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_sd: float = 0.3,
-              smooth: float | None = None) -> Ball:
+              smooth: float | None = None, outer: float = 0.0) -> Ball:
     """The ball of about ``radius`` px whose centre lies within ``search`` px of ``guess``.
 
     image_f: (H, W, 3) float32 (:func:`as_float_rgb`). radius_sd: how well the radius
@@ -174,7 +199,7 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     rr = r
     inl = np.zeros(n_rays, bool)
     for it in range(FIT_ROUNDS):
-        ang, dist, strength = _ray_edges(sm, c, rr if it == 0 else 0.5 * (rr + r), n_rays, radius_sd)
+        ang, dist, strength = _ray_edges(sm, c, rr if it == 0 else 0.5 * (rr + r), n_rays, radius_sd, outer)
         ok = np.isfinite(dist)
         if ok.sum() < 6:
             return none
@@ -199,30 +224,70 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
         if moved < 0.01 and it >= 1:
             break
     frac = float(inl.mean())
+    tight = float((ok & (np.abs(res) < max(0.5, ROUND_TOL * rr))).mean())
     a = np.sort(ang[inl])
     gap = float(np.degrees(np.max(np.diff(np.r_[a, a[0] + 2 * np.pi])))) if len(a) else 360.0
     strength_med = float(np.median(strength[inl])) if inl.any() else 0.0
     noise = float(np.median(_edges(win, max(0.6, r / 6.0))[0]))
     if frac < 0.35 or strength_med < max(3.0, 2.0 * noise):
-        return Ball(c + [x0, y0], rr, "none", frac, gap, strength_med)
+        return Ball(c + [x0, y0], rr, "none", frac, gap, strength_med, tight)
     status = "ok" if frac >= MIN_INLIERS and gap <= MAX_GAP_DEG else "occluded"
-    return Ball(c + np.array([x0, y0], float), float(rr), status, frac, gap, strength_med)
+    return Ball(c + np.array([x0, y0], float), float(rr), status, frac, gap, strength_med, tight)
 
 
-def ball_size_at(image_f: np.ndarray, click, radii=None) -> Ball:
-    """The ball at a user's click, of unknown size: the best-supported of a range of radii."""
-    radii = np.geomspace(2.5, 36.0, 10) if radii is None else radii
+def _refined(image_f: np.ndarray, b: Ball) -> Ball:
+    """An outline fitted again from itself until its radius stays (a start radius leans the
+    fit towards it through the rays' prior; the edge is where the prior is centred)."""
+    for _ in range(4):
+        n = find_ball(image_f, b.centre, b.radius, search=max(1.5, 0.3 * b.radius), radius_sd=0.12)
+        if n.status != "ok" or abs(n.radius / b.radius - 1.0) > 0.15:
+            break
+        done = abs(n.radius / b.radius - 1.0) < 0.02
+        b = dataclasses.replace(n, roundness=b.roundness)
+        if done:
+            break
+    return b
+
+
+def ball_sizes_at(image_f: np.ndarray, click, radii=None) -> list[tuple[float, Ball]]:
+    """The round, well-supported outlines about a user's click on a ball of unknown size:
+    [(support, Ball)], refined, smallest first.
+
+    Two outlines nest about a click on a ball, and the ball is the inner one in one case and
+    the outer one in the other: a small ball on a Lego stud lies inside the stud's larger
+    outline (the stud, seen from the side, is a flat ellipse: not round), and a ball lit from
+    one side on a dark background shows a lit cap, a smaller round outline with a much
+    stronger edge than the ball's dim rim on its dark side (tuning scenes 1284, 1735). So a
+    candidate must be round (ROUND_MIN of the rays within ROUND_TOL of the circle), hold the
+    click (within max(3 px, 0.6 radius) of its centre) and have at least SIZE_SUPPORT of the
+    best one's support; on each ray the edge is the outermost clear one (OUTER_EDGE), so the
+    dim rim counts. Which of them is the ball is decided over all seeds (finding.seed_diameter)."""
+    radii = np.geomspace(2.0, 40.0, 20) if radii is None else radii
+    click = np.asarray(click, float)
     cands = []
     for r in radii:
         # the size only: a wide smoothing keeps fine structure (a lit stud ring, a column edge)
         # from making a larger outline look well supported
-        b = find_ball(image_f, click, r, search=max(3.0, 0.6 * r), smooth=max(0.5, r / 10.0))
-        if b.status == "none" or not (0.8 * r <= b.radius <= 1.25 * r):
+        b = find_ball(image_f, click, r, search=max(3.0, 0.6 * r), smooth=max(0.5, r / 10.0), outer=OUTER_EDGE)
+        if (b.status != "ok" or not (0.8 * r <= b.radius <= 1.25 * r) or b.roundness < ROUND_MIN
+                or np.linalg.norm(b.centre - click) > max(3.0, 0.6 * b.radius)):
             continue
-        cands.append((b.strength * b.inliers * (1.0 if b.status == "ok" else 0.5), b))
+        cands.append((b.strength * b.inliers, b))
     if not cands:
-        return Ball(np.array(click, float), float("nan"), "none", 0.0, 360.0, 0.0)
-    # the largest well-supported outline: a lit cap inside a ball scores high too
+        return []
     top = max(sc for sc, _ in cands)
-    return max((b for sc, b in cands if sc >= 0.75 * top and b.status == "ok"),
-               key=lambda b: b.radius, default=max(cands, key=lambda c: c[0])[1])
+    out: list[tuple[float, Ball]] = []
+    for sc, b in sorted(cands, key=lambda c: c[1].radius):
+        if sc < SIZE_SUPPORT * top or (out and b.radius < 1.08 * out[-1][1].radius):
+            continue                                  # weak, or the same outline from a nearby start
+        out.append((sc, _refined(image_f, b)))
+    return out
+
+
+def ball_size_at(image_f: np.ndarray, click, radii=None) -> Ball:
+    """The ball at a user's click, of unknown size, on its own: the largest of
+    :func:`ball_sizes_at` (status "none" when there is none)."""
+    cands = ball_sizes_at(image_f, click, radii)
+    if not cands:
+        return Ball(np.asarray(click, float), float("nan"), "none", 0.0, 360.0, 0.0)
+    return max((b for _, b in cands), key=lambda b: b.radius)

@@ -24,7 +24,7 @@ import logging
 
 import numpy as np
 
-from labrig.calibrate.balls import as_float_rgb, ball_size_at, find_ball
+from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
 from labrig.calibrate.shading import shading_offset
 from labrig.geometry.dlt import decompose_dlt, project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt, leave_one_out
@@ -38,6 +38,13 @@ RADIUS_TOL = 0.10
 """A found outline must be within 10% of the predicted radius: a partly hidden ball's
 outline fit is smaller or larger (tuning scenes 10-15: at 8% 94% of whole balls pass, 2% of them
 off by > 1 px; 41% of partly hidden ones are rejected; 5% rejects 9% of whole balls)."""
+RADIUS_TOL_PX = 0.8
+"""... or within 0.8 px: a 6-8 px ball's blurred outline is measured to +-0.5 px (at 10% tuning scenes
+5 and 13 lost about half their balls, found at 0.8-0.9 of the predicted radius); from 16 px on, 10% rules."""
+
+
+def _size_ok(found: float, predicted: float) -> bool:
+    return abs(found - predicted) <= max(RADIUS_TOL * predicted, RADIUS_TOL_PX)
 UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-out")
 
 
@@ -84,6 +91,31 @@ def sphere_offset(L: np.ndarray, obj: np.ndarray, diameter_mm: np.ndarray) -> np
     return dn @ K[:2, :2].T
 
 
+SIZE_AGREE = 0.12
+"""Two seeds' outlines are the same size when their diameters (mm) are within 12%."""
+
+
+def seed_diameter(img: np.ndarray, seeds: np.ndarray, scale: np.ndarray) -> float:
+    """The ball diameter (mm) the seeds agree on, NaN when no seed shows a ball.
+
+    Each seed offers its round outlines (labrig.calibrate.balls.ball_sizes_at), in mm by the
+    seeds' camera's local scale; the size most seeds offer is the ball's, and of sizes offered
+    equally often the largest (a lit cap is offered with the ball, never larger than it; the
+    stud under a small ball is not round and seldom offered). One seed's median of the
+    offers near the chosen size is the estimate."""
+    offers = []                                   # (seed, diameter mm)
+    for m in np.flatnonzero(np.all(np.isfinite(seeds), axis=1)):
+        offers += [(m, 2.0 * b.radius / scale[m]) for _, b in ball_sizes_at(img, seeds[m])]
+    if not offers:
+        return float("nan")
+    seed_of = np.array([m for m, _ in offers])
+    d = np.array([v for _, v in offers])
+    near = np.abs(np.log(d[:, None] / d[None])) <= np.log1p(SIZE_AGREE)          # (n, n)
+    support = np.array([len(set(seed_of[near[i]])) for i in range(len(d))])
+    best = max(np.flatnonzero(support == support.max()), key=lambda i: d[i])
+    return float(np.median(d[near[best]]))
+
+
 def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
@@ -104,7 +136,7 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> Non
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
         b = find_ball(img, p, r, max(1.5, 0.3 * r), radius_sd=0.12)
-        if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL and np.linalg.norm(b.centre - p) <= tol:
+        if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= tol:
             uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
         else:
             uv[m], radius[m] = np.nan, np.nan
@@ -164,20 +196,12 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     scale = px_per_mm(L0, obj)
     diam = None if ball_diameter is None else np.broadcast_to(np.asarray(ball_diameter, float), (M,)).copy()
     if diam is None or not np.all(np.isfinite(diam)):
-        est = []
-        for m in np.flatnonzero(marked):
-            b = ball_size_at(img, seeds[m])
-            if b.status == "ok":
-                est.append(2.0 * b.radius / scale[m])
-        if not est:
+        d_est = seed_diameter(img, seeds, scale)
+        if not np.isfinite(d_est):
             raise CalibrationError("no ball found at any marked point: are the marks on the balls "
                                    "(and is this the right image)?")
-        d_est = float(np.median(est))
-        logger.info("ball diameter estimated from %d seeds: %.2f mm", len(est), d_est)
+        logger.info("ball diameter estimated from the seeds: %.2f mm", d_est)
         diam = np.where(np.isfinite(diam), diam, d_est) if diam is not None else np.full(M, d_est)
-        estimated = True
-    else:
-        estimated = False
     for m in np.flatnonzero(marked):
         r = 0.5 * diam[m] * scale[m]
         b = find_ball(img, seeds[m], r, search=max(SNAP_MIN_PX, SNAP_RADII * r), radius_sd=0.12)
@@ -192,8 +216,8 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         L = _camera(obj, uv, (W, H))
         pred = project(L, obj)
         scale = px_per_mm(L, obj)
-        if estimated and np.isfinite(radius).sum() >= MIN_MARKERS:
-            diam[:] = float(np.nanmedian(2.0 * radius / scale))     # every ball found so far
+        # the seeds' size is kept: re-estimating it from the balls found so far ratcheted onto
+        # each round's slightly smaller outlines (a lit cap) or larger ones (tuning scenes 13, 1735)
         r_pred = 0.5 * diam * scale
         known = np.all(np.isfinite(uv), axis=1)
         others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
@@ -208,7 +232,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
                 continue
             search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
             b = find_ball(img, p, r, search, radius_sd=0.12)
-            if b.status == "ok" and abs(b.radius / r - 1.0) <= RADIUS_TOL:
+            if b.status == "ok" and _size_ok(b.radius, r):
                 uv[m], radius[m], status[m] = b.centre, b.radius, "found"
                 new.append(m)
             else:
