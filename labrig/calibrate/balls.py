@@ -33,6 +33,8 @@ import numpy as np
 MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
 MAX_GAP_DEG = 75.0
 SMOOTH_MAX_PX = 0.5         # the rays' image smoothing at most (ray_smoothing)
+CLIMB = True
+CLIMB_PX = 0.6             # how far (px) an edge is climbed to its peak at most
 FIT_ROUNDS = 6              # rays re-cast from the new centre at most this often
 ROUND_TOL = 0.12            # ball_size_at: a ray is on the circle within max(0.5 px, 12%)
 ROUND_MIN = 0.75            # ball_size_at: share of rays on the circle (a stud seen from the side: 0.2-0.7)
@@ -103,7 +105,7 @@ def _hough(win, r: float, guess_local, search: float) -> np.ndarray:
 
 
 def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3, outer: float = 0.0,
-               climb: bool = True):
+               climb: bool | None = None):
     """Per ray: (angle, edge distance from c (NaN = none), edge strength). outer > 0: the
     outermost local peak of at least ``outer`` times the ray's strongest, not the strongest
     (a ball's dim rim on its dark side, outside the stronger edge of its lit cap)."""
@@ -128,11 +130,11 @@ def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3,
         last = score.shape[1] - 1 - np.argmax(peak[:, ::-1], axis=1)
         k = np.where(peak.any(axis=1), last, k)
     rows = np.arange(n_rays)
-    if climb:
+    if CLIMB if climb is None else climb:
         # ... and the edge is the peak of the change itself, climbed to from there: where a
         # blurred edge is wider than the prior (small balls), der * prior peaks anywhere on its
         # flank and every start radius looked right (tuning scene 5: 6 px balls, blur 1.3 px)
-        for _ in range(int(np.ceil(2.0 * radius_sd * r / step)) + 1):
+        for _ in range(int(np.ceil(CLIMB_PX / step))):
             up = (k < len(mid) - 1) & (der[rows, np.minimum(k + 1, len(mid) - 1)] > der[rows, k])
             down = ~up & (k > 0) & (der[rows, np.maximum(k - 1, 0)] > der[rows, k])
             if not (up.any() or down.any()):

@@ -91,6 +91,8 @@ def sphere_offset(L: np.ndarray, obj: np.ndarray, diameter_mm: np.ndarray) -> np
     return dn @ K[:2, :2].T
 
 
+SIZE_DRIFT = 0.10
+"""The size from the balls found may differ from the seeds' by this share at most."""
 SIZE_AGREE = 0.12
 """Two seeds' outlines are the same size when their diameters (mm) are within 12%."""
 
@@ -195,17 +197,22 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     L0 = _camera(obj, seeds, (W, H))
     scale = px_per_mm(L0, obj)
     diam = None if ball_diameter is None else np.broadcast_to(np.asarray(ball_diameter, float), (M,)).copy()
+    d_seeds = None
     if diam is None or not np.all(np.isfinite(diam)):
         d_est = seed_diameter(img, seeds, scale)
         if not np.isfinite(d_est):
             raise CalibrationError("no ball found at any marked point: are the marks on the balls "
                                    "(and is this the right image)?")
         logger.info("ball diameter estimated from the seeds: %.2f mm", d_est)
+        d_seeds = d_est
         diam = np.where(np.isfinite(diam), diam, d_est) if diam is not None else np.full(M, d_est)
     for m in np.flatnonzero(marked):
         r = 0.5 * diam[m] * scale[m]
-        b = find_ball(img, seeds[m], r, search=max(SNAP_MIN_PX, SNAP_RADII * r), radius_sd=0.12)
-        if b.status == "ok":
+        snap = max(SNAP_MIN_PX, SNAP_RADII * r)
+        b = find_ball(img, seeds[m], r, search=snap, radius_sd=0.12)
+        # the search bounds the outline's start, not where its fit ends: a fit that wandered off
+        # the click (tuning scene 7: 11 px, onto a column) is not a snap
+        if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - seeds[m]) <= snap + 0.5:
             uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
         else:
             uv[m], status[m] = seeds[m], "marked"
@@ -216,8 +223,12 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         L = _camera(obj, uv, (W, H))
         pred = project(L, obj)
         scale = px_per_mm(L, obj)
-        # the seeds' size is kept: re-estimating it from the balls found so far ratcheted onto
-        # each round's slightly smaller outlines (a lit cap) or larger ones (tuning scenes 13, 1735)
+        if d_seeds is not None and np.isfinite(radius).sum() >= MIN_MARKERS:
+            # the size the finder measures on every ball found so far (shading moves an outline a
+            # little), but within SIZE_DRIFT of the seeds': unbounded, the estimate ratcheted round
+            # by round onto ever smaller outlines (a lit cap: tuning scene 1735, 0.97 -> 0.70)
+            d = float(np.nanmedian(2.0 * radius / scale))
+            diam[:] = float(np.clip(d, (1 - SIZE_DRIFT) * d_seeds, (1 + SIZE_DRIFT) * d_seeds))
         r_pred = 0.5 * diam * scale
         known = np.all(np.isfinite(uv), axis=1)
         others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)

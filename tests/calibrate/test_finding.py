@@ -23,7 +23,8 @@ def _seeds(truth, rng):
 def test_white_balls_on_light_grey_are_found_unbiased(scene):
     sc, img, t = scene
     assert 8 < np.median(t["diameter_px"]) < 12                           # the issue's 8-12 px balls
-    uv, status, info = find_markers_scaled(img, sc.object_points, _seeds(t, np.random.default_rng(0)))
+    # without the shading step (4x slower, and not what this tests: its own test is below)
+    uv, status, info = find_markers_scaled(img, sc.object_points, _seeds(t, np.random.default_rng(0)), shaded=False)
     used = np.all(np.isfinite(uv), axis=1)
     assert used[t["full"]].mean() >= 0.95
     err = uv[used] - t["uv"][used]
@@ -108,20 +109,27 @@ def _synthetic_camera(missing=()):
     return img, obj, uv, 2.0 * r / px_per_mm(L, obj)
 
 
-def test_a_seed_snapped_off_its_ball_is_looked_for_again_at_the_prediction():
-    """finding._check_snapped: a seed that snapped 3 px off its ball (a column edge, a neighbour)
-    is not where the camera fitted on every other marker puts it: it is found again there."""
+def _check_one_seed(m, seed_status, offset, rng_seed, missing=()):
+    """finding._check_snapped on the synthetic camera, every marker found (0.05 px noise) but
+    seed m, of status seed_status, ``offset`` px off its ball: (true uv, uv, status) after it."""
     from labrig.calibrate.balls import as_float_rgb
     from labrig.calibrate.finding import _check_snapped
 
-    img, obj, true, diam = _synthetic_camera()
-    m = 7
-    uv = true + np.random.default_rng(2).normal(0, 0.05, true.shape)
-    uv[m] = true[m] + [2.5, -1.5]
+    img, obj, true, diam = _synthetic_camera(missing=missing)
+    uv = true + np.random.default_rng(rng_seed).normal(0, 0.05, true.shape)
+    uv[m] = true[m] + offset
     status = ["found"] * 25
-    status[m] = "marked+snapped"
+    status[m] = seed_status
     radius = np.full(25, 5.0)
     _check_snapped(as_float_rgb(img), obj, uv.copy(), uv, radius, status, diam, (img.shape[1], img.shape[0]))
+    return true, uv, status
+
+
+def test_a_seed_snapped_off_its_ball_is_looked_for_again_at_the_prediction():
+    """finding._check_snapped: a seed that snapped 3 px off its ball (a column edge, a neighbour)
+    is not where the camera fitted on every other marker puts it: it is found again there."""
+    m = 7
+    true, uv, status = _check_one_seed(m, "marked+snapped", [2.5, -1.5], rng_seed=2)
     assert status[m] == "marked+snapped"
     assert np.linalg.norm(uv[m] - true[m]) < 0.3
 
@@ -129,17 +137,8 @@ def test_a_seed_snapped_off_its_ball_is_looked_for_again_at_the_prediction():
 def test_a_seed_with_no_ball_is_not_used():
     """finding._check_snapped: a seed clicked where no ball is found (kept as "marked" at the click,
     1-3 px off) is dropped once the other markers give a camera and no ball is at its prediction."""
-    from labrig.calibrate.balls import as_float_rgb
-    from labrig.calibrate.finding import _check_snapped
-
     m = 11
-    img, obj, true, diam = _synthetic_camera(missing=[m])
-    uv = true + np.random.default_rng(3).normal(0, 0.05, true.shape)
-    uv[m] = true[m] + [0.8, -0.6]
-    status = ["found"] * 25
-    status[m] = "marked"
-    radius = np.full(25, 5.0)
-    _check_snapped(as_float_rgb(img), obj, uv.copy(), uv, radius, status, diam, (img.shape[1], img.shape[0]))
+    true, uv, status = _check_one_seed(m, "marked", [0.8, -0.6], rng_seed=3, missing=[m])
     assert status[m] == "no ball found"
     assert np.all(np.isnan(uv[m]))
     assert all(s == "found" for k, s in enumerate(status) if k != m)
@@ -166,3 +165,46 @@ def test_shading_bias_of_found_centres_is_taken_off():
         corrected.append(b.centre - shading_offset(img, b.centre, b.radius).offset - outline_centre[m])
     assert abs(np.mean(raw, axis=0)[1]) > 0.05            # the scene does show the bias
     assert np.all(np.abs(np.mean(corrected, axis=0)) < 0.03), np.mean(corrected, axis=0)
+
+
+def _seeds_at_whole_balls(truth, rng, n=6):
+    seeds = np.full((25, 2), np.nan)
+    ids = rng.choice(np.flatnonzero(truth["full"]), n, replace=False)
+    seeds[ids] = truth["uv"][ids] + rng.normal(0, 1.5, (n, 2))
+    return seeds
+
+
+@pytest.mark.parametrize("seed, cam, why", [(5, 2, "6 px yellow balls on the larger outline of their studs"),
+                                            (1284, 0, "light-yellow balls on black columns, dim: the lit cap")])
+def test_ball_size_from_the_seeds(seed, cam, why):
+    """finding.seed_diameter: the ball, neither the stud under a small ball (the largest outline
+    used to win: 1.3-2x too large) nor the lit cap of a ball lit from one side on a dark column
+    (0.7x). Tuning scenes; the seeds' camera is the exact one, so the size alone is tested."""
+    from labrig.calibrate.balls import as_float_rgb
+    from labrig.calibrate.finding import px_per_mm, seed_diameter
+    from labrig.sim.lego_scenes import random_scene
+
+    sc = random_scene(seed)
+    t = sc.truth(cam)
+    seeds = _seeds_at_whole_balls(t, np.random.default_rng(0))
+    scale = px_per_mm(sc.cameras()[cam].dlt, sc.object_points)
+    d = seed_diameter(as_float_rgb(sc.render(cam)), seeds, scale)
+    assert abs(d / sc.ball_diameter - 1.0) < 0.15, (why, d, sc.ball_diameter)
+
+
+def test_small_balls_are_found():
+    """6 px balls (tuning scene 5, blur 1.3 px, each on a stud 2x its size): from 6 seeds every
+    whole ball is found, none taken for a neighbour or a stud (before: 62%, 11 of them wrong)."""
+    from labrig.sim.lego_scenes import random_scene
+
+    sc = random_scene(5)
+    rng = np.random.default_rng(5)
+    _seeds_at_whole_balls(sc.truth(0), rng)          # the benchmark's draws: camera 2's seeds
+    rng.normal(0, 1, (25, 2))
+    t = sc.truth(1)
+    assert np.median(t["diameter_px"]) < 7
+    uv, _, _ = find_markers_scaled(sc.render(1), sc.object_points, _seeds_at_whole_balls(t, rng), shaded=False)
+    used = np.all(np.isfinite(uv), axis=1)
+    err = np.linalg.norm(uv - t["uv"], axis=1)
+    assert used[t["full"]].mean() >= 0.95
+    assert not np.any(used & (err > 1.5))
