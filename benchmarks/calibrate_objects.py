@@ -12,9 +12,12 @@ visible markers with 1.5 px error, then labrig.calibrate.rig.find_markers.
   paw volume (x over the object, y +-30 mm, z 0-40 mm).
 * with lens distortion on (the simulator's k1): the same with the distortion model
   offered (chosen by leave-one-out) and with the plain DLT only.
+* small / large balls: the same held-out scenes with the ball diameter forced to look
+  6-8 px and 40-50 px across (plain DLT).
 """
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 
 import numpy as np
@@ -61,6 +64,35 @@ def _camera_figures(scene, c, rng, distortion_model: bool):
             "unfound": [status[m] for m in np.flatnonzero(full & ~used)]}
 
 
+def _rows(name: str, src: str, figs: list[dict]) -> list[dict]:
+    share = np.array([f["share"] for f in figs])
+    why = Counter(s for f in figs for s in f["unfound"])
+    why_txt = ", ".join(f"{k} {v}" for k, v in why.most_common()) or "none"
+    ratio = np.array([f["true_rms"] / f["base_rms"] for f in figs])
+    per_cam = " ".join(f"{v:.2f}" for v in share)
+    return [
+        {"benchmark": f"{name}: visible markers found", "value": float(share.mean()), "unit": "fraction",
+         "baseline": f"min camera {share.min():.2f}", "note": f"target >= 0.95; wrong {sum(f['wrong'] for f in figs)}; "
+                                                               f"per camera {per_cam}; unfound whole balls: {why_txt}; {src}"},
+        {"benchmark": f"{name}: centre error", "value": float(np.median([f['centre_px'] for f in figs])),
+         "unit": "px", "baseline": "", "note": "median over cameras of the per-axis RMS vs truth"},
+        {"benchmark": f"{name}: true markers reprojection RMS", "value": float(np.median([f['true_rms'] for f in figs])),
+         "unit": "px", "baseline": f"{np.median([f['base_rms'] for f in figs]):.3f} px fit on true+same noise",
+         "note": f"ratio median {np.median(ratio):.2f}, max {ratio.max():.2f} (target <= 1.2)"},
+        {"benchmark": f"{name}: paw volume vs exact camera", "value": float(np.median([f['paw_rms'] for f in figs])),
+         "unit": "px RMS", "baseline": "", "note": f"max camera RMS {max(f['paw_rms'] for f in figs):.3f}, worst point "
+                                                  f"{max(f['paw_max'] for f in figs):.2f} px; distortion chosen in "
+                                                  f"{sum(f['chosen'] for f in figs)}/{len(figs)} cameras"},
+    ]
+
+
+def sized(scene, diameter_px: float, max_mm: float = 9.0):
+    """The held-out scene with its balls resized to look about diameter_px across (the
+    generator's own range is 1.4-9 mm; 9 mm balls still clear their neighbours)."""
+    px_per_mm = float(np.median(scene.truth(0)["diameter_px"])) / scene.ball_diameter
+    return dataclasses.replace(scene, ball_diameter=min(max_mm, diameter_px / px_per_mm))
+
+
 def run(quick: bool) -> list[dict]:
     n = 1 if quick else 3
     rows = []
@@ -68,31 +100,27 @@ def run(quick: bool) -> list[dict]:
                                 ("distortion on", True, (True, False))):
         for model in models:
             figs = []
-            for k in range(n if not dist else max(1, n // 2 + 1)):
+            n_sc = n if not dist else max(1, n // 2 + 1)
+            for k in range(n_sc):
                 sc = random_scene(HELD_OUT_FROM + k, distortion=dist)
                 rng = np.random.default_rng(k)
                 for c in range(4):
                     figs.append(_camera_figures(sc, c, rng, model))
-            share = np.array([f["share"] for f in figs])
-            why = Counter(s for f in figs for s in f["unfound"])
-            why_txt = ", ".join(f"{k} {v}" for k, v in why.most_common()) or "none"
-            ratio = np.array([f["true_rms"] / f["base_rms"] for f in figs])
             name = f"calibrate objects ({label}, {'model offered' if model else 'plain DLT'})"
-            src = f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + (n if not dist else max(1, n // 2 + 1)) - 1}, 4 cams"
-            rows += [
-                {"benchmark": f"{name}: visible markers found", "value": float(share.mean()), "unit": "fraction",
-                 "baseline": f"min camera {share.min():.2f}", "note": f"target >= 0.95; wrong {sum(f['wrong'] for f in figs)}; "
-                                                                           f"unfound whole balls: {why_txt}; {src}"},
-                {"benchmark": f"{name}: centre error", "value": float(np.median([f['centre_px'] for f in figs])),
-                 "unit": "px", "baseline": "", "note": "median over cameras of the per-axis RMS vs truth"},
-                {"benchmark": f"{name}: true markers reprojection RMS", "value": float(np.median([f['true_rms'] for f in figs])),
-                 "unit": "px", "baseline": f"{np.median([f['base_rms'] for f in figs]):.3f} px fit on true+same noise",
-                 "note": f"ratio median {np.median(ratio):.2f}, max {ratio.max():.2f} (target <= 1.2)"},
-                {"benchmark": f"{name}: paw volume vs exact camera", "value": float(np.median([f['paw_rms'] for f in figs])),
-                 "unit": "px RMS", "baseline": "", "note": f"max camera RMS {max(f['paw_rms'] for f in figs):.3f}, worst point "
-                                                          f"{max(f['paw_max'] for f in figs):.2f} px; distortion chosen in "
-                                                          f"{sum(f['chosen'] for f in figs)}/{len(figs)} cameras"},
-            ]
+            rows += _rows(name, figs=figs, src=f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + n_sc - 1}, 4 cams")
+    # the same held-out scenes with the balls forced small (6-8 px) and large (~45 px): the
+    # finder's claimed range; plain DLT (distortion off), 6 seeds as above
+    for label, size_px in (("small balls ~7 px", lambda k: 6.0 + k), ("large balls ~45 px", lambda k: 40.0 + 5 * k)):
+        figs = []
+        for k in range(n):
+            sc = sized(random_scene(HELD_OUT_FROM + k), size_px(k))
+            rng = np.random.default_rng(k)
+            for c in range(4):
+                figs.append(_camera_figures(sc, c, rng, False))
+        sizes = ", ".join(f"{np.median(sized(random_scene(HELD_OUT_FROM + k), size_px(k)).truth(0)['diameter_px']):.1f}"
+                          for k in range(n))
+        rows += _rows(f"calibrate objects ({label}, plain DLT)", figs=figs,
+                      src=f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + n - 1} resized to {sizes} px, 4 cams")
     return rows
 
 
