@@ -29,7 +29,7 @@ from labrig.sim import lego
 from labrig.sim.geometry import DEFAULT_POSES, PIXELS_PER_MM, TARGET, Camera, look_at, undistort_maps
 
 HELD_OUT_FROM = 2000
-"""random_scene(seed): seeds < 2000 tune (1-21 and 1000-1001 were looked at), seeds >= 2000
+"""random_scene(seed): seeds < 2000 tune (1-21, 1000-1001, 1284 and 1735 were looked at), seeds >= 2000
 are held out: used only by the benchmark, never looked at while tuning."""
 
 BALL_COLOURS = {"white": (250, 250, 248), "yellow": (245, 215, 60), "red": (205, 35, 35),
