@@ -78,6 +78,8 @@ class TrackParams:
     tip_min_red: float = 0.3           # paw pixels: the paw's hue and at least this share of its red (shading)
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras
+    coast_band_mm: float | None = 40.0  # ... and its prediction held within this of the other paws along the belt
+    #                                    (and between the belt and max_z_mm); None: not held
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     fill_gap_frames: int = 12          # a paw predicted for at most this many frames, then seen: interpolate
     fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
@@ -87,6 +89,9 @@ class TrackParams:
     #                                    white-grey-fast seed 1: corrections 4 -> 2, minor 21 -> 25: not adopted)
     recover_widen: float = 2.0         # a lost paw's window (and gate) is this much wider, centred at its
     #                                    lateral reference at belt height (1: no recovery search)
+    recover_ahead_mm: float | None = 30.0   # ... and, when its mate on the side is seen, this far ahead of its
+    #                                        hind paw (a front paw) or behind its front paw (a hind paw) along the
+    #                                        belt (None: at its own prediction, within 40 mm of the other paws)
     type3_other_mm: float = 8.0
     # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.
     # 13 mm: above a mouse's swing (<= 10 mm) and most of a flick; the nose is at ~15 mm and
@@ -104,6 +109,11 @@ class TrackParams:
     lateral_alpha: float = 0.05
     exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
+    order_margin_mm: float | None = 15.0   # a hind paw is never more than this ahead of its front paw (nor a front
+    #                                        behind its hind; the sim's truth: at most 7 mm on the tuning families):
+    #                                        a pair that would be is not taken while the mate is seen. None: off
+    #                                        (holding a hidden paw's prediction behind its mate too was measured
+    #                                        worse on white-grey-fast seed 1: 4 -> 15 corrections; not kept)
     snap: bool = True                  # refine a click toward the tip of its paw (labrig.track.click)
     snap_max_px: float = 3.0           # ... by at most this, inside the clicked paw's own pixels
     snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already

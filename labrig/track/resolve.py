@@ -83,9 +83,23 @@ class SideResolution:
         choice = {paw: self._choose(cams, paw, cands, ctx[paw], colliding) for paw in (front, hind)}
         cf, ch = choice[front], choice[hind]
         if cf is not None and ch is not None and np.linalg.norm(cf.xyz - ch.xyz) < self.params.exclusive_mm:
-            # both paws chose the same blob: the worse fit yields and chooses again without it
-            loser, won = (front, ch) if cf.cost > ch.cost else (hind, cf)
+            # both paws chose the same blob: the worse fit yields and chooses again without it; a paw that is
+            # being searched for (lost) always yields to its mate that is tracked (the blob is the mate's)
+            if self._searching(front) != self._searching(hind):
+                loser, won = (front, ch) if self._searching(front) else (hind, cf)
+            else:
+                loser, won = (front, ch) if cf.cost > ch.cost else (hind, cf)
             choice[loser] = self._choose(cams, loser, cands, ctx[loser], colliding, exclude=(won.xyz,))
+        margin = self.params.order_margin_mm
+        if margin is not None:
+            # the side's order: a hind paw is not ahead of its front paw (along world X) by more than the
+            # margin, nor the front behind its hind; judged against the mate's choice when the mate is seen
+            for paw, mate, sign in ((hind, front, 1.0), (front, hind, -1.0)):
+                got, ref = choice[paw], choice[mate]
+                if got is None or ref is None or self.coasting[mate]:
+                    continue
+                if sign * (got.xyz[0] - ref.xyz[0]) > margin:
+                    choice[paw] = None
         for paw in (front, hind):
             self._resolve3d(n, cams, paw, cands, centre, ctx[paw], choice[paw], given)
 
@@ -133,7 +147,7 @@ class SideResolution:
                 if choice is not None and not choice.type3 and choice.residual <= self.params.res_tol:
                     self.lateral.follow(paw, xyz[1])
             else:
-                xyz = self._coast(n, cams, paw, cands, centre, ctx.pred)
+                xyz = self._coast(n, cams, paw, cands, centre, ctx)
         self.lateral.hold(paw, self.filter3d[paw])
         self.run.xyz[n, paw] = xyz
         for cam in cams:
@@ -204,10 +218,24 @@ class SideResolution:
         return bool(np.linalg.norm(rp - prior) <= params.single_gate_mm + params.gate_growth_mm * self.coasting[paw]
                     and params.z_range[0] <= rp[2] <= params.z_range[1])
 
-    def _coast(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, pred: np.ndarray) -> np.ndarray:
-        """Seen in neither camera: the prediction (status predicted), the filter slowing down."""
+    def _coast(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, ctx: PawContext) -> np.ndarray:
+        """Seen in neither camera: the prediction (status predicted), the filter slowing down and held where
+        a hidden paw can be (between the belt and ``max_z_mm``, along the belt within ``coast_band_mm`` of the
+        other paws): a swing's velocity carried on for frames would fly the window off the animal."""
         self.coasting[paw] += 1
-        self.filter3d[paw].x[3:] *= self.params.coast_damping      # a hidden paw slows down, it does not fly on
+        kf = self.filter3d[paw]
+        kf.x[3:] *= self.params.coast_damping      # a hidden paw slows down, it does not fly on
+        pred = ctx.pred
+        if np.all(np.isfinite(kf.x)):
+            lo, hi = self.params.z_range
+            band = self.params.coast_band_mm
+            xs = [r[0] for r in ctx.rivals if r is not None and np.all(np.isfinite(r))]
+            x_lo, x_hi = (min(xs) - band, max(xs) + band) if xs and band is not None else (-np.inf, np.inf)
+            held = np.array([np.clip(kf.x[0], x_lo, x_hi), kf.x[1], np.clip(kf.x[2], max(lo, 0.0), hi)])
+            for i in (0, 2):
+                if held[i] != kf.x[i]:
+                    kf.x[i] = held[i]; kf.x[3 + i] = 0.0
+            pred = kf.x[:3].copy()
         for cam in cams:
             if cands[cam, paw] is not None:
                 self.run.xy[n, cam, paw] = centre[cam, paw]

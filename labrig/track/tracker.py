@@ -225,6 +225,7 @@ class Tracker(SideResolution):
                 for paw in (front, hind):
                     centre[cam, paw] = (project(self.coefs[cam], pred3[paw]) if three_d
                                         else self.filter2d[cam, paw].predict())
+            seen_before = not (self.coasting[front] or self.coasting[hind])
             colliding = self._guide_windows(n, cams, front, hind, pred3, centre)
             self._recovery_windows(cams, (front, hind), pred3, centre)
             cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam])
@@ -237,7 +238,8 @@ class Tracker(SideResolution):
             else:
                 for paw in (front, hind):
                     self._resolve2d(n, cams, paw, cands, centre, given)
-            self._check_swap(n, cams, front, hind)
+            if seen_before:
+                self._check_swap(n, cams, front, hind)
             if self.method == "full":                                    # the ablations stay the paper's
                 self.guide.follow(self.run, n, cams, front, hind)
                 post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind))
@@ -291,19 +293,28 @@ class Tracker(SideResolution):
         other paws' positions along the belt (not where its coasting filter has drifted to)."""
         if self.params.recover_widen <= 1.0 or pred3[paws[0]] is None:
             return
+        front, hind = paws
         for paw in paws:
             if not self._searching(paw) or not np.all(np.isfinite(pred3[paw])):
                 continue
             at = np.array(pred3[paw], float)
             others = [pred3[q] for q in range(4) if q != paw and not self._lost(q) and pred3[q] is not None
                       and np.all(np.isfinite(pred3[q]))]
-            if others:
+            mate = hind if paw == front else front
+            ahead = self.params.recover_ahead_mm
+            if ahead is not None and not self.coasting[mate] and np.all(np.isfinite(pred3[mate])):
+                # the side's order: a lost front paw is ahead of its seen hind paw, a lost hind paw behind its
+                # front paw; the window (about a stride wide) is centred there
+                at[0] = float(pred3[mate][0] + (ahead if paw == front else -ahead))
+            elif others:
                 xs = [o[0] for o in others]
                 at[0] = float(np.clip(at[0], min(xs) - 40.0, max(xs) + 40.0))
             at[2] = float(np.clip(at[2], 0.0, 4.0))
             at = self.lateral.anchored(paw, at)
             for cam in cams:
                 centre[cam, paw] = project(self.coefs[cam], at)
+            if ahead is not None:
+                pred3[paw] = at        # the pairs are judged against where it is searched for, not the drift
 
     def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool) -> Candidates | None:
         params = self.params
@@ -339,6 +350,11 @@ class Tracker(SideResolution):
         if self.method == "slic2d":
             return
         run = self.run
+        if self.coasting[front] or self.coasting[hind]:
+            # only two paws seen at this frame and the one before are compared: a coasting paw's point is its
+            # prediction, and a paw just found again may be on the wrong blob; a drifting prediction or a
+            # recovery passing its mate is no evidence of swapped identities (the step checks the frame before)
+            return
         fx, hx = run.xyz[n, front].astype(float), run.xyz[n, hind].astype(float)
         if col.is_swapped(fx, hx, self.params.swap_margin_mm):
             self.filter3d[front], self.filter3d[hind] = self.filter3d[hind], self.filter3d[front]

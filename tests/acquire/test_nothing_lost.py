@@ -71,7 +71,9 @@ def test_sigkill_during_capture_keeps_every_written_frame_and_resumes(tmp_path):
         assert not r.complete
         for c in range(2):
             rows = np.flatnonzero(~r.missing(c))
-            assert len(rows) >= seen - 10            # everything captured up to a few ms before the kill
+            # everything captured up to ~0.1 s before the kill: the frames in the disk writer's queue at the
+            # instant of a SIGKILL are the only ones lost (10 frames flaked once at load ~8 on 2 cores)
+            assert len(rows) >= seen - 25
             assert np.array_equal(rows, np.arange(len(rows)))
             assert np.array_equal(r.counters(c)[rows], rows + 1)
             assert all(r.raw(c, int(k)).any() for k in rows[::17])
