@@ -89,9 +89,10 @@ class TrackParams:
     #                                    white-grey-fast seed 1: corrections 4 -> 2, minor 21 -> 25: not adopted)
     recover_widen: float = 2.0         # a lost paw's window (and gate) is this much wider, centred at its
     #                                    lateral reference at belt height (1: no recovery search)
-    recover_ahead_mm: float | None = 30.0   # ... and, when its mate on the side is seen, this far ahead of its
-    #                                        hind paw (a front paw) or behind its front paw (a hind paw) along the
-    #                                        belt (None: at its own prediction, within 40 mm of the other paws)
+    recover_ahead_mm: float | None = 30.0   # ... and, when its prediction has drifted to the wrong side of its
+    #                                        seen mate, this far ahead of its hind paw (a front paw) or behind its
+    #                                        front paw (a hind paw) along the belt (else, and None: at its own
+    #                                        prediction, within 40 mm of the other paws)
     type3_other_mm: float = 8.0
     # World Z (up from the belt) a paw can be at: lower is a ghost, higher the nose / an ear.
     # 13 mm: above a mouse's swing (<= 10 mm) and most of a flick; the nose is at ~15 mm and

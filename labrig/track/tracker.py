@@ -302,10 +302,12 @@ class Tracker(SideResolution):
                       and np.all(np.isfinite(pred3[q]))]
             mate = hind if paw == front else front
             ahead = self.params.recover_ahead_mm
-            if ahead is not None and not self.coasting[mate] and np.all(np.isfinite(pred3[mate])):
-                # the side's order: a lost front paw is ahead of its seen hind paw, a lost hind paw behind its
-                # front paw; the window (about a stride wide) is centred there
-                at[0] = float(pred3[mate][0] + (ahead if paw == front else -ahead))
+            sign = 1.0 if paw == front else -1.0
+            if ahead is not None and not self.coasting[mate] and np.all(np.isfinite(pred3[mate])) and \
+                    sign * (at[0] - pred3[mate][0]) <= 0.0:
+                # the side's order: a front paw is ahead of its hind paw, a hind paw behind its front paw; a lost
+                # paw whose prediction has drifted to the wrong side of its seen mate is searched for there
+                at[0] = float(pred3[mate][0] + sign * ahead)
             elif others:
                 xs = [o[0] for o in others]
                 at[0] = float(np.clip(at[0], min(xs) - 40.0, max(xs) + 40.0))

@@ -36,7 +36,8 @@ def test_a_lost_paw_is_found_again_by_the_wider_search():
     for c in (0, 1):
         assert run.status[n, c, 0] == STATUS["detected"]
         assert np.hypot(*(run.xy[n, c, 0] - rig.uv[n, c, 0])) < 4.0
-    off, rig, n = _recovered_after({"recover_widen": 1.0})                # without it: still lost
+    # without it (and without holding the coasting prediction near the other paws): still lost
+    off, rig, n = _recovered_after({"recover_widen": 1.0, "coast_band_mm": None})
     assert all(off.status[n, c, 0] == STATUS["lost"] for c in (0, 1))
     assert not any(e["kind"] == "recovered" for e in off.events)
 
