@@ -145,6 +145,10 @@ def eq3_features(st: SuperpixelStats, ref0: ArrayLike, prev: ArrayLike, corner: 
     return F
 
 
+RECENTRE_REACH = 1.6      # recentre: the blob is looked at this many paw lengths around the chosen superpixel
+RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
+
+
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
@@ -172,8 +176,9 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     member[k] = True
     H, W = labels.shape
     cu, cv = st.u[k] - x0, st.v[k] - y0
-    bx0, bx1 = max(0, int(cu - radius)), min(W, int(cu + radius) + 1)
-    by0, by1 = max(0, int(cv - radius)), min(H, int(cv + radius) + 1)
+    reach = RECENTRE_REACH * radius if recentre else radius     # room for the disc to move to the paw's centre
+    bx0, bx1 = max(0, int(cu - reach)), min(W, int(cu + reach) + 1)
+    by0, by1 = max(0, int(cv - reach)), min(H, int(cv + reach) + 1)
     sub = labels[by0:by1, bx0:bx1]
     mask = member[sub].astype(np.uint8)
     _, comp = cv2.connectedComponents(mask, connectivity=4)
@@ -182,7 +187,9 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     if own.size == 0:
         return st.point(k)
     blob = comp == np.bincount(own).argmax()
-    if pixels is not None:
+    if pixels is not None and recentre:
+        blob = _paw_region(blob, pixels[by0:by1, bx0:bx1], sub == k)
+    elif pixels is not None:
         cut = blob & pixels[by0:by1, bx0:bx1]
         if cut.sum() >= 4:
             _, parts = cv2.connectedComponents(cut.astype(np.uint8), connectivity=4)
@@ -190,14 +197,48 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
             blob = parts == int(np.argmax(sizes[1:]) + 1) if len(sizes) > 1 else cut
     ys, xs = np.nonzero(blob)
     if recentre and ys.size:
-        near = np.hypot(xs - xs.mean(), ys - ys.mean()) <= 0.6 * radius
-        if near.sum() >= 4:
-            ys, xs = ys[near], xs[near]
+        ys, xs = _centred(xs, ys, (cu - bx0, cv - by0), radius)
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
     u, v = outline_bottom(xs, ys, tip_offset)
     return u + x0, v + y0
+
+
+def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.ndarray:
+    """The paw's own pixels: the 4-connected region of paw-coloured ``pixels`` that holds most of the
+    superpixel blob's paw-coloured pixels (most of k's first). Pixel by pixel, not superpixel by superpixel:
+    a superpixel of the paw's shaded end, whose mean is too dark to be a candidate, still holds paw
+    pixels, and a blob cut to candidate superpixels lost that end (the tip pulled toward the light)."""
+    cut = blob & pixels
+    if cut.sum() < 4:
+        return blob
+    _, parts = cv2.connectedComponents(pixels.astype(np.uint8), connectivity=4)
+    n = int(parts.max()) + 1
+    score = np.bincount(parts[cut & on_k], minlength=n) * (int(cut.sum()) + 1) + np.bincount(parts[cut], minlength=n)
+    score[0] = 0
+    return parts == int(np.argmax(score))
+
+
+def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The blob's pixels (ys, xs) within 0.6 ``radius`` of the paw's centre, found from ``start`` (the chosen
+    superpixel, maybe at one end of the paw) by moving a disc of ``radius`` to the centroid of the pixels
+    inside it (mean shift, a few steps): the pixels of the paw alone, centred on it, however far from its
+    centre the superpixel lay and however short the learned length (the disc holds the whole paw when the
+    length is at least half the paw's; a cut around the superpixel alone dropped the paw's far end)."""
+    c = np.asarray(start, float)
+    for _ in range(RECENTRE_STEPS):
+        inside = np.hypot(xs - c[0], ys - c[1]) <= radius
+        if not inside.any():
+            break
+        nc = np.array([xs[inside].mean(), ys[inside].mean()])
+        done = np.hypot(*(nc - c)) < 0.25
+        c = nc
+        if done:
+            break
+    near = np.hypot(xs - c[0], ys - c[1]) <= 0.6 * radius
+    return (ys[near], xs[near]) if near.sum() >= 4 else (ys, xs)
 
 
 def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:

@@ -68,6 +68,8 @@ class TrackParams:
     paw_share_min: float = 0.3         # learned: a candidate superpixel needs this share of paw-coloured pixels
     #                                    (pixel_max; a superpixel of pale fur whose mean is near a pale paw's has none;
     #                                    chosen on the tuning families: 0 / 0.3 / 0.5)
+    shade_tolerant: bool = True        # learned: a paw pixel darker than the paw's mean is scaled to its brightness
+    #                                    before the pixel_max test (labrig.track.shade: the shaded side of a paw kept)
     hue_tol: float = 30.0              # absolute hue distance to the initial paw colour
     red_tol: float = 70.0              # absolute red distance to the initial paw colour
     green_tol: float = 70.0            # absolute green distance

@@ -44,6 +44,7 @@ from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior, drop_far_paws
 from labrig.track.resolve import Colour, Key, SideResolution
+from labrig.track.shade import shade_tolerant
 from labrig.track.source import CallableSource, TrialSource
 from labrig.track.spline_guide import SplineGuide
 from labrig.track.superpixels import make_superpixels
@@ -79,6 +80,7 @@ class Tracker(SideResolution):
         self.last_colour: dict[Key, Colour] = {}       # ... at its latest detection
         self.appearance: Appearance | None = None     # learned from the init clicks (params.appearance)
         self._init_samples: list = []                  # the init clicks' colour samples (appearance_update_at)
+        self._shaded: tuple = (None, None)             # (appearance, its shade-tolerant form) for detection
         self._update_at: int | None = None             # the frame the appearance is learned again at
         self.forward: dict[int, float] = {}            # +1 when the animal runs towards +u in the camera
         self.coasting = dict.fromkeys(range(4), 0)     # frames a paw has been seen in neither camera
@@ -321,7 +323,15 @@ class Tracker(SideResolution):
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
                       forward=self.forward[cam], n_segments=nseg,
                       widen=params.recover_widen if self._searching(paw) and params.recover_widen > 1.0 else 1.0,
-                      appearance=self.appearance, cam=cam)
+                      appearance=self._detect_appearance(), cam=cam)
+
+    def _detect_appearance(self) -> Appearance | None:
+        """The appearance detection uses: the learned one, with the shade-tolerant pixel test (labrig.track.shade)."""
+        if not self.params.shade_tolerant:
+            return self.appearance
+        if self._shaded[0] is not self.appearance:
+            self._shaded = (self.appearance, shade_tolerant(self.appearance))
+        return self._shaded[1]
 
     def _far_positions(self, n: int, paws: tuple[int, ...], pred3: dict) -> list[np.ndarray]:
         """3D of the other side's paws: this frame's where that side is done already, else the prediction."""
