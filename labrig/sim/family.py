@@ -109,6 +109,10 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     # a tuning family for white fur at speed: pale paws hidden behind a pale body, brighter exposures
     Family("white-grey-fast", ("white",), ("grey",), (40.0, 70.0), "trot", _PALE, role="tuning",
            **{**_COMMON, "gain": (0.9, 1.3)}),
+    # a tuning family for exposure blur at 250 Hz (issue 12 part 2: the tip of a blurred paw; the truth is the
+    # tip at the exposure's centre, the frame's instant, and the blur spans a quarter frame either side of it)
+    Family("black-grey-blur", ("black",), ("grey",), (10.0, 70.0), "auto", _PINKS, role="tuning",
+           **{**_COMMON, "blur": True, "distortion": (0.02, 0.05)}),
     # held-out families: never used to choose a parameter
     Family("agouti-grey-walk", ("agouti",), ("grey",), (10.0, 35.0), "walk", _PINKS, role="held-out", **_COMMON),
     Family("white-blue-trot", ("white",), ("blue",), (30.0, 60.0), "trot", _PALE, role="held-out", **_COMMON),
