@@ -165,10 +165,13 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     below its centroid (:func:`outline_bottom`).
 
     ``member`` ((K,) bool): the superpixels coloured like the paw (the learned
-    appearance; else hue and red near k's). ``recentre``: ``radius`` is the
-    paw's length; the blob is cut again to 0.6 of it around the first cut's
-    centroid (k may be at one end of the paw: a cut around k alone would drop
-    the other end and pull the tip toward k).
+    appearance; else hue and red near k's). ``recentre`` (the learned
+    appearance): ``radius`` is the paw's length; the paw's pixels are then the
+    pixel-level region of ``pixels`` holding the blob's (:func:`_paw_region`),
+    looked for within ``RECENTRE_REACH`` lengths of k, and cut to 0.6 of the
+    length around the paw's centre found by a mean shift from k
+    (:func:`_centred`: k may be at one end of the paw, and a cut around k alone
+    would drop the other end and pull the tip toward k).
     """
     if member is None:
         member = (hue_diff(st.h, st.h[k]) <= hue_tol) & (np.abs(st.r - st.r[k]) <= red_tol)
