@@ -63,3 +63,15 @@ def test_the_tip_of_a_paw_lit_from_one_side_is_under_its_centre():
     assert abs(u - 100.0) <= 1.0 and abs(v - 70.0) <= 1.0       # the outline's bottom under the paw's centre
     u_old, _ = tip(_model())
     assert u_old < 97.0                                           # the lit part only: pulled toward the light
+
+
+def test_the_tracker_detects_with_the_shade_tolerant_model_unless_told_not_to():
+    from labrig.track.pipeline import TrackingSession
+
+    from .synth import SynthRig
+    rig = SynthRig(n_frames=3)
+    on = TrackingSession(rig, rig.init_csv(), method="slic3d")._tr
+    assert isinstance(on._detect_appearance(), ShadeTolerant)
+    assert on._detect_appearance().to_dict() == on.appearance.to_dict()      # the stored model is the learned one
+    off = TrackingSession(rig, rig.init_csv(), method="slic3d", params={"shade_tolerant": False})._tr
+    assert type(off._detect_appearance()) is ap.Appearance
