@@ -249,6 +249,8 @@ def _family_rows(results: list[dict], role: str) -> tuple[list[dict], dict]:
             eb = np.concatenate([np.concatenate([r["full"]["e2_band"][f] for f in range(len(r["bands"]))
                                                  if r["bands"][f] == band] or [np.zeros(0)]) for r in rs])
             eb = np.where(np.isfinite(eb), eb, 1e6)
+            if not eb.size:         # the band's only frame is the first (not scored)
+                continue
             rows.append(dict(benchmark=f"track {fam} {band}: corrections / minor", value=1000.0 * mj / n_band,
                              unit="per 1000 frames", baseline="paper 2.54 / 5.29",
                              note=f"minor {1000.0 * mn / n_band:.2f}; 2D median {np.median(eb):.2f} / p95 "
