@@ -33,7 +33,6 @@ import numpy as np
 MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
 MAX_GAP_DEG = 75.0
 SMOOTH_MAX_PX = 0.5         # the rays' image smoothing at most (ray_smoothing)
-CLIMB = True
 CLIMB_PX = 0.6             # how far (px) an edge is climbed to its peak at most
 FIT_ROUNDS = 6              # rays re-cast from the new centre at most this often
 ROUND_TOL = 0.12            # ball_size_at: a ray is on the circle within max(0.5 px, 12%)
@@ -51,7 +50,7 @@ class Ball:
     inliers: float            # share of rays on the outline
     gap_deg: float            # largest angular gap between outline rays
     strength: float           # median edge strength on the outline (grey levels per px)
-    roundness: float = 1.0    # share of rays whose edge is within max(0.5 px, 8%) of the circle
+    roundness: float = 1.0    # share of rays whose edge is within max(0.5 px, ROUND_TOL) of the circle
 
 
 def as_float_rgb(image: np.ndarray) -> np.ndarray:
@@ -104,8 +103,7 @@ def _hough(win, r: float, guess_local, search: float) -> np.ndarray:
     return np.array([i, j], float)
 
 
-def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3, outer: float = 0.0,
-               climb: bool | None = None):
+def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3, outer: float = 0.0):
     """Per ray: (angle, edge distance from c (NaN = none), edge strength). outer > 0: the
     outermost local peak of at least ``outer`` times the ray's strongest, not the strongest
     (a ball's dim rim on its dark side, outside the stronger edge of its lit cap)."""
@@ -130,16 +128,15 @@ def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3,
         last = score.shape[1] - 1 - np.argmax(peak[:, ::-1], axis=1)
         k = np.where(peak.any(axis=1), last, k)
     rows = np.arange(n_rays)
-    if CLIMB if climb is None else climb:
-        # ... and the edge is the peak of the change itself, climbed to from there: where a
-        # blurred edge is wider than the prior (small balls), der * prior peaks anywhere on its
-        # flank and every start radius looked right (tuning scene 5: 6 px balls, blur 1.3 px)
-        for _ in range(int(np.ceil(CLIMB_PX / step))):
-            up = (k < len(mid) - 1) & (der[rows, np.minimum(k + 1, len(mid) - 1)] > der[rows, k])
-            down = ~up & (k > 0) & (der[rows, np.maximum(k - 1, 0)] > der[rows, k])
-            if not (up.any() or down.any()):
-                break
-            k = k + up - down
+    # ... and the edge is the peak of the change itself, climbed to from there: where a
+    # blurred edge is wider than the prior (small balls), der * prior peaks anywhere on its
+    # flank and every start radius looked right (tuning scene 5: 6 px balls, blur 1.3 px)
+    for _ in range(int(np.ceil(CLIMB_PX / step))):
+        up = (k < len(mid) - 1) & (der[rows, np.minimum(k + 1, len(mid) - 1)] > der[rows, k])
+        down = ~up & (k > 0) & (der[rows, np.maximum(k - 1, 0)] > der[rows, k])
+        if not (up.any() or down.any()):
+            break
+        k = k + up - down
     kk = np.clip(k, 1, len(mid) - 2)
     # ... but the edge's sub-pixel place is the change itself: locating the peak of der * prior
     # pulled every edge towards the expected radius about the current centre (by about half the

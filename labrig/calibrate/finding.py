@@ -41,11 +41,12 @@ off by > 1 px; 41% of partly hidden ones are rejected; 5% rejects 9% of whole ba
 RADIUS_TOL_PX = 0.8
 """... or within 0.8 px: a 6-8 px ball's blurred outline is measured to +-0.5 px (at 10% tuning scenes
 5 and 13 lost about half their balls, found at 0.8-0.9 of the predicted radius); from 16 px on, 10% rules."""
+UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-out")
 
 
 def _size_ok(found: float, predicted: float) -> bool:
+    """A found outline's radius agrees with the predicted one (RADIUS_TOL, RADIUS_TOL_PX)."""
     return abs(found - predicted) <= max(RADIUS_TOL * predicted, RADIUS_TOL_PX)
-UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-out")
 
 
 def px_per_mm(L: np.ndarray, xyz: np.ndarray, eps: float = 0.1) -> np.ndarray:

@@ -231,10 +231,9 @@ class SideResolution:
             band = self.params.coast_band_mm
             xs = [r[0] for r in ctx.rivals if r is not None and np.all(np.isfinite(r))]
             x_lo, x_hi = (min(xs) - band, max(xs) + band) if xs and band is not None else (-np.inf, np.inf)
-            held = np.array([np.clip(kf.x[0], x_lo, x_hi), kf.x[1], np.clip(kf.x[2], max(lo, 0.0), hi)])
-            for i in (0, 2):
-                if held[i] != kf.x[i]:
-                    kf.x[i] = held[i]; kf.x[3 + i] = 0.0
+            for i, (a, b) in ((0, (x_lo, x_hi)), (2, (max(lo, 0.0), hi))):    # along the belt, and height
+                if not a <= kf.x[i] <= b:
+                    kf.x[i] = float(np.clip(kf.x[i], a, b)); kf.x[3 + i] = 0.0
             pred = kf.x[:3].copy()
         for cam in cams:
             if cands[cam, paw] is not None:

@@ -240,8 +240,7 @@ class Tracker(SideResolution):
             else:
                 for paw in (front, hind):
                     self._resolve2d(n, cams, paw, cands, centre, given)
-            if seen_before:
-                self._check_swap(n, cams, front, hind)
+            self._check_swap(n, cams, front, hind, seen_before)
             if self.method == "full":                                    # the ablations stay the paper's
                 self.guide.follow(self.run, n, cams, front, hind)
                 post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind))
@@ -358,15 +357,13 @@ class Tracker(SideResolution):
         return pos
 
     # -- 2D (slic2d), swaps, end of frame ------------------------------------------------------------
-    def _check_swap(self, n: int, cams: list[int], front: int, hind: int) -> None:
-        if self.method == "slic2d":
+    def _check_swap(self, n: int, cams: list[int], front: int, hind: int, seen_before: bool) -> None:
+        """Swap the side's identities when its front paw is behind its hind paw; only two paws seen at this
+        frame and at the one before (``seen_before``) are compared: a coasting paw's point is its prediction,
+        and a paw just found again may be on the wrong blob (no evidence of swapped identities)."""
+        if self.method == "slic2d" or not seen_before or self.coasting[front] or self.coasting[hind]:
             return
         run = self.run
-        if self.coasting[front] or self.coasting[hind]:
-            # only two paws seen at this frame and the one before are compared: a coasting paw's point is its
-            # prediction, and a paw just found again may be on the wrong blob; a drifting prediction or a
-            # recovery passing its mate is no evidence of swapped identities (the step checks the frame before)
-            return
         fx, hx = run.xyz[n, front].astype(float), run.xyz[n, hind].astype(float)
         if col.is_swapped(fx, hx, self.params.swap_margin_mm):
             self.filter3d[front], self.filter3d[hind] = self.filter3d[hind], self.filter3d[front]
