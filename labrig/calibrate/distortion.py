@@ -29,14 +29,18 @@ ALL_TERMS = MODELS["k1 k2 p1 p2"]
 
 
 def fit_distorted(xyz: np.ndarray, uv: np.ndarray, L0: np.ndarray | None = None,
-                  terms: tuple[int, ...] = ALL_TERMS):
+                  terms: tuple[int, ...] = ALL_TERMS, d0: np.ndarray | None = None):
     """(L (11,), d (7,)) minimising the reprojection error with the distortion terms
-    ``terms`` (indices into k1, k2, p1, p2; the others stay 0) free (LM)."""
+    ``terms`` (indices into k1, k2, p1, p2; the others stay 0) free (LM, analytic Jacobian).
+
+    The start is the plain DLT ``L0`` (fitted here when None) with no bending, or, with ``d0``
+    (a (7,) row), ``d0``'s centre, scale and terms: a leave-one-out refit starts from the fit on
+    all markers and takes a few iterations instead of a full descent."""
     X, x, _ = _pairs(xyz, uv, "distortion fit")
     if len(X) < 10:
         raise CalibrationError(f"distortion fit: {len(X)} markers; the 15-parameter model needs >= 10")
     L0 = fit_dlt(xyz, uv) if L0 is None else np.asarray(L0, float)
-    d0 = identity(L0)
+    d0 = identity(L0) if d0 is None else np.asarray(d0, float)
     scale = np.where(np.abs(L0) > 0, np.abs(L0), 1.0)
     free = list(terms)
 
@@ -48,23 +52,62 @@ def fit_distorted(xyz: np.ndarray, uv: np.ndarray, L0: np.ndarray | None = None,
     def fun(p):
         return (distort(project(p[:11] * scale, X), dist(p)) - x).ravel()
 
-    res = least_squares(fun, np.r_[L0 / scale, np.zeros(len(free))], method="lm", x_scale="jac")
+    def jac(p):
+        return _jacobian(p[:11] * scale, dist(p), X, free) * np.r_[scale, np.ones(len(free))]
+
+    res = least_squares(fun, np.r_[L0 / scale, d0[3:][free]], jac=jac, method="lm", x_scale="jac")
     if not np.all(np.isfinite(res.x)):
         raise CalibrationError(f"distortion fit did not converge: {res.message}")
     return res.x[:11] * scale, dist(res.x)
 
 
+def _jacobian(L: np.ndarray, d: np.ndarray, X: np.ndarray, free: list[int]) -> np.ndarray:
+    """d(distorted pixels, raveled u0 v0 u1 v1 ...) / d(L1..L11, the free k1 k2 p1 p2): (2N, 11 + len(free))."""
+    n = len(X)
+    Xh = np.c_[X, np.ones(n)]
+    w = Xh @ np.r_[L[8:11], 1.0]
+    u = (Xh @ L[0:4]) / w
+    v = (Xh @ L[4:8]) / w
+    dp = np.zeros((n, 2, 11))                      # d(u, v) / dL of the plain DLT
+    dp[:, 0, 0:4] = Xh / w[:, None]
+    dp[:, 1, 4:8] = Xh / w[:, None]
+    dp[:, 0, 8:11] = -u[:, None] * X / w[:, None]
+    dp[:, 1, 8:11] = -v[:, None] * X / w[:, None]
+    cx, cy, f, k1, k2, p1, p2 = d
+    xn, yn = (u - cx) / f, (v - cy) / f
+    r2 = xn * xn + yn * yn
+    rad = 1 + k1 * r2 + k2 * r2 * r2
+    g = 2 * (k1 + 2 * k2 * r2)                     # d rad / d r2, times 2
+    dd = np.empty((n, 2, 2))                       # d(distorted) / d(u, v): the normalisation cancels
+    dd[:, 0, 0] = rad + g * xn * xn + 2 * p1 * yn + 6 * p2 * xn
+    dd[:, 0, 1] = g * xn * yn + 2 * p1 * xn + 2 * p2 * yn
+    dd[:, 1, 0] = g * xn * yn + 2 * p1 * xn + 2 * p2 * yn
+    dd[:, 1, 1] = rad + g * yn * yn + 6 * p1 * yn + 2 * p2 * xn
+    dk = f * np.stack([np.stack([xn * r2, yn * r2], -1), np.stack([xn * r2 * r2, yn * r2 * r2], -1),
+                       np.stack([2 * xn * yn, r2 + 2 * yn * yn], -1), np.stack([r2 + 2 * xn * xn, 2 * xn * yn], -1)],
+                      -1)                          # (n, 2, 4): d(distorted) / d(k1, k2, p1, p2)
+    J = np.concatenate([np.einsum("nij,njk->nik", dd, dp), dk[:, :, free]], axis=2)
+    return J.reshape(2 * n, -1)
+
+
 def loo_rms(xyz: np.ndarray, uv: np.ndarray, distorted: bool, terms: tuple[int, ...] = ALL_TERMS) -> float:
-    """RMS over markers of the prediction error of each marker from a fit without it."""
+    """RMS over markers of the prediction error of each marker from a fit without it (a lens
+    model's refits start from its fit on all markers)."""
     uv = np.asarray(uv, float)
     seen = np.flatnonzero(np.all(np.isfinite(uv), axis=1))
+    start = None
+    if distorted:
+        try:
+            start = fit_distorted(xyz, uv, terms=terms)
+        except CalibrationError:
+            return float("nan")
     errs = []
     for m in seen:
         u = uv.copy()
         u[m] = np.nan
         try:
-            if distorted:
-                L, d = fit_distorted(xyz, u, terms=terms)
+            if start is not None:
+                L, d = fit_distorted(xyz, u, start[0], terms, start[1])
                 p = project_distorted(L, d, xyz[m])
             else:
                 p = project(fit_dlt(xyz, u), xyz[m])
