@@ -25,9 +25,10 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
+from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import shading_offset
 from labrig.geometry.dlt import decompose_dlt, project
-from labrig.geometry.fit import MIN_MARKERS, fit_dlt, fit_pinhole_dlt, leave_one_out
+from labrig.geometry.fit import MIN_MARKERS, fit_dlt, leave_one_out
 from labrig.errors import CalibrationError
 
 logger = logging.getLogger(__name__)
@@ -62,7 +63,7 @@ def px_per_mm(L: np.ndarray, xyz: np.ndarray, eps: float = 0.1) -> np.ndarray:
 def _camera(obj, uv, image_size):
     n = int(np.all(np.isfinite(uv), axis=1).sum())
     if n < PINHOLE_BELOW:
-        return fit_pinhole_dlt(obj, uv, image_size)
+        return pinhole_from_seeds(obj, uv, image_size)
     return fit_dlt(obj, uv, refine=True)
 
 
