@@ -120,6 +120,34 @@ def seed_diameter(img: np.ndarray, seeds: np.ndarray, scale: np.ndarray) -> floa
     return float(np.median(d[near[best]]))
 
 
+SEED_TOL_PX = 2.0
+"""A snapped seed more than this far from where the other seeds' camera puts it, and farther than
+its click, is a snap to a neighbour (tuning scene 5 at 6 px, cam 2: a click 3.7 px off snapped to
+the ball 5.9 px away, and the camera from it predicted the rest 5-15 px wrong)."""
+
+
+def _check_seeds(obj, seeds, uv, radius, status, image_size) -> None:
+    """Worst first, a seed that snapped away from where the other seeds put it goes back to its click."""
+    for _ in range(len(obj)):
+        snapped = [m for m in range(len(obj)) if status[m] == "marked+snapped"]
+        if np.all(np.isfinite(uv), axis=1).sum() < MIN_MARKERS or not snapped:
+            return
+        worst, worst_err = -1, SEED_TOL_PX
+        for m in snapped:
+            others = uv.copy()
+            others[m] = np.nan
+            try:
+                p = project(pinhole_from_seeds(obj, others, image_size), obj[m:m + 1])[0]
+            except CalibrationError:
+                continue
+            e_snap, e_click = np.linalg.norm(uv[m] - p), np.linalg.norm(seeds[m] - p)
+            if e_snap > worst_err and e_snap > e_click:
+                worst, worst_err = m, e_snap
+        if worst < 0:
+            return
+        uv[worst], radius[worst], status[worst] = seeds[worst], np.nan, "marked"
+
+
 def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
@@ -166,6 +194,59 @@ def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) 
         new.remove(worst)
         dropped += 1
     return dropped
+
+
+GROW_BATCH = 3
+"""Markers found between two refits of the camera. The markers nearest (on the object) to the known
+ones are looked for first: a camera from 6 clicked seeds predicts its own neighbourhood to ~1 px but
+the far end of the object 5-25 px off (tuning scenes 1 and 5 at 6 px), where a 3 px search takes a
+neighbouring ball."""
+
+
+def _predict(obj, uv, radius, diam, d_seeds, image_size):
+    """(predicted uv (M, 2), predicted radius px (M,), distance px to the nearest other prediction)
+    from the camera of the known markers; updates diam from the balls found (within SIZE_DRIFT)."""
+    L = _camera(obj, uv, image_size)
+    pred = project(L, obj)
+    scale = px_per_mm(L, obj)
+    if d_seeds is not None and np.isfinite(radius).sum() >= MIN_MARKERS:
+        # the size the finder measures on every ball found so far (shading moves an outline a
+        # little), but within SIZE_DRIFT of the seeds': unbounded, the estimate ratcheted round
+        # by round onto ever smaller outlines (a lit cap: tuning scene 1735, 0.97 -> 0.70)
+        d = float(np.nanmedian(2.0 * radius / scale))
+        diam[:] = float(np.clip(d, (1 - SIZE_DRIFT) * d_seeds, (1 + SIZE_DRIFT) * d_seeds))
+    others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
+    others[np.eye(len(obj), dtype=bool)] = np.inf
+    return pred, 0.5 * diam * scale, others.min(axis=1)
+
+
+def _grow_round(img, obj, uv, radius, status, diam, d_seeds, doubt, image_size) -> int:
+    """One round over every marker not yet known: nearest to the known markers first, the camera
+    refitted after every GROW_BATCH found. Returns how many were added (and kept)."""
+    W, H = image_size
+    todo = [m for m in range(len(obj)) if not np.all(np.isfinite(uv[m])) and doubt[m] < MAX_DOUBT]
+    added = 0
+    while todo:
+        pred, r_pred, near = _predict(obj, uv, radius, diam, d_seeds, image_size)
+        known = np.all(np.isfinite(uv), axis=1)
+        gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
+        todo = [todo[i] for i in np.argsort(gap, kind="stable")]
+        new: list[int] = []
+        while todo and len(new) < GROW_BATCH:
+            m = todo.pop(0)
+            r, p = r_pred[m], pred[m]
+            if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
+                status[m] = "outside image"
+                continue
+            search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
+            b = find_ball(img, p, r, search, radius_sd=0.12)
+            if b.status == "ok" and _size_ok(b.radius, r):
+                uv[m], radius[m], status[m] = b.centre, b.radius, "found"
+                new.append(m)
+            else:
+                status[m] = "occluded" if b.status == "occluded" else "no ball found"
+        added += len(new) - _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt)
+    return added
 
 
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
@@ -218,40 +299,12 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
             uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
         else:
             uv[m], status[m] = seeds[m], "marked"
+    _check_seeds(obj, seeds, uv, radius, status, (W, H))
     # 2. predict, look, refit until nothing is added
     doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
     rounds = 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
-        L = _camera(obj, uv, (W, H))
-        pred = project(L, obj)
-        scale = px_per_mm(L, obj)
-        if d_seeds is not None and np.isfinite(radius).sum() >= MIN_MARKERS:
-            # the size the finder measures on every ball found so far (shading moves an outline a
-            # little), but within SIZE_DRIFT of the seeds': unbounded, the estimate ratcheted round
-            # by round onto ever smaller outlines (a lit cap: tuning scene 1735, 0.97 -> 0.70)
-            d = float(np.nanmedian(2.0 * radius / scale))
-            diam[:] = float(np.clip(d, (1 - SIZE_DRIFT) * d_seeds, (1 + SIZE_DRIFT) * d_seeds))
-        r_pred = 0.5 * diam * scale
-        known = np.all(np.isfinite(uv), axis=1)
-        others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
-        others[np.eye(M, dtype=bool)] = np.inf
-        near = others.min(axis=1)
-        new: list[int] = []
-        for m in np.flatnonzero(~known & (doubt < MAX_DOUBT)):
-            r = r_pred[m]
-            p = pred[m]
-            if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
-                status[m] = "outside image"
-                continue
-            search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
-            b = find_ball(img, p, r, search, radius_sd=0.12)
-            if b.status == "ok" and _size_ok(b.radius, r):
-                uv[m], radius[m], status[m] = b.centre, b.radius, "found"
-                new.append(m)
-            else:
-                status[m] = "occluded" if b.status == "occluded" else "no ball found"
-        added = len(new) - _drop_inconsistent(obj, uv, radius, status, new, r_pred, (W, H), doubt)
-        if added == 0:
+        if _grow_round(img, obj, uv, radius, status, diam, d_seeds, doubt, (W, H)) == 0:
             break
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H))
     balls = np.array([s in ("found", "marked+snapped") for s in status])

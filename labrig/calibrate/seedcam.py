@@ -17,7 +17,7 @@ from scipy.optimize import least_squares
 
 from labrig.errors import CalibrationError
 from labrig.geometry.dlt import decompose_dlt, dlt_from_camera_matrix
-from labrig.geometry.fit import fit_pinhole_dlt
+from labrig.geometry.fit import MIN_MARKERS, fit_pinhole_dlt
 
 FOCAL_STARTS = np.geomspace(0.25, 16.0, 7)
 """Focal lengths tried as starts, in image widths (a 2048 px sensor: 512-32768 px)."""
@@ -44,6 +44,8 @@ def _residuals(p, X, x, cx, cy):
 def _starts(X, x, L0, W, cx, cy):
     out = []
     try:
+        if L0 is None:
+            raise CalibrationError("no linear start")
         K, R, t = decompose_dlt(L0)
         u_, _, vt = np.linalg.svd(R)
         out.append(np.r_[np.log(max(float(np.sqrt(abs(K[0, 0] * K[1, 1]))), 1.0)),
@@ -63,17 +65,22 @@ def _starts(X, x, L0, W, cx, cy):
 
 def pinhole_from_seeds(xyz: np.ndarray, uv: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
     """(11,) DLT of the pinhole camera (square pixels, no skew, principal point at the image
-    centre) that best fits the known markers (NaN rows = unknown), the best of several starts."""
-    L0 = fit_pinhole_dlt(xyz, uv, image_size)
+    centre) that best fits the known markers (NaN rows = unknown, >= 4 known; below
+    MIN_MARKERS from the pose starts only), the best of several starts."""
     seen = np.all(np.isfinite(uv), axis=1)
+    if seen.sum() < 4:
+        raise CalibrationError(f"a pinhole fit needs 4 markers, got {int(seen.sum())}")
+    L0 = fit_pinhole_dlt(xyz, uv, image_size) if seen.sum() >= MIN_MARKERS else None
     X = np.ascontiguousarray(np.asarray(xyz, float)[seen])
     x = np.ascontiguousarray(np.asarray(uv, float)[seen])
     W, H = image_size
     cx, cy = (W - 1) / 2.0, (H - 1) / 2.0
-    e0 = _fit_error(L0, X, x)
-    if float(np.sqrt(np.mean(e0 ** 2))) <= GOOD_RMS_PX:
-        return L0
-    best, best_cost = L0, float(np.sum(e0 ** 2))
+    best, best_cost = L0, np.inf
+    if L0 is not None:
+        e0 = _fit_error(L0, X, x)
+        best_cost = float(np.sum(e0 ** 2))
+        if float(np.sqrt(np.mean(e0 ** 2))) <= GOOD_RMS_PX:
+            return L0
     starts = sorted(_starts(X, x, L0, W, cx, cy), key=lambda p: float(np.sum(_residuals(p, X, x, cx, cy) ** 2)))
     for p0 in starts[:REFINED]:
         res = least_squares(_residuals, p0, args=(X, x, cx, cy), method="lm", x_scale="jac")
@@ -86,6 +93,8 @@ def pinhole_from_seeds(xyz: np.ndarray, uv: np.ndarray, image_size: tuple[int, i
         cost = float(np.sum(_fit_error(L, X, x) ** 2))
         if cost < best_cost - 1e-9:
             best, best_cost = L, cost
+    if best is None:
+        raise CalibrationError("pinhole fit: no start converged")
     return best
 
 

@@ -1,0 +1,64 @@
+"""Issue 15 point 1 at the small end: 6-8 px balls from 6 seeds clicked 1.5 px off.
+
+Tuning scenes (labrig.sim.lego_scenes.random_scene seeds < 2000) resized to 6 px balls as
+benchmarks/calibrate_objects.py does, with the benchmark's own seed draws."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from labrig.calibrate.finding import find_markers_scaled
+from labrig.sim.lego_scenes import random_scene
+
+
+def _small(seed: int, px: float):
+    sc = random_scene(seed)
+    px_per_mm = float(np.median(sc.truth(0)["diameter_px"])) / sc.ball_diameter
+    return dataclasses.replace(sc, ball_diameter=px / px_per_mm)
+
+
+def _benchmark_seeds(sc, cam: int, rng_seed: int):
+    """(truth, seeds (25, 2)) of camera cam as the benchmark draws them (6 whole balls, 1.5 px off)."""
+    rng = np.random.default_rng(rng_seed)
+    for c in range(cam + 1):
+        t = sc.truth(c)
+        ids = rng.choice(np.flatnonzero(t["full"]), 6, replace=False)
+        noise = rng.normal(0, 1.5, (6, 2))
+        rng.normal(0, 1, (25, 2))                       # the benchmark's baseline noise
+    seeds = np.full((25, 2), np.nan)
+    seeds[ids] = t["uv"][ids] + noise
+    return t, seeds
+
+
+def test_the_seed_camera_is_not_a_local_minimum():
+    """Scene 1 at 6 px, camera 2: the pinhole fit started from the linear DLT of the 6 clicks ends
+    with the clicks 16-300 px off and every other marker 15-800 px wrong (24% found). Started also
+    from SQPnP poses at several focal lengths it fits the clicks to their noise."""
+    from labrig.calibrate.seedcam import pinhole_from_seeds
+    from labrig.geometry.dlt import project
+    from labrig.geometry.fit import fit_pinhole_dlt
+
+    sc = _small(1, 6.0)
+    t, seeds = _benchmark_seeds(sc, 2, 1)
+    obj, seen = sc.object_points, np.all(np.isfinite(seeds), axis=1)
+
+    def off(L):
+        return np.linalg.norm(project(L, obj) - t["uv"], axis=1)
+
+    assert np.median(off(fit_pinhole_dlt(obj, seeds, (2048, 700)))[seen]) > 10     # the trap is there
+    e = off(pinhole_from_seeds(obj, seeds, (2048, 700)))
+    assert np.median(e[seen]) < 2.0 and np.median(e[t["full"]]) < 5.0, e
+
+
+@pytest.mark.parametrize("seed, cam, why", [
+    (1, 2, "the seeds' pinhole fit fell in a local minimum"),
+    (5, 2, "a click 3.7 px off snapped to the neighbouring ball; far markers predicted 5-15 px off")])
+def test_six_px_balls_are_found_from_poor_clicks(seed, cam, why):
+    """Every camera finds >= 95% of its whole 6 px balls, none more than 1.5 px off."""
+    sc = _small(seed, 6.0)
+    t, seeds = _benchmark_seeds(sc, cam, seed)
+    uv, _, _ = find_markers_scaled(sc.render(cam), sc.object_points, seeds, shaded=False)
+    used = np.all(np.isfinite(uv), axis=1)
+    err = np.linalg.norm(uv - t["uv"], axis=1)
+    assert used[t["full"]].mean() >= 0.95, (why, used[t["full"]].mean())
+    assert not np.any(used & (err > 1.5)), (why, err[used & (err > 1.5)])
