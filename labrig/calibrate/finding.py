@@ -148,13 +148,15 @@ def _check_seeds(obj, seeds, uv, radius, status, image_size) -> None:
         uv[worst], radius[worst], status[worst] = seeds[worst], np.nan, "marked"
 
 
-def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size) -> None:
+def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
+                   which=("marked+snapped", "marked")) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
     behind it), is looked for again at that prediction. If no ball fits there, the seed is not
     used (status "occluded" / "no ball found", like any marker): a click is 1-3 px off where a
-    found ball is ~0.1 px, and one such click was the worst error of a camera (tuning scene 3)."""
-    for m in [k for k in range(len(obj)) if status[k] in ("marked+snapped", "marked")]:
+    found ball is ~0.1 px, and one such click was the worst error of a camera (tuning scene 3).
+    which: the seed statuses checked."""
+    for m in [k for k in range(len(obj)) if status[k] in which]:
         others = uv.copy()
         others[m] = np.nan
         if np.all(np.isfinite(others), axis=1).sum() < PINHOLE_BELOW:
@@ -220,13 +222,17 @@ def _predict(obj, uv, radius, diam, d_seeds, image_size):
     return pred, 0.5 * diam * scale, others.min(axis=1)
 
 
-def _grow_round(img, obj, uv, radius, status, diam, d_seeds, doubt, image_size) -> int:
+def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image_size) -> int:
     """One round over every marker not yet known: nearest to the known markers first, the camera
-    refitted after every GROW_BATCH found. Returns how many were added (and kept)."""
+    refitted after every GROW_BATCH found; once the camera no longer needs them, clicks that did
+    not snap are looked for at their prediction (a click 4.7 px off bent the camera at the far end
+    of the object: tuning scene 8 at 7 px, cam 1). Returns how many were added (and kept)."""
     W, H = image_size
     todo = [m for m in range(len(obj)) if not np.all(np.isfinite(uv[m])) and doubt[m] < MAX_DOUBT]
     added = 0
     while todo:
+        if "marked" in status and np.all(np.isfinite(uv), axis=1).sum() > PINHOLE_BELOW:
+            _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, which=("marked",))
         pred, r_pred, near = _predict(obj, uv, radius, diam, d_seeds, image_size)
         known = np.all(np.isfinite(uv), axis=1)
         gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
@@ -304,7 +310,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
     rounds = 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
-        if _grow_round(img, obj, uv, radius, status, diam, d_seeds, doubt, (W, H)) == 0:
+        if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H)) == 0:
             break
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H))
     balls = np.array([s in ("found", "marked+snapped") for s in status])

@@ -50,12 +50,13 @@ def test_the_seed_camera_is_not_a_local_minimum():
     assert np.median(e[seen]) < 2.0 and np.median(e[t["full"]]) < 5.0, e
 
 
-@pytest.mark.parametrize("seed, cam, why", [
-    (1, 2, "the seeds' pinhole fit fell in a local minimum"),
-    (5, 2, "a click 3.7 px off snapped to the neighbouring ball; far markers predicted 5-15 px off")])
-def test_six_px_balls_are_found_from_poor_clicks(seed, cam, why):
-    """Every camera finds >= 95% of its whole 6 px balls, none more than 1.5 px off."""
-    sc = _small(seed, 6.0)
+@pytest.mark.parametrize("seed, px, cam, why", [
+    (1, 6.0, 2, "the seeds' pinhole fit fell in a local minimum"),
+    (5, 6.0, 2, "a click 3.7 px off snapped to the neighbouring ball; far markers predicted 5-15 px off"),
+    (8, 7.0, 1, "a click 4.7 px off did not snap and bent the camera at the far end until the end")])
+def test_small_balls_are_found_from_poor_clicks(seed, px, cam, why):
+    """The camera finds >= 95% of its whole 6-7 px balls, none more than 1.5 px off."""
+    sc = _small(seed, px)
     t, seeds = _benchmark_seeds(sc, cam, seed)
     uv, _, _ = find_markers_scaled(sc.render(cam), sc.object_points, seeds, shaded=False)
     used = np.all(np.isfinite(uv), axis=1)
