@@ -109,6 +109,10 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     # a tuning family for white fur at speed: pale paws hidden behind a pale body, brighter exposures
     Family("white-grey-fast", ("white",), ("grey",), (40.0, 70.0), "trot", _PALE, role="tuning",
            **{**_COMMON, "gain": (0.9, 1.3)}),
+    # a tuning family for the tip's bias at a gallop (issue 12 part 2): a held-out family gallops; fur and belt
+    # differ from black-dark-gallop's
+    Family("agouti-green-gallop", ("agouti",), ("green",), (50.0, 70.0), "gallop", _PINKS, role="tuning",
+           **_COMMON),
     # a tuning family for exposure blur at 250 Hz (issue 12 part 2: the tip of a blurred paw; the truth is the
     # tip at the exposure's centre, the frame's instant, and the blur spans a quarter frame either side of it)
     Family("black-grey-blur", ("black",), ("grey",), (10.0, 70.0), "auto", _PINKS, role="tuning",

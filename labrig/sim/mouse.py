@@ -10,8 +10,10 @@ Colours are RGB uint8: by default a dark (C57BL/6-like) body, pink paws - the
 tracked objects - and pink distractors (tail, ears, nose) as in the paper's
 Sec. 2.1.2. A :class:`Look` (from a scene family, labrig.sim.family) changes
 the fur, leg and paw colours, the body size and the paw size and shape.
-The paw tip of the ground truth is the lowest point of the paw ellipsoid (its
-sole; :func:`paw_tips`), the point the tracker reports (labrig/track/README.md).
+The paw tip of the 3D ground truth is the lowest point of the paw ellipsoid (its
+sole; :func:`paw_tips`); in each camera the 2D truth is the tip as that camera sees
+it, the bottom of the paw's outline below its centre (labrig.sim.scene.paw_outline_tips),
+the point the tracker reports (labrig/track/README.md).
 """
 from __future__ import annotations
 

@@ -39,7 +39,8 @@ from labrig.sim.family import Scene, draw_scene
 from labrig.sim.gait import GaitConfig, simulate_motion
 from labrig.sim.geometry import default_cameras, ellipsoid_conics, jittered, undistort_maps
 from labrig.sim.mouse import Look, paw_tips, pose_mouse
-from labrig.sim.scene import darken_conic, draw_frame, paw_visibility, project_scene, scene_bbox, shifted
+from labrig.sim.scene import (darken_conic, draw_frame, paw_outline_tips, paw_visibility, project_scene, scene_bbox,
+                              shifted)
 from labrig.sim.sensor import NoiseBank, check_pattern, mosaic
 from labrig.sim.treadmill import TreadmillView, belt_texture
 from labrig.sim.truth import GroundTruth, find_events
@@ -133,13 +134,16 @@ class SimRig:
     # ---- ground truth ------------------------------------------------------------------------
     @functools.cached_property
     def truth(self) -> GroundTruth:
-        """Paw tips (the lowest point of each paw, labrig/track/README.md) in 3D and in every camera.
+        """Paw tips (labrig/track/README.md) in 3D and in every camera: in 3D the lowest point of each paw
+        (its sole), in a camera the bottom of the paw's outline below the outline's centre, as that camera
+        sees it (:func:`labrig.sim.scene.paw_outline_tips`; the sole's projection is ``sole_uv``).
 
         A paw is visible in a camera when its centre pixel is painted by the paw itself.
         """
         centre = self.motion.paws
         tip = paw_tips(self.primitives)
-        uv = np.stack([cam.project(tip) for cam in self.cameras], axis=1)                # (F, C, 4, 2)
+        uv = np.stack([paw_outline_tips(cam, self.primitives) for cam in self.cameras], axis=1)   # (F, C, 4, 2)
+        sole_uv = np.stack([cam.project(tip) for cam in self.cameras], axis=1)
         centre_uv = np.stack([cam.project(centre) for cam in self.cameras], axis=1)
         uv_pin = np.stack([cam.project(centre, distort=False) for cam in self.cameras], axis=1)
         vis = np.stack([paw_visibility(cam, pr, self.primitives, uv_pin[:, c])
@@ -147,7 +151,7 @@ class SimRig:
         events = find_events(uv, vis, self.sides, self.camera_names, self.width, self.height)
         return GroundTruth(xyz=tip, uv=uv, visible=vis, events=events, camera_names=self.camera_names,
                            stance=self.motion.stance.copy(), belt_speed=self.motion.belt_speed.copy(),
-                           centre_uv=centre_uv)
+                           centre_uv=centre_uv, sole_uv=sole_uv)
 
     # ---- rendering ---------------------------------------------------------------------------
     def _cam(self, c) -> int:

@@ -21,7 +21,7 @@ import dataclasses
 
 import numpy as np
 
-from labrig.sim.geometry import Camera, conic_bbox, conic_value, ellipsoid_conics, segment_distance
+from labrig.sim.geometry import Camera, conic_bbox, conic_value, distort_normalised, ellipsoid_conics, segment_distance
 from labrig.sim.mouse import Primitives
 
 
@@ -79,6 +79,55 @@ def paw_visibility(cam: Camera, proj: ProjectedScene, prims: Primitives, uv: np.
     later = proj.rank[:, :, None] > paw_rank[:, None, :]                  # (F, K, 4)
     hidden = np.any(cov & later, axis=1)
     return inside & own & ~hidden & proj.in_front[:, None]
+
+
+OUTLINE_STEPS = 4         # secant steps to the distorted outline's bottom below its centre (converged to 1e-9 px)
+
+
+def paw_outline_tips(cam: Camera, prims: Primitives) -> np.ndarray:
+    """(F, 4, 2) each paw's 2D tip in ``cam``: the bottom of the paw's image outline, straight below the
+    outline's centre (image y is down), with the camera's lens distortion if it has one.
+
+    This is the tip "as each camera sees it" (issue 12, part 2; labrig/track/README.md): the outline is
+    the rendered ellipse of the paw's ellipsoid (the conic :func:`fill_conic` paints, unoccluded), distorted
+    as :meth:`labrig.sim.rig.SimRig.render_rgb` distorts the image. It differs from the projection of the
+    3D sole point (:func:`labrig.sim.mouse.paw_tips`) by a constant of each camera's view (0.2-1.3 px):
+    the sole lies on the outline only for a camera level with it. The outline's lowest point is not used:
+    the paw's outline is tilted in every camera (the belt's lines are), and its lowest point lies at one
+    end of the paw, up to ~4 px along the belt from below its centre, at the front or back by the
+    camera's tilt.
+    """
+    idx = prims.paw_index
+    C = ellipsoid_conics(cam.P, prims.e_centre[:, idx], prims.e_axes[:, idx])       # (F, 4, 3, 3)
+    M, b = C[..., :2, :2], C[..., :2, 2]
+    centre = -np.linalg.solve(M, b[..., None])[..., 0]                                  # (F, 4, 2)
+    k = C[..., 2, 2] + np.einsum("...i,...i->...", b, centre)                          # value at the centre
+    w, V = np.linalg.eigh(M / -k[..., None, None])
+    L = V / np.sqrt(w)[..., None, :]                                                   # outline = centre + L (cos t, sin t)
+    f = np.array([cam.K[0, 0], cam.K[1, 1]])
+    c0 = np.array([cam.K[0, 2], cam.K[1, 2]])
+
+    def image(uv):                                                                     # pinhole -> image pixels
+        return distort_normalised((uv - c0) / f, cam.k1) * f + c0 if cam.k1 else uv
+
+    def outline(t):                                                                    # t (F, 4, N) -> (F, 4, N, 2)
+        return image(centre[..., None, :] + np.einsum("...ij,...nj->...ni", L,
+                                                      np.stack([np.cos(t), np.sin(t)], -1)))
+
+    def u_off(t):                                                                      # image u of outline(t) - centre's
+        return outline(t[..., None])[..., 0, 0] - mid[..., 0]
+
+    mid = image(centre)
+    t = np.arctan2(-L[..., 0, 0], L[..., 0, 1])                                        # pinhole: u(t) = centre's u
+    t = np.where(np.einsum("...j,...j->...", L[..., 1, :], np.stack([np.cos(t), np.sin(t)], -1)) < 0, t + np.pi, t)
+    if cam.k1:                                                                         # secant steps onto the distorted
+        ta, tb = t, t + 1e-3                                                           # outline's point below its centre
+        ga, gb = u_off(ta), u_off(tb)
+        for _ in range(OUTLINE_STEPS):
+            tn = tb - gb * (tb - ta) / np.where(gb != ga, gb - ga, 1.0)
+            ta, ga, tb, gb = tb, gb, tn, u_off(tn)
+        t = tb
+    return outline(t[..., None])[..., 0, :]
 
 
 def _grid(u0, u1, v0, v1, width, height):

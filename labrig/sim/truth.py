@@ -4,7 +4,20 @@ Why this module exists: calibration and tracking are scored against what the
 simulator knows. :class:`GroundTruth` holds per-frame paw positions (3D and per
 camera), visibility from the renderer's own occlusion (labrig.sim.scene), and
 the events of the paper's Sec. 2.3 as episodes, detected from the truth alone
-(:func:`find_events`, pure numpy) with the paper's thresholds:
+(:func:`find_events`, pure numpy) with the paper's thresholds.
+
+The paw tip (issue 12, part 2: "the distal, lowest point of the paw as each
+camera sees it"; labrig/track/README.md): in 3D (``xyz``) the lowest point of
+the paw's surface, its sole (labrig.sim.mouse.paw_tips); in each camera
+(``uv``) the bottom of the paw's rendered outline straight below the outline's
+centre, with the lens distortion (labrig.sim.scene.paw_outline_tips). The two
+differ: a camera above the belt sees the sole's projection inside the outline,
+0.6-1.2 px above its bottom for the cameras 17 degrees up, 0.15-0.3 px for those
+6 degrees up, and up to 0.25 px aside (``sole_uv`` keeps the projection). Until
+session 9 ``uv`` was the sole's projection, and one tracker offset could not
+fit both kinds of camera (+-0.4 px between them).
+
+Events:
 
 * ``collision_type_II`` - camera c's own-side front and hind paw closer than
   ``collision_px`` (default 50 px, the original tracker's threshold) in c;
@@ -34,14 +47,16 @@ EVENT_KINDS = ("collision_type_II", "hidden_paw", "collision_type_I", "fast_move
 
 @dataclasses.dataclass
 class GroundTruth:
-    xyz: np.ndarray           # (F, 4, 3) paw tips (the lowest point of each paw), mm
-    uv: np.ndarray            # (F, C, 4, 2) the tips in pixels (0-based, upper-left; with lens distortion if on)
+    xyz: np.ndarray           # (F, 4, 3) paw tips in 3D (the lowest point of each paw, its sole), mm
+    uv: np.ndarray            # (F, C, 4, 2) the tips as each camera sees them (module docstring), pixels (0-based,
+                              # upper-left; with lens distortion if on)
     visible: np.ndarray       # (F, C, 4) bool
     events: list[dict]
     camera_names: list[str]
     stance: np.ndarray | None = None       # (F, 4) bool, the gait's stance phase
     belt_speed: np.ndarray | None = None   # (F,) mm/s
     centre_uv: np.ndarray | None = None    # (F, C, 4, 2) paw ellipsoid centres in pixels (visibility is tested there)
+    sole_uv: np.ndarray | None = None      # (F, C, 4, 2) the 3D tips (xyz) projected (0.2-1.3 px above uv)
 
     @property
     def n_frames(self) -> int:

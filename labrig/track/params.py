@@ -76,7 +76,7 @@ class TrackParams:
     paw_point: str = "tip"             # reported point: the paw 'tip' (README: the lowest point) or blob 'centre'
     tip_hue_tol: float = 12.0
     tip_radius: float = 30.0
-    tip_offset_px: float = 1.0         # the tip lies this far below the lowest paw-coloured pixel centre
+    tip_offset_px: float = 1.4         # the tip lies this far below the lowest paw-coloured pixel centre (README)
     tip_min_red: float = 0.3           # paw pixels: the paw's hue and at least this share of its red (shading)
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras

@@ -47,7 +47,9 @@ def test_truth_shapes_and_projection(rig):
     F = rig.n_frames
     assert t.xyz.shape == (F, 4, 3) and t.uv.shape == (F, 4, 4, 2) and t.visible.shape == (F, 4, 4)
     for c, cam in enumerate(rig.cameras):
-        np.testing.assert_allclose(t.uv[:, c], cam.project(t.xyz))
+        np.testing.assert_allclose(t.sole_uv[:, c], cam.project(t.xyz))       # the 3D tip, projected
+        near = np.linalg.norm(t.uv[:, c] - t.sole_uv[:, c], axis=-1)           # the tip the camera sees: close by
+        assert near.max() < 2.0
     # Paws of a camera's own side are seen far more often than the other side's.
     own = np.array([[p.endswith(s) for p in PAWS] for s in rig.sides])      # (C, 4)
     vis = t.visible.mean(axis=0)
@@ -106,6 +108,37 @@ def test_the_truth_is_the_paw_tip_its_lowest_point(rig):
         u, v = t.uv[120, 0, p]
         col = np.abs(xs - u) <= 1.0
         assert abs(ys[col].max() + 0.5 - v) < 1.5            # the lowest painted row below the centre
+
+
+def test_the_2d_truth_is_the_bottom_of_each_cameras_painted_outline_below_its_centre():
+    """Issue 12 part 2: the 2D tip is the paw's tip as each camera sees it, the bottom of its outline below
+    the outline's centre (lens distortion on), not the 3D sole's projection, which lies 0.2-1.3 px inside
+    the outline by the camera's view (what one tracker offset could not fit in every camera)."""
+    from labrig.sim.rig import SimRig
+    rig = SimRig(seed=0, n_frames=90, distortion=True, noise=0.0)
+    t = rig.truth
+    dv: dict[int, list] = {c: [] for c in range(4)}
+    du: dict[int, list] = {c: [] for c in range(4)}
+    for f in range(0, 90, 4):
+        for c in range(4):
+            labels = rig.render_labels(c, f)
+            for p in range(4):
+                if not t.visible[f, c, p]:
+                    continue
+                own = rig.primitives.paw_index[p] + 1
+                mask = labels == own
+                u, v = t.uv[f, c, p]
+                col = int(round(u))
+                ys = np.flatnonzero(mask[:, col])
+                if ys.size and labels[ys.max() + 1, col] == 0:                 # the outline's bottom is seen there
+                    dv[c].append(ys.max() + 0.5 - v)                           # (a pixel centre is 0.5 inside, mean)
+                ys, xs = np.nonzero(mask)
+                ring = labels[max(ys.min() - 1, 0):ys.max() + 2, max(xs.min() - 1, 0):xs.max() + 2]
+                if set(np.unique(ring).tolist()) <= {0, own, rig.primitives.n_ellipsoids + p + 1}:                  # nothing but its leg touches it
+                    du[c].append(xs.mean() - u)
+    for c in range(4):
+        assert len(dv[c]) > 15 and abs(np.mean(dv[c])) < 0.2, (c, len(dv[c]), np.mean(dv[c]))
+        assert len(du[c]) > 5 and abs(np.mean(du[c])) < 0.1, (c, len(du[c]), np.mean(du[c]))
 
 
 def test_a_family_draws_its_scene_and_is_deterministic():
