@@ -258,6 +258,44 @@ def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[f
     return u, float(ys[near].max()) + tip_offset
 
 
+EDGE_ABOVE, EDGE_BELOW = 1, 3       # outline_edge: the rows looked at, from the lowest paw pixel's
+EDGE_MIN_CONTRAST = 0.05            # least angle (rad) between the paw's and the background's RGB
+EDGE_FRINGE_PX = 0.1                # the colour filter's fringe puts the paw's red into the row below the edge:
+#                                     the edge read +0.05 to +0.2 px low at the true outline on the tuning families
+
+
+def outline_edge(rgb: np.ndarray, u: float, ybot: int) -> float | None:
+    """The row (sub-pixel, crop coordinates) of the paw outline's bottom edge at column ``u``, from the colours
+    across it; ``ybot``: the row of the lowest paw pixel there. None when it cannot be told (background too
+    like the paw, the edge too near the crop's border).
+
+    Each pixel from ``EDGE_ABOVE`` rows above ``ybot`` to ``EDGE_BELOW`` rows below it is split into the
+    paw's colour (the two rows above those, any brightness: shading scales a colour) and the background's
+    (the two rows below) by least squares in RGB; the edge lies where the paw's shares sum to
+    (area-based sub-pixel edge, on the two columns either side of ``u``, interpolated). The lowest pixel
+    that passes the paw's colour test is not where the outline is: the last row of the paw, mixed with the
+    background by the colour filter's interpolation, passes or fails by the paw's contrast with it (a
+    constant offset below that pixel left the tuning families' mean dy between -0.6 and +0.5 px).
+    """
+    H, W = rgb.shape[:2]
+    c0 = int(np.floor(u))
+    top, bot = ybot - EDGE_ABOVE - 2, ybot + EDGE_BELOW + 3
+    if c0 < 0 or c0 + 2 > W or top < 0 or bot > H:
+        return None
+    sub = rgb[top:bot, c0:c0 + 2].astype(np.float32)                    # (rows, 2, 3)
+    paw, bg = sub[:2].reshape(-1, 3).mean(0), sub[-2:].reshape(-1, 3).mean(0)
+    npaw, nbg = float(np.linalg.norm(paw)), float(np.linalg.norm(bg))
+    if npaw < 1.0 or nbg < 1.0 or np.arccos(min(1.0, float(paw @ bg) / (npaw * nbg))) < EDGE_MIN_CONTRAST:
+        return None
+    w = 1.0 / np.maximum(np.abs(paw - bg), 8.0)                         # each channel's change counts alike
+    A = np.stack([paw, bg], 1) * w[:, None]                             # (3, 2)
+    share = (sub[2:-2] * w) @ np.linalg.pinv(A).T                       # (rows, 2, 2): paw's and background's
+    on_paw = np.clip(1.0 - share[..., 1], 0.0, 1.0).sum(0)              # (2,) rows' worth of paw per column
+    edge = (ybot - EDGE_ABOVE - 0.5 - EDGE_FRINGE_PX) + on_paw
+    f = u - c0
+    return float((1.0 - f) * edge[0] + f * edge[1])
+
+
 def paw_pixels(g: np.ndarray, h: np.ndarray, r: np.ndarray, ref: ArrayLike, hue_tol: float,
                min_red: float = 0.5) -> np.ndarray:
     """(H, W) bool: pixels with the paw's hue (within hue_tol of ref's) and at least min_red of its red.
