@@ -97,7 +97,7 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
                                 kind=params.paw_point, pixels=pixels, tip_offset=params.tip_offset_px,
-                                member=member, recentre=appearance is not None)
+                                member=member, recentre=appearance is not None, split=params.tip_split)
                    for k in best])
     if params.tip_edge and params.paw_point == "tip":
         for i in range(uv.shape[0]):

@@ -152,7 +152,7 @@ RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False) -> tuple[float, float]:
+              recentre: bool = False, split: bool = False) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -192,6 +192,8 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     blob = comp == np.bincount(own).argmax()
     if pixels is not None and recentre:
         blob = _paw_region(blob, pixels[by0:by1, bx0:bx1], sub == k)
+        if split:
+            blob = _own_paw(blob, sub == k, radius)
     elif pixels is not None:
         cut = blob & pixels[by0:by1, bx0:bx1]
         if cut.sum() >= 4:
@@ -221,6 +223,40 @@ def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.nd
     score = np.bincount(parts[cut & on_k], minlength=n) * (int(cut.sum()) + 1) + np.bincount(parts[cut], minlength=n)
     score[0] = 0
     return parts == int(np.argmax(score))
+
+
+SPLIT_ERODE = 0.2          # _own_paw: erode touching paws apart by up to this share of the paw's length
+SPLIT_CORE = 0.25         # ... into cores each at least this share of the largest
+
+
+def _own_paw(blob: np.ndarray, on_k: np.ndarray, length: float) -> np.ndarray:
+    """The paw that holds superpixel k (``on_k``) when ``blob`` is two touching paws (issue 12 part 2).
+
+    A front and a hind paw touching (type II), or a paw of the other side behind, are one region of paw
+    pixels; its centroid lies between them and the tip moved toward the other paw (2-13 px along the
+    belt on the tuning family agouti-green-gallop, the main part of its dx bias). The region is eroded
+    until it falls apart into two or more large cores (one paw, convex, never does), the cores are grown
+    back inside it, and the one holding most of k's pixels is kept."""
+    m = blob.astype(np.uint8)
+    kernel = np.ones((3, 3), np.uint8)
+    for i in range(1, int(np.clip(SPLIT_ERODE * length, 2, 8)) + 1):
+        m = cv2.erode(m, kernel)
+        n, cores = cv2.connectedComponents(m, connectivity=8)
+        if n <= 2:
+            if n < 2:
+                return blob
+            continue
+        sizes = np.bincount(cores.ravel(), minlength=n)[1:]
+        if (sizes >= SPLIT_CORE * sizes.max()).sum() < 2:
+            continue
+        grown = cores.astype(np.uint8)
+        for _ in range(i + 1):                                          # back inside the region
+            grown = np.where((grown == 0) & blob, cv2.dilate(grown, kernel), grown)
+        hits = np.bincount(grown[on_k & blob], minlength=n)
+        hits[0] = 0
+        keep = int(np.argmax(hits)) if hits.any() else int(np.argmax(np.bincount(grown[blob], minlength=n)[1:]) + 1)
+        return blob & (grown == keep)
+    return blob
 
 
 def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius: float

@@ -126,6 +126,9 @@ class TrackParams:
     # brought every family's mean dy nearer 0 (-0.31..+0.49 -> -0.22..+0.04 px), but the colour filter's fringes
     # at a pink-on-dark edge make it jump about a row: brown-dark-trot's 2D median 0.39 -> 0.61 px
     tip_edge: bool = False
+    # two touching paws' pixels (one region) are split apart before the tip is taken (features._own_paw, issue 12
+    # part 2): their centroid lay between them, the tip pulled 2-13 px toward the other paw (agouti-green-gallop)
+    tip_split: bool = False
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
