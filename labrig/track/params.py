@@ -76,7 +76,7 @@ class TrackParams:
     paw_point: str = "tip"             # reported point: the paw 'tip' (README: the lowest point) or blob 'centre'
     tip_hue_tol: float = 12.0
     tip_radius: float = 30.0
-    tip_offset_px: float = 1.0         # the tip lies this far below the lowest paw-coloured pixel centre
+    tip_offset_px: float = 1.4         # the tip lies this far below the lowest paw-coloured pixel centre (README)
     tip_min_red: float = 0.3           # paw pixels: the paw's hue and at least this share of its red (shading)
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras
@@ -121,6 +121,14 @@ class TrackParams:
     snap_max_px: float = 3.0           # ... by at most this, inside the clicked paw's own pixels
     snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already
     snap_radius: float = 5.0           # unused since the click refinement (kept: stored runs name it)
+    # the tip's row from the colours across the outline's bottom edge (labrig.track.features.outline_edge, issue
+    # 12 part 2), not the lowest paw pixel + tip_offset_px. Off: on the 7 tuning families (seed 1, 100 frames) it
+    # brought every family's mean dy nearer 0 (-0.31..+0.49 -> -0.22..+0.04 px), but the colour filter's fringes
+    # at a pink-on-dark edge make it jump about a row: brown-dark-trot's 2D median 0.39 -> 0.61 px
+    tip_edge: bool = False
+    # two touching paws' pixels (one region) are split apart before the tip is taken (features._own_paw, issue 12
+    # part 2): their centroid lay between them, the tip pulled 2-13 px toward the other paw (agouti-green-gallop)
+    tip_split: bool = False
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
