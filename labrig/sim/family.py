@@ -113,6 +113,9 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     # tip at the exposure's centre, the frame's instant, and the blur spans a quarter frame either side of it)
     Family("black-grey-blur", ("black",), ("grey",), (10.0, 70.0), "auto", _PINKS, role="tuning",
            **{**_COMMON, "blur": True, "distortion": (0.02, 0.05)}),
+    # a tuning family for the gallop gait (issue 12, fast band): a held-out family gallops, so tuning needs one;
+    # fur and belt differ from black-dark-gallop's
+    Family("brown-grey-gallop", ("brown",), ("grey",), (50.0, 70.0), "gallop", _PINKS, role="tuning", **_COMMON),
     # held-out families: never used to choose a parameter
     Family("agouti-grey-walk", ("agouti",), ("grey",), (10.0, 35.0), "walk", _PINKS, role="held-out", **_COMMON),
     Family("white-blue-trot", ("white",), ("blue",), (30.0, 60.0), "trot", _PALE, role="held-out", **_COMMON),
