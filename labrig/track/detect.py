@@ -49,7 +49,7 @@ EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
 def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequence[float],
            weights: Sequence[float], *, params: TrackParams, superpixels: Superpixels, size: tuple[int, int],
            forward: float, n_segments: int, widen: float = 1.0, appearance: Appearance | None = None,
-           cam: int = 0) -> Candidates | None:
+           cam: int = 0, avoid: np.ndarray | None = None) -> Candidates | None:
     """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
 
     crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
@@ -57,6 +57,8 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     (the F7 corner B is the sub-image's bottom corner at the animal's rear).
     widen: the window and the gate scaled by this (a lost paw is searched for wider).
     appearance: the trial's learned colour model (None: the fixed tolerances); cam: this camera's index.
+    avoid: (m, 2) frame px of other paws' tips (the far side's, seen under the body): a candidate's paw pixels
+    nearer one of them than the candidate superpixel's centre are not its own (two touching paws' merged blob).
     """
     win = ft.crop_window(center, (int(params.window_x * widen), int(params.window_y * widen)), size)
     if win is None:
@@ -94,12 +96,41 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
         pixels = paw_px if paw_px is not None else \
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
+    far_d2 = _far_d2(pixels.shape, x0, y0, avoid) if pixels is not None else None
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
-                                kind=params.paw_point, pixels=pixels, tip_offset=params.tip_offset_px,
-                                member=member, recentre=appearance is not None)
+                                kind=params.paw_point, pixels=_own_pixels(pixels, st, int(k), x0, y0, far_d2),
+                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
+
+
+def _far_d2(shape: tuple[int, int], x0: int, y0: int, avoid: np.ndarray | None) -> np.ndarray | None:
+    """(H, W) squared px distance of each window pixel to the nearest ``avoid`` point (another paw's tip) that
+    it is not below (a paw's pixels are at or above its tip); inf elsewhere. None: nothing to avoid."""
+    if avoid is None or not len(avoid):
+        return None
+    H, W = shape
+    xs = np.arange(W, dtype=np.float32) + x0
+    ys = np.arange(H, dtype=np.float32) + y0
+    out = np.full(shape, np.inf, np.float32)
+    for au, av in avoid:
+        if not (x0 - W <= au <= x0 + 2 * W and y0 - H <= av <= y0 + 2 * H):
+            continue                                         # far from the window: none of its pixels
+        d2 = (xs[None, :] - au) ** 2 + (ys[:, None] - av) ** 2
+        out = np.minimum(out, np.where(ys[:, None] <= av + 1.0, d2, np.inf))
+    return out if np.isfinite(out).any() else None
+
+
+def _own_pixels(pixels: np.ndarray | None, st: ft.SuperpixelStats, k: int, x0: int, y0: int,
+                far_d2: np.ndarray | None) -> np.ndarray | None:
+    """``pixels`` without those nearer another paw's tip (``far_d2``) than superpixel k's centre."""
+    if pixels is None or far_d2 is None:
+        return pixels
+    H, W = pixels.shape
+    d_k = (np.arange(W, dtype=np.float32)[None, :] + (x0 - st.u[k])) ** 2 + \
+        (np.arange(H, dtype=np.float32)[:, None] + (y0 - st.v[k])) ** 2
+    return pixels & ~(far_d2 < d_k)
 
 
 def reference_colour(crop_fn: CropFn, xy: ArrayLike, *, params: TrackParams, size: tuple[int, int],

@@ -121,6 +121,11 @@ class TrackParams:
     snap_max_px: float = 3.0           # ... by at most this, inside the clicked paw's own pixels
     snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already
     snap_radius: float = 5.0           # unused since the click refinement (kept: stored runs name it)
+    # full: a candidate's paw pixels nearer the far side's paw's projected tip than the candidate's own superpixel
+    # are dropped before its tip is found (labrig.track.detect: the near and far paw's blobs merged under the body)
+    far_split: bool = False
+    far_paw_always: bool = False       # full: a candidate within far_paw_px of a far paw is dropped even when it is
+    #                                    nearer this paw's window centre (that centre follows a far paw once taken)
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):

@@ -230,11 +230,12 @@ class Tracker(SideResolution):
             seen_before = not (self.coasting[front] or self.coasting[hind])
             colliding = self._guide_windows(n, cams, front, hind, pred3, centre)
             self._recovery_windows(cams, (front, hind), pred3, centre)
-            cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam])
+            far = self._far_positions(n, (front, hind), pred3) if self.method == "full" else []
+            cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam], far)
                      for cam in cams for paw in (front, hind)}
             if self.method == "full" and self.params.far_paw_px is not None:
-                drop_far_paws(self.coefs, cams, (front, hind), cands, centre,
-                              self._far_positions(n, (front, hind), pred3), self.params.far_paw_px)
+                drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px,
+                              not self.params.far_paw_always)
             if three_d:
                 self._choose_and_resolve(n, side, cams, front, hind, cands, centre, pred3, colliding, given)
             else:
@@ -319,7 +320,8 @@ class Tracker(SideResolution):
             if ahead is not None:
                 pred3[paw] = at        # the pairs are judged against where it is searched for, not the drift
 
-    def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool) -> Candidates | None:
+    def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool,
+                far: list) -> Candidates | None:
         params = self.params
         front = paw_is_front(PAWS[paw])
         weights = params.weights_front if front else params.weights_hind
@@ -335,7 +337,8 @@ class Tracker(SideResolution):
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
                       forward=self.forward[cam], n_segments=nseg,
                       widen=params.recover_widen if self._searching(paw) and params.recover_widen > 1.0 else 1.0,
-                      appearance=self._detect_appearance(), cam=cam)
+                      appearance=self._detect_appearance(), cam=cam,
+                      avoid=project(self.coefs[cam], np.array(far)) if far and params.far_split else None)
 
     def _detect_appearance(self) -> Appearance | None:
         """The appearance detection uses: the learned one, with the shade-tolerant pixel test (labrig.track.shade)."""

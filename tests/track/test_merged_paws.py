@@ -1,0 +1,83 @@
+"""Two touching paws of a side camera (issue 12, the fast band's minor errors).
+
+In a side camera the far side's paw is seen under the body; in a gallop it moves nearly in phase with the
+near paw of its girdle, and their blobs touch. The tip of the merged blob (its outline's bottom) was the far
+paw's when the near paw lifted (brown-grey-gallop seeds 1 and 3, tuning: cam1's hind paw 15-25 px off at every
+swing's start): a tracked far paw's projected tip now keeps its pixels out of the near paw's outline.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from labrig.track.detect import detect
+from labrig.track.params import TrackParams
+from labrig.track.superpixels import make_superpixels
+
+from .test_tip_shading import BELT, PAW, _model
+
+NEAR, FAR = (112, 52), (78, 60)          # paw centres; the near paw is lifted (its tip 8 px higher)
+
+
+def _touching_paws() -> np.ndarray:
+    img = np.empty((120, 200, 3), np.uint8); img[:] = BELT
+    for c in (NEAR, FAR):
+        cv2.ellipse(img, c, (20, 9), 0, 0, 360, PAW, -1)
+    return img
+
+
+def _tip(avoid):
+    img = _touching_paws()
+    crop = lambda x0, y0, x1, y1: img[y0:y1, x0:x1]                                # noqa: E731
+    p = TrackParams()
+    got = detect(crop, np.array([112.0, 56.0]), (190.0, 0.0, 236.0), (190.0, 0.0, 236.0), p.weights_hind,
+                 params=p, superpixels=make_superpixels(p.superpixels), size=(200, 120), forward=1.0,
+                 n_segments=60, appearance=_model(), cam=0, avoid=avoid)
+    assert got is not None and got.n > 0
+    return got.uv[0]
+
+
+def test_the_far_paws_pixels_are_kept_out_of_a_touching_near_paws_tip():
+    u, v = _tip(np.array([[78.0, 69.0]]))
+    assert abs(u - NEAR[0]) <= 3.0 and abs(v - (NEAR[1] + 9.0)) <= 2.0
+
+
+def test_without_the_far_paw_the_merged_blob_gives_a_point_between_them():
+    u, v = _tip(None)
+    assert np.hypot(u - NEAR[0], v - NEAR[1] - 9.0) > 8.0
+
+
+def test_a_near_paw_under_the_far_paw_keeps_its_own_tip():
+    img = np.empty((120, 200, 3), np.uint8); img[:] = BELT
+    for c in ((100, 70), (104, 50)):                 # the near paw on the belt, the far one above it (under the belly)
+        cv2.ellipse(img, c, (20, 9), 0, 0, 360, PAW, -1)
+    crop = lambda x0, y0, x1, y1: img[y0:y1, x0:x1]                                # noqa: E731
+    p = TrackParams()
+    got = detect(crop, np.array([100.0, 72.0]), (190.0, 0.0, 236.0), (190.0, 0.0, 236.0), p.weights_hind,
+                 params=p, superpixels=make_superpixels(p.superpixels), size=(200, 120), forward=1.0,
+                 n_segments=60, appearance=_model(), cam=0, avoid=np.array([[104.0, 59.0]]))
+    assert got is not None and got.n > 0
+    assert abs(got.uv[0][0] - 100.0) <= 3.0 and abs(got.uv[0][1] - 80.0) <= 2.0
+
+
+def _avoids(params, monkeypatch):
+    from labrig.track import tracker as tr
+    from labrig.track.pipeline import TrackingSession
+
+    from .synth import SynthRig
+    seen = []
+
+    def spy(*args, **kw):
+        seen.append(kw.get("avoid"))
+        return detect(*args, **kw)
+    monkeypatch.setattr(tr, "detect", spy)
+    rig = SynthRig(n_frames=3)
+    ses = TrackingSession(rig, rig.init_csv(), method="full", params=params)
+    ses.step({})
+    return seen
+
+
+def test_the_tracker_gives_detection_the_far_paws_tips_when_far_split_is_on(monkeypatch):
+    on = _avoids({"far_split": True}, monkeypatch)
+    assert on and all(a is not None and a.shape == (2, 2) for a in on)      # the other side's two paws
+    assert all(a is None for a in _avoids({"far_split": False}, monkeypatch))
