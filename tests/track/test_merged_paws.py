@@ -40,10 +40,7 @@ def _tip(avoid):
 def test_the_far_paws_pixels_are_kept_out_of_a_touching_near_paws_tip():
     u, v = _tip(np.array([[78.0, 69.0]]))
     assert abs(u - NEAR[0]) <= 3.0 and abs(v - (NEAR[1] + 9.0)) <= 2.0
-
-
-def test_without_the_far_paw_the_merged_blob_gives_a_point_between_them():
-    u, v = _tip(None)
+    u, v = _tip(None)                                     # not told of the far paw: a point between the two
     assert np.hypot(u - NEAR[0], v - NEAR[1] - 9.0) > 8.0
 
 
@@ -81,3 +78,21 @@ def test_the_tracker_gives_detection_the_far_paws_tips_when_far_split_is_on(monk
     on = _avoids({"far_split": True}, monkeypatch)
     assert on and all(a is not None and a.shape == (2, 2) for a in on)      # the other side's two paws
     assert all(a is None for a in _avoids({"far_split": False}, monkeypatch))
+
+
+def test_a_candidate_on_the_far_paw_is_dropped_even_when_the_window_centre_followed_it():
+    from labrig.geometry.dlt import project
+    from labrig.track.detect import Candidates
+    from labrig.track.priors import drop_far_paws
+
+    from .synth import SynthRig
+    coefs = SynthRig(n_frames=2).calibration.coefs
+    far = np.array([20.0, 10.0, 0.0])
+    on_far, elsewhere = project(coefs[0], far) + [3.0, 0.0], project(coefs[0], far) + [40.0, 0.0]
+
+    def kept(always):
+        cands = {(0, 0): Candidates(np.array([on_far, elsewhere]), np.zeros(2), np.zeros((2, 3)))}
+        centre = {(0, 0): on_far + [1.0, 0.0]}                  # this paw's prediction took the far paw already
+        drop_far_paws(coefs, [0], (0,), cands, centre, [far], 8.0, nearer_than_own=not always)
+        return cands[0, 0].n
+    assert kept(always=False) == 2 and kept(always=True) == 1
