@@ -122,8 +122,11 @@ class TrackParams:
     snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already
     snap_radius: float = 5.0           # unused since the click refinement (kept: stored runs name it)
     # full: a candidate's paw pixels nearer the far side's paw's projected tip than the candidate's own superpixel
-    # are dropped before its tip is found (labrig.track.detect: the near and far paw's blobs merged under the body)
-    far_split: bool = False
+    # (and not below that tip) are dropped before its tip is found (labrig.track.detect: the near and far paw's
+    # blobs merged under the body). Tuning, 200 frames, minor errors per 1000 off -> on: brown-grey-gallop seeds
+    # 1, 3: 140 / 145 -> 55 / 70; white-grey-fast 1, 2: 130 / 15 -> 105 / 15; brown-green-trot 1, 2: 45 / 15 ->
+    # 45 / 0; brown-dark-trot 1, 2: 10 / 5 -> 10 / 5 (corrections unchanged)
+    far_split: bool = True
     far_paw_always: bool = False       # full: a candidate within far_paw_px of a far paw is dropped even when it is
     #                                    nearer this paw's window centre (that centre follows a far paw once taken)
 
