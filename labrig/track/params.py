@@ -135,6 +135,12 @@ class TrackParams:
     # 1, 3: 140 / 145 -> 55 / 70; white-grey-fast 1, 2: 130 / 15 -> 105 / 15; brown-green-trot 1, 2: 45 / 15 ->
     # 45 / 0; brown-dark-trot 1, 2: 10 / 5 -> 10 / 5 (corrections unchanged)
     far_split: bool = True
+    # full: the smoothing leaves a point it would move by more than the first and less than the second (px) as it
+    # is: a kink at lift-off or landing, not jitter or a jump (labrig.track.smooth). Tuning, seed 1, 120 frames, 2D
+    # median / minor errors per 1000, off -> on: agouti-green-gallop 0.59 / 33.3 -> 0.38 / 33.3, brown-grey-gallop
+    # 1.18 / 50 -> 0.97 / 50, brown-dark-trot 0.36 / 16.7 -> 0.32 / 16.7 (smoothing off: 0.41 / 41.7, 1.02 / 58.3,
+    # 0.37 / 16.7; (0.7, 3.0): the same as (1.0, 4.0) within 0.01 px). None: every point smoothed
+    smooth_keep_px: tuple[float, float] | None = (1.0, 4.0)
     far_paw_always: bool = False       # full: a candidate within far_paw_px of a far paw is dropped even when it is
     #                                    nearer this paw's window centre (that centre follows a far paw once taken)
 
@@ -150,6 +156,12 @@ class TrackParams:
             raise TrackingError(f"paw_point must be 'centre' or 'tip', got {self.paw_point!r}")
         if self.smooth_window not in (0, 1) and (self.smooth_window < 3 or self.smooth_window % 2 == 0):
             raise TrackingError("smooth_window must be 0 (off) or odd and >= 3")
+        if self.smooth_keep_px is not None:
+            k = tuple(float(v) for v in self.smooth_keep_px)
+            if len(k) != 2 or not 0 <= k[0] < k[1]:
+                raise TrackingError(f"smooth_keep_px must be None or (jitter, jump) with 0 <= jitter < jump, "
+                                    f"got {self.smooth_keep_px!r}")
+            object.__setattr__(self, "smooth_keep_px", k)
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
             raise TrackingError("median_ksize must be odd and >= 1")
         for name in ("weights_front", "weights_hind"):

@@ -49,7 +49,8 @@ def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: 
     for cams, paws in sides.values():                  # no frame after n: the gaps n itself ends
         fill_gaps(run, coefs, params, n, cams, paws, last=True)
     if params.smooth_window >= 3:
-        changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start)
+        keep = None if params.smooth_keep_px is None else tuple(params.smooth_keep_px)
+        changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start, keep=keep)
         for cams, paws in sides.values():
             for paw in paws:
                 frames = np.flatnonzero(changed[:, cams, paw].any(axis=1))

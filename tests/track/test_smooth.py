@@ -51,3 +51,33 @@ def test_the_smoothing_window_parameter_is_checked():
     assert TrackParams().smooth_window == 5 and TrackParams(smooth_window=0).smooth_window == 0
     with pytest.raises(TrackingError, match="smooth_window"):
         TrackParams(smooth_window=4)
+
+
+def test_a_kink_at_lift_off_keeps_its_points_and_jitter_and_jumps_are_still_mended():
+    t = np.arange(30.0)
+    u = np.where(t < 12, 100.0 - 2 * t, 76.0 + 10 * (t - 12))     # stance at the belt's speed, then a swing
+    xy, st = _one(u, [S["detected"]] * 30)
+    smooth_tracks(xy, st, 5)
+    assert np.abs(xy[:, 0, 0, 0] - u).max() > 1.5                 # the quadratic cuts the corner
+    xy, st = _one(u, [S["detected"]] * 30)
+    smooth_tracks(xy, st, 5, keep=(1.0, 4.0))
+    assert np.abs(xy[:, 0, 0, 0] - u).max() <= 1.0 * np.sqrt(1.25) + 1e-9
+    jumped = u.copy(); jumped[20] += 16.0                         # a one-frame jump is still halved
+    xy, st = _one(jumped, [S["detected"]] * 30)
+    smooth_tracks(xy, st, 5, keep=(1.0, 4.0))
+    assert abs(xy[20, 0, 0, 0] - u[20]) < 9.0
+    rng = np.random.default_rng(1)
+    noisy = u + rng.normal(0, 0.3, 30)                            # jitter is still smoothed
+    xy, st = _one(noisy, [S["detected"]] * 30)
+    changed = smooth_tracks(xy, st, 5, keep=(1.0, 4.0))
+    assert changed[:8, 0, 0].all() and changed[16:, 0, 0].all()
+
+
+def test_the_kept_band_parameter_is_checked():
+    from labrig.errors import TrackingError
+    from labrig.track.params import TrackParams
+    assert TrackParams().smooth_keep_px == (1.0, 4.0)
+    assert TrackParams(smooth_keep_px=[0.5, 3]).smooth_keep_px == (0.5, 3.0)
+    assert TrackParams(smooth_keep_px=None).smooth_keep_px is None
+    with pytest.raises(TrackingError, match="smooth_keep_px"):
+        TrackParams(smooth_keep_px=(4.0, 1.0))
