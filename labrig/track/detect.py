@@ -97,9 +97,9 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
         pixels = paw_px if paw_px is not None else \
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
-    far_d2 = _far_d2(pixels.shape, x0, y0, avoid) if pixels is not None else None
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
-                                kind=params.paw_point, pixels=_own_pixels(pixels, st, int(k), x0, y0, far_d2),
+                                kind=params.paw_point,
+                                pixels=_own_pixels(pixels, st, int(k), x0, y0, _near(avoid, st, int(k), radius)),
                                 tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None,
                                 split=params.tip_split)
                    for k in best])
@@ -111,6 +111,17 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
                 uv[i, 1] = edge + y0
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
+
+
+def _near(avoid: np.ndarray | None, st: ft.SuperpixelStats, k: int, reach: float) -> np.ndarray | None:
+    """The ``avoid`` points (other paws' tips) within ``reach`` (the paw's length) of superpixel k: a paw
+    farther away than that cannot be merged with k's paw, and cutting toward it only moved a right tip
+    (labrig demo's trial, frame 82: a far tip 43 px away took 6.6 px off the hind paw's tip)."""
+    if avoid is None or not len(avoid):
+        return None
+    a = np.asarray(avoid, float)
+    keep = np.hypot(a[:, 0] - st.u[k], a[:, 1] - st.v[k]) <= reach
+    return a[keep] if keep.any() else None
 
 
 def _far_d2(shape: tuple[int, int], x0: int, y0: int, avoid: np.ndarray | None) -> np.ndarray | None:
@@ -131,9 +142,12 @@ def _far_d2(shape: tuple[int, int], x0: int, y0: int, avoid: np.ndarray | None) 
 
 
 def _own_pixels(pixels: np.ndarray | None, st: ft.SuperpixelStats, k: int, x0: int, y0: int,
-                far_d2: np.ndarray | None) -> np.ndarray | None:
-    """``pixels`` without those nearer another paw's tip (``far_d2``) than superpixel k's centre."""
-    if pixels is None or far_d2 is None:
+                avoid: np.ndarray | None) -> np.ndarray | None:
+    """``pixels`` without those nearer another paw's tip (``avoid``, not below it) than superpixel k's centre."""
+    if pixels is None:
+        return pixels
+    far_d2 = _far_d2(pixels.shape, x0, y0, avoid)
+    if far_d2 is None:
         return pixels
     H, W = pixels.shape
     d_k = (np.arange(W, dtype=np.float32)[None, :] + (x0 - st.u[k])) ** 2 + \

@@ -96,3 +96,34 @@ def test_a_candidate_on_the_far_paw_is_dropped_even_when_the_window_centre_follo
         drop_far_paws(coefs, [0], (0,), cands, centre, [far], 8.0, nearer_than_own=not always)
         return cands[0, 0].n
     assert kept(always=False) == 2 and kept(always=True) == 1
+
+
+def test_a_far_tip_beyond_a_paw_length_does_not_cut_the_candidate():
+    from labrig.track.detect import _near
+    from labrig.track.features import SuperpixelStats
+    z = np.zeros(1)
+    st = SuperpixelStats(count=z, g=z, h=z, r=z, u=np.array([100.0]), v=np.array([50.0]), vmax=z)
+    got = _near(np.array([[130.0, 50.0], [160.0, 50.0]]), st, 0, 40.0)
+    assert got is not None and got.tolist() == [[130.0, 50.0]]
+    assert _near(np.array([[160.0, 50.0]]), st, 0, 40.0) is None
+
+
+def test_the_demo_trials_hind_paw_is_not_cut_by_a_far_paw_43_px_away():
+    """labrig demo's trial (held-out agouti-grey-walk seed 1): at frame 82 the right hind paw's projected tip,
+    43 px from the left hind paw, cut the left cameras' hind-paw outline; its tip moved 6.6 px, the prediction
+    flew ahead and the paw was lost for frames 83-108 (2 major errors). Not so with the cut limited to a paw's
+    length around the candidate."""
+    from labrig.sim.rig import SimRig
+    from labrig.track.pipeline import TrackingSession
+    from labrig.track.source import as_source
+    from labrig.conventions import PAWS
+    rig = SimRig(seed=1, n_frames=92, family="agouti-grey-walk")
+    t = rig.truth
+    rows = ["camera,paw,frame,x,y"] + [f"{c + 1},{paw},0,{t.uv[0, c, p, 0]:.2f},{t.uv[0, c, p, 1]:.2f}"
+                                       for c in range(4) for p, paw in enumerate(PAWS) if paw.endswith(rig.sides[c])]
+    ses = TrackingSession(as_source(rig), "\n".join(rows) + "\n", method="full")
+    for _ in range(ses.next_frame, 92):
+        ses.step({})
+    run = ses.finish()
+    err = np.linalg.norm(run.xy[80:92, 2:, 3] - t.uv[80:92, 2:, 3], axis=-1)
+    assert np.all(err <= 15.0), np.round(err, 1)
