@@ -231,7 +231,9 @@ class Tracker(SideResolution):
             colliding = self._guide_windows(n, cams, front, hind, pred3, centre)
             self._recovery_windows(cams, (front, hind), pred3, centre)
             far = self._far_positions(n, (front, hind), pred3) if self.method == "full" else []
-            cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam], far)
+            far_uv = {cam: project(self.coefs[cam], np.array(far)) if far and self.params.far_split else None
+                      for cam in cams}                           # each camera's far tips, for both its paws
+            cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam], far_uv[cam])
                      for cam in cams for paw in (front, hind)}
             if self.method == "full" and self.params.far_paw_px is not None:
                 drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px,
@@ -321,7 +323,7 @@ class Tracker(SideResolution):
                 pred3[paw] = at        # the pairs are judged against where it is searched for, not the drift
 
     def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool,
-                far: list) -> Candidates | None:
+                avoid: np.ndarray | None) -> Candidates | None:
         params = self.params
         front = paw_is_front(PAWS[paw])
         weights = params.weights_front if front else params.weights_hind
@@ -338,7 +340,7 @@ class Tracker(SideResolution):
                       forward=self.forward[cam], n_segments=nseg,
                       widen=params.recover_widen if self._searching(paw) and params.recover_widen > 1.0 else 1.0,
                       appearance=self._detect_appearance(), cam=cam,
-                      avoid=project(self.coefs[cam], np.array(far)) if far and params.far_split else None)
+                      avoid=avoid)
 
     def _detect_appearance(self) -> Appearance | None:
         """The appearance detection uses: the learned one, with the shade-tolerant pixel test (labrig.track.shade)."""
