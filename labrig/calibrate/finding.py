@@ -20,13 +20,14 @@ its centre cannot be trusted), "no ball found", "rejected by leave-one-out".
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
 from labrig.calibrate.seedcam import pinhole_from_seeds
-from labrig.calibrate.shading import shading_offset
+from labrig.calibrate.shading import fit_lit_ball, shading_offset
 from labrig.geometry.dlt import decompose_dlt, project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt, leave_one_out
 from labrig.errors import CalibrationError
@@ -48,6 +49,39 @@ UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-
 def _size_ok(found: float, predicted: float) -> bool:
     """A found outline's radius agrees with the predicted one (RADIUS_TOL, RADIUS_TOL_PX)."""
     return abs(found - predicted) <= max(RADIUS_TOL * predicted, RADIUS_TOL_PX)
+
+
+MODEL_RMS = 0.08
+"""A lit-ball model fit is a ball when its misfit (grey levels RMS) is below 8% of the ball's contrast."""
+MODEL_BELOW = 0.92
+"""The model is tried where the outline found is smaller than 0.92 of the predicted radius (lit caps:
+0.7-0.87 of it; half of all balls are a little smaller than predicted, and the model costs ~0.2 s)."""
+MODEL_GROW = 1.3
+"""The lit-ball model's radius may be up to 1.3x the predicted one (the prediction itself rests on outlines)."""
+MODEL_MOVE = 0.12
+"""The model's centre replaces the outline's when they are more than 0.12 radius apart (a lit cap's
+centre is 0.2-0.5 radius off the ball's; on evenly lit balls the two agree within ~0.05 radius)."""
+
+
+def _look(img: np.ndarray, p, r: float, search: float):
+    """The ball of radius about r near p: the outline fit, and where that finds an outline smaller
+    than predicted, the model of the lit, blurred ball (labrig.calibrate.shading.fit_lit_ball).
+
+    A ball lit from one side in dim light on a dark column shows a lit cap: a round outline
+    smaller than the ball, with a strong edge at the terminator, off the ball's centre toward
+    the light (tuning scene 1735: 0.7-0.86 of the radius, 1-2.5 px off at 7 and 12 px). At 12 px
+    the radius check rejected it; at 7 px the size from the seeds was itself 0.83-0.92 of the
+    ball and the caps passed, 1.6-2.5 px off. A circle of the known radius through the dim rim
+    was still ~1.6 px off at 7 px; the model has the cap and the ball's dim rest, and put the
+    same balls 0.02-0.3 px from their centres."""
+    b = find_ball(img, p, r, search, radius_sd=0.12)
+    if b.status != "ok" or b.radius >= MODEL_BELOW * r or np.linalg.norm(b.centre - p) > search + 0.5 * r:
+        return b
+    f = fit_lit_ball(img, p, r, span=max(search, 1.5), grow=MODEL_GROW)
+    if (f.ok and f.rms <= MODEL_RMS * f.contrast
+            and np.linalg.norm(f.centre - b.centre) > MODEL_MOVE * f.radius):
+        return dataclasses.replace(b, centre=f.centre, radius=f.radius, by_model=True)
+    return b
 
 
 def px_per_mm(L: np.ndarray, xyz: np.ndarray, eps: float = 0.1) -> np.ndarray:
@@ -103,19 +137,21 @@ def seed_diameter(img: np.ndarray, seeds: np.ndarray, scale: np.ndarray) -> floa
     """The ball diameter (mm) the seeds agree on, NaN when no seed shows a ball.
 
     Each seed offers its round outlines (labrig.calibrate.balls.ball_sizes_at), in mm by the
-    seeds' camera's local scale; the size most seeds offer is the ball's, and of sizes offered
-    equally often the largest (a lit cap is offered with the ball, never larger than it; the
-    stud under a small ball is not round and seldom offered). One seed's median of the
-    offers near the chosen size is the estimate."""
-    offers = []                                   # (seed, diameter mm)
+    seeds' camera's local scale, and votes for the largest of them: a lit cap is offered inside
+    its ball, never larger (the stud under a small ball is not round and seldom offered). The
+    size most seeds vote for is the ball's, the largest on a tie; the median of those votes is
+    the estimate. (Counting every offer instead, the caps won wherever some seeds saw only the
+    cap: tuning scene 1735 at 12 and 7 px, 0.57-0.64 of the diameter; 1717 and 13 at 7 px.)"""
+    votes = []
     for m in np.flatnonzero(np.all(np.isfinite(seeds), axis=1)):
-        offers += [(m, 2.0 * b.radius / scale[m]) for _, b in ball_sizes_at(img, seeds[m])]
-    if not offers:
+        offers = [2.0 * b.radius / scale[m] for _, b in ball_sizes_at(img, seeds[m])]
+        if offers:
+            votes.append(max(offers))
+    if not votes:
         return float("nan")
-    seed_of = np.array([m for m, _ in offers])
-    d = np.array([v for _, v in offers])
+    d = np.array(votes)
     near = np.abs(np.log(d[:, None] / d[None])) <= np.log1p(SIZE_AGREE)          # (n, n)
-    support = np.array([len(set(seed_of[near[i]])) for i in range(len(d))])
+    support = near.sum(axis=1)
     best = max(np.flatnonzero(support == support.max()), key=lambda i: d[i])
     return float(np.median(d[near[best]]))
 
@@ -148,7 +184,7 @@ def _check_seeds(obj, seeds, uv, radius, status, image_size) -> None:
         uv[worst], radius[worst], status[worst] = seeds[worst], np.nan, "marked"
 
 
-def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
+def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, by_model,
                    which=("marked+snapped", "marked")) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
@@ -169,9 +205,9 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         tol = max(SNAP_TOL_PX, 4.0 * spread)
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
-        b = find_ball(img, p, r, max(1.5, 0.3 * r), radius_sd=0.12)
+        b = _look(img, p, r, max(1.5, 0.3 * r))
         if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= tol:
-            uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
+            uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
         else:
             uv[m], radius[m] = np.nan, np.nan
             status[m] = "occluded" if b.status == "occluded" else "no ball found"
@@ -222,7 +258,7 @@ def _predict(obj, uv, radius, diam, d_seeds, image_size):
     return pred, 0.5 * diam * scale, others.min(axis=1)
 
 
-def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image_size) -> int:
+def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image_size, by_model) -> int:
     """One round over every marker not yet known: nearest to the known markers first, the camera
     refitted after every GROW_BATCH found; once the camera no longer needs them, clicks that did
     not snap are looked for at their prediction (a click 4.7 px off bent the camera at the far end
@@ -232,7 +268,7 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
     added = 0
     while todo:
         if "marked" in status and np.all(np.isfinite(uv), axis=1).sum() > PINHOLE_BELOW:
-            _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, which=("marked",))
+            _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, by_model, which=("marked",))
         pred, r_pred, near = _predict(obj, uv, radius, diam, d_seeds, image_size)
         known = np.all(np.isfinite(uv), axis=1)
         gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
@@ -245,9 +281,9 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
                 status[m] = "outside image"
                 continue
             search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
-            b = find_ball(img, p, r, search, radius_sd=0.12)
+            b = _look(img, p, r, search)
             if b.status == "ok" and _size_ok(b.radius, r):
-                uv[m], radius[m], status[m] = b.centre, b.radius, "found"
+                uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "found", b.by_model
                 new.append(m)
             else:
                 status[m] = "occluded" if b.status == "occluded" else "no ball found"
@@ -282,6 +318,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     uv = np.full((M, 2), np.nan)
     radius = np.full(M, np.nan)
     status = ["no ball found"] * M
+    by_model = np.zeros(M, bool)
     # 1. the seeds: the ball at each click, its size unknown unless the object file gives it
     L0 = _camera(obj, seeds, (W, H))
     scale = px_per_mm(L0, obj)
@@ -298,11 +335,11 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     for m in np.flatnonzero(marked):
         r = 0.5 * diam[m] * scale[m]
         snap = max(SNAP_MIN_PX, SNAP_RADII * r)
-        b = find_ball(img, seeds[m], r, search=snap, radius_sd=0.12)
+        b = _look(img, seeds[m], r, snap)
         # the search bounds the outline's start, not where its fit ends: a fit that wandered off
         # the click (tuning scene 7: 11 px, onto a column) is not a snap
         if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - seeds[m]) <= snap + 0.5:
-            uv[m], radius[m], status[m] = b.centre, b.radius, "marked+snapped"
+            uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
         else:
             uv[m], status[m] = seeds[m], "marked"
     _check_seeds(obj, seeds, uv, radius, status, (W, H))
@@ -310,17 +347,18 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
     rounds = 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
-        if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H)) == 0:
+        if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H), by_model) == 0:
             break
-    _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H))
+    _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model)
     balls = np.array([s in ("found", "marked+snapped") for s in status])
-    if shaded and balls.sum() >= MIN_MARKERS:
+    outline = balls & ~by_model             # a lit-ball model's centre has no outline bias to take off
+    if shaded and outline.sum() >= MIN_MARKERS:
         # the bias is the camera's (its balls share the light): the median of the balls' offsets,
         # which keeps one ball's model misfit (a column behind it, a hard-edged render) out
-        fits = [shading_offset(img, uv[m], radius[m]) for m in np.flatnonzero(balls)]
+        fits = [shading_offset(img, uv[m], radius[m]) for m in np.flatnonzero(outline)]
         offsets = np.array([f.offset for f in fits if f.ok])
         if len(offsets) >= MIN_MARKERS:
-            uv[balls] -= np.median(offsets, axis=0)
+            uv[outline] -= np.median(offsets, axis=0)
     if balls.any():
         uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
@@ -335,4 +373,4 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
                 break
             worst = max(cand, key=lambda m: loo["t2"][m])
             uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
-    return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds}
+    return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds, "by_model": by_model}

@@ -164,3 +164,66 @@ def shading_offset(image_f: np.ndarray, centre, radius: float, blur0: float = 0.
     offset = b.centre - q[:2]
     ok = bool(b.status == "ok" and np.linalg.norm(offset) <= MAX_OFFSET * max(1.0, 0.1 * r0))
     return ShadedFit(offset if ok else np.zeros(2), float(q[2]), float(np.exp(q[3])), _light(q[4], q[5]), rms, ok)
+
+
+@dataclasses.dataclass
+class ModelBall:
+    centre: np.ndarray      # (2,) px, the model ball's centre
+    radius: float           # px
+    blur: float             # px
+    rms: float              # grey levels per channel, the model's misfit
+    contrast: float         # grey levels, the ball's lit part against its background
+    ok: bool
+
+
+def fit_lit_ball(image_f: np.ndarray, guess, radius: float, span: float, grow: float = 1.0,
+                 blur0: float = 0.8, max_nfev: int = 30) -> ModelBall:
+    """The centre of a lit, blurred ball near ``guess`` (within ``span`` px) whose radius is
+    between ``radius`` and ``grow`` times it (grow 1: fixed): this module's model (disc +
+    Lambertian shading + a background in angle) fitted to the image.
+
+    A ball lit from one side in dim light shows a lit cap, whose outline is smaller than the
+    ball and off its centre toward the light; the model has the cap and the dim rest of the
+    ball, so its centre is the ball's (labrig.calibrate.finding uses it where the outline fit
+    found a smaller outline than predicted). ``ok`` is False when the window leaves the image
+    or the centre ends on the span's bound."""
+    c0 = np.asarray(guess, float)
+    r0 = float(radius)
+    r1 = r0 * max(1.0, grow)
+    fail = ModelBall(c0, r0, blur0, float("nan"), 0.0, False)
+    ring = max(2.0, 2.5 * blur0 + 1.0)
+    half = int(np.ceil(r1 + span + ring + 3.0 * blur0 + 3))
+    H, W = image_f.shape[:2]
+    ix, iy = int(round(c0[0])), int(round(c0[1]))
+    x0, y0 = ix - half, iy - half
+    if x0 < 0 or y0 < 0 or ix + half + 1 > W or iy + half + 1 > H or r0 < 1.5:
+        return fail
+    win = image_f[y0:iy + half + 1, x0:ix + half + 1]
+    gy, gx = np.mgrid[0:win.shape[0], 0:win.shape[1]]
+    lc = c0 - [x0, y0]
+    mask = np.hypot(gx - lc[0], gy - lc[1]) <= r1 + span + ring
+    ss = 4 if r0 < 8 else (3 if r0 < 16 else 2)
+    mod = _Model(win, mask, ss)
+    free = r1 > r0 * 1.001
+
+    def full(q):
+        return np.r_[q[:2], q[2], q[3:]] if free else np.r_[q[:2], r0, q[2:]]
+
+    def res(q):
+        return mod.residual(full(q))
+
+    ls0 = float(np.log(max(blur0, 0.3)))
+    rs = (np.sqrt(r0 * r1),) if free else ()
+    starts = [np.array([lc[0] + dx, lc[1] + dy, *rs, ls0, th, ph])
+              for dx in (-0.5 * span, 0.0, 0.5 * span) for dy in (-0.5 * span, 0.0, 0.5 * span)
+              for th in (0.0, 0.8) for ph in (np.arange(4) * np.pi / 2 if th > 0 else (0.0,))]
+    q = min(starts, key=lambda q: float(np.sum(res(q) ** 2)))
+    lo = np.array([lc[0] - span, lc[1] - span, *((r0,) if free else ()), np.log(0.1), -0.2, q[-1] - 2 * np.pi])
+    hi = np.array([lc[0] + span, lc[1] + span, *((r1,) if free else ()), np.log(4.0), np.pi + 0.2, q[-1] + 2 * np.pi])
+    sol = least_squares(res, q, bounds=(lo, hi), x_scale=0.1, diff_step=1e-3, max_nfev=max_nfev)
+    qf = full(sol.x)
+    coef = mod.coef(qf)
+    contrast = float(np.linalg.norm(coef[0] + 0.5 * coef[1] - coef[2]))
+    rms = float(np.sqrt(np.mean(sol.fun ** 2)))
+    at_edge = bool(np.any(np.abs(qf[:2] - lc) > span - 1e-3))
+    return ModelBall(qf[:2] + [x0, y0], float(qf[2]), float(np.exp(qf[3])), rms, contrast, not at_edge)
