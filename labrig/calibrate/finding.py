@@ -59,7 +59,7 @@ MODEL_BELOW = 0.92
 MODEL_GROW = 1.3
 """The lit-ball model's radius may be up to 1.3x the predicted one (the prediction itself rests on outlines)."""
 MODEL_MOVE = 0.12
-"""The model's centre replaces the outline's when they are more than 0.12 radius apart (a lit cap's
+"""The model's centre replaces the outline's when they are more than 0.12 (predicted) radius apart (a lit cap's
 centre is 0.2-0.5 radius off the ball's; on evenly lit balls the two agree within ~0.05 radius)."""
 
 
@@ -78,9 +78,13 @@ def _look(img: np.ndarray, p, r: float, search: float):
     if b.status != "ok" or b.radius >= MODEL_BELOW * r or np.linalg.norm(b.centre - p) > search + 0.5 * r:
         return b
     f = fit_lit_ball(img, p, r, span=max(search, 1.5), grow=MODEL_GROW)
-    if (f.ok and f.rms <= MODEL_RMS * f.contrast
-            and np.linalg.norm(f.centre - b.centre) > MODEL_MOVE * f.radius):
+    if np.linalg.norm(f.centre - b.centre) <= MODEL_MOVE * r:
+        return b                                  # the model agrees with the outline
+    if f.ok and f.rms <= MODEL_RMS * f.contrast:
         return dataclasses.replace(b, centre=f.centre, radius=f.radius, by_model=True)
+    # a small outline the model does not explain either (low-contrast balls: tuning scene 3 at 7 px,
+    # misfit 10-30% of the contrast, the model's centre 1-2.5 px off): the outline, as before; not
+    # using them lost 20% of the balls of two cameras
     return b
 
 
