@@ -188,14 +188,15 @@ def _check_seeds(obj, seeds, uv, radius, status, image_size) -> None:
         uv[worst], radius[worst], status[worst] = seeds[worst], np.nan, "marked"
 
 
-def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, by_model,
-                   which=("marked+snapped", "marked")) -> None:
+def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
+                   which=("marked+snapped", "marked"), by_model=None) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
     behind it), is looked for again at that prediction. If no ball fits there, the seed is not
     used (status "occluded" / "no ball found", like any marker): a click is 1-3 px off where a
     found ball is ~0.1 px, and one such click was the worst error of a camera (tuning scene 3).
-    which: the seed statuses checked."""
+    which: the seed statuses checked; by_model (M,) bool: set where the centre is a lit-ball model's."""
+    by_model = np.zeros(len(obj), bool) if by_model is None else by_model
     for m in [k for k in range(len(obj)) if status[k] in which]:
         others = uv.copy()
         others[m] = np.nan
@@ -272,7 +273,7 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
     added = 0
     while todo:
         if "marked" in status and np.all(np.isfinite(uv), axis=1).sum() > PINHOLE_BELOW:
-            _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, by_model, which=("marked",))
+            _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, ("marked",), by_model)
         pred, r_pred, near = _predict(obj, uv, radius, diam, d_seeds, image_size)
         known = np.all(np.isfinite(uv), axis=1)
         gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
@@ -353,7 +354,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
         if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H), by_model) == 0:
             break
-    _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model)
+    _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model=by_model)
     balls = np.array([s in ("found", "marked+snapped") for s in status])
     outline = balls & ~by_model             # a lit-ball model's centre has no outline bias to take off
     if shaded and outline.sum() >= MIN_MARKERS:
