@@ -8,7 +8,8 @@ finding: the seed markers (clicked, >= 6) fit a camera; it predicts every
 other marker's position and apparent size (ball diameter from the object
 file, else estimated from the seeds); each prediction is searched for in a
 window scaled to it (labrig.calibrate.balls.find_ball: outline fit, not an
-intensity centroid); the camera is refitted with what was found and the
+intensity centroid; where the outline is smaller than predicted, a lit cap, the
+model of the lit ball of labrig.calibrate.shading); the camera is refitted with what was found and the
 rest is predicted again, until nothing more is added. Last, leave-one-out
 rejects found markers whose position the others do not support (a ball
 taken for its neighbour).
