@@ -141,8 +141,6 @@ class TrackParams:
     # 1.18 / 50 -> 0.97 / 50, brown-dark-trot 0.36 / 16.7 -> 0.32 / 16.7 (smoothing off: 0.41 / 41.7, 1.02 / 58.3,
     # 0.37 / 16.7; (0.7, 3.0): the same as (1.0, 4.0) within 0.01 px). None: every point smoothed
     smooth_keep_px: tuple[float, float] | None = (1.0, 4.0)
-    far_paw_always: bool = False       # full: a candidate within far_paw_px of a far paw is dropped even when it is
-    #                                    nearer this paw's window centre (that centre follows a far paw once taken)
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):

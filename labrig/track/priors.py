@@ -70,7 +70,7 @@ class LateralPrior:
 
 
 def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], cands: dict,
-                  centre: dict, far_xyz: list[Vec], far_px: float, nearer_than_own: bool = True) -> None:
+                  centre: dict, far_xyz: list[Vec], far_px: float) -> None:
     """Drop (in ``cands``) candidates that are the other side's paws seen under the body.
 
     A paw hidden behind the chest leaves the far side's paw, visible under the
@@ -79,8 +79,7 @@ def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], can
     the 3D rules do not see it; in the image it sits where the far paw's own
     filter projects. A candidate within ``far_px`` of a far paw's projected
     position (``far_xyz``), and nearer to it than to this paw's window centre,
-    is not this paw (``nearer_than_own`` False: whatever its distance to the window centre, which follows
-    the far paw once this paw has taken it for a frame).
+    is not this paw.
     """
     if not far_xyz:
         return
@@ -92,6 +91,6 @@ def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], can
                 continue
             d_far = np.linalg.norm(cd.uv[:, None] - far_uv[None], axis=-1).min(axis=1)
             d_own = np.linalg.norm(cd.uv - centre[cam, paw], axis=1)
-            keep = ~((d_far < far_px) & ((d_far < d_own) | (not nearer_than_own)))
+            keep = ~((d_far < far_px) & (d_far < d_own))
             if not keep.all():
                 cands[cam, paw] = Candidates(cd.uv[keep], cd.score[keep], cd.colour[keep])

@@ -236,8 +236,7 @@ class Tracker(SideResolution):
             cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam], far_uv[cam])
                      for cam in cams for paw in (front, hind)}
             if self.method == "full" and self.params.far_paw_px is not None:
-                drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px,
-                              not self.params.far_paw_always)
+                drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px)
             if three_d:
                 self._choose_and_resolve(n, side, cams, front, hind, cands, centre, pred3, colliding, given)
             else:

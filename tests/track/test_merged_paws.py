@@ -80,24 +80,6 @@ def test_the_tracker_gives_detection_the_far_paws_tips_when_far_split_is_on(monk
     assert all(a is None for a in _avoids({"far_split": False}, monkeypatch))
 
 
-def test_a_candidate_on_the_far_paw_is_dropped_even_when_the_window_centre_followed_it():
-    from labrig.geometry.dlt import project
-    from labrig.track.detect import Candidates
-    from labrig.track.priors import drop_far_paws
-
-    from .synth import SynthRig
-    coefs = SynthRig(n_frames=2).calibration.coefs
-    far = np.array([20.0, 10.0, 0.0])
-    on_far, elsewhere = project(coefs[0], far) + [3.0, 0.0], project(coefs[0], far) + [40.0, 0.0]
-
-    def kept(always):
-        cands = {(0, 0): Candidates(np.array([on_far, elsewhere]), np.zeros(2), np.zeros((2, 3)))}
-        centre = {(0, 0): on_far + [1.0, 0.0]}                  # this paw's prediction took the far paw already
-        drop_far_paws(coefs, [0], (0,), cands, centre, [far], 8.0, nearer_than_own=not always)
-        return cands[0, 0].n
-    assert kept(always=False) == 2 and kept(always=True) == 1
-
-
 def test_a_far_tip_beyond_a_paw_length_does_not_cut_the_candidate():
     from labrig.track.detect import _near
     from labrig.track.features import SuperpixelStats
