@@ -141,9 +141,17 @@ class TrackParams:
     # 1.18 / 50 -> 0.97 / 50, brown-dark-trot 0.36 / 16.7 -> 0.32 / 16.7 (smoothing off: 0.41 / 41.7, 1.02 / 58.3,
     # 0.37 / 16.7; (0.7, 3.0): the same as (1.0, 4.0) within 0.01 px). None: every point smoothed
     smooth_keep_px: tuple[float, float] | None = (1.0, 4.0)
+    # full: a side's choice is judged against the other side's paws where they were resolved at this frame (seen
+    # in a camera), not their predictions (labrig.track.resolve; session 10)
+    rivals_resolved: bool = True
+    # full: a paw hidden in both cameras is predicted, in each camera, where it was one stride before (plus the
+    # drift) when that camera's track of it over the last hidden_stride_history frames repeats with a period
+    # within this many px (labrig.track.stride), else by the stride template; None: the template only (session 10)
+    hidden_stride_rms: float | None = 4.0
+    hidden_stride_history: int = 120
 
     def __post_init__(self) -> None:
-        for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
+        for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history", "hidden_stride_history"):
             if getattr(self, name) < 1:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")
         if self.appearance_update_at < 0:

@@ -51,6 +51,7 @@ class SideResolution:
     """The per-side choice and resolution of labrig.track.tracker.Tracker (a mixin: the state is the tracker's)."""
 
     params: TrackParams
+    method: str
     run: TrackingRun
     coefs: np.ndarray
     coasting: dict[int, int]
@@ -79,7 +80,15 @@ class SideResolution:
 
     def _choose_and_resolve(self, n: int, side: str, cams: list[int], front: int, hind: int, cands: dict,
                             centre: dict, pred3: dict, colliding: dict[int, bool], given: dict) -> None:
-        ctx = {paw: self._context(side, paw, front, hind, pred3) for paw in (front, hind)}
+        known = dict(pred3)
+        if self.params.rivals_resolved and self.method == "full":          # the ablations stay the paper's
+            # the other side's paws already resolved at this frame (seen in a camera): where they are, not
+            # where their filters predicted them (a hidden paw's prediction drifts onto the far paw's blob)
+            for q in range(4):
+                x = self.run.xyz[n, q].astype(float)
+                if q not in (front, hind) and not self.coasting[q] and np.all(np.isfinite(x)):
+                    known[q] = x
+        ctx = {paw: self._context(side, paw, front, hind, known) for paw in (front, hind)}
         choice = {paw: self._choose(cams, paw, cands, ctx[paw], colliding) for paw in (front, hind)}
         cf, ch = choice[front], choice[hind]
         if cf is not None and ch is not None and np.linalg.norm(cf.xyz - ch.xyz) < self.params.exclusive_mm:

@@ -21,9 +21,12 @@ from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior
 from labrig.track.splines import SplineFit, fit_best
+from labrig.track.stride import StrideRepeat, stride_repeat
 from labrig.store.tracks import STATUS, TrackingRun
 
 Fitted = tuple[SplineFit, int]          # the fit and the last history frame it was fitted on
+HiddenFit = tuple[SplineFit | StrideRepeat, int]   # ... or the paw's own stride repeated
+STRIDE_MIN_FRAMES = 12                  # a stride is at least this many frames (250 Hz: a mouse at <= 20 Hz)
 Key = tuple[int, int]                   # (camera index, paw index)
 
 
@@ -36,12 +39,14 @@ class SplineGuide:
         self.detectors = {cam: col.TypeIIDetector(params.collision_threshold, params.collision_hysteresis,
                                                   params.start_frame_collision) for cam in range(len(camera_names))}
         self.type2: dict[Key, Fitted] = {}          # spline of a paw while its camera sees a type II collision
-        self.hidden_fits: dict[Key, Fitted | None] = {}   # spline of a paw hidden in both cameras
+        self.hidden_fits: dict[Key, HiddenFit | None] = {}   # spline of a paw hidden in both cameras
 
     # -- fitting ---------------------------------------------------------------------------------
-    def fit_history(self, run: TrackingRun, cam: int, paw: int, end: int, max_rms: float) -> Fitted | None:
-        """(SplineFit, last history frame) of camera cam's track of paw before frame end, or None."""
-        a = max(0, end - self.params.spline_history)
+    @staticmethod
+    def _history(run: TrackingRun, cam: int, paw: int, end: int, length: int) -> np.ndarray:
+        """Camera cam's track of paw over the up to ``length`` frames before frame end: its last unbroken
+        stretch of positions, from the latest correction on."""
+        a = max(0, end - length)
         hist = run.xy[a:end, cam, paw].astype(float)
         good = np.all(np.isfinite(hist), axis=1)
         k = len(good) - (np.argmin(good[::-1]) if not good.all() else len(good))
@@ -50,7 +55,11 @@ class SplineGuide:
         fixed = np.flatnonzero(run.status[a:end, cam, paw] == STATUS["corrected"])
         if len(fixed):
             k = max(k, int(fixed[-1]))
-        hist = hist[k:]
+        return hist[k:]
+
+    def fit_history(self, run: TrackingRun, cam: int, paw: int, end: int, max_rms: float) -> Fitted | None:
+        """(SplineFit, last history frame) of camera cam's track of paw before frame end, or None."""
+        hist = self._history(run, cam, paw, end, self.params.spline_history)
         if self.templates is None or len(hist) < 16:
             return None
         tpl = self.templates["front" if paw_is_front(PAWS[paw]) else "hind"]
@@ -144,6 +153,15 @@ class SplineGuide:
                                                             off_v=float(at[1] - base[1])), n)
 
     # -- hidden in both cameras ------------------------------------------------------------------
+    def _own_stride(self, run: TrackingRun, cam: int, paw: int, end: int) -> HiddenFit | None:
+        """(the paw's own last stride, last history frame) when its track before frame end repeats (params
+        ``hidden_stride_rms``; labrig.track.stride), else None."""
+        if self.params.hidden_stride_rms is None:
+            return None
+        hist = self._history(run, cam, paw, end, self.params.hidden_stride_history)
+        got = stride_repeat(hist, STRIDE_MIN_FRAMES, self.params.hidden_stride_rms, horizon=self.params.fill_gap_frames)
+        return None if got is None else (got, end - 1)
+
     def hidden(self, run: TrackingRun, n: int, cams: list[int], paw: int, coasting: int, kf: KalmanCV,
                lateral: LateralPrior, pred3: dict, centre: dict) -> None:
         """A paw hidden in both cameras follows its stride template, not the Kalman filter's line.
@@ -162,8 +180,8 @@ class SplineGuide:
         pts = []
         for cam in cams:
             if (cam, paw) not in self.hidden_fits:
-                self.hidden_fits[cam, paw] = self.fit_history(run, cam, paw, n - coasting,
-                                                              self.params.hidden_spline_max_rms)
+                self.hidden_fits[cam, paw] = self._own_stride(run, cam, paw, n - coasting) or \
+                    self.fit_history(run, cam, paw, n - coasting, self.params.hidden_spline_max_rms)
             got = self.hidden_fits[cam, paw]
             if got is not None and (cam, paw) not in self.type2:
                 sf, last = got
