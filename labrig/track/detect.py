@@ -30,7 +30,6 @@ if TYPE_CHECKING:
     Superpixels = NumbaSlic | SkimageSlic
 
 CropFn = Callable[[int, int, int, int], "np.ndarray | None"]
-EDGE_MAX_PX = 1.5    # the tip's row from the colours across the outline's edge moves the tip at most this
 
 
 @dataclasses.dataclass
@@ -100,15 +99,8 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
                                 kind=params.paw_point,
                                 pixels=_own_pixels(pixels, st, int(k), x0, y0, _near(avoid, st, int(k), radius)),
-                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None,
-                                split=params.tip_split)
+                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None)
                    for k in best])
-    if params.tip_edge and params.paw_point == "tip":
-        for i in range(uv.shape[0]):
-            ybot = int(round(uv[i, 1] - params.tip_offset_px)) - y0
-            edge = ft.outline_edge(rgb, float(uv[i, 0]) - x0, ybot)
-            if edge is not None and abs(edge + y0 - uv[i, 1]) <= EDGE_MAX_PX:
-                uv[i, 1] = edge + y0
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
 

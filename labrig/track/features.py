@@ -152,7 +152,7 @@ RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False, split: bool = False) -> tuple[float, float]:
+              recentre: bool = False) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -192,8 +192,6 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     blob = comp == np.bincount(own).argmax()
     if pixels is not None and recentre:
         blob = _paw_region(blob, pixels[by0:by1, bx0:bx1], sub == k)
-        if split:
-            blob = _own_paw(blob, sub == k, radius)
     elif pixels is not None:
         cut = blob & pixels[by0:by1, bx0:bx1]
         if cut.sum() >= 4:
@@ -223,40 +221,6 @@ def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.nd
     score = np.bincount(parts[cut & on_k], minlength=n) * (int(cut.sum()) + 1) + np.bincount(parts[cut], minlength=n)
     score[0] = 0
     return parts == int(np.argmax(score))
-
-
-SPLIT_ERODE = 0.2          # _own_paw: erode touching paws apart by up to this share of the paw's length
-SPLIT_CORE = 0.25         # ... into cores each at least this share of the largest
-
-
-def _own_paw(blob: np.ndarray, on_k: np.ndarray, length: float) -> np.ndarray:
-    """The paw that holds superpixel k (``on_k``) when ``blob`` is two touching paws (issue 12 part 2).
-
-    A front and a hind paw touching (type II), or a paw of the other side behind, are one region of paw
-    pixels; its centroid lies between them and the tip moved toward the other paw (2-13 px along the
-    belt on the tuning family agouti-green-gallop, the main part of its dx bias). The region is eroded
-    until it falls apart into two or more large cores (one paw, convex, never does), the cores are grown
-    back inside it, and the one holding most of k's pixels is kept."""
-    m = blob.astype(np.uint8)
-    kernel = np.ones((3, 3), np.uint8)
-    for i in range(1, int(np.clip(SPLIT_ERODE * length, 2, 8)) + 1):
-        m = cv2.erode(m, kernel)
-        n, cores = cv2.connectedComponents(m, connectivity=8)
-        if n <= 2:
-            if n < 2:
-                return blob
-            continue
-        sizes = np.bincount(cores.ravel(), minlength=n)[1:]
-        if (sizes >= SPLIT_CORE * sizes.max()).sum() < 2:
-            continue
-        grown = cores.astype(np.uint8)
-        for _ in range(i + 1):                                          # back inside the region
-            grown = np.where((grown == 0) & blob, cv2.dilate(grown, kernel), grown)
-        hits = np.bincount(grown[on_k & blob], minlength=n)
-        hits[0] = 0
-        keep = int(np.argmax(hits)) if hits.any() else int(np.argmax(np.bincount(grown[blob], minlength=n)[1:]) + 1)
-        return blob & (grown == keep)
-    return blob
 
 
 def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius: float
@@ -292,44 +256,6 @@ def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[f
     if not near.any():
         near = np.abs(xs - u) <= np.abs(xs - u).min()
     return u, float(ys[near].max()) + tip_offset
-
-
-EDGE_ABOVE, EDGE_BELOW = 1, 3       # outline_edge: the rows looked at, from the lowest paw pixel's
-EDGE_MIN_CONTRAST = 0.05            # least angle (rad) between the paw's and the background's RGB
-EDGE_FRINGE_PX = 0.1                # the colour filter's fringe puts the paw's red into the row below the edge:
-#                                     the edge read +0.05 to +0.2 px low at the true outline on the tuning families
-
-
-def outline_edge(rgb: np.ndarray, u: float, ybot: int) -> float | None:
-    """The row (sub-pixel, crop coordinates) of the paw outline's bottom edge at column ``u``, from the colours
-    across it; ``ybot``: the row of the lowest paw pixel there. None when it cannot be told (background too
-    like the paw, the edge too near the crop's border).
-
-    Each pixel from ``EDGE_ABOVE`` rows above ``ybot`` to ``EDGE_BELOW`` rows below it is split into the
-    paw's colour (the two rows above those, any brightness: shading scales a colour) and the background's
-    (the two rows below) by least squares in RGB; the edge lies where the paw's shares sum to
-    (area-based sub-pixel edge, on the two columns either side of ``u``, interpolated). The lowest pixel
-    that passes the paw's colour test is not where the outline is: the last row of the paw, mixed with the
-    background by the colour filter's interpolation, passes or fails by the paw's contrast with it (a
-    constant offset below that pixel left the tuning families' mean dy between -0.6 and +0.5 px).
-    """
-    H, W = rgb.shape[:2]
-    c0 = int(np.floor(u))
-    top, bot = ybot - EDGE_ABOVE - 2, ybot + EDGE_BELOW + 3
-    if c0 < 0 or c0 + 2 > W or top < 0 or bot > H:
-        return None
-    sub = rgb[top:bot, c0:c0 + 2].astype(np.float32)                    # (rows, 2, 3)
-    paw, bg = sub[:2].reshape(-1, 3).mean(0), sub[-2:].reshape(-1, 3).mean(0)
-    npaw, nbg = float(np.linalg.norm(paw)), float(np.linalg.norm(bg))
-    if npaw < 1.0 or nbg < 1.0 or np.arccos(min(1.0, float(paw @ bg) / (npaw * nbg))) < EDGE_MIN_CONTRAST:
-        return None
-    w = 1.0 / np.maximum(np.abs(paw - bg), 8.0)                         # each channel's change counts alike
-    A = np.stack([paw, bg], 1) * w[:, None]                             # (3, 2)
-    share = (sub[2:-2] * w) @ np.linalg.pinv(A).T                       # (rows, 2, 2): paw's and background's
-    on_paw = np.clip(1.0 - share[..., 1], 0.0, 1.0).sum(0)              # (2,) rows' worth of paw per column
-    edge = (ybot - EDGE_ABOVE - 0.5 - EDGE_FRINGE_PX) + on_paw
-    f = u - c0
-    return float((1.0 - f) * edge[0] + f * edge[1])
 
 
 def paw_pixels(g: np.ndarray, h: np.ndarray, r: np.ndarray, ref: ArrayLike, hue_tol: float,

@@ -121,14 +121,6 @@ class TrackParams:
     snap_max_px: float = 3.0           # ... by at most this, inside the clicked paw's own pixels
     snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already
     snap_radius: float = 5.0           # unused since the click refinement (kept: stored runs name it)
-    # the tip's row from the colours across the outline's bottom edge (labrig.track.features.outline_edge, issue
-    # 12 part 2), not the lowest paw pixel + tip_offset_px. Off: on the 7 tuning families (seed 1, 100 frames) it
-    # brought every family's mean dy nearer 0 (-0.31..+0.49 -> -0.22..+0.04 px), but the colour filter's fringes
-    # at a pink-on-dark edge make it jump about a row: brown-dark-trot's 2D median 0.39 -> 0.61 px
-    tip_edge: bool = False
-    # two touching paws' pixels (one region) are split apart before the tip is taken (features._own_paw, issue 12
-    # part 2): their centroid lay between them, the tip pulled 2-13 px toward the other paw (agouti-green-gallop)
-    tip_split: bool = False
     # full: a candidate's paw pixels nearer the far side's paw's projected tip than the candidate's own superpixel
     # (and not below that tip) are dropped before its tip is found (labrig.track.detect: the near and far paw's
     # blobs merged under the body). Tuning, 200 frames, minor errors per 1000 off -> on: brown-grey-gallop seeds
