@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from labrig.track import features as ft
+from labrig.track.mixing import belt_mix
 from labrig.track.appearance import Appearance
 from labrig.track.click import read_click
 from labrig.track.fusion import best_candidates, fuse
@@ -96,10 +97,12 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
         pixels = paw_px if paw_px is not None else \
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
+    mixed = belt_mix(appearance, r, g, b, paw_px) \
+        if params.tip_belt_mix and paw_px is not None and params.paw_point == "tip" else None
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
                                 kind=params.paw_point,
                                 pixels=_own_pixels(pixels, st, int(k), x0, y0, _near(avoid, st, int(k), radius)),
-                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None)
+                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None, mixed=mixed)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)

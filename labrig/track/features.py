@@ -152,7 +152,7 @@ RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False) -> tuple[float, float]:
+              recentre: bool = False, mixed: np.ndarray | None = None) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -201,11 +201,36 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     ys, xs = np.nonzero(blob)
     if recentre and ys.size:
         ys, xs = _centred(xs, ys, (cu - bx0, cv - by0), radius)
+    column = None
+    if mixed is not None and ys.size:
+        column = _mixed_column(xs, ys, mixed[by0:by1, bx0:bx1]) + bx0
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
-    u, v = outline_bottom(xs, ys, tip_offset)
+    u, v = outline_bottom(xs, ys, tip_offset, column)
     return u + x0, v + y0
+
+
+MIX_REACH = 6             # (labrig.track.mixing.REACH_PX) _mixed_column: belt-mixed pixels up to this many px beyond a row's end count
+MIX_MIN_RAMP = 3          # ... when there are at least this many
+
+
+def _mixed_column(xs: np.ndarray, ys: np.ndarray, mixed: np.ndarray) -> float:
+    """The centroid column of the outline's pixels (xs, ys) and the belt-mixed pixels (``mixed``, same
+    coordinates) beside them in their row, within ``MIX_REACH`` px of its end; a row end's mixed pixels count
+    only when there are at least ``MIX_MIN_RAMP`` of them (a blur's ramp: a sharp edge has one at most)."""
+    H, W = mixed.shape
+    out = np.zeros((H, W), bool); out[ys, xs] = True
+    rows = out.any(1)
+    first = np.where(rows, out.argmax(1), W)
+    last = np.where(rows, W - 1 - out[:, ::-1].argmax(1), -1)
+    col = np.arange(W)[None, :]
+    left = mixed & (col < first[:, None]) & (col >= first[:, None] - MIX_REACH)
+    right = mixed & (col > last[:, None]) & (col <= last[:, None] + MIX_REACH)
+    left &= (rows & (left.sum(1) >= MIX_MIN_RAMP))[:, None]
+    right &= (rows & (right.sum(1) >= MIX_MIN_RAMP))[:, None]
+    _, ax = np.nonzero(left | right)
+    return float((xs.sum() + ax.sum()) / (xs.size + ax.size))
 
 
 def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.ndarray:
@@ -244,14 +269,15 @@ def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius:
     return (ys[near], xs[near]) if near.sum() >= 4 else (ys, xs)
 
 
-def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:
+def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float, column: float | None = None
+                   ) -> tuple[float, float]:
     """The tip of a blob given by its pixels: its centroid column, and the lowest row of the
     pixels within a column of it plus ``tip_offset`` (the bottom of the outline below the centre).
 
     (The column of the outline's bottom part alone was measured worse: a camera looking along
     the belt sees the sole's projection under the paw's centroid, not under its lowest edge.)
     """
-    u = float(xs.mean())
+    u = float(xs.mean()) if column is None else column
     near = np.abs(xs - u) <= 1.0
     if not near.any():
         near = np.abs(xs - u) <= np.abs(xs - u).min()

@@ -135,6 +135,11 @@ class TrackParams:
     smooth_keep_px: tuple[float, float] | None = (1.0, 4.0)
     far_paw_always: bool = False       # full: a candidate within far_paw_px of a far paw is dropped even when it is
     #                                    nearer this paw's window centre (that centre follows a far paw once taken)
+    # learned appearance: the tip's column counts the outline's belt-mixed pixels too (labrig.track.mixing: under
+    # exposure blur the leg side's ramp passes the pixel test further than the belt side's, and the tip fell behind).
+    # Tuning brown-blue-blur seeds 1, 2, 300 frames, off -> on: 2D median 0.73 / 0.50 -> 0.59 / 0.60 px, worst paw
+    # bias 0.64 / 0.20 -> 0.56 / 0.40 px, minor per 1000 33.3 / 20.0 -> 30.0 / 23.3
+    tip_belt_mix: bool = True
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
