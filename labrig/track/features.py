@@ -211,7 +211,7 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     return u + x0, v + y0
 
 
-MIX_REACH = 6             # (labrig.track.mixing.REACH_PX) _mixed_column: belt-mixed pixels up to this many px beyond a row's end count
+MIX_REACH = 6             # _mixed_column: belt-mixed pixels up to this many px beyond a row's end count (mixing.REACH_PX)
 MIX_MIN_RAMP = 3          # ... when there are at least this many
 
 
