@@ -78,5 +78,7 @@ def test_a_belt_like_fur_or_a_shadow_is_no_paw_mix():
     img[:20, 10:20] = 0.5 * np.asarray(LEG) + 0.5 * np.asarray(BELT)                 # the leg's edge on the belt
     img[:20, 20:30] = 0.6 * np.asarray(BELT)                                          # a shadow on the belt
     img[:20, 30:] = 0.5 * np.asarray((46, 40, 40)) + 0.5 * np.asarray(PAW)           # a paw-black fur mix
-    mix = belt_mix(A, img[..., 0], img[..., 1], img[..., 2], paw_px)
-    assert mix is not None and mix[:20, 1:10].all() and not mix[:20, 10:].any() and not mix[20:].any()
+    got = belt_mix(A, img[..., 0], img[..., 1], img[..., 2], paw_px)
+    assert got is not None
+    mix = got.full()
+    assert mix[:20, 1:10].all() and not mix[:20, 10:].any() and not mix[20:].any()
