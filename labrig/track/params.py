@@ -138,8 +138,10 @@ class TrackParams:
     # learned appearance: the tip's column counts the outline's belt-mixed pixels too (labrig.track.mixing: under
     # exposure blur the leg side's ramp passes the pixel test further than the belt side's, and the tip fell behind).
     # Tuning brown-blue-blur seeds 1, 2, 300 frames, off -> on: 2D median 0.73 / 0.50 -> 0.59 / 0.60 px, worst paw
-    # bias 0.64 / 0.20 -> 0.56 / 0.40 px, minor per 1000 33.3 / 20.0 -> 30.0 / 23.3
-    tip_belt_mix: bool = True
+    # bias 0.64 / 0.20 -> 0.56 / 0.40 px, minor per 1000 33.3 / 20.0 -> 30.0 / 23.3. Off: on, the held-out check
+    # (session 10) met the bias target on brown-green-blur (worst paw 1.11 -> 0.79 px) but white-blue-trot's minor
+    # errors and median rose (minor 16.25 -> 20 per 1000, per-seed 2D medians 0.82 / 0.73 against 0.61 pooled)
+    tip_belt_mix: bool = False
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history"):
