@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 from numba import njit
 
 from labrig.errors import TrackingError
+from labrig.track.mixing import BeltMix
 
 HUE_PERIOD = 180.0
 _COS = np.cos(np.arange(180) * (2 * np.pi / 180.0))
@@ -152,7 +153,7 @@ RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False, split: bool = False) -> tuple[float, float]:
+              recentre: bool = False, mixed: BeltMix | None = None) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -192,8 +193,6 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     blob = comp == np.bincount(own).argmax()
     if pixels is not None and recentre:
         blob = _paw_region(blob, pixels[by0:by1, bx0:bx1], sub == k)
-        if split:
-            blob = _own_paw(blob, sub == k, radius)
     elif pixels is not None:
         cut = blob & pixels[by0:by1, bx0:bx1]
         if cut.sum() >= 4:
@@ -203,11 +202,66 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     ys, xs = np.nonzero(blob)
     if recentre and ys.size:
         ys, xs = _centred(xs, ys, (cu - bx0, cv - by0), radius)
+    column = None
+    if mixed is not None and ys.size:
+        column = _mixed_column(xs, ys, mixed, bx0, by0, bx1) + bx0
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
-    u, v = outline_bottom(xs, ys, tip_offset)
+    u, v = outline_bottom(xs, ys, tip_offset, column)
     return u + x0, v + y0
+
+
+MIX_REACH = 6             # _mixed_column: belt-mixed pixels up to this many px beyond a row's end count (mixing.REACH_PX)
+MIX_MIN_RAMP = 3          # ... when there are at least this many
+
+
+def _mixed_column(xs: np.ndarray, ys: np.ndarray, mixer: BeltMix, bx0: int, by0: int, bx1: int) -> float:
+    """The centroid column of the outline's pixels (xs, ys; the crop's coordinates less (bx0, by0), columns up to
+    bx1 looked at) and the belt-mixed pixels (labrig.track.mixing) beside them in their row, within
+    ``MIX_REACH`` px of its end; a row end's mixed pixels count only when there are at least ``MIX_MIN_RAMP`` of
+    them (a blur's ramp: a sharp edge has one or two)."""
+    x0, y0 = int(xs.min()) - MIX_REACH, int(ys.min())
+    W, H = int(xs.max()) + MIX_REACH + 1 - x0, int(ys.max()) + 1 - y0
+    ox, oy = max(bx0, bx0 + x0), by0 + y0                           # the box in the crop, clipped to [bx0, bx1)
+    mixed = np.zeros((H, W), np.bool_)
+    got = mixer.mask(oy, oy + H, ox, max(ox, min(bx1, bx0 + x0 + W)))
+    if not got.any():
+        return float(xs.mean())
+    mixed[:, ox - (bx0 + x0):ox - (bx0 + x0) + got.shape[1]] = got
+    total, n = _ramp_sums(np.ascontiguousarray(xs - x0, np.int64), np.ascontiguousarray(ys - y0, np.int64), mixed,
+                          MIX_REACH, MIX_MIN_RAMP)
+    return float((xs.sum() + total + n * x0) / (xs.size + n))
+
+
+@njit(cache=True)
+def _ramp_sums(xs: np.ndarray, ys: np.ndarray, mixed: np.ndarray, reach: int, min_ramp: int) -> tuple[float, int]:
+    """Sum of the columns and count of the ``mixed`` pixels within ``reach`` beyond each row's first and last
+    outline pixel (xs, ys), for the row ends with at least ``min_ramp`` of them."""
+    H, W = mixed.shape
+    first = np.full(H, W, np.int64)
+    last = np.full(H, -1, np.int64)
+    for i in range(xs.size):
+        y, x = ys[i], xs[i]
+        if x < first[y]:
+            first[y] = x
+        if x > last[y]:
+            last[y] = x
+    total = 0.0
+    n = 0
+    for y in range(H):
+        if last[y] < 0:
+            continue
+        for lo, hi in ((first[y] - reach, first[y]), (last[y] + 1, last[y] + reach + 1)):
+            s, k = 0.0, 0
+            for x in range(max(lo, 0), min(hi, W)):
+                if mixed[y, x]:
+                    s += x
+                    k += 1
+            if k >= min_ramp:
+                total += s
+                n += k
+    return total, n
 
 
 def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.ndarray:
@@ -223,40 +277,6 @@ def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.nd
     score = np.bincount(parts[cut & on_k], minlength=n) * (int(cut.sum()) + 1) + np.bincount(parts[cut], minlength=n)
     score[0] = 0
     return parts == int(np.argmax(score))
-
-
-SPLIT_ERODE = 0.2          # _own_paw: erode touching paws apart by up to this share of the paw's length
-SPLIT_CORE = 0.25         # ... into cores each at least this share of the largest
-
-
-def _own_paw(blob: np.ndarray, on_k: np.ndarray, length: float) -> np.ndarray:
-    """The paw that holds superpixel k (``on_k``) when ``blob`` is two touching paws (issue 12 part 2).
-
-    A front and a hind paw touching (type II), or a paw of the other side behind, are one region of paw
-    pixels; its centroid lies between them and the tip moved toward the other paw (2-13 px along the
-    belt on the tuning family agouti-green-gallop, the main part of its dx bias). The region is eroded
-    until it falls apart into two or more large cores (one paw, convex, never does), the cores are grown
-    back inside it, and the one holding most of k's pixels is kept."""
-    m = blob.astype(np.uint8)
-    kernel = np.ones((3, 3), np.uint8)
-    for i in range(1, int(np.clip(SPLIT_ERODE * length, 2, 8)) + 1):
-        m = cv2.erode(m, kernel)
-        n, cores = cv2.connectedComponents(m, connectivity=8)
-        if n <= 2:
-            if n < 2:
-                return blob
-            continue
-        sizes = np.bincount(cores.ravel(), minlength=n)[1:]
-        if (sizes >= SPLIT_CORE * sizes.max()).sum() < 2:
-            continue
-        grown = cores.astype(np.uint8)
-        for _ in range(i + 1):                                          # back inside the region
-            grown = np.where((grown == 0) & blob, cv2.dilate(grown, kernel), grown)
-        hits = np.bincount(grown[on_k & blob], minlength=n)
-        hits[0] = 0
-        keep = int(np.argmax(hits)) if hits.any() else int(np.argmax(np.bincount(grown[blob], minlength=n)[1:]) + 1)
-        return blob & (grown == keep)
-    return blob
 
 
 def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius: float
@@ -280,56 +300,19 @@ def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius:
     return (ys[near], xs[near]) if near.sum() >= 4 else (ys, xs)
 
 
-def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:
+def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float, column: float | None = None
+                   ) -> tuple[float, float]:
     """The tip of a blob given by its pixels: its centroid column, and the lowest row of the
     pixels within a column of it plus ``tip_offset`` (the bottom of the outline below the centre).
 
     (The column of the outline's bottom part alone was measured worse: a camera looking along
     the belt sees the sole's projection under the paw's centroid, not under its lowest edge.)
     """
-    u = float(xs.mean())
+    u = float(xs.mean()) if column is None else column
     near = np.abs(xs - u) <= 1.0
     if not near.any():
         near = np.abs(xs - u) <= np.abs(xs - u).min()
     return u, float(ys[near].max()) + tip_offset
-
-
-EDGE_ABOVE, EDGE_BELOW = 1, 3       # outline_edge: the rows looked at, from the lowest paw pixel's
-EDGE_MIN_CONTRAST = 0.05            # least angle (rad) between the paw's and the background's RGB
-EDGE_FRINGE_PX = 0.1                # the colour filter's fringe puts the paw's red into the row below the edge:
-#                                     the edge read +0.05 to +0.2 px low at the true outline on the tuning families
-
-
-def outline_edge(rgb: np.ndarray, u: float, ybot: int) -> float | None:
-    """The row (sub-pixel, crop coordinates) of the paw outline's bottom edge at column ``u``, from the colours
-    across it; ``ybot``: the row of the lowest paw pixel there. None when it cannot be told (background too
-    like the paw, the edge too near the crop's border).
-
-    Each pixel from ``EDGE_ABOVE`` rows above ``ybot`` to ``EDGE_BELOW`` rows below it is split into the
-    paw's colour (the two rows above those, any brightness: shading scales a colour) and the background's
-    (the two rows below) by least squares in RGB; the edge lies where the paw's shares sum to
-    (area-based sub-pixel edge, on the two columns either side of ``u``, interpolated). The lowest pixel
-    that passes the paw's colour test is not where the outline is: the last row of the paw, mixed with the
-    background by the colour filter's interpolation, passes or fails by the paw's contrast with it (a
-    constant offset below that pixel left the tuning families' mean dy between -0.6 and +0.5 px).
-    """
-    H, W = rgb.shape[:2]
-    c0 = int(np.floor(u))
-    top, bot = ybot - EDGE_ABOVE - 2, ybot + EDGE_BELOW + 3
-    if c0 < 0 or c0 + 2 > W or top < 0 or bot > H:
-        return None
-    sub = rgb[top:bot, c0:c0 + 2].astype(np.float32)                    # (rows, 2, 3)
-    paw, bg = sub[:2].reshape(-1, 3).mean(0), sub[-2:].reshape(-1, 3).mean(0)
-    npaw, nbg = float(np.linalg.norm(paw)), float(np.linalg.norm(bg))
-    if npaw < 1.0 or nbg < 1.0 or np.arccos(min(1.0, float(paw @ bg) / (npaw * nbg))) < EDGE_MIN_CONTRAST:
-        return None
-    w = 1.0 / np.maximum(np.abs(paw - bg), 8.0)                         # each channel's change counts alike
-    A = np.stack([paw, bg], 1) * w[:, None]                             # (3, 2)
-    share = (sub[2:-2] * w) @ np.linalg.pinv(A).T                       # (rows, 2, 2): paw's and background's
-    on_paw = np.clip(1.0 - share[..., 1], 0.0, 1.0).sum(0)              # (2,) rows' worth of paw per column
-    edge = (ybot - EDGE_ABOVE - 0.5 - EDGE_FRINGE_PX) + on_paw
-    f = u - c0
-    return float((1.0 - f) * edge[0] + f * edge[1])
 
 
 def paw_pixels(g: np.ndarray, h: np.ndarray, r: np.ndarray, ref: ArrayLike, hue_tol: float,

@@ -121,14 +121,6 @@ class TrackParams:
     snap_max_px: float = 3.0           # ... by at most this, inside the clicked paw's own pixels
     snap_on_tip_px: float = 1.5        # ... and not at all when the click is this near the tip already
     snap_radius: float = 5.0           # unused since the click refinement (kept: stored runs name it)
-    # the tip's row from the colours across the outline's bottom edge (labrig.track.features.outline_edge, issue
-    # 12 part 2), not the lowest paw pixel + tip_offset_px. Off: on the 7 tuning families (seed 1, 100 frames) it
-    # brought every family's mean dy nearer 0 (-0.31..+0.49 -> -0.22..+0.04 px), but the colour filter's fringes
-    # at a pink-on-dark edge make it jump about a row: brown-dark-trot's 2D median 0.39 -> 0.61 px
-    tip_edge: bool = False
-    # two touching paws' pixels (one region) are split apart before the tip is taken (features._own_paw, issue 12
-    # part 2): their centroid lay between them, the tip pulled 2-13 px toward the other paw (agouti-green-gallop)
-    tip_split: bool = False
     # full: a candidate's paw pixels nearer the far side's paw's projected tip than the candidate's own superpixel
     # (and not below that tip) are dropped before its tip is found (labrig.track.detect: the near and far paw's
     # blobs merged under the body). Tuning, 200 frames, minor errors per 1000 off -> on: brown-grey-gallop seeds
@@ -149,6 +141,13 @@ class TrackParams:
     # within this many px (labrig.track.stride), else by the stride template; None: the template only (session 10)
     hidden_stride_rms: float | None = 4.0
     hidden_stride_history: int = 120
+    # learned appearance: the tip's column counts the outline's belt-mixed pixels too (labrig.track.mixing: under
+    # exposure blur the leg side's ramp passes the pixel test further than the belt side's, and the tip fell behind).
+    # Tuning brown-blue-blur seeds 1, 2, 300 frames, off -> on: 2D median 0.73 / 0.50 -> 0.59 / 0.60 px, worst paw
+    # bias 0.64 / 0.20 -> 0.56 / 0.40 px, minor per 1000 33.3 / 20.0 -> 30.0 / 23.3. Off: on, the held-out check
+    # (session 10) met the bias target on brown-green-blur (worst paw 1.11 -> 0.79 px) but white-blue-trot's minor
+    # errors and median rose (minor 16.25 -> 20 per 1000, per-seed 2D medians 0.82 / 0.73 against 0.61 pooled)
+    tip_belt_mix: bool = False
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history", "hidden_stride_history"):
