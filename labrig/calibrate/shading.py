@@ -117,6 +117,24 @@ class _Model:
         return img.astype(np.float32)
 
 
+def _window_model(image_f: np.ndarray, c0: np.ndarray, reach: float, r0: float, blur0: float):
+    """(model, centre in the window, x0, y0) of the window about ``c0`` that holds a disc of
+    ``reach`` px plus its blurred ring, or None when it leaves the image or the ball is < 1.5 px."""
+    ring = max(2.0, 2.5 * blur0 + 1.0)
+    half = int(np.ceil(reach + ring + 3.0 * blur0 + 3))
+    H, W = image_f.shape[:2]
+    ix, iy = int(round(c0[0])), int(round(c0[1]))
+    x0, y0 = ix - half, iy - half
+    if x0 < 0 or y0 < 0 or ix + half + 1 > W or iy + half + 1 > H or r0 < 1.5:
+        return None
+    win = image_f[y0:iy + half + 1, x0:ix + half + 1]
+    gy, gx = np.mgrid[0:win.shape[0], 0:win.shape[1]]
+    lc = c0 - [x0, y0]
+    mask = np.hypot(gx - lc[0], gy - lc[1]) <= reach + ring
+    ss = 4 if r0 < 8 else (3 if r0 < 16 else 2)
+    return _Model(win, mask, ss), lc, x0, y0
+
+
 def shading_offset(image_f: np.ndarray, centre, radius: float, blur0: float = 0.8,
                    rounds: int = 1, max_nfev: int = 8) -> ShadedFit:
     """How far the outline finder's centre sits off the ball's for the ball at an outline fit
@@ -128,19 +146,10 @@ def shading_offset(image_f: np.ndarray, centre, radius: float, blur0: float = 0.
     c0 = np.asarray(centre, float)
     r0 = float(radius)
     fail = ShadedFit(np.zeros(2), r0, blur0, np.array([0.0, 0.0, -1.0]), float("nan"), False)
-    ring = max(2.0, 2.5 * blur0 + 1.0)
-    half = int(np.ceil(r0 + ring + 3.0 * blur0 + 3))
-    H, W = image_f.shape[:2]
-    ix, iy = int(round(c0[0])), int(round(c0[1]))
-    x0, y0 = ix - half, iy - half
-    if x0 < 0 or y0 < 0 or ix + half + 1 > W or iy + half + 1 > H or r0 < 1.5:
+    got = _window_model(image_f, c0, r0, r0, blur0)
+    if got is None:
         return fail
-    win = image_f[y0:iy + half + 1, x0:ix + half + 1]
-    gy, gx = np.mgrid[0:win.shape[0], 0:win.shape[1]]
-    lc = c0 - [x0, y0]
-    mask = np.hypot(gx - lc[0], gy - lc[1]) <= r0 + ring
-    ss = 4 if r0 < 8 else (3 if r0 < 16 else 2)
-    mod = _Model(win, mask, ss)
+    mod, lc, x0, y0 = got
     ls0 = float(np.log(max(blur0, 0.3)))
     starts = [np.array([lc[0], lc[1], r0, ls0, th, ph]) for th in (0.0, 0.8, 1.6)
               for ph in (np.arange(6) * np.pi / 3 if th > 0 else (0.0,))]
@@ -191,19 +200,10 @@ def fit_lit_ball(image_f: np.ndarray, guess, radius: float, span: float, grow: f
     r0 = float(radius)
     r1 = r0 * max(1.0, grow)
     fail = ModelBall(c0, r0, blur0, float("nan"), 0.0, False)
-    ring = max(2.0, 2.5 * blur0 + 1.0)
-    half = int(np.ceil(r1 + span + ring + 3.0 * blur0 + 3))
-    H, W = image_f.shape[:2]
-    ix, iy = int(round(c0[0])), int(round(c0[1]))
-    x0, y0 = ix - half, iy - half
-    if x0 < 0 or y0 < 0 or ix + half + 1 > W or iy + half + 1 > H or r0 < 1.5:
+    got = _window_model(image_f, c0, r1 + span, r0, blur0)
+    if got is None:
         return fail
-    win = image_f[y0:iy + half + 1, x0:ix + half + 1]
-    gy, gx = np.mgrid[0:win.shape[0], 0:win.shape[1]]
-    lc = c0 - [x0, y0]
-    mask = np.hypot(gx - lc[0], gy - lc[1]) <= r1 + span + ring
-    ss = 4 if r0 < 8 else (3 if r0 < 16 else 2)
-    mod = _Model(win, mask, ss)
+    mod, lc, x0, y0 = got
     free = r1 > r0 * 1.001
 
     def full(q):
