@@ -6,7 +6,9 @@ queue and go straight back to their camera; the thread writes the pixels
 with O_DIRECT at the row's offset in the preallocated raw dataset, then the
 row's record (counter, timestamps, and last the ``missing`` flag), and gives
 the slot back to the camera's ring. SIGKILL at any moment therefore leaves
-every frame written up to the queue's few-ms lag readable and marked. A write
+every frame written readable and marked, and the frames still queued held in
+the ring's shared-memory spool (labrig.acquire.spool), from which a resume
+writes them. A write
 error (disk full) ends the trial through *on_error*; the frames written stay.
 """
 from __future__ import annotations
@@ -38,7 +40,10 @@ class DiskWriter:
         self._thread.start()
 
     def put(self, cam: int, k: int, slot: np.ndarray) -> None:
-        """Called by a capture thread once buffers[cam].store(k, ...) is done; never blocks."""
+        """Called by a capture thread once buffers[cam].store(k, ...) is done; never blocks. The slot is
+        marked held in its shared-memory spool first, so a kill from here on does not lose the frame."""
+        b = self.buffers[cam]
+        b.ring.hold(slot, k, int(b.counter[k]), float(b.cam_ts[k]), float(b.host_t[k]))
         self._q.put((cam, k, slot, time.perf_counter()))
 
     def finish(self, timeout: float | None = None) -> None:

@@ -39,6 +39,7 @@ from labrig.acquire.buffers import BufferPool, available_memory
 from labrig.acquire.camera import Camera
 from labrig.acquire.capture import Progress, TrialState, capture_camera
 from labrig.acquire.diskwriter import DiskWriter
+from labrig.acquire.spool import remove_sidecar, write_sidecar
 from labrig.acquire.mapping import PulseMapper, cross_check
 from labrig.acquire.saving import Saver, live_decider
 from labrig.acquire.summary import CameraSummary, TrialSummary, achieved_rate
@@ -169,6 +170,9 @@ class Recorder:
                                      rig_config=_config_dict(cfg), calibration=calibration, check_disk=False)
         logger.info("recording %d frames at %.4f Hz from %d cameras into %s", n_frames, actual,
                     len(self.cameras), writer.path)
+        partial = getattr(writer, "partial", None)
+        if partial is not None:       # where a resume finds the frames still queued if this process is killed
+            write_sidecar(partial, self.pool.token, self.pool.spools())
         state = TrialState()
         for w in self.pre_warnings:
             state.warn(w)
@@ -222,6 +226,8 @@ class Recorder:
             finally:
                 self._stop_devices(state)
                 disk.finish()                      # every captured frame to disk before anything else
+                if partial is not None and not any(sp.n_held() for sp in self.pool.spools() if sp is not None):
+                    remove_sidecar(partial)        # nothing is queued any more: no spool to recover from
             capture_s = time.perf_counter() - t_capture
             try:
                 writer.flush()

@@ -28,6 +28,7 @@ from labrig.bayer import debayer
 from labrig.store.diskio import aligned_empty
 from labrig.store.inbox import notify_saved
 from labrig.errors import LabrigError, TrialFileError
+from labrig.acquire.spool import discard, held_frames
 from labrig.store.trial import PARTIAL_SUFFIX, TrialReader, TrialWriter, find_partials  # noqa: F401
 
 logger = logging.getLogger(__name__)
@@ -167,6 +168,7 @@ def resume_save(partial: str | Path, *, progress: Callable[[int, int], None] | N
         summary = r.summary
     w = TrialWriter.resume(partial)
     w.file.lock()
+    recovered = _salvage(w, partial, missing)
     if has_rgb and not w.has_raw():
         w.close(False, "RGB rows unsaved and no raw frames to make them from", final=False)
         raise TrialFileError(f"{partial}: some RGB rows are not saved and the raw frames are gone")
@@ -189,6 +191,8 @@ def resume_save(partial: str | Path, *, progress: Callable[[int, int], None] | N
         cap_complete = False
         cap_reason = (f"the recorder was killed or crashed during capture; the frames on disk were kept "
                       f"(last pulse {last})")
+        if recovered:
+            cap_reason += f", {recovered} of them recovered from the shared-memory frame ring"
     pending = sum(int((~m & ~s).sum()) for m, s in zip(missing, saved)) - saver.rows_saved
     if saver.error is not None or saver.cancel.is_set() or pending > 0:
         why = f"saving stopped: {saver.error}" if saver.error else "saving interrupted"
@@ -205,3 +209,23 @@ def resume_save(partial: str | Path, *, progress: Callable[[int, int], None] | N
     if cap_complete:
         notify_saved(path)   # a resumed trial reaches the lab store's workers like a saved one
     return ResumeResult(path, cap_complete, cap_reason, saver.rows_saved, 0, saver.seconds)
+
+
+def _salvage(w: TrialWriter, partial: Path, missing: list[np.ndarray]) -> int:
+    """Write the frames a killed recorder still held in its shared-memory spools (labrig.acquire.spool)
+    into their rows, update *missing*, delete the spools; returns how many were written."""
+    n = 0
+    for c, held in enumerate(held_frames(partial)):
+        if c >= len(missing):
+            break
+        for h in held:
+            if 0 <= h.pulse < len(missing[c]) and missing[c][h.pulse]:
+                w.write_raw(c, h.pulse, h.pixels, counter=h.counter, cam_timestamp=h.cam_ts,
+                            host_time=h.host_t, pulse=h.pulse)
+                missing[c][h.pulse] = False
+                n += 1
+    if n:
+        w.flush()
+        logger.info("%s: %d queued frames recovered from the frame spool", partial, n)
+    discard(partial)
+    return n

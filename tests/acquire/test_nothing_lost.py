@@ -87,7 +87,52 @@ def test_sigkill_during_capture_keeps_every_written_frame_and_resumes(tmp_path):
     with open_trial(final) as r:
         assert not r.complete and "killed" in r.reason
         assert r.rgb_pending(0) == 0 and not r.has_raw(0)       # raw dropped once RGB is made
-        assert int((~r.missing(0)).sum()) == len(rows)
+        kept = np.flatnonzero(~r.missing(0))
+        # the frames on disk at the kill, plus those still queued, recovered from the shared-memory ring
+        assert len(kept) >= max(len(rows), seen) and np.array_equal(kept, np.arange(len(kept)))
+        assert np.array_equal(r.counters(0)[kept], kept + 1)
+    assert not list(Path("/dev/shm").glob(f"labrig-spool-{proc.pid}-*"))   # the spool is gone
+
+
+STUCK_DISK = """
+import sys, time
+from labrig.store.trial import TrialWriter
+write_raw = TrialWriter.write_raw
+def stuck(self, cam, frame, raw, **kw):     # a disk that stops answering after 20 frames
+    if frame >= 20:
+        time.sleep(3600)
+    return write_raw(self, cam, frame, raw, **kw)
+TrialWriter.write_raw = stuck
+from labrig.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_sigkill_with_the_disk_stuck_keeps_every_captured_frame(tmp_path):
+    """A frame captured is a frame kept: frames queued for a disk that stopped answering survive a SIGKILL
+    (the ring is in shared memory, labrig.acquire.spool) and the resume writes every one of them."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1"}
+    proc = subprocess.Popen([sys.executable, "-c", STUCK_DISK, "record", "-c", str(_config(tmp_path)),
+                             "-s", "m", "-t", "t1", "--session", "s", "--prerender", "8", "-n", "600",
+                             "--save-mode", "after"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=tmp_path)
+    seen = _wait_for(proc, "capture", 120)
+    proc.kill()
+    proc.wait(10)
+    p = _partial(tmp_path)
+    with open_trial(p) as r:
+        on_disk = [int((~r.missing(c)).sum()) for c in range(2)]
+    assert max(on_disk) <= 20                                  # the disk took 20 frames, no more
+    out = subprocess.run([sys.executable, "-m", "labrig.cli", "record", "--resume-save", str(p)],
+                         capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 1 and "recovered from the shared-memory frame ring" in out.stdout, out.stdout
+    with open_trial(p.with_name("r-t1.h5")) as r:
+        for c in range(2):
+            kept = np.flatnonzero(~r.missing(c))
+            assert len(kept) >= seen and np.array_equal(kept, np.arange(len(kept))), (c, len(kept), seen)
+            assert np.array_equal(r.counters(c)[kept], kept + 1)
+            assert r.rgb(c, int(kept[-1])).any()               # the recovered frames' pixels, debayered
+    assert not list(Path("/dev/shm").glob(f"labrig-spool-{proc.pid}-*"))
 
 
 @pytest.mark.parametrize("sig,why", [(signal.SIGTERM, "SIGTERM"), (signal.SIGHUP, "SIGHUP"),
