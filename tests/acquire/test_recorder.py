@@ -308,7 +308,8 @@ def test_straw_lab_box_records_with_host_stop(make_rig):
     assert box.extensions == 0
     s = rig.recorder().record(meta(), N)
     assert s.complete, s.reason
-    assert [c.received for c in s.cameras] == [N, N] and all(c.error == "" for c in s.cameras)
+    assert [c.received for c in s.cameras] == [N, N] and all(c.error == "" for c in s.cameras), \
+        [c.error for c in s.cameras]
     with open_trial(s.path) as r:
         assert np.array_equal(frame_values(r, 0), expected(0, range(N)))
         tb = r.triggerbox_settings
