@@ -130,9 +130,9 @@ def _config_for(args):
 
 def run_record(args) -> int:
     from labrig.acquire.rig import open_rig
-    from labrig.acquire.saving import resume_save
+    from labrig.acquire.service import finish_unfinished
     from labrig.errors import ConfigError
-    from labrig.store.trial import TrialMeta, find_partials, partial_in_use
+    from labrig.store.trial import TrialMeta
 
     stop = Stop()
     old = install_signal_handlers(stop)
@@ -147,16 +147,7 @@ def run_record(args) -> int:
         meta = TrialMeta(args.subject, session, args.trial, cfg.rig_name,
                          operator=args.operator if args.operator is not None else cfg.operator, note=args.note)
         if not args.no_resume:
-            for p in find_partials(cfg.data_dir):
-                if stop.is_set():
-                    break
-                if partial_in_use(p):
-                    continue
-                _say(f"finishing the unfinished trial {p} first", sys.stderr)
-                try:
-                    _say(resume_save(p, cancel=stop).format(), sys.stderr)
-                except Exception as exc:  # noqa: BLE001 - one damaged leftover must not block recording
-                    _say(f"could not finish {p}: {exc}", sys.stderr)
+            finish_unfinished(cfg.data_dir, cancel=stop, say=lambda line: _say(line, sys.stderr))
         if stop.is_set():
             raise ConfigError(f"{stop.reason} before the trial started: nothing recorded")
         where = "simulated rig" if cfg.is_simulated else f"rig {cfg.rig_name}"

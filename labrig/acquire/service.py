@@ -23,7 +23,8 @@ from labrig.store.trial import TrialMeta, open_trial
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["CameraReport", "LiveRig", "TrialReport", "open_live_rig", "record", "rig_status", "trial_report"]
+__all__ = ["CameraReport", "LiveRig", "TrialReport", "finish_unfinished", "open_live_rig", "record",
+           "rig_status", "trial_report"]
 
 
 def open_live_rig(config, factory=None, **kw) -> LiveRig:
@@ -55,6 +56,30 @@ def record(live: LiveRig, meta: TrialMeta, n_frames: int, path, *, cancel: threa
         live.throttle.set_share(IDLE_SHARE)
     return trial_report(summary.path or path, capture_s=summary.capture_s, save_s=summary.save_s,
                         bytes_written=summary.bytes_written, warnings=summary.warnings)
+
+
+def finish_unfinished(data_dir, *, cancel: threading.Event | None = None, say=None, progress=None) -> int:
+    """Finish every unfinished trial under *data_dir* that no live process is writing (a recorder killed
+    or crashed): the frames its shared-memory ring still held are written, RGB is made, the file gets its
+    final name. *say(line)* gets one line before and one after each; *progress(done, total)* the debayering.
+    Returns how many were finished. One damaged leftover is reported and does not block the others."""
+    from labrig.acquire.saving import resume_save
+    from labrig.store.trial import find_partials, partial_in_use
+    say = say or (lambda line: None)
+    n = 0
+    for p in find_partials(data_dir):
+        if cancel is not None and cancel.is_set():
+            break
+        if partial_in_use(p):
+            continue
+        say(f"finishing the unfinished trial {p} first")
+        try:
+            say(resume_save(p, cancel=cancel, progress=progress).format())
+            n += 1
+        except Exception as exc:  # noqa: BLE001 - one damaged leftover must not block recording
+            logger.warning("could not finish %s: %s", p, exc)
+            say(f"could not finish {p}: {exc}")
+    return n
 
 
 @dataclasses.dataclass

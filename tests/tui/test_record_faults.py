@@ -69,3 +69,38 @@ def test_a_ui_error_during_a_trial_does_not_lose_it(cfg, monkeypatch, busy_proce
     with open_trial(files[0]) as r:
         assert not r.complete and "cancel" in r.reason
         assert int((~r.missing(0)).sum()) > 0
+
+
+def test_a_trial_left_by_a_killed_recorder_is_finished_before_the_next(cfg, tmp_path, busy_process_pilot):
+    """The TUI, like `labrig record`, finishes a trial whose recorder was killed (SIGKILL, here with its disk
+    stuck): the frames still queued in its shared-memory ring are written, and the Record screen says so."""
+    import os
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from tests.acquire.test_nothing_lost import ROOT, STUCK_DISK, _config, _wait_for
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-c", STUCK_DISK, "record", "-c", str(_config(tmp_path)), "-s", "m",
+                             "-t", "t1", "--session", "s", "--prerender", "8", "-n", "600", "--save-mode", "after"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=tmp_path)
+    seen = _wait_for(proc, "capture", 60)
+    proc.kill()
+    proc.wait(10)
+    partial = cfg.data_dir / "m" / "s" / "r-t1.h5.partial"
+    assert partial.exists()
+
+    async def run():
+        app = LabrigApp(cfg, rig_factory=faulty_factory({}), live_preview=False)
+        async with app.run_test(size=(100, 40)) as pilot:
+            scr = await start_trial(pilot, app)
+            await wait_for(pilot, lambda: "complete" in str(scr.query_one("#phase").render()).lower()
+                           and scr._cancel is None, 90, "the trial to end")
+            return str(scr.query_one("#summary").render())
+    summary = asyncio.run(run())
+    assert "finishing the unfinished trial" in summary and "recovered from the shared-memory frame ring" in summary
+    assert not partial.exists()
+    with open_trial(partial.with_name("r-t1.h5")) as r:
+        assert not r.complete and "killed" in r.reason
+        assert all(int((~r.missing(c)).sum()) >= seen for c in range(2))

@@ -301,7 +301,12 @@ class RecordScreen(AreaScreen):
         done = threading.Event()
         app.recording = (cancel, done)
         error = None
+        earlier: list[str] = []
         try:
+            # a trial left by a recorder that was killed (its frames, queued ones included) is finished first
+            acquisition.finish_unfinished(
+                app.data_dir, cancel=cancel, say=earlier.append,
+                progress=lambda d, t: self.post_message(self.Progressed("finishing an unfinished trial", d, t, "")))
             report = acquisition.record(app.rig, meta, n, path, cancel=cancel, progress=self._progress)
         except Exception as exc:   # device errors or a bug: a dialog; the recorder has closed the trial file
             error = exc
@@ -310,7 +315,7 @@ class RecordScreen(AreaScreen):
             done.set()             # before any call into the UI thread, which may be waiting for this
         if error is not None:
             self.fail(error, f"recording {meta.trial_id}")
-        app.call_from_thread(self._finished, meta, report, path)
+        app.call_from_thread(self._finished, meta, report, path, earlier)
 
     def _progress(self, p) -> None:
         """Recorder progress callback (capture thread): forwarded as a message."""
@@ -346,7 +351,7 @@ class RecordScreen(AreaScreen):
                     table.update_cell(c.name, "received", str(msg.received[i]), update_width=True)
                     table.update_cell(c.name, "missing", str(msg.missing[i]), update_width=True)
 
-    def _finished(self, meta: TrialMeta, report, path) -> None:
+    def _finished(self, meta: TrialMeta, report, path, earlier: list[str] | None = None) -> None:
         self._draw_progress()                        # the last counts, before the trial's state is cleared
         self._cancel = None
         self._wait = None
@@ -367,6 +372,6 @@ class RecordScreen(AreaScreen):
             table.update_cell(cs.name, "received", str(cs.received), update_width=True)
             table.update_cell(cs.name, "missing", str(len(cs.missing_pulses)), update_width=True)
             table.update_cell(cs.name, "missing pulses", cs.missing_text[:40], update_width=True)
-        self.query_one("#summary", Static).update(Text(report.format()))
+        self.query_one("#summary", Static).update(Text("\n".join([*(earlier or []), report.format()])))
         self.app.review_trial = report.path
         self.query_one("#trial", Input).value = next_trial(meta.trial)
