@@ -82,7 +82,11 @@ def export_trial(rig: SimRig, out: str | Path, *, trial: bool = True, store: str
                                     meta=meta, store_rgb=store in ("rgb", "both"),
                                     store_raw=store in ("raw", "both"),
                                     rig_config={"simulated": True, "seed": rig.seed, "noise": rig.noise,
-                                                "motion_blur": rig.motion_blur, "distortion": rig.distortion},
+                                                "motion_blur": rig.motion_blur, "distortion": rig.distortion,
+                                                # as labrig.acquire's recorder stores the rig config: the exposure
+                                                # matching the rendered blur (labrig.track.source reads it)
+                                                "cameras": [{"name": n, "exposure_us": rig.exposure_us}
+                                                            for n in rig.camera_names]},
                                     calibration=rig.calibration)
         result["trial"] = out / "trial.h5"
     img_dirs, videos = [], []

@@ -46,6 +46,10 @@ from labrig.sim.treadmill import TreadmillView, belt_texture
 from labrig.sim.truth import GroundTruth, find_events
 
 SHADOW_AXES = (40.0, 15.0, 0.05)
+BLUR_SPAN = 0.5            # motion blur: the exposure spans this share of the frame period, centred on the frame's instant
+BLUR_INSTANTS = 3          # ... rendered at this many instants over it and averaged
+SHARP_EXPOSURE_US = 100.0  # the exposure a sharp render records: an instant, as a short exposure is (0.1 ms smears a
+#                            70 cm/s paw by < 0.3 px)
 LEGO_CLICK_PX = 0.3        # simulated Lego calibration: marker detection noise (px, per axis)
 
 
@@ -109,6 +113,12 @@ class SimRig:
     @property
     def sides(self) -> list[str]:
         return [c.side for c in self.cameras]
+
+    @property
+    def exposure_us(self) -> float:
+        """The exposure the simulated cameras record, matching the blur they render: BLUR_SPAN of the frame period
+        with motion blur, else SHARP_EXPOSURE_US (a trial's camera metadata, labrig.track.source)."""
+        return BLUR_SPAN * 1e6 / self.rate_hz if self.motion_blur else SHARP_EXPOSURE_US
 
     @property
     def family(self) -> str:
@@ -222,14 +232,15 @@ class SimRig:
         return self._exposed(img) if labels is None else img
 
     def _render_blurred(self, c: int, f: int) -> np.ndarray:
-        """Motion blur: the animal rendered at 3 instants over half a frame period, averaged.
+        """Motion blur: the animal rendered at BLUR_INSTANTS instants over BLUR_SPAN of the frame period (centred on
+        the frame's instant), averaged: what an exposure of ``exposure_us`` records.
 
         Only the animal's box is re-rendered (the belt moves < 1.5 px in that time).
         """
         cam = self.cameras[c]
         base = self._ground(c, f)
         subs = []
-        for d in (-0.25, 0.0, 0.25):
+        for d in np.linspace(-BLUR_SPAN / 2, BLUR_SPAN / 2, BLUR_INSTANTS):
             prims = pose_mouse(self.motion.at(f + d), self.look)
             subs.append((prims, project_scene(cam, prims)))
         boxes = [scene_bbox(pr, 0, self.width, self.height) for _, pr in subs]

@@ -10,6 +10,7 @@ import pytest
 from labrig.cli import main
 from labrig.sim.rig import SimRig
 from labrig.sim.truth import GroundTruth
+from labrig.track.source import as_source
 
 
 def test_sim_command_writes_everything(tmp_path):
@@ -37,6 +38,19 @@ def test_sim_command_writes_everything(tmp_path):
     assert r.complete and r.n_frames == 3 and [c.name for c in r.cameras] == rig.camera_names
     np.testing.assert_array_equal(r.raw(0, 2), rig.render_bayer(0, 2))
     np.testing.assert_allclose(r.calibration.coefs, rig.calibration.coefs)
+    # the exposure each camera recorded, as labrig.acquire's recorder stores it (the rig config's cameras), matching
+    # the blur rendered: none here, a short exposure
+    assert [(c["name"], c["exposure_us"]) for c in r.rig_config["cameras"]] == [(n, 100.0) for n in rig.camera_names]
+    from labrig.track.source import exposure_frames
+    np.testing.assert_allclose(exposure_frames(as_source(out / "trial.h5")), [0.025] * 4)
+
+
+def test_the_recorded_exposure_matches_the_rendered_blur():
+    """Motion blur renders the paw over a quarter frame either side of the frame's instant: half a frame period's
+    exposure, 2000 us at 250 Hz (the sharp render records a short one, above)."""
+    assert SimRig(seed=1, n_frames=1, family="brown-blue-blur").exposure_us == 2000.0
+    assert SimRig(seed=1, n_frames=1, rate_hz=125.0, motion_blur=True).exposure_us == 4000.0
+    assert SimRig(seed=1, n_frames=1, family="brown-green-trot").exposure_us == 100.0
 
 
 def test_sim_command_video_and_refusal(tmp_path, capsys):

@@ -6,13 +6,16 @@ the paw its brown leg, in front of it the belt. A pink-brown mix passes the shad
 forward and its centroid column, the tip's, lay behind the true tip (tuning family brown-blue-blur, seed 1,
 detection at the true tip: -0.37 px along travel on every camera-paw; 0 on the same frames rendered
 sharp). ``TrackParams.tip_belt_mix`` counts the belt-mixed pixels beside the outline in the column
-(labrig.track.mixing).
+(labrig.track.mixing) when the paw is blurred: the camera's recorded exposure times the paw's image speed is at
+least that many px (labrig.track.detect.paw_blur_px); on a sharp image the count moved right tips
+(session 10's held-out check), and a trial that records no exposure is taken as sharp.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from labrig.bayer import debayer
+from labrig.conventions import PAWS
 from labrig.sim.sensor import mosaic
 from labrig.track.detect import detect
 from labrig.track.mixing import belt_mix
@@ -47,23 +50,24 @@ def _blurred(smear: float) -> np.ndarray:
     return debayer(mosaic(img, "RGGB"), "RGGB")
 
 
-def _tip(img: np.ndarray, params: TrackParams) -> np.ndarray:
+def _tip(img: np.ndarray, params: TrackParams, blur_px: float = 8.0) -> np.ndarray:
     sp = make_superpixels(params.superpixels)
     got = detect(lambda x0, y0, x1, y1: img[y0:y1, x0:x1], np.array([100.0, 69.0]), (190.0, 0.0, 236.0),
                  (190.0, 0.0, 236.0), params.weights_hind, params=params, superpixels=sp, size=(200, 120),
-                 forward=1.0, n_segments=60, appearance=shade_tolerant(_model()), cam=0)
+                 forward=1.0, n_segments=60, appearance=shade_tolerant(_model()), cam=0, blur_px=blur_px)
     assert got is not None and got.n > 0
     return got.uv[0]
 
 
 def test_the_tip_of_a_blurred_paw_is_not_pulled_toward_its_leg():
-    on, off = TrackParams(tip_belt_mix=True), TrackParams(tip_belt_mix=False)
+    on, off = TrackParams(tip_belt_mix=2.0), TrackParams(tip_belt_mix=None)
     for smear in (6.0, 8.0):                                    # 250 Hz, half a frame's exposure: 12-16 px/frame
         img = _blurred(smear)
-        u, v = _tip(img, on)
+        u, v = _tip(img, on, smear)
         assert abs(u - 100.0) <= 0.3 and abs(v - 69.0) <= 1.0, (smear, u, v)
-        u_old, _ = _tip(img, off)
+        u_old, _ = _tip(img, off, smear)
         assert u_old <= 99.2, (smear, u_old)                    # without: 1 px behind, toward the leg
+        assert _tip(img, on, 1.5)[0] == u_old                   # not blurred by what the camera recorded: as before
     sharp = _blurred(0.0)                                       # no blur: no ramp, the column as before
     assert abs(_tip(sharp, on)[0] - _tip(sharp, off)[0]) <= 0.05
 
@@ -82,3 +86,55 @@ def test_a_belt_like_fur_or_a_shadow_is_no_paw_mix():
     assert got is not None
     mix = got.full()
     assert mix[:20, 1:10].all() and not mix[:20, 10:].any() and not mix[20:].any()
+
+
+def test_the_blur_is_the_recorded_exposure_times_the_paw_image_speed():
+    from labrig.config import RigConfig
+    from labrig.track.detect import paw_blur_px
+    from labrig.track.source import CallableSource, exposure_frames, recorded_exposures
+
+    # what labrig.acquire's recorder stores (the rig config as JSON): each camera's exposure_us
+    config = RigConfig().model_dump(mode="json")
+    names = [c["name"] for c in config["cameras"]]
+    config["cameras"][1]["exposure_us"] = 2000.0
+    got = recorded_exposures(config, [*names, "other"])
+    assert got == [1000.0, 2000.0, *[1000.0] * (len(names) - 2), None]
+    assert recorded_exposures({"imported_from": ["a.avi"]}, names) == [None] * len(names)
+
+    def src(exposure):
+        return CallableSource(lambda c, f: None, 2, None, camera_names=["a", "b"], size=(8, 8),
+                              exposure_us=exposure, rate_hz=250.0)
+
+    assert exposure_frames(src([2000.0, None])) == [0.5, None]
+    assert paw_blur_px(src([2000.0, 2000.0]), 0, (106.0, 58.0), (100.0, 50.0)) == 5.0      # 10 px/frame, half a frame
+    assert paw_blur_px(src([2000.0, None]), 1, (106.0, 58.0), (100.0, 50.0)) == 0.0        # not recorded: sharp
+    assert paw_blur_px(src(None), 0, (106.0, 58.0), (100.0, 50.0)) == 0.0
+    assert paw_blur_px(src([2000.0, 2000.0]), 0, (106.0, 58.0), (np.nan, np.nan)) == 0.0   # no last point
+
+
+def test_the_tracker_counts_the_belt_mix_only_on_the_blurred_trial(monkeypatch):
+    """The exposure goes from the simulator (its blur) through the source to every detection: on a blur family
+    the paw-belt mix is looked for, on a sharp one it never is (nor without a recorded exposure, above)."""
+    import labrig.track.detect as dm
+    from labrig.sim.rig import SimRig
+    from labrig.track.pipeline import TrackingSession
+    from labrig.track.source import as_source
+
+    calls: list[int] = []
+    real = dm.belt_mix
+    monkeypatch.setattr(dm, "belt_mix", lambda *a: calls.append(1) or real(*a))
+
+    def looked(family: str) -> int:
+        rig = SimRig(seed=1, n_frames=3, family=family)              # tuning families
+        src = as_source(rig)
+        rows = ["camera,paw,frame,x,y"] + [f"{c + 1},{paw},0,{rig.truth.uv[0, c, p, 0]:.2f},{rig.truth.uv[0, c, p, 1]:.2f}"
+                                           for c in range(4) for p, paw in enumerate(PAWS)
+                                           if paw.endswith(rig.sides[c])]
+        ses = TrackingSession(src, "\n".join(rows) + "\n", params={"tip_belt_mix": 2.0})
+        calls.clear()
+        for _ in range(2):
+            ses.step({})
+        return len(calls)
+
+    assert looked("brown-blue-blur") >= 4       # 8 camera-paws at frame 2 (at frame 1 the prediction has no speed yet)
+    assert looked("brown-green-trot") == 0                          # sharp: a short exposure
