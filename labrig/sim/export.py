@@ -83,8 +83,8 @@ def export_trial(rig: SimRig, out: str | Path, *, trial: bool = True, store: str
                                     store_raw=store in ("raw", "both"),
                                     rig_config={"simulated": True, "seed": rig.seed, "noise": rig.noise,
                                                 "motion_blur": rig.motion_blur, "distortion": rig.distortion,
-                                                # as labrig.acquire's recorder stores the rig config: the exposure
-                                                # matching the rendered blur (labrig.track.source reads it)
+                                                # each camera's exposure, where labrig.acquire's recorder stores
+                                                # it (the rig config's cameras), matching the rendered blur
                                                 "cameras": [{"name": n, "exposure_us": rig.exposure_us}
                                                             for n in rig.camera_names]},
                                     calibration=rig.calibration)

@@ -122,8 +122,9 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     Family("brown-grey-gallop", ("brown",), ("grey",), (50.0, 70.0), "gallop", _PINKS, role="tuning", **_COMMON),
     # a tuning family for the blurred paw's tip against brown fur (issue 12 part 2): behind a moving paw lies its
     # brown leg, in front of it a coloured belt, and the blur's ramp into the leg passes the paw's pixel test
-    # further than the ramp into the belt (labrig.track.mixing). The blur family black-grey-blur (black fur, grey
-    # belt) does not show it; held-out brown-green-blur does, so tuning needs brown fur, blur and a belt unlike fur
+    # further than the ramp into the belt (docs/tracking-history.md, sessions 10-11). The blur family
+    # black-grey-blur (black fur, grey belt) does not show it; held-out brown-green-blur does, so tuning needs
+    # brown fur, blur and a belt unlike fur
     # (blue: the one belt colour without a tuning family; fur and belt together differ from every held-out family)
     Family("brown-blue-blur", ("brown",), ("blue",), (10.0, 70.0), "auto", _PINKS, role="tuning",
            **{**_COMMON, "blur": True, "distortion": (0.02, 0.05)}),

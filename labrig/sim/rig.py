@@ -117,7 +117,7 @@ class SimRig:
     @property
     def exposure_us(self) -> float:
         """The exposure the simulated cameras record, matching the blur they render: BLUR_SPAN of the frame period
-        with motion blur, else SHARP_EXPOSURE_US (a trial's camera metadata, labrig.track.source)."""
+        with motion blur, else SHARP_EXPOSURE_US (written into an exported trial as a real rig records it)."""
         return BLUR_SPAN * 1e6 / self.rate_hz if self.motion_blur else SHARP_EXPOSURE_US
 
     @property

@@ -23,8 +23,6 @@ from labrig.track import features as ft
 from labrig.track.appearance import Appearance
 from labrig.track.click import read_click
 from labrig.track.fusion import best_candidates, fuse
-from labrig.track.mixing import belt_mix
-from labrig.track.source import exposure_frames
 
 if TYPE_CHECKING:
     from labrig.track.params import TrackParams
@@ -51,7 +49,7 @@ EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
 def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequence[float],
            weights: Sequence[float], *, params: TrackParams, superpixels: Superpixels, size: tuple[int, int],
            forward: float, n_segments: int, widen: float = 1.0, appearance: Appearance | None = None,
-           cam: int = 0, avoid: np.ndarray | None = None, blur_px: float = 0.0) -> Candidates | None:
+           cam: int = 0, avoid: np.ndarray | None = None) -> Candidates | None:
     """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
 
     crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
@@ -61,8 +59,6 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     appearance: the trial's learned colour model (None: the fixed tolerances); cam: this camera's index.
     avoid: (m, 2) frame px of other paws' tips (the far side's, seen under the body): a candidate's paw pixels
     nearer one of them than the candidate superpixel's centre are not its own (two touching paws' merged blob).
-    blur_px: how far the paw moves in this camera while it is exposed (:func:`paw_blur_px`; 0: unknown or sharp):
-    the paw-belt mixed pixels count for the tip from ``params.tip_belt_mix`` px on (labrig.track.mixing).
     """
     win = ft.crop_window(center, (int(params.window_x * widen), int(params.window_y * widen)), size)
     if win is None:
@@ -100,25 +96,13 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
         pixels = paw_px if paw_px is not None else \
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
-    mixed = belt_mix(appearance, r, g, b, paw_px) if params.tip_belt_mix is not None and \
-        blur_px >= params.tip_belt_mix and paw_px is not None and params.paw_point == "tip" else None
     uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
                                 kind=params.paw_point,
                                 pixels=_own_pixels(pixels, st, int(k), x0, y0, _near(avoid, st, int(k), radius)),
-                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None, mixed=mixed)
+                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
-
-
-def paw_blur_px(src: object, cam: int, centre: ArrayLike, last: ArrayLike) -> float:
-    """How far (px) a paw moves in camera ``cam`` while a frame is exposed: its image speed (the predicted
-    ``centre`` less its ``last`` tracked point, px per frame) times the share of the frame period the camera
-    exposed (labrig.track.source.exposure_frames). 0 when the source records no exposure or there is no last
-    point (no blur gate: a trial without its exposure is tracked as sharp)."""
-    share = exposure_frames(src)[cam]
-    step = float(np.hypot(*(np.asarray(centre, float) - np.asarray(last, float))))
-    return share * step if share is not None and np.isfinite(step) else 0.0
 
 
 def _near(avoid: np.ndarray | None, st: ft.SuperpixelStats, k: int, reach: float) -> np.ndarray | None:

@@ -23,7 +23,6 @@ from numpy.typing import ArrayLike
 from numba import njit
 
 from labrig.errors import TrackingError
-from labrig.track.mixing import BeltMix
 
 HUE_PERIOD = 180.0
 _COS = np.cos(np.arange(180) * (2 * np.pi / 180.0))
@@ -153,7 +152,7 @@ RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False, mixed: BeltMix | None = None) -> tuple[float, float]:
+              recentre: bool = False) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -202,66 +201,11 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     ys, xs = np.nonzero(blob)
     if recentre and ys.size:
         ys, xs = _centred(xs, ys, (cu - bx0, cv - by0), radius)
-    column = None
-    if mixed is not None and ys.size:
-        column = _mixed_column(xs, ys, mixed, bx0, by0, bx1) + bx0
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
-    u, v = outline_bottom(xs, ys, tip_offset, column)
+    u, v = outline_bottom(xs, ys, tip_offset)
     return u + x0, v + y0
-
-
-MIX_REACH = 6             # _mixed_column: belt-mixed pixels up to this many px beyond a row's end count (mixing.REACH_PX)
-MIX_MIN_RAMP = 3          # ... when there are at least this many
-
-
-def _mixed_column(xs: np.ndarray, ys: np.ndarray, mixer: BeltMix, bx0: int, by0: int, bx1: int) -> float:
-    """The centroid column of the outline's pixels (xs, ys; the crop's coordinates less (bx0, by0), columns up to
-    bx1 looked at) and the belt-mixed pixels (labrig.track.mixing) beside them in their row, within
-    ``MIX_REACH`` px of its end; a row end's mixed pixels count only when there are at least ``MIX_MIN_RAMP`` of
-    them (a blur's ramp: a sharp edge has one or two)."""
-    x0, y0 = int(xs.min()) - MIX_REACH, int(ys.min())
-    W, H = int(xs.max()) + MIX_REACH + 1 - x0, int(ys.max()) + 1 - y0
-    ox, oy = max(bx0, bx0 + x0), by0 + y0                           # the box in the crop, clipped to [bx0, bx1)
-    mixed = np.zeros((H, W), np.bool_)
-    got = mixer.mask(oy, oy + H, ox, max(ox, min(bx1, bx0 + x0 + W)))
-    if not got.any():
-        return float(xs.mean())
-    mixed[:, ox - (bx0 + x0):ox - (bx0 + x0) + got.shape[1]] = got
-    total, n = _ramp_sums(np.ascontiguousarray(xs - x0, np.int64), np.ascontiguousarray(ys - y0, np.int64), mixed,
-                          MIX_REACH, MIX_MIN_RAMP)
-    return float((xs.sum() + total + n * x0) / (xs.size + n))
-
-
-@njit(cache=True)
-def _ramp_sums(xs: np.ndarray, ys: np.ndarray, mixed: np.ndarray, reach: int, min_ramp: int) -> tuple[float, int]:
-    """Sum of the columns and count of the ``mixed`` pixels within ``reach`` beyond each row's first and last
-    outline pixel (xs, ys), for the row ends with at least ``min_ramp`` of them."""
-    H, W = mixed.shape
-    first = np.full(H, W, np.int64)
-    last = np.full(H, -1, np.int64)
-    for i in range(xs.size):
-        y, x = ys[i], xs[i]
-        if x < first[y]:
-            first[y] = x
-        if x > last[y]:
-            last[y] = x
-    total = 0.0
-    n = 0
-    for y in range(H):
-        if last[y] < 0:
-            continue
-        for lo, hi in ((first[y] - reach, first[y]), (last[y] + 1, last[y] + reach + 1)):
-            s, k = 0.0, 0
-            for x in range(max(lo, 0), min(hi, W)):
-                if mixed[y, x]:
-                    s += x
-                    k += 1
-            if k >= min_ramp:
-                total += s
-                n += k
-    return total, n
 
 
 def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.ndarray:
@@ -300,15 +244,14 @@ def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius:
     return (ys[near], xs[near]) if near.sum() >= 4 else (ys, xs)
 
 
-def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float, column: float | None = None
-                   ) -> tuple[float, float]:
+def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:
     """The tip of a blob given by its pixels: its centroid column, and the lowest row of the
     pixels within a column of it plus ``tip_offset`` (the bottom of the outline below the centre).
 
     (The column of the outline's bottom part alone was measured worse: a camera looking along
     the belt sees the sole's projection under the paw's centroid, not under its lowest edge.)
     """
-    u = float(xs.mean()) if column is None else column
+    u = float(xs.mean())
     near = np.abs(xs - u) <= 1.0
     if not near.any():
         near = np.abs(xs - u) <= np.abs(xs - u).min()

@@ -141,14 +141,6 @@ class TrackParams:
     # within this many px (labrig.track.stride), else by the stride template; None: the template only (session 10)
     hidden_stride_rms: float | None = 4.0
     hidden_stride_history: int = 120
-    # learned appearance: the tip's column counts the outline's belt-mixed pixels too (labrig.track.mixing: under
-    # exposure blur the leg side's ramp passes the pixel test further than the belt side's, and the tip fell behind)
-    # when the paw moves at least this many px while the frame is exposed (the camera's recorded exposure times the
-    # paw's image speed, labrig.track.detect.paw_blur_px; a trial without its exposure: never). None: never.
-    # Session 10, on at every frame (0.0): tuning brown-blue-blur seeds 1, 2, 300 frames, 2D median 0.73 / 0.50 ->
-    # 0.59 / 0.60 px, worst paw bias 0.64 / 0.20 -> 0.56 / 0.40 px; the held-out check met the bias target on
-    # brown-green-blur (1.11 -> 0.79 px) but raised sharp white-blue-trot's minor errors 16.25 -> 20 per 1000
-    tip_belt_mix: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history", "hidden_stride_history"):
@@ -170,9 +162,6 @@ class TrackParams:
             object.__setattr__(self, "smooth_keep_px", k)
         if self.median_ksize < 1 or self.median_ksize % 2 == 0:
             raise TrackingError("median_ksize must be odd and >= 1")
-        t = self.tip_belt_mix
-        if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or not t >= 0):
-            raise TrackingError(f"tip_belt_mix must be None (off) or a blur length >= 0 px, got {t!r}")
         for name in ("weights_front", "weights_hind"):
             w = tuple(float(x) for x in getattr(self, name))
             if len(w) != 8 or min(w) < 0 or sum(w) <= 0:

@@ -5,15 +5,6 @@ The tracker only ever asks for small crops, so a source is an object with
 ``calibration`` (RigCalibration or None) and ``crop(cam, frame, x0, y0, x1, y1)``
 returning an RGB uint8 crop or None when that camera lost that frame.
 ``as_source`` adapts a trial path / TrialReader / SimRig / existing source.
-
-A source may also say how long each camera exposed a frame, ``exposure_us``
-(per camera, None where not recorded) with the frame rate ``rate_hz``:
-:func:`exposure_frames` turns them into the share of a frame period each
-camera's exposure lasted (a moving paw's blur, labrig.track.mixing). A trial
-file has it from its rig config snapshot (labrig.acquire's recorder stores
-every camera's ``exposure_us`` there; so does ``labrig sim``); a simulated rig
-from the blur it renders; imported image folders and videos do not record it,
-and a source without it has no blur gate.
 """
 from __future__ import annotations
 
@@ -35,8 +26,7 @@ class CallableSource:
 
     def __init__(self, frame_fn: Callable[[int, int], np.ndarray | None], n_frames: int, calibration: object,
                  camera_names: Sequence[str] | None = None, camera_sides: Sequence[str] | None = None,
-                 size: tuple[int, int] | None = None, missing: ArrayLike | None = None,
-                 exposure_us: Sequence[float | None] | None = None, rate_hz: float | None = None) -> None:
+                 size: tuple[int, int] | None = None, missing: ArrayLike | None = None) -> None:
         self._fn = frame_fn
         self.n_frames = int(n_frames)
         self.calibration = calibration
@@ -51,8 +41,6 @@ class CallableSource:
             size = calibration.image_size
         self.size = (int(size[0]), int(size[1]))
         self._missing = None if missing is None else np.asarray(missing, bool)
-        self.exposure_us = None if exposure_us is None else list(exposure_us)
-        self.rate_hz = rate_hz
         self._cache: dict[int, tuple[int, np.ndarray]] = {}
 
     def is_missing(self, cam: int, frame: int) -> bool:
@@ -85,12 +73,6 @@ class TrialSource:
         self.size = (int(reader.cameras[0].width), int(reader.cameras[0].height))
         self.calibration = reader.calibration
         self._missing = np.stack([np.asarray(reader.missing(c), bool) for c in range(len(self.camera_names))])
-        self.rate_hz = getattr(reader, "rate_hz", None)
-        try:
-            config = getattr(reader, "rig_config", None)
-        except LabrigError:                  # a damaged config snapshot: no exposure, the frames are still there
-            config = None
-        self.exposure_us = recorded_exposures(config, self.camera_names)
 
     def is_missing(self, cam: int, frame: int) -> bool:
         return bool(self._missing[cam, frame])
@@ -99,28 +81,6 @@ class TrialSource:
         if self._missing[cam, frame]:
             return None
         return np.asarray(self._r.crop(cam, frame, y0, y1, x0, x1))
-
-
-def recorded_exposures(rig_config: object, names: Sequence[str]) -> list[float | None]:
-    """Each camera's exposure (us) in a trial's rig config snapshot (``cameras``: [{name, exposure_us}, ...],
-    as labrig.acquire's recorder and ``labrig sim`` store it); None for a camera it does not name."""
-    cams = rig_config.get("cameras") if isinstance(rig_config, dict) else None
-    got: dict[str, float] = {}
-    for c in cams if isinstance(cams, list) else ():
-        if isinstance(c, dict) and isinstance(c.get("exposure_us"), (int, float)) and \
-                not isinstance(c["exposure_us"], bool) and c["exposure_us"] > 0:
-            got[str(c.get("name"))] = float(c["exposure_us"])
-    return [got.get(n) for n in names]
-
-
-def exposure_frames(src: object) -> list[float | None]:
-    """Per camera, the share of a frame period its exposure lasted (exposure_us x rate_hz); None where the
-    source does not say (no ``exposure_us`` or ``rate_hz``, or none recorded for that camera)."""
-    n = len(getattr(src, "camera_names", ()))
-    exp, rate = getattr(src, "exposure_us", None), getattr(src, "rate_hz", None)
-    if exp is None or not rate or len(exp) != n:
-        return [None] * n
-    return [None if e is None else float(e) * 1e-6 * float(rate) for e in exp]
 
 
 def as_source(obj) -> TrackingSource:
@@ -140,12 +100,9 @@ def as_source(obj) -> TrackingSource:
         # a simulated rig: track what its recorder would store (noisy Bayer, debayered), not the
         # clean scene - a tracker measured on noise-free colours is measured on the wrong input;
         # a renderer of ready RGB frames only (render_rgb) is taken as it is
-        names = list(obj.camera_names)
-        exposure = getattr(obj, "exposure_us", None)
         return CallableSource(render, obj.n_frames if hasattr(obj, "n_frames") else len(obj.truth.xyz),
-                              obj.calibration, camera_names=names, camera_sides=list(obj.sides),
-                              exposure_us=None if exposure is None else [float(exposure)] * len(names),
-                              rate_hz=getattr(obj, "rate_hz", None))
+                              obj.calibration, camera_names=list(obj.camera_names),
+                              camera_sides=list(obj.sides))
     if hasattr(obj, "crop") and hasattr(obj, "cameras"):
         return TrialSource(obj)
     raise TrackingError(f"cannot track {type(obj).__name__}: give a trial path, a TrialReader, a SimRig "

@@ -37,7 +37,7 @@ from labrig.track import collisions as col
 from labrig.track import features as ft
 from labrig.track import post
 from labrig.track.appearance import Appearance, learn
-from labrig.track.detect import Candidates, detect, paw_blur_px, reference_colour
+from labrig.track.detect import Candidates, detect, reference_colour
 from labrig.track.fusion import adjust_weights
 from labrig.track.init import Points, check_complete
 from labrig.track.kalman import KalmanCV
@@ -338,8 +338,8 @@ class Tracker(SideResolution):
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
                       forward=self.forward[cam], n_segments=nseg,
                       widen=params.recover_widen if self._searching(paw) and params.recover_widen > 1.0 else 1.0,
-                      appearance=self._detect_appearance(), cam=cam, avoid=avoid,
-                      blur_px=paw_blur_px(self.src, cam, centre_uv, self.run.xy[n - 1, cam, paw]))
+                      appearance=self._detect_appearance(), cam=cam,
+                      avoid=avoid)
 
     def _detect_appearance(self) -> Appearance | None:
         """The appearance detection uses: the learned one, with the shade-tolerant pixel test (labrig.track.shade)."""

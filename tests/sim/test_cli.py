@@ -10,7 +10,6 @@ import pytest
 from labrig.cli import main
 from labrig.sim.rig import SimRig
 from labrig.sim.truth import GroundTruth
-from labrig.track.source import as_source
 
 
 def test_sim_command_writes_everything(tmp_path):
@@ -41,8 +40,6 @@ def test_sim_command_writes_everything(tmp_path):
     # the exposure each camera recorded, as labrig.acquire's recorder stores it (the rig config's cameras), matching
     # the blur rendered: none here, a short exposure
     assert [(c["name"], c["exposure_us"]) for c in r.rig_config["cameras"]] == [(n, 100.0) for n in rig.camera_names]
-    from labrig.track.source import exposure_frames
-    np.testing.assert_allclose(exposure_frames(as_source(out / "trial.h5")), [0.025] * 4)
 
 
 def test_the_recorded_exposure_matches_the_rendered_blur():
