@@ -1,4 +1,5 @@
-"""Host checks of the doctor: the triggerbox's serial port, permissions, ModemManager, disk space and speed.
+"""Host checks of the doctor: the triggerbox's serial port, permissions, ModemManager, disk space and speed,
+and the shared memory that keeps frames queued for the disk through a killed recorder.
 
 Why it exists: on a fresh Linux machine a triggerbox fails for reasons that
 have nothing to do with labrig (the user is not in ``dialout``,
@@ -153,3 +154,20 @@ def check_write_speed(config, data_dir, write_mb: int) -> list[Check]:
     return [Check("write speed", "warn", detail + f": frames are held in RAM and saved after each trial "
                   f"(~{rgb / mb_s:.1f} s of saving per s of recording)",
                   "for shorter waits between trials put data_dir on a faster disk (NVMe)")]
+
+
+def check_frame_spool(config, directory: Path | None | str = "auto") -> list[Check]:
+    """The frame rings' shared memory (labrig.acquire.spool): frames queued for the disk survive a kill only there."""
+    from labrig.acquire.spool import spool_directory
+    d = spool_directory() if directory == "auto" else (Path(directory) if directory else None)
+    if d is None:
+        return [Check("frame spool", "warn", "no writable /dev/shm: frames queued for the disk are lost if the "
+                      "recorder is killed", "mount a tmpfs on /dev/shm (most Linux systems have one)")]
+    per, _ = trial_rate(config)
+    ring = per * max(8, int(0.25 * config.triggerbox.rate_hz))      # the ring's pre-touched slots
+    free = shutil.disk_usage(d).free
+    detail = f"{d}: {free / 1e9:.1f} GB free; the frame rings need {ring / 1e9:.2f} GB at the start of a trial"
+    if free < ring:
+        return [Check("frame spool", "warn", detail + ": slots beyond it are process memory (lost on a kill)",
+                      f"enlarge {d} (mount -o remount,size=...)")]
+    return [Check("frame spool", "ok", detail + " (queued frames survive a killed recorder)")]

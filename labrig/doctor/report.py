@@ -48,6 +48,7 @@ def run_doctor(config, *, frames: int = 1000, write_mb: int = 256, box=None, xia
     ddir = data_dir if data_dir is not None else config.data_dir
     run(lambda: host.check_disk(config, ddir, frames), "disk")
     run(lambda: host.check_write_speed(config, ddir, write_mb), "write speed")
+    run(lambda: host.check_frame_spool(config), "frame spool")
     return out
 
 

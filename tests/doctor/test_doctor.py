@@ -89,3 +89,12 @@ def test_permissions_and_modemmanager(tmp_path, monkeypatch):
     (proc / "812" / "comm").write_text("bash\n")
     assert host.check_modemmanager(str(port), proc)[0].status == "ok"
     assert host.check_permissions("sim")[0].status == "skip"
+
+
+def test_frame_spool_is_checked(tmp_path):
+    """The doctor says whether frames queued for the disk would survive a killed recorder (labrig.acquire.spool)."""
+    cfg = default_config()
+    ok = host.check_frame_spool(cfg, tmp_path)
+    assert ok[0].status == "ok" and "survive a killed recorder" in ok[0].detail
+    gone = host.check_frame_spool(cfg, None)
+    assert gone[0].status == "warn" and "lost if the recorder is killed" in gone[0].detail and gone[0].fix
