@@ -9,8 +9,9 @@ Order of a trial (each step is where other recorders' users lost frames):
    pre-touched ring, maps it to its pulse with :class:`PulseMapper` (camera
    counter + hardware timestamp), so a lost frame is a missing row, never a
    shift, and hands it to the disk writer thread, which writes it into the
-   trial file at once (O_DIRECT; labrig.acquire.diskwriter): a killed
-   recorder loses only the last few ms;
+   trial file at once (O_DIRECT; labrig.acquire.diskwriter); the ring is in
+   shared memory (labrig.acquire.spool), so a killed recorder's queued frames
+   are written by the resume;
 4. a saver debayers rows from the file into RGB during the trial (when the
    data rate is low enough) or right after it; an interrupted save leaves a
    resumable ``.partial`` (labrig.acquire.saving.resume_save);
