@@ -136,13 +136,15 @@ def calibrate_rig(object_points: np.ndarray, uv: np.ndarray, camera_names: list[
 def calibrate_images(images: dict, object_points: np.ndarray, seeds: np.ndarray,
                      bayer: str | None = "RGGB", image_size: tuple[int, int] | None = None,
                      detect: bool = True, refine: bool = True, snap_px: float = 10.0, source: str = "",
-                     ball_diameter=None, distortion: bool = True):
+                     ball_diameter=None, distortion: bool = True, found: dict | None = None):
     """The whole calibration from images: what the CLI and the terminal UI call.
 
     images: {camera name: (H, W) Bayer/grey or (H, W, 3) RGB u8}, in camera
     order; seeds: (C, M, 2) marked markers (NaN = unmarked; >= 6 per camera
     unless detect=False, then all positions used as given). image_size (W, H)
-    defaults to the first image's; every image must have it.
+    defaults to the first image's; every image must have it. found: {camera name:
+    (uv, status)} from :func:`find_markers` on these seeds already (the TUI's snap),
+    used instead of finding that camera's markers again.
     Returns (RigCalibration, [CameraFit], {name: prepared RGB/grey image}).
     """
     names = list(images)
@@ -158,6 +160,13 @@ def calibrate_images(images: dict, object_points: np.ndarray, seeds: np.ndarray,
     prepared = {n: prepare_image(images[n], bayer, size, name=f"camera {n}") for n in names}
     uv, status = [], []
     for c, n in enumerate(names):
+        if found and n in found:
+            u, s = np.asarray(found[n][0], float), list(found[n][1])
+            if u.shape != (len(obj), 2) or len(s) != len(obj):
+                raise CalibrationError(f"camera {n}: found markers must be ({len(obj)}, 2), got {u.shape}")
+            uv.append(u)
+            status.append(s)
+            continue
         try:
             u, s = find_markers(prepared[n], obj, seeds[c], detect=detect, ball_diameter=ball_diameter)
         except CalibrationError as exc:

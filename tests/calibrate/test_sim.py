@@ -95,3 +95,20 @@ def test_origin_round_trip_reconstructs_identically(rig, tmp_path, origin):
     uv = np.swapaxes(_visible_uv(rig), 0, 1)
     np.testing.assert_allclose(reconstruct(back, uv)[0], reconstruct(L, uv)[0], atol=1e-9)
     np.testing.assert_allclose(reconstruct(back, uv)[0], rig.lego_points, atol=1e-6)
+
+
+def test_calibrate_images_reuses_markers_found_already(rig, images, monkeypatch):
+    """The TUI's fit passes the markers its snaps found (calibrate_images(found=...)): not searched again."""
+    from labrig.calibrate import rig as calibrate_rig
+    uv = _visible_uv(rig)
+    found = {n: (uv[c], ["found" if np.isfinite(uv[c, m, 0]) else "not found" for m in range(25)])
+             for c, n in enumerate(images)}
+
+    def no_search(*a, **k):
+        raise AssertionError("searched again")
+    monkeypatch.setattr(calibrate_rig, "find_markers", no_search)
+    seeds = np.where(np.isfinite(uv), uv, np.nan)
+    cal, fits, _ = calibrate_images(images, rig.lego_points, seeds, bayer="RGGB", found=found, distortion=False)
+    for c, f in enumerate(fits):
+        np.testing.assert_array_equal(f.uv, uv[c])
+        assert f.rms < 0.01

@@ -52,11 +52,16 @@ async def record(pilot, app, subject="m1", trial="001") -> Path:
     return Path(app.review_trial)
 
 
-def test_record_calibrate_track_correct_retrack(cfg, busy_process_pilot):
-    asyncio.run(_record_calibrate_track_correct_retrack(cfg))
+def test_record_calibrate_track_correct_retrack(cfg, busy_process_pilot, monkeypatch):
+    from labrig.calibrate import rig as calibrate_rig
+    searches = []                     # markers searched again by the fit (the snaps' results are reused)
+    find = calibrate_rig.find_markers
+    monkeypatch.setattr(calibrate_rig, "find_markers", lambda *a, **k: (searches.append(1), find(*a, **k))[1])
+    asyncio.run(_record_calibrate_track_correct_retrack(cfg, fit_searches=searches))
 
 
-async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=None, live_preview=False):
+async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=None, live_preview=False,
+                                                  fit_searches=None):
     """The whole session; ``shoot(app, name)`` (docs screenshots) is called on each screen."""
     app = LabrigApp(cfg, rig_factory=sim_factory(), live_preview=live_preview)
     shoot = shoot or (lambda app, name: None)
@@ -110,6 +115,8 @@ async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=Non
         no_error(app)
         cal, fits, _ = scr.result
         assert all(f.n_markers >= len(chosen) for f in fits)
+        if fit_searches is not None:
+            assert not fit_searches           # every camera was snapped with these seeds: nothing found twice
         # the fitted DLT projects the object onto the true marker pixels (sim ground truth)
         from labrig.geometry.dlt import project
         reproj = project(cal.coefs, sim.lego_points)           # (M, C, 2)

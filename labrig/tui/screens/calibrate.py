@@ -75,6 +75,7 @@ class CalibrateScreen(AreaScreen):
         self.obj: np.ndarray | None = None          # (M, 3) mm
         self.seeds: np.ndarray | None = None        # (C, M, 2) named by the user, NaN = not named
         self.snapped: dict[str, tuple[np.ndarray, list[str]]] = {}
+        self._found: dict[str, tuple] = {}          # name: (seeds, uv, status) of its last snap, reused by the fit
         self.result = None                          # (RigCalibration, [CameraFit], images)
         self.gates = None                           # [labrig.calibrate.gates.Gate] of the fit
         self.predicted: dict[str, np.ndarray] = {}  # (M, 2) every marker predicted once >= 6 are named
@@ -138,7 +139,7 @@ class CalibrateScreen(AreaScreen):
         self.wait.stop()
         self.images, self.dets, self.obj = images, dets, obj
         self.seeds = np.full((len(self.names), len(obj), 2), np.nan)
-        self.snapped, self.result = {}, None
+        self.snapped, self._found, self.result = {}, {}, None
         self.marker = 0
         self.query_one("#calimg", ImageView).set_image(images[self.names[self.cam]], keep_view=False)
         self.query_one("#calimg", ImageView).focus()
@@ -231,22 +232,23 @@ class CalibrateScreen(AreaScreen):
             self.set_status(f"{name}: name at least {NEED} markers first ({self.named(self.cam)} named)")
             return
         self.busy(f"{name}: finding the other markers")
-        self.snap_worker(self.cam)
+        self.snap_worker(self.cam, self.seeds[self.cam].copy())
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
-    def snap_worker(self, cam: int) -> None:
+    def snap_worker(self, cam: int, seeds: np.ndarray) -> None:
         name = self.names[cam]
         try:
             find_markers = calibration.find_markers
-            uv, status = find_markers(self.images[name], self.obj, self.seeds[cam])
+            uv, status = find_markers(self.images[name], self.obj, seeds)
         except Exception as exc:
             self.fail(exc, f"snapping the markers of {name}")
             self.app.call_from_thread(self.done, f"{name}: snapping failed")
             return
-        self.app.call_from_thread(self._snapped, name, np.asarray(uv, float), list(status))
+        self.app.call_from_thread(self._snapped, name, np.asarray(uv, float), list(status), seeds)
 
-    def _snapped(self, name, uv, status) -> None:
+    def _snapped(self, name, uv, status, seeds) -> None:
         self.snapped[name] = (uv, status)
+        self._found[name] = (seeds, uv, status)     # the fit reuses it while this camera's seeds stay the same
         self.done()
 
     def action_fit(self) -> None:
@@ -258,14 +260,16 @@ class CalibrateScreen(AreaScreen):
             self.set_status(f"name at least {NEED} markers in: {', '.join(short)}")
             return
         self.busy("fitting the calibration")
-        self.fit_worker(self.seeds.copy())
+        found = {n: (uv, status) for c, n in enumerate(self.names) if n in self._found
+                 for seeds, uv, status in [self._found[n]] if np.array_equal(seeds, self.seeds[c], equal_nan=True)}
+        self.fit_worker(self.seeds.copy(), found)
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
-    def fit_worker(self, seeds) -> None:
+    def fit_worker(self, seeds, found=None) -> None:
         try:
             calibrate_images = calibration.calibrate_images
             images = {n: self.images[n] for n in self.names}
-            result = calibrate_images(images, self.obj, seeds, bayer=None, source="labrig tui")
+            result = calibrate_images(images, self.obj, seeds, bayer=None, source="labrig tui", found=found)
         except Exception as exc:
             self.fail(exc, "fitting the calibration")
             self.app.call_from_thread(self.done, "fit failed")
