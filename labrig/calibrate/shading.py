@@ -85,7 +85,9 @@ class _Model:
         shade = np.maximum(dx * lx + dy * ly + nz * lz, 0.0) * inside
         cov = inside.astype(np.float32)
         sub = np.stack([cov, shade.astype(np.float32)], -1)
-        px = sub.reshape(h, ss, w, ss, 2).mean(axis=(1, 3))
+        # the box sampling: each pixel the mean of its ss x ss subpixels (INTER_AREA at an integer factor;
+        # the same as reshape(h, ss, w, ss, 2).mean(axis=(1, 3)) to 1e-7, 15-40x faster)
+        px = cv2.resize(sub, (w, h), interpolation=cv2.INTER_AREA)
         sigma = float(np.exp(ls))
         px = cv2.GaussianBlur(px, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) if sigma > 0.05 else px
         cov_p, shade_p = px[..., 0][self.mask], px[..., 1][self.mask]
