@@ -18,6 +18,7 @@ from labrig.geometry.dlt import project, reconstruct
 from labrig.conventions import PAWS, paw_is_front
 from labrig.track import collisions as col
 from labrig.track.kalman import KalmanCV
+from labrig.track.partner import partner_point, swing_partner
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior
 from labrig.track.splines import SplineFit, fit_best
@@ -28,6 +29,7 @@ Fitted = tuple[SplineFit, int]          # the fit and the last history frame it 
 HiddenFit = tuple[SplineFit | StrideRepeat, int]   # ... or the paw's own stride repeated
 STRIDE_MIN_FRAMES = 12                  # a stride is at least this many frames (250 Hz: a mouse at <= 20 Hz)
 Key = tuple[int, int]                   # (camera index, paw index)
+PARTNER_STEP_MM = 10.0                  # a partner paw moving more than this in a frame (2.5 m/s) has jumped
 
 
 class SplineGuide:
@@ -40,6 +42,7 @@ class SplineGuide:
                                                   params.start_frame_collision) for cam in range(len(camera_names))}
         self.type2: dict[Key, Fitted] = {}          # spline of a paw while its camera sees a type II collision
         self.hidden_fits: dict[Key, HiddenFit | None] = {}   # spline of a paw hidden in both cameras
+        self.partners: dict[int, int | None] = {}            # the paw a hidden paw swings with (labrig.track.partner)
 
     # -- fitting ---------------------------------------------------------------------------------
     @staticmethod
@@ -163,25 +166,35 @@ class SplineGuide:
         return None if got is None else (got, end - 1)
 
     def hidden(self, run: TrackingRun, n: int, cams: list[int], paw: int, coasting: int, kf: KalmanCV,
-               lateral: LateralPrior, pred3: dict, centre: dict) -> None:
-        """A paw hidden in both cameras follows its stride template, not the Kalman filter's line.
+               lateral: LateralPrior, pred3: dict, centre: dict, coasting_all: dict[int, int] | None = None) -> None:
+        """A paw hidden in both cameras follows its own stride, the paw it swings with, or its stride template,
+        not the Kalman filter's line.
 
         The filter coasts on the velocity it had when the paw disappeared (a front paw
-        hides at lift-off, then swings forward fast), the template knows the stride:
-        fitted once per hiding on each camera's history before it (the same fit and
-        gate as in type II), it centres the search windows, and the two cameras'
-        spline points, reconstructed, re-place the filter (status predicted).
-        ``coasting``: frames the paw has been seen in neither camera.
+        hides at lift-off, then swings forward fast). In each camera, the paw's own last
+        stride when its track repeats (labrig.track.stride); when it does not in both
+        cameras, the paw that swings with it (labrig.track.partner; ``coasting_all``: every
+        paw's coasting count, None: not used); else the template, fitted once per hiding on
+        each camera's history before it (the same fit and gate as in type II). The points
+        centre the search windows, and the two cameras' points, reconstructed, re-place the
+        filter (status predicted). ``coasting``: frames the paw has been seen in neither camera.
         """
         if coasting == 0:
             for cam in cams:
                 self.hidden_fits.pop((cam, paw), None)
+            self.partners.pop(paw, None)
             return
-        pts = []
         for cam in cams:
             if (cam, paw) not in self.hidden_fits:
                 self.hidden_fits[cam, paw] = self._own_stride(run, cam, paw, n - coasting) or \
                     self.fit_history(run, cam, paw, n - coasting, self.params.hidden_spline_max_rms)
+        own = all(self.hidden_fits[cam, paw] is not None and isinstance(self.hidden_fits[cam, paw][0], StrideRepeat)
+                  for cam in cams)
+        if not own and coasting_all is not None and self._follow_partner(run, n, cams, paw, coasting, coasting_all,
+                                                                          kf, pred3, centre):
+            return
+        pts = []
+        for cam in cams:
             got = self.hidden_fits[cam, paw]
             if got is not None and (cam, paw) not in self.type2:
                 sf, last = got
@@ -199,3 +212,36 @@ class SplineGuide:
             if np.all(np.isfinite(xyz)):
                 kf.x[:3] = xyz
                 pred3[paw] = xyz.copy()
+
+    def _follow_partner(self, run: TrackingRun, n: int, cams: list[int], paw: int, coasting: int,
+                        coasting_all: dict[int, int], kf: KalmanCV, pred3: dict, centre: dict) -> bool:
+        """The hidden paw placed where the paw it swings with has moved it (labrig.track.partner); False when
+        it has no partner, or the partner is not tracked at this frame."""
+        if self.params.hidden_partner_mm is None:
+            return False
+        last = n - coasting - 1                                   # the paw's last frame seen in a camera
+        if paw not in self.partners:
+            # a partner's velocity is judged from two frames it was found in both its cameras (its side's two)
+            st = run.status[max(last - 1, 0):last + 1]
+            both = np.isin(st, (STATUS["detected"], STATUS["corrected"])).sum(axis=(0, 1)) >= 2 * len(st)
+            seen = [q for q in range(4) if q != paw and not coasting_all[q] and both[q]]
+            self.partners[paw] = swing_partner(run.xyz, paw, last, seen, self.params.hidden_partner_mm)
+        q = self.partners[paw]
+        if q is None or coasting_all[q]:
+            return False
+        now = run.xyz[n, q].astype(float)                         # resolved at this frame (the other side)
+        now = now if np.all(np.isfinite(now)) else pred3[q]
+        path = np.concatenate([run.xyz[last:n, q].astype(float), np.asarray(now, float)[None]]) if now is not None \
+            else np.full((2, 3), np.nan)
+        if not np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) <= PARTNER_STEP_MM:
+            self.partners[paw] = None                             # the partner's track jumped (a swap): not used
+            return False
+        xyz = partner_point(run.xyz, paw, last, q, now, self.params.z_range)
+        if xyz is None:
+            return False
+        for cam in cams:
+            if (cam, paw) not in self.type2:
+                centre[cam, paw] = project(self.coefs[cam], xyz)
+        kf.x[:3] = xyz
+        pred3[paw] = xyz.copy()
+        return True

@@ -288,7 +288,7 @@ class Tracker(SideResolution):
         if self.templates is not None and self.params.hidden_spline:
             for paw in (front, hind):
                 self.guide.hidden(self.run, n, cams, paw, self.coasting[paw], self.filter3d[paw], self.lateral,
-                                  pred3, centre)
+                                  pred3, centre, self.coasting)
         return colliding
 
     def _recovery_windows(self, cams: list[int], paws: tuple[int, ...], pred3: dict, centre: dict) -> None:

@@ -1,0 +1,69 @@
+"""A paw hidden in both cameras before it has a stride history follows the paw that swings with it.
+
+Found on the tuning family white-grey-fast (seed 1): the front right paw lifts off at frame 0, hides in both
+its cameras at frame 2 and swings ~40 mm forward; its damped filter stayed near the lift-off, the paw came
+into view ~100 px ahead of its window at frame 7, and its track was lost at every stride after
+(labrig.track.partner). At a trot the diagonal paw (hind left) swings with it.
+"""
+import numpy as np
+
+from labrig.track.partner import partner_point, swing_partner
+
+
+def _xyz(vel: dict[int, list[float]], z1: dict[int, float] | None = None) -> np.ndarray:
+    xyz = np.zeros((2, 4, 3))
+    for q, v in vel.items():
+        xyz[1, q] = v
+    for q, z in (z1 or {}).items():
+        xyz[1, q, 2] = z
+    return xyz
+
+
+def test_the_partner_is_the_other_paw_in_swing_nearest_in_velocity():
+    stance = [-2.0, 0.0, 0.0]
+    xyz = _xyz({0: [0.5, 1.0, 1.3], 1: stance, 2: stance, 3: [0.5, -0.4, 0.6]})
+    assert swing_partner(xyz, 0, 1, [1, 2, 3], 1.0) == 3
+    assert swing_partner(xyz, 0, 1, [1, 2], 1.0) is None            # the swinging paw is not tracked now
+    walk = _xyz({0: [0.5, 1.0, 1.3], 1: stance, 2: stance, 3: [-1.9, 0.0, 0.0]})
+    assert swing_partner(walk, 0, 1, [1, 2, 3], 1.0) is None        # a walk: no other paw swings with it
+    hid_in_stance = _xyz({0: stance, 1: stance, 2: [0.5, 0.0, 1.0], 3: [0.5, 0.0, 1.0]})
+    assert swing_partner(hid_in_stance, 0, 1, [1, 2, 3], 1.0) is None
+    assert np.allclose(partner_point(xyz, 0, 1, 3, xyz[1, 3] + [20.0, 5.0, 30.0], (0.0, 13.0)),
+                       xyz[1, 0] + [20.0, 0.0, 13.0 - 1.3])         # along the belt and up (capped), not across
+
+
+def test_the_first_hidden_swing_of_a_trot_follows_the_diagonal_paw():
+    from labrig.geometry.lens import lens_coefs_of
+    from labrig.sim.rig import SimRig
+    from labrig.store.tracks import STATUS, TrackingRun
+    from labrig.track.kalman import KalmanCV
+    from labrig.track.params import TrackParams
+    from labrig.track.priors import LateralPrior
+    from labrig.track.spline_guide import SplineGuide
+    from labrig.track.templates import load_templates
+
+    rig = SimRig(seed=1, n_frames=16, family="white-grey-fast")        # a tuning family
+    truth, paw, hide = rig.truth, 0, 2                                  # front right, hidden from frame 2
+    cams = [c for c in range(4) if rig.sides[c] == "right"]
+    coefs = lens_coefs_of(rig.calibration)
+    run = TrackingRun.empty(16, 4, method="full", camera_names=rig.camera_names, labrig_version="t")
+    run.xy[:hide] = truth.uv[:hide]
+    run.xyz[:hide] = truth.xyz[:hide]
+    run.status[:hide] = STATUS["detected"]
+
+    def worst(params):
+        guide = SplineGuide(params, load_templates(), coefs, rig.camera_names)
+        kf = KalmanCV(3, 3.0, 1.0); kf.seed(truth.xyz[hide - 1, paw])
+        lateral = LateralPrior(10.0, 0.05, enabled=True)
+        lateral.seed(paw, truth.xyz[:hide, paw, 1], truth.xyz[hide - 1, paw, 1])
+        err = []
+        for k in range(1, 11):                # frames 3..12 of the swing (at frame 2 it was not missed yet)
+            n = hide + k
+            run.xyz[n - 1, [1, 2, 3]] = truth.xyz[n - 1, [1, 2, 3]]    # the other paws tracked
+            centre = {(c, paw): truth.uv[hide - 1, c, paw] for c in cams}
+            pred3 = {paw: kf.position, **{q: truth.xyz[n, q] for q in (1, 2, 3)}}
+            guide.hidden(run, n, cams, paw, k, kf, lateral, pred3, centre, {0: k, 1: 0, 2: 0, 3: 0})
+            err += [float(np.hypot(*(centre[c, paw] - truth.uv[n, c, paw]))) for c in cams]
+        return max(err)
+    assert worst(TrackParams()) < 15.0                                 # within a wrong frame's 15 px (11 px)
+    assert worst(TrackParams(hidden_partner_mm=None)) > 50.0            # the paw stays at its lift-off
