@@ -149,8 +149,8 @@ class TrackParams:
     # errors and median rose (minor 16.25 -> 20 per 1000, per-seed 2D medians 0.82 / 0.73 against 0.61 pooled)
     tip_belt_mix: bool = False
     # full: a paw hidden in both cameras without its own repeating stride follows the paw that swings with it
-    # (labrig.track.partner: at its last seen frame both moved forward at least this many mm per frame faster than
-    # the stance paws; a trot's diagonal paw, a gallop's paired paw). None: off (session 10: the template)
+    # (labrig.track.partner: at its last seen frame both swung, their velocities within this many mm per frame; a
+    # trot's diagonal paw). None: off (session 10: the template)
     hidden_partner_mm: float | None = 1.0
 
     def __post_init__(self) -> None:

@@ -19,15 +19,21 @@ from __future__ import annotations
 
 import numpy as np
 
+SWING_MM = 1.0          # mm per frame faster along the belt than the stance paws: in swing
+Z_NOISE = 0.3           # mm per frame: one rising and the other falling faster than this do not swing together
 
-def swing_partner(xyz: np.ndarray, paw: int, last: int, candidates: list[int], min_rel: float) -> int | None:
+def swing_partner(xyz: np.ndarray, paw: int, last: int, candidates: list[int], match_mm: float) -> int | None:
     """The paw of ``candidates`` that swings with ``paw`` at frame ``last``, or None.
 
     ``xyz``: (F, 4, 3) the run's 3D positions (mm; X along the belt, forward positive; Z up). A paw swings
-    at ``last`` when its X velocity (``last - 1`` to ``last``) is at least ``min_rel`` mm per frame above
+    at ``last`` when its X velocity (``last - 1`` to ``last``) is at least ``SWING_MM`` per frame above
     the stance speed (the slowest X velocity of the four paws: a stance paw moves back with the belt) and it
     is not on the belt surface moving down (Z velocity >= 0 or Z >= 1 mm). Of the candidates that swing,
-    the one nearest ``paw``'s (X, Z) velocity.
+    the one nearest ``paw``'s (X, Z) velocity, when within ``match_mm`` per frame of it and not falling
+    while it rises or the reverse (a gallop's hind paw swings too when a front paw lifts off, landing while
+    the front paw rises: 1.0-2.8 mm per frame apart on brown-grey-gallop seeds 1 and 3; white-grey-fast
+    seed 1's diagonal pair: 0.7). Never the paw's mate on its own side (front and hind of a side swing
+    together only in a pace).
     """
     if last < 1:
         return None
@@ -39,14 +45,15 @@ def swing_partner(xyz: np.ndarray, paw: int, last: int, candidates: list[int], m
 
     def swings(q: int) -> bool:
         v = vel[q]
-        return bool(v[0] - stance >= min_rel and (v[2] >= 0.0 or xyz[last, q, 2] >= 1.0))
+        return bool(v[0] - stance >= SWING_MM and (v[2] >= 0.0 or xyz[last, q, 2] >= 1.0))
 
     if not swings(paw):
         return None
-    mates = [q for q in candidates if q != paw and q in vel and swings(q)]
-    if not mates:
-        return None
-    return min(mates, key=lambda q: float(np.hypot(*(vel[q] - vel[paw])[[0, 2]])))
+    mate = paw ^ 1                                     # PAWS: front_right, hind_right, front_left, hind_left
+    apart = {q: float(np.hypot(*(vel[q] - vel[paw])[[0, 2]])) for q in candidates
+             if q not in (paw, mate) and q in vel and swings(q) and vel[q][2] * vel[paw][2] >= -Z_NOISE ** 2}
+    best = min(apart, key=apart.__getitem__, default=None)
+    return best if best is not None and apart[best] <= match_mm else None
 
 
 def partner_point(xyz: np.ndarray, paw: int, last: int, partner: int, partner_now: np.ndarray,
