@@ -141,6 +141,10 @@ class TrackParams:
     # within this many px (labrig.track.stride), else by the stride template; None: the template only (session 10)
     hidden_stride_rms: float | None = 4.0
     hidden_stride_history: int = 120
+    # full: a paw hidden in both cameras without its own repeating stride follows the paw that swings with it
+    # (labrig.track.partner: at its last seen frame both swung, their velocities within this many mm per frame; a
+    # trot's diagonal paw). None: off (session 10: the template)
+    hidden_partner_mm: float | None = 1.0
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history", "hidden_stride_history"):
