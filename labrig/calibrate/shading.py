@@ -74,7 +74,6 @@ class _Model:
 
     def basis(self, q) -> np.ndarray:
         cx, cy, r, ls, th, ph = q
-        ss = self.ss
         h, w = self.win.shape[:2]
         dx = (self.xs - cx)[None, :] / r
         dy = (self.ys - cy)[:, None] / r
