@@ -297,6 +297,22 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
     return added
 
 
+def _reject_unsupported(obj, uv, status) -> None:
+    """Worst first, the found balls that leave-one-out flags (labrig.geometry.fit.leave_one_out:
+    predicted by the others' camera farther than their spread allows) are dropped (status
+    "rejected by leave-one-out"); seeds stay (the report flags them)."""
+    for _ in range(len(obj)):
+        n = int(np.all(np.isfinite(uv), axis=1).sum())
+        if n <= MIN_MARKERS + 3:
+            return
+        loo = leave_one_out(obj, uv)
+        cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
+        if not cand:
+            return
+        worst = max(cand, key=lambda m: loo["t2"][m])
+        uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
+
+
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
                         ball_diameter: np.ndarray | float | None = None, max_rounds: int = 12,
                         loo_reject: bool = True, shaded: bool = True):
@@ -355,6 +371,11 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
         if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H), by_model) == 0:
             break
+    if loo_reject:
+        # before the seeds are checked against the camera of the others: a ball found early from
+        # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
+        # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
+        _reject_unsupported(obj, uv, status)
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model=by_model)
     balls = np.array([s in ("found", "marked+snapped") for s in status])
     outline = balls & ~by_model             # a lit-ball model's centre has no outline bias to take off
@@ -369,14 +390,5 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
     if loo_reject:
-        for _ in range(M):
-            n = int(np.all(np.isfinite(uv), axis=1).sum())
-            if n <= MIN_MARKERS + 3:
-                break
-            loo = leave_one_out(obj, uv)
-            cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
-            if not cand:
-                break
-            worst = max(cand, key=lambda m: loo["t2"][m])
-            uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
+        _reject_unsupported(obj, uv, status)
     return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds, "by_model": by_model}
