@@ -27,10 +27,11 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
+from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import fit_lit_ball, shading_offset
 from labrig.geometry.dlt import decompose_dlt, project
-from labrig.geometry.fit import MIN_MARKERS, fit_dlt, leave_one_out
+from labrig.geometry.fit import MIN_MARKERS, fit_dlt
 from labrig.errors import CalibrationError
 
 logger = logging.getLogger(__name__)
@@ -211,7 +212,7 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         tol = max(SNAP_TOL_PX, 4.0 * spread)
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
-        b = _look(img, p, r, max(1.5, 0.3 * r))
+        b = _look(img, p, r, min(max(1.5, 0.3 * r), SEARCH_DLT_PX))
         if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= tol:
             uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
         else:
@@ -238,6 +239,21 @@ def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) 
         new.remove(worst)
         dropped += 1
     return dropped
+
+
+SEARCH_DLT_PX = 6.0
+"""Once the DLT predicts (>= PINHOLE_BELOW markers known) a ball is looked for within 6 px of its
+prediction at most, not within half its radius: the DLT then predicts to ~1 px (2 px with lens
+distortion), and a 13 px search about a 53 px ball took a point between it and the ball it touches
+(tuning scene 7 at 50 px, cam 2: found 12 px off, so not found)."""
+
+
+def search_px(r: float, near: float, dlt: bool) -> float:
+    """How far (px) from its prediction a ball of radius r is looked for: half its radius, at
+    least 3 px, at most half the distance to the nearest other prediction; SEARCH_DLT_PX at
+    most once the DLT predicts."""
+    search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near)))
+    return min(search, SEARCH_DLT_PX) if dlt else search
 
 
 GROW_BATCH = 3
@@ -286,8 +302,7 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
             if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
                 status[m] = "outside image"
                 continue
-            search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
-            b = _look(img, p, r, search)
+            b = _look(img, p, r, search_px(r, near[m], known.sum() >= PINHOLE_BELOW))
             if b.status == "ok" and _size_ok(b.radius, r):
                 uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "found", b.by_model
                 new.append(m)
@@ -295,22 +310,6 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
                 status[m] = "occluded" if b.status == "occluded" else "no ball found"
         added += len(new) - _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt)
     return added
-
-
-def _reject_unsupported(obj, uv, status) -> None:
-    """Worst first, the found balls that leave-one-out flags (labrig.geometry.fit.leave_one_out:
-    predicted by the others' camera farther than their spread allows) are dropped (status
-    "rejected by leave-one-out"); seeds stay (the report flags them)."""
-    for _ in range(len(obj)):
-        n = int(np.all(np.isfinite(uv), axis=1).sum())
-        if n <= MIN_MARKERS + 3:
-            return
-        loo = leave_one_out(obj, uv)
-        cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
-        if not cand:
-            return
-        worst = max(cand, key=lambda m: loo["t2"][m])
-        uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
 
 
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
@@ -375,7 +374,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         # before the seeds are checked against the camera of the others: a ball found early from
         # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
         # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
-        _reject_unsupported(obj, uv, status)
+        reject_unsupported(obj, uv, status)
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model=by_model)
     balls = np.array([s in ("found", "marked+snapped") for s in status])
     outline = balls & ~by_model             # a lit-ball model's centre has no outline bias to take off
@@ -390,5 +389,5 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
     if loo_reject:
-        _reject_unsupported(obj, uv, status)
+        reject_unsupported(obj, uv, status)
     return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds, "by_model": by_model}

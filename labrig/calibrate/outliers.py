@@ -8,14 +8,15 @@ a fifth of them); each marker set aside is then tested against the clean fit
 of the rest with the same F statistic as labrig.geometry.fit.leave_one_out
 (prediction error against the spread the clean fit predicts for it). Those
 that fail are flagged; two flagged markers each predicted where the other was
-marked are reported as a swapped pair.
+marked are reported as a swapped pair. Also reject_unsupported: the marker finder's own
+leave-one-out rejection of the balls it found.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy.stats import f as f_dist
 
-from labrig.geometry.fit import dlt_jacobian, fit_dlt, marker_errors, rms_residual
+from labrig.geometry.fit import MIN_MARKERS, dlt_jacobian, fit_dlt, leave_one_out, marker_errors, rms_residual
 from labrig.errors import CalibrationError
 
 IMPROVE = 0.8
@@ -91,3 +92,21 @@ def find_outliers(xyz: np.ndarray, uv: np.ndarray, alpha: float = 0.01, min_px: 
             if np.linalg.norm(pred[i] - uv[j]) < tol and np.linalg.norm(pred[j] - uv[i]) < tol:
                 out["swaps"].append((int(i), int(j)))
     return out
+
+
+def reject_unsupported(obj: np.ndarray, uv: np.ndarray, status: list[str]) -> None:
+    """Worst first, the found balls (status "found") that leave-one-out flags
+    (labrig.geometry.fit.leave_one_out: predicted by the others' camera farther than their
+    spread allows) are dropped: uv NaN, status "rejected by leave-one-out". Seeds stay (the
+    report flags them). For labrig.calibrate.finding; uv and status change in place."""
+    for _ in range(len(obj)):
+        n = int(np.all(np.isfinite(uv), axis=1).sum())
+        if n <= MIN_MARKERS + 3:
+            return
+        loo = leave_one_out(obj, uv)
+        cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
+        if not cand:
+            return
+        worst = max(cand, key=lambda m: loo["t2"][m])
+        uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
+
