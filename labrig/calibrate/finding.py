@@ -27,6 +27,7 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
+from labrig.calibrate.lenscam import projector
 from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import fit_lit_ball, shading_offset
@@ -205,9 +206,10 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         if np.all(np.isfinite(others), axis=1).sum() < PINHOLE_BELOW:
             return
         L = _camera(obj, others, image_size)
-        p = project(L, obj[m])
+        proj = projector(obj, others, L)                       # with the lens's k1 where it fits better
+        p = proj(obj[m])
         r = 0.5 * diam[m] * px_per_mm(L, obj[m:m + 1])[0]
-        res = np.linalg.norm(project(L, obj) - others, axis=1)
+        res = np.linalg.norm(proj(obj) - others, axis=1)
         spread = 1.4826 * float(np.nanmedian(res))             # how well the others fit (px)
         tol = max(SNAP_TOL_PX, 4.0 * spread)
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:

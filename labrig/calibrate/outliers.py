@@ -17,6 +17,7 @@ import numpy as np
 from scipy.stats import f as f_dist
 
 from labrig.geometry.fit import MIN_MARKERS, dlt_jacobian, fit_dlt, leave_one_out, marker_errors, rms_residual
+from labrig.calibrate.lenscam import lens_supports
 from labrig.errors import CalibrationError
 
 IMPROVE = 0.8
@@ -98,15 +99,23 @@ def reject_unsupported(obj: np.ndarray, uv: np.ndarray, status: list[str]) -> No
     """Worst first, the found balls (status "found") that leave-one-out flags
     (labrig.geometry.fit.leave_one_out: predicted by the others' camera farther than their
     spread allows) are dropped: uv NaN, status "rejected by leave-one-out". Seeds stay (the
-    report flags them). For labrig.calibrate.finding; uv and status change in place."""
+    report flags them). A ball the DLT + k1 camera of the others puts where it was found is kept
+    (labrig.calibrate.lenscam.lens_supports). For labrig.calibrate.finding; uv and status change
+    in place."""
+    lens_ok: set[int] = set()
     for _ in range(len(obj)):
         n = int(np.all(np.isfinite(uv), axis=1).sum())
         if n <= MIN_MARKERS + 3:
             return
         loo = leave_one_out(obj, uv)
-        cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
-        if not cand:
+        cand = sorted((m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found" and m not in lens_ok),
+                      key=lambda m: -loo["t2"][m])
+        for worst in cand:
+            if lens_supports(obj, uv, worst):
+                lens_ok.add(int(worst))         # the lens bends it there (image edges): kept
+                continue
+            uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
+            break
+        else:
             return
-        worst = max(cand, key=lambda m: loo["t2"][m])
-        uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
 
