@@ -10,9 +10,9 @@ file, else estimated from the seeds); each prediction is searched for in a
 window scaled to it (labrig.calibrate.balls.find_ball: outline fit, not an
 intensity centroid; where the outline is smaller than predicted, a lit cap, the
 model of the lit ball of labrig.calibrate.shading); the camera is refitted with what was found and the
-rest is predicted again, until nothing more is added. Last, leave-one-out
-rejects found markers whose position the others do not support (a ball
-taken for its neighbour).
+rest is predicted again, until nothing more is added. Leave-one-out rejects found
+markers the others do not support (a ball taken for its neighbour), before the seeds
+are checked and at the end; through a distorting lens both use the DLT + k1 (lenscam).
 
 Each marker ends with a status: "marked+snapped" (a seed whose ball was
 found), "marked" (a seed kept where it was clicked: no ball there),
