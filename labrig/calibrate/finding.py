@@ -10,9 +10,9 @@ file, else estimated from the seeds); each prediction is searched for in a
 window scaled to it (labrig.calibrate.balls.find_ball: outline fit, not an
 intensity centroid; where the outline is smaller than predicted, a lit cap, the
 model of the lit ball of labrig.calibrate.shading); the camera is refitted with what was found and the
-rest is predicted again, until nothing more is added. Last, leave-one-out
-rejects found markers whose position the others do not support (a ball
-taken for its neighbour).
+rest is predicted again, until nothing more is added. Leave-one-out rejects found
+markers the others do not support (a ball taken for its neighbour), before the seeds
+are checked and at the end; through a distorting lens both use the DLT + k1 (lenscam).
 
 Each marker ends with a status: "marked+snapped" (a seed whose ball was
 found), "marked" (a seed kept where it was clicked: no ball there),
@@ -27,10 +27,12 @@ import logging
 import numpy as np
 
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
+from labrig.calibrate.lenscam import projector
+from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import fit_lit_ball, shading_offset
 from labrig.geometry.dlt import decompose_dlt, project
-from labrig.geometry.fit import MIN_MARKERS, fit_dlt, leave_one_out
+from labrig.geometry.fit import MIN_MARKERS, fit_dlt
 from labrig.errors import CalibrationError
 
 logger = logging.getLogger(__name__)
@@ -204,14 +206,15 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         if np.all(np.isfinite(others), axis=1).sum() < PINHOLE_BELOW:
             return
         L = _camera(obj, others, image_size)
-        p = project(L, obj[m])
+        proj = projector(obj, others, L)                       # with the lens's k1 where it fits better
+        p = proj(obj[m])
         r = 0.5 * diam[m] * px_per_mm(L, obj[m:m + 1])[0]
-        res = np.linalg.norm(project(L, obj) - others, axis=1)
+        res = np.linalg.norm(proj(obj) - others, axis=1)
         spread = 1.4826 * float(np.nanmedian(res))             # how well the others fit (px)
         tol = max(SNAP_TOL_PX, 4.0 * spread)
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
-        b = _look(img, p, r, max(1.5, 0.3 * r))
+        b = _look(img, p, r, min(max(1.5, 0.3 * r), SEARCH_DLT_PX))
         if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= tol:
             uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
         else:
@@ -238,6 +241,21 @@ def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) 
         new.remove(worst)
         dropped += 1
     return dropped
+
+
+SEARCH_DLT_PX = 6.0
+"""Once the DLT predicts (>= PINHOLE_BELOW markers known) a ball is looked for within 6 px of its
+prediction at most, not within half its radius: the DLT then predicts to ~1 px (2 px with lens
+distortion), and a 13 px search about a 53 px ball took a point between it and the ball it touches
+(tuning scene 7 at 50 px, cam 2: found 12 px off, so not found)."""
+
+
+def search_px(r: float, near: float, dlt: bool) -> float:
+    """How far (px) from its prediction a ball of radius r is looked for: half its radius, at
+    least 3 px, at most half the distance to the nearest other prediction; SEARCH_DLT_PX at
+    most once the DLT predicts."""
+    search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near)))
+    return min(search, SEARCH_DLT_PX) if dlt else search
 
 
 GROW_BATCH = 3
@@ -286,8 +304,7 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
             if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
                 status[m] = "outside image"
                 continue
-            search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near[m])))
-            b = _look(img, p, r, search)
+            b = _look(img, p, r, search_px(r, near[m], known.sum() >= PINHOLE_BELOW))
             if b.status == "ok" and _size_ok(b.radius, r):
                 uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "found", b.by_model
                 new.append(m)
@@ -355,6 +372,11 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
         if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H), by_model) == 0:
             break
+    if loo_reject:
+        # before the seeds are checked against the camera of the others: a ball found early from
+        # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
+        # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
+        reject_unsupported(obj, uv, status)
     _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model=by_model)
     balls = np.array([s in ("found", "marked+snapped") for s in status])
     outline = balls & ~by_model             # a lit-ball model's centre has no outline bias to take off
@@ -369,14 +391,5 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
     if loo_reject:
-        for _ in range(M):
-            n = int(np.all(np.isfinite(uv), axis=1).sum())
-            if n <= MIN_MARKERS + 3:
-                break
-            loo = leave_one_out(obj, uv)
-            cand = [m for m in np.flatnonzero(loo["flagged"]) if status[m] == "found"]
-            if not cand:
-                break
-            worst = max(cand, key=lambda m: loo["t2"][m])
-            uv[worst], status[worst] = np.nan, "rejected by leave-one-out"
+        reject_unsupported(obj, uv, status)
     return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds, "by_model": by_model}
