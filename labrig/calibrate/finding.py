@@ -214,7 +214,7 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         tol = max(SNAP_TOL_PX, 4.0 * spread)
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
-        b = _look(img, p, r, min(max(1.5, 0.3 * r), SEARCH_DLT_PX))
+        b = _look(img, p, r, max(1.5, 0.3 * r))
         if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= tol:
             uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
         else:
@@ -243,19 +243,12 @@ def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) 
     return dropped
 
 
-SEARCH_DLT_PX = 6.0
-"""Once the DLT predicts (>= PINHOLE_BELOW markers known) a ball is looked for within 6 px of its
-prediction at most, not within half its radius: the DLT then predicts to ~1 px (2 px with lens
-distortion), and a 13 px search about a 53 px ball took a point between it and the ball it touches
-(tuning scene 7 at 50 px, cam 2: found 12 px off, so not found)."""
-
-
-def search_px(r: float, near: float, dlt: bool) -> float:
+def search_px(r: float, near: float) -> float:
     """How far (px) from its prediction a ball of radius r is looked for: half its radius, at
-    least 3 px, at most half the distance to the nearest other prediction; SEARCH_DLT_PX at
-    most once the DLT predicts."""
-    search = float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near)))
-    return min(search, SEARCH_DLT_PX) if dlt else search
+    least 3 px, at most half the distance to the nearest other prediction. (Session 11 measured a
+    6 px cap once the DLT predicts: tuning scene 7 at 50 px cam 2 100% found instead of 94%, but
+    scene 3 cam 3 87% instead of 96% and cam 2's paw volume 0.16 -> 0.23 px; not kept.)"""
+    return float(np.clip(max(3.0, 0.5 * r), 0, max(1.5, 0.5 * near)))
 
 
 GROW_BATCH = 3
@@ -304,7 +297,7 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
             if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
                 status[m] = "outside image"
                 continue
-            b = _look(img, p, r, search_px(r, near[m], known.sum() >= PINHOLE_BELOW))
+            b = _look(img, p, r, search_px(r, near[m]))
             if b.status == "ok" and _size_ok(b.radius, r):
                 uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "found", b.by_model
                 new.append(m)

@@ -31,25 +31,3 @@ def test_an_off_ball_does_not_drop_the_seeds():
     assert np.all(np.isfinite(found[good])), [(m, status[m]) for m in np.flatnonzero(good) if status[m] not in
                                               ("found", "marked+snapped")]
     assert np.abs(found[good] - uv[good]).max() < 0.5
-
-
-def test_a_large_ball_is_looked_for_near_its_dlt_prediction():
-    """Tuning scene 7 resized to 50 px (as benchmarks/calibrate_objects.py does), cam 2, marker 7:
-    a 53 px ball touching another. Looked for within half its radius (13 px) of where it is, the
-    outline fit starts between the two balls and ends 12 px off (the marker was not found); within
-    the DLT's search it is the ball."""
-    import dataclasses
-
-    from labrig.calibrate import finding
-    from labrig.calibrate.balls import as_float_rgb
-    from labrig.sim.lego_scenes import random_scene
-
-    sc = random_scene(7)
-    sc = dataclasses.replace(sc, ball_diameter=min(9.0, 50.0 * sc.ball_diameter / np.median(sc.truth(0)["diameter_px"])))
-    img, t = as_float_rgb(sc.render(2)), sc.truth(2)
-    p, r = t["uv"][7], 0.5 * t["diameter_px"][7]
-    near = float(np.sort(np.linalg.norm(t["uv"] - p, axis=1))[1])
-    wide = finding._look(img, p, r, finding.search_px(r, near, dlt=False))
-    assert np.linalg.norm(wide.centre - p) > 5.0                        # the case
-    b = finding._look(img, p, r, finding.search_px(r, near, dlt=True))
-    assert b.status == "ok" and np.linalg.norm(b.centre - p) < 0.3
