@@ -10,10 +10,12 @@ the worse fit chooses again without it), then the paw's 2D points, status and
 pair, one camera's credible view placed on its ray at the lateral prior (the
 other camera remapped), or coasting on the prediction (predicted; lost after
 ``max_coast``; a lost paw found again restarts its filter). Method slic2d
-resolves each camera alone with its 2D filter (:meth:`SideResolution._resolve2d`).
+resolves each camera alone with its 2D filter (:meth:`SideResolver.resolve2d`).
 
-:class:`SideResolution` is a mixin of the Tracker: it reads and writes the
-tracker's run, filters, coasting counts and lateral prior (declared below).
+:class:`SideResolver` is a collaborator of the Tracker: both read and write one
+:class:`TrackState` (the run, the filters, the coasting counts, the lateral prior),
+which is all the resolution may touch; the tracker's windows, detection and
+appearance stay the tracker's.
 """
 from __future__ import annotations
 
@@ -47,26 +49,44 @@ class PawContext:
         return (self.other_side, *self.rest)
 
 
-class SideResolution:
-    """The per-side choice and resolution of labrig.track.tracker.Tracker (a mixin: the state is the tracker's)."""
-
-    params: TrackParams
-    method: str
+@dataclasses.dataclass
+class TrackState:
+    """What a tracker carries from frame to frame, shared by its steps and its side resolution."""
     run: TrackingRun
-    coefs: np.ndarray
-    coasting: dict[int, int]
+    coefs: np.ndarray                    # (C, 11) or the lens-aware coefficients
     filter3d: dict[int, KalmanCV]
     filter2d: dict[Key, KalmanCV]
-    last_colour: dict[Key, Colour]
+    coasting: dict[int, int]             # frames a paw has been seen in neither camera
+    last_colour: dict[Key, Colour]       # a paw's colour at its latest detection
     lateral: LateralPrior
 
-    def _xyz_from(self, cams: list[int], uvs: list, prior: np.ndarray | None) -> np.ndarray:
+
+class StateView:
+    """Read access to a :class:`TrackState` held as ``self.state`` (the tracker and its side resolver)."""
+    state: TrackState
+    run = property(lambda self: self.state.run)
+    coefs = property(lambda self: self.state.coefs)
+    coasting = property(lambda self: self.state.coasting)
+    filter3d = property(lambda self: self.state.filter3d)
+    filter2d = property(lambda self: self.state.filter2d)
+    last_colour = property(lambda self: self.state.last_colour)
+    lateral = property(lambda self: self.state.lateral)
+
+
+class SideResolver(StateView):
+    """The per-side choice and resolution of labrig.track.tracker.Tracker, on the tracker's :class:`TrackState`."""
+
+    def __init__(self, params: TrackParams, method: str, state: TrackState) -> None:
+        self.params, self.method, self.state = params, method, state
+
+
+    def xyz_from(self, cams: list[int], uvs: list, prior: np.ndarray | None) -> np.ndarray:
         return col.xyz_from_views(self.coefs, cams, uvs, prior)
 
-    def _lost(self, paw: int) -> bool:
+    def lost(self, paw: int) -> bool:
         return self.coasting[paw] > self.params.max_coast
 
-    def _searching(self, paw: int) -> bool:
+    def searching(self, paw: int) -> bool:
         """The paw is searched for more widely (recovery): coasting longer than recover_after."""
         after = self.params.max_coast if self.params.recover_after is None else self.params.recover_after
         return self.coasting[paw] > after
@@ -78,7 +98,7 @@ class SideResolution:
         diag = next(q for q in range(4) if q not in (paw, other, mate))
         return PawContext(pred3[paw], pred3[other], (pred3[mate], pred3[diag]))
 
-    def _choose_and_resolve(self, n: int, side: str, cams: list[int], front: int, hind: int, cands: dict,
+    def choose_and_resolve(self, n: int, side: str, cams: list[int], front: int, hind: int, cands: dict,
                             centre: dict, pred3: dict, colliding: dict[int, bool], given: dict) -> None:
         known = dict(pred3)
         if self.params.rivals_resolved and self.method == "full":          # the ablations stay the paper's
@@ -94,8 +114,8 @@ class SideResolution:
         if cf is not None and ch is not None and np.linalg.norm(cf.xyz - ch.xyz) < self.params.exclusive_mm:
             # both paws chose the same blob: the worse fit yields and chooses again without it; a paw that is
             # being searched for (lost) always yields to its mate that is tracked (the blob is the mate's)
-            if self._searching(front) != self._searching(hind):
-                loser, won = (front, ch) if self._searching(front) else (hind, cf)
+            if self.searching(front) != self.searching(hind):
+                loser, won = (front, ch) if self.searching(front) else (hind, cf)
             else:
                 loser, won = (front, ch) if cf.cost > ch.cost else (hind, cf)
             choice[loser] = self._choose(cams, loser, cands, ctx[loser], colliding, exclude=(won.xyz,))
@@ -146,7 +166,7 @@ class SideResolution:
             xyz = self._take_pair(n, cams, paw, cands, choice) if choice is not None else \
                 self._take_one_view(n, cams, paw, cands, centre, ctx)
             if xyz is not None:
-                if self._searching(paw) and self.params.recover_widen > 1.0:   # found again: restart its filter
+                if self.searching(paw) and self.params.recover_widen > 1.0:   # found again: restart its filter
                     self.filter3d[paw].seed(xyz)
                     self.run.events.append(dict(frame=n, camera="", kind="recovered", paws=[PAWS[paw]],
                                                 detail={"frames_lost": self.coasting[paw] - self.params.max_coast}))
@@ -174,7 +194,7 @@ class SideResolution:
         for cam in seen:
             self._accept(n, cam, paw, cands[cam, paw], 0)
         use = list(fixed) + seen
-        xyz = self._xyz_from(use, [run.xy[n, cam, paw] for cam in use], pred)
+        xyz = self.xyz_from(use, [run.xy[n, cam, paw] for cam in use], pred)
         self.filter3d[paw].seed(xyz, self.filter3d[paw].velocity)
         self.coasting[paw] = 0
         return xyz
@@ -250,7 +270,7 @@ class SideResolution:
                 self.run.status[n, cam, paw] = S["predicted"]
         return pred
 
-    def _resolve2d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, given: dict) -> None:
+    def resolve2d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, given: dict) -> None:
         run = self.run
         for cam in cams:
             cd = cands[cam, paw]
@@ -267,4 +287,4 @@ class SideResolution:
                 run.xy[n, cam, paw] = centre[cam, paw]; run.status[n, cam, paw] = S["predicted"]
         uv = run.xy[n, cams, paw].astype(float)
         if np.all(np.isfinite(uv)):
-            run.xyz[n, paw] = self._xyz_from(cams, list(uv), None)
+            run.xyz[n, paw] = self.xyz_from(cams, list(uv), None)

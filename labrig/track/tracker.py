@@ -43,7 +43,7 @@ from labrig.track.init import Points, check_complete
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior, drop_far_paws
-from labrig.track.resolve import Colour, Key, SideResolution
+from labrig.track.resolve import Colour, Key, SideResolver, StateView, TrackState
 from labrig.track.shade import shade_tolerant
 from labrig.track.source import CallableSource, TrialSource
 from labrig.track.spline_guide import SplineGuide
@@ -53,15 +53,15 @@ S = STATUS
 logger = logging.getLogger(__name__)
 
 
-class Tracker(SideResolution):
+class Tracker(StateView):
     def __init__(self, src: CallableSource | TrialSource, method: str, params: TrackParams,
                  templates: dict | None) -> None:
         if src.calibration is None:
             raise TrackingError("the trial has no calibration: attach one (labrig calibrate) before tracking")
         self.src, self.method, self.params = src, method, params
-        self.coefs = lens_coefs_of(src.calibration)           # through the calibration's lens model
-        if self.coefs.shape[0] != len(src.camera_names):
-            raise TrackingError(f"calibration has {self.coefs.shape[0]} cameras, the trial {len(src.camera_names)}")
+        coefs = lens_coefs_of(src.calibration)           # through the calibration's lens model
+        if coefs.shape[0] != len(src.camera_names):
+            raise TrackingError(f"calibration has {coefs.shape[0]} cameras, the trial {len(src.camera_names)}")
         self.pairs: dict[str, list[int]] = {}
         for side in ("right", "left"):
             cams = [c for c, s in enumerate(src.camera_sides) if s == side]
@@ -71,23 +71,25 @@ class Tracker(SideResolution):
         self.side_paws = {s: [paw for paw, name in enumerate(PAWS) if paw_side(name) == s] for s in self.pairs}
         self.superpixels = make_superpixels(params.superpixels)
         n_frames, n_cams = src.n_frames, len(src.camera_names)
-        self.run = TrackingRun.empty(n_frames, n_cams, method=method, camera_names=src.camera_names,
-                                     labrig_version=__version__)
-        self.filter3d = {paw: KalmanCV(3, params.kf_process_mm, params.kf_measurement_mm) for paw in range(4)}
-        self.filter2d = {(cam, paw): KalmanCV(2, params.kf2d_process_px, params.kf2d_measurement_px)
-                         for s, cams in self.pairs.items() for cam in cams for paw in self.side_paws[s]}
+        full = method == "full"
+        self.state = TrackState(
+            run=TrackingRun.empty(n_frames, n_cams, method=method, camera_names=src.camera_names,
+                                  labrig_version=__version__),
+            coefs=coefs,
+            filter3d={paw: KalmanCV(3, params.kf_process_mm, params.kf_measurement_mm) for paw in range(4)},
+            filter2d={(cam, paw): KalmanCV(2, params.kf2d_process_px, params.kf2d_measurement_px)
+                      for s, cams in self.pairs.items() for cam in cams for paw in self.side_paws[s]},
+            coasting=dict.fromkeys(range(4), 0), last_colour={},
+            lateral=LateralPrior(params.lateral_tol_mm, params.lateral_alpha, enabled=full))
+        self.sides = SideResolver(params, method, self.state)   # a side's choice and resolution at a frame
         self.ref_colour: dict[Key, Colour] = {}        # the paw's colour at init
-        self.last_colour: dict[Key, Colour] = {}       # ... at its latest detection
         self.appearance: Appearance | None = None     # learned from the init clicks (params.appearance)
         self._init_samples: list = []                  # the init clicks' colour samples (appearance_update_at)
         self._shaded: tuple = (None, None)             # (appearance, its shade-tolerant form) for detection
         self._update_at: int | None = None             # the frame the appearance is learned again at
         self.forward: dict[int, float] = {}            # +1 when the animal runs towards +u in the camera
-        self.coasting = dict.fromkeys(range(4), 0)     # frames a paw has been seen in neither camera
-        full = method == "full"
         self.guide = SplineGuide(params, templates, self.coefs, src.camera_names)
         self.templates = templates
-        self.lateral = LateralPrior(params.lateral_tol_mm, params.lateral_alpha, enabled=full)
         self.io_s = 0.0
         self._smoothed_to = 0                          # full: frames before this are smoothed (finish_run)
 
@@ -178,7 +180,7 @@ class Tracker(SideResolution):
             if np.all(np.isfinite(saved)):
                 xyz[f] = saved
             elif np.all(np.isfinite(uv)):
-                xyz[f] = self._xyz_from(cams, list(uv), None)
+                xyz[f] = self.sides.xyz_from(cams, list(uv), None)
                 self.run.xyz[f, paw] = xyz[f]
         if n not in xyz or not np.all(np.isfinite(xyz[n])):
             raise TrackingError(f"cannot seed {PAWS[paw]} at frame {n}: it needs a position in both cameras "
@@ -238,10 +240,10 @@ class Tracker(SideResolution):
             if self.method == "full" and self.params.far_paw_px is not None:
                 drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px)
             if three_d:
-                self._choose_and_resolve(n, side, cams, front, hind, cands, centre, pred3, colliding, given)
+                self.sides.choose_and_resolve(n, side, cams, front, hind, cands, centre, pred3, colliding, given)
             else:
                 for paw in (front, hind):
-                    self._resolve2d(n, cams, paw, cands, centre, given)
+                    self.sides.resolve2d(n, cams, paw, cands, centre, given)
             self._check_swap(n, cams, front, hind, seen_before)
             if self.method == "full":                                    # the ablations stay the paper's
                 self.guide.follow(self.run, n, cams, front, hind)
@@ -298,10 +300,10 @@ class Tracker(SideResolution):
             return
         front, hind = paws
         for paw in paws:
-            if not self._searching(paw) or not np.all(np.isfinite(pred3[paw])):
+            if not self.sides.searching(paw) or not np.all(np.isfinite(pred3[paw])):
                 continue
             at = np.array(pred3[paw], float)
-            others = [pred3[q] for q in range(4) if q != paw and not self._lost(q) and pred3[q] is not None
+            others = [pred3[q] for q in range(4) if q != paw and not self.sides.lost(q) and pred3[q] is not None
                       and np.all(np.isfinite(pred3[q]))]
             mate = hind if paw == front else front
             ahead = self.params.recover_ahead_mm
@@ -327,7 +329,7 @@ class Tracker(SideResolution):
         front = paw_is_front(PAWS[paw])
         weights = params.weights_front if front else params.weights_hind
         nseg = params.n_segments(2 * params.window_x + 1, 2 * params.window_y + 1, *self.src.size)
-        if self._searching(paw) and params.recover_widen > 1.0:
+        if self.sides.searching(paw) and params.recover_widen > 1.0:
             nseg = int(round(nseg * params.recover_widen ** 2))
         if colliding:
             if params.adjust_weights:
@@ -337,7 +339,7 @@ class Tracker(SideResolution):
         return detect(self.crop_fn(cam, n), centre_uv, self.ref_colour[cam, paw], self.last_colour[cam, paw],
                       weights, params=params, superpixels=self.superpixels, size=self.src.size,
                       forward=self.forward[cam], n_segments=nseg,
-                      widen=params.recover_widen if self._searching(paw) and params.recover_widen > 1.0 else 1.0,
+                      widen=params.recover_widen if self.sides.searching(paw) and params.recover_widen > 1.0 else 1.0,
                       appearance=self._detect_appearance(), cam=cam,
                       avoid=avoid)
 

@@ -73,11 +73,11 @@ def _rivals_seen(monkeypatch, params):
     tr.run.xyz[n, 0] = far_at                          # front right, resolved at frame n in the right cameras
     tr.coasting[0] = 0
     seen = []
-    monkeypatch.setattr(tr, "_choose", lambda cams, paw, cands, ctx, colliding, exclude=(): seen.append(ctx))
-    monkeypatch.setattr(tr, "_resolve3d", lambda *a: None)
+    monkeypatch.setattr(tr.sides, "_choose", lambda cams, paw, cands, ctx, colliding, exclude=(): seen.append(ctx))
+    monkeypatch.setattr(tr.sides, "_resolve3d", lambda *a: None)
     pred3 = {q: np.full(3, 100.0 + q) for q in range(4)}          # the filters' predictions
     cams = tr.pairs["left"]
-    tr._choose_and_resolve(n, "left", cams, 2, 3, {}, {}, pred3, {c: False for c in cams}, {})
+    tr.sides.choose_and_resolve(n, "left", cams, 2, 3, {}, {}, pred3, {c: False for c in cams}, {})
     return seen[0].other_side, far_at
 
 

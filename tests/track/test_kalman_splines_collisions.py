@@ -176,7 +176,7 @@ def test_the_spline_history_starts_at_the_latest_correction(monkeypatch):
     real = spline_guide.fit_best
     monkeypatch.setattr(spline_guide, "fit_best", lambda tpl, u, v, **kw: seen.append(len(u)) or real(tpl, u, v, **kw))
     t = np.arange(60.0)
-    tr.run = tr.run.__class__.empty(60, 4, method="full", camera_names=tr.run.camera_names, labrig_version="t")
+    tr.state.run = tr.run.__class__.empty(60, 4, method="full", camera_names=tr.run.camera_names, labrig_version="t")
     tr.run.xy[:, 0, 0] = np.column_stack([300 + 40 * np.sin(t / 6), 400 + 10 * np.cos(t / 6)])
     tr.run.status[:, 0, 0] = STATUS["detected"]
     tr.guide.fit_history(tr.run, 0, 0, 60, 100.0)
