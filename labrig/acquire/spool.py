@@ -72,6 +72,7 @@ class Spool:
         self.capacity = int(capacity)
         stem = directory / f"{_PREFIX}{os.getpid()}-{secrets.token_hex(4)}-{label}"
         self.frames_path, self.records_path = str(stem) + ".frames", str(stem) + ".records"
+        self.owner_path = str(stem) + ".owner"     # the .partial whose frames it holds (written per trial)
         self._fd = os.open(self.frames_path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o600)
         try:
             os.ftruncate(self._fd, self.capacity * self.slot_bytes)
@@ -87,7 +88,7 @@ class Spool:
             raise
         self.records = np.frombuffer(self._rmap, RECORD, count=self.capacity)
         self.used = 0
-        self._finalizer = weakref.finalize(self, _unlink, self.frames_path, self.records_path)
+        self._finalizer = weakref.finalize(self, _unlink, self.frames_path, self.records_path, self.owner_path)
 
     def new_slot(self) -> tuple[int, np.ndarray]:
         """The next slot, its pages reserved now (posix_fallocate: a full memory file system is an
@@ -145,6 +146,9 @@ def write_sidecar(partial: str | Path, token: int, spools: list[Spool | None]) -
     if not any(s is not None for s in spools):
         return None
     p = sidecar_path(partial)
+    for s in spools:          # each spool names its trial, so a spool whose trial was deleted can be swept
+        if s is not None:
+            Path(s.owner_path).write_text(str(Path(partial).resolve()))
     body = json.dumps({"token": token, "cameras": [s.describe() if s is not None else None for s in spools]})
     tmp = p.with_name(p.name + ".tmp")
     with open(tmp, "w") as f:
@@ -210,14 +214,19 @@ def discard(partial: str | Path) -> None:
         info = json.loads(p.read_text())
         for cam in info.get("cameras", []):
             if cam is not None:
-                _unlink(cam["frames"], cam["records"])
+                _unlink(cam["frames"], cam["records"], _owner_of(cam["records"]))
     except (OSError, ValueError):
         pass
     _unlink(str(p))
 
 
+def _owner_of(records_path: str) -> str:
+    return records_path[:-len(".records")] + ".owner"
+
+
 def sweep(directory: Path | None) -> int:
-    """Delete spools left by recorders that died holding no frame (nothing to recover); returns how many."""
+    """Delete spools left by recorders that died holding no frame, or whose trial file is gone (deleted
+    without being resumed: nothing left to recover into); returns how many."""
     if directory is None or not directory.is_dir():
         return 0
     n = 0
@@ -232,8 +241,14 @@ def sweep(directory: Path | None) -> int:
             held = int((np.fromfile(rec, RECORD)["held"] == 1).sum())
         except (OSError, ValueError):
             held = 0
-        if held == 0:
-            _unlink(str(rec), str(rec)[:-len(".records")] + ".frames")
+        owner = Path(_owner_of(str(rec)))
+        try:
+            trial = Path(owner.read_text().strip())
+            gone = not trial.exists()
+        except OSError:
+            gone = False             # no owner recorded: keep what it holds
+        if held == 0 or gone:
+            _unlink(str(rec), str(rec)[:-len(".records")] + ".frames", str(owner))
             n += 1
     return n
 

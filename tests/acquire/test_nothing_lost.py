@@ -264,3 +264,27 @@ def test_two_writers_creating_one_trial_leave_exactly_the_winner(tmp_path):
         writers[0].close()
         with open_trial(path) as r:
             assert (r.rgb(0, 0) == 5).all()
+
+
+def test_spools_of_dead_recorders_are_swept_only_when_nothing_is_left_to_recover(tmp_path, monkeypatch):
+    """/dev/shm is RAM: a dead recorder's spool is deleted when it holds no frame or its trial file is gone
+    (deleted without a resume); while its .partial exists, its held frames stay for the resume."""
+    from labrig.acquire import spool as sp
+    monkeypatch.setattr(sp, "_alive", lambda pid: False)          # as if the recorder that made them had died
+    partial = tmp_path / "r-t1.h5.partial"
+    partial.write_bytes(b"")
+    shm = tmp_path / "shm"
+    shm.mkdir()
+    held, empty = sp.Spool(shm, 8, 8, 4, label="cam1"), sp.Spool(shm, 8, 8, 4, label="cam2")
+    i, slot = held.new_slot()
+    slot[:] = 7
+    held.hold(i, 99, pulse=3, counter=4, cam_ts=0.0, host_t=0.0)
+    sp.write_sidecar(partial, 99, [held, empty])
+    held._finalizer.detach()
+    empty._finalizer.detach()                                      # the process "died": nothing unlinks them
+    assert sp.sweep(shm) == 1                                      # the one holding nothing
+    assert Path(held.records_path).exists()
+    [got] = sp.held_frames(partial)[0]
+    assert got.pulse == 3 and (got.pixels == 7).all()
+    partial.unlink()                                               # the trial was deleted, never resumed
+    assert sp.sweep(shm) == 1 and not list(shm.iterdir())
