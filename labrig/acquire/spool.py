@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from labrig.store.pids import pid_alive
+
 logger = logging.getLogger(__name__)
 
 PAGE = 4096
@@ -235,7 +237,7 @@ def sweep(directory: Path | None) -> int:
             pid = int(rec.name[len(_PREFIX):].split("-")[0])
         except ValueError:
             continue
-        if _alive(pid):
+        if pid_alive(pid):
             continue
         try:
             held = int((np.fromfile(rec, RECORD)["held"] == 1).sum())
@@ -252,12 +254,3 @@ def sweep(directory: Path | None) -> int:
             n += 1
     return n
 
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True

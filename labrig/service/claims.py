@@ -34,6 +34,8 @@ import time
 import uuid
 from pathlib import Path
 
+from labrig.store.pids import pid_alive
+
 logger = logging.getLogger(__name__)
 
 CLAIM_SUFFIX = ".claim"
@@ -221,18 +223,3 @@ class ClaimBook:
             return True
         finally:
             brk.unlink(missing_ok=True)
-
-
-def pid_alive(pid: int) -> bool:
-    """True when process *pid* of this host exists and is not a zombie."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return True
-    return stat.rpartition(")")[2].split()[:1] not in (["Z"], ["X"])

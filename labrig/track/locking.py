@@ -10,6 +10,8 @@ import os
 import socket
 from pathlib import Path
 
+from labrig.store.pids import is_zombie, pid_alive  # noqa: F401  (is_zombie: locking's API)
+
 LOCK_SUFFIX = ".tracking.lock"
 """Suffix of the lock file beside a trial being tracked."""
 
@@ -50,20 +52,4 @@ def is_stale(lock: Path) -> bool:
         return False
     if host != socket.gethostname():
         return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    except PermissionError:
-        return False
-    return is_zombie(pid)
-
-
-def is_zombie(pid: int) -> bool:
-    """True when pid has exited but was not reaped yet (a killed worker whose parent died too,
-    in a container whose init does not reap): it answers signals but will never unlock."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False                       # no /proc (not Linux): trust the signal
-    return stat.rpartition(")")[2].split()[:1] in (["Z"], ["X"])
+    return not pid_alive(pid)

@@ -270,7 +270,7 @@ def test_spools_of_dead_recorders_are_swept_only_when_nothing_is_left_to_recover
     """/dev/shm is RAM: a dead recorder's spool is deleted when it holds no frame or its trial file is gone
     (deleted without a resume); while its .partial exists, its held frames stay for the resume."""
     from labrig.acquire import spool as sp
-    monkeypatch.setattr(sp, "_alive", lambda pid: False)          # as if the recorder that made them had died
+    monkeypatch.setattr(sp, "pid_alive", lambda pid: False)          # as if the recorder that made them had died
     partial = tmp_path / "r-t1.h5.partial"
     partial.write_bytes(b"")
     shm = tmp_path / "shm"
