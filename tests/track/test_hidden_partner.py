@@ -39,29 +39,14 @@ def test_the_partner_is_the_other_paw_in_swing_nearest_in_velocity():
 
 
 def test_the_first_hidden_swing_of_a_trot_follows_the_diagonal_paw():
-    from labrig.geometry.lens import lens_coefs_of
-    from labrig.sim.rig import SimRig
-    from labrig.store.tracks import STATUS, TrackingRun
-    from labrig.track.kalman import KalmanCV
     from labrig.track.params import TrackParams
-    from labrig.track.priors import LateralPrior
-    from labrig.track.spline_guide import SplineGuide
-    from labrig.track.templates import load_templates
 
-    rig = SimRig(seed=1, n_frames=16, family="white-grey-fast")        # a tuning family
-    truth, paw, hide = rig.truth, 0, 2                                  # front right, hidden from frame 2
-    cams = [c for c in range(4) if rig.sides[c] == "right"]
-    coefs = lens_coefs_of(rig.calibration)
-    run = TrackingRun.empty(16, 4, method="full", camera_names=rig.camera_names, labrig_version="t")
-    run.xy[:hide] = truth.uv[:hide]
-    run.xyz[:hide] = truth.xyz[:hide]
-    run.status[:hide] = STATUS["detected"]
+    from .hidden import hidden_swing
+    h = hidden_swing("white-grey-fast", 1, 16, 0, 2, with_3d=True)     # a tuning family; front right from frame 2
+    truth, paw, hide, cams, run = h.truth, h.paw, h.hide, h.cams, h.run
 
     def worst(params):
-        guide = SplineGuide(params, load_templates(), coefs, rig.camera_names)
-        kf = KalmanCV(3, 3.0, 1.0); kf.seed(truth.xyz[hide - 1, paw])
-        lateral = LateralPrior(10.0, 0.05, enabled=True)
-        lateral.seed(paw, truth.xyz[:hide, paw, 1], truth.xyz[hide - 1, paw, 1])
+        guide, kf, lateral = h.predictors(params)
         err = []
         for k in range(1, 11):                # frames 3..12 of the swing (at frame 2 it was not missed yet)
             n = hide + k

@@ -31,28 +31,14 @@ def test_a_stride_whose_hidden_phase_did_not_repeat_the_one_before_is_not_copied
 
 
 def test_the_hidden_gallop_front_paw_follows_its_own_stride_not_the_template():
-    from labrig.geometry.lens import lens_coefs_of
-    from labrig.sim.rig import SimRig
-    from labrig.store.tracks import STATUS, TrackingRun
-    from labrig.track.kalman import KalmanCV
     from labrig.track.params import TrackParams
-    from labrig.track.priors import LateralPrior
-    from labrig.track.spline_guide import SplineGuide
-    from labrig.track.templates import load_templates
 
-    rig = SimRig(seed=1, n_frames=130, family="brown-grey-gallop")      # a tuning family
-    truth, paw, hide = rig.truth, 2, 118                                  # front left, hidden from frame 118
-    cams = [c for c in range(4) if rig.sides[c] == "left"]
-    coefs = lens_coefs_of(rig.calibration)
-    run = TrackingRun.empty(130, 4, method="full", camera_names=rig.camera_names, labrig_version="t")
-    run.xy[:hide] = truth.uv[:hide]
-    run.status[:hide] = STATUS["detected"]
+    from .hidden import hidden_swing
+    h = hidden_swing("brown-grey-gallop", 1, 130, 2, 118, with_3d=False)   # a tuning family; front left from 118
+    truth, paw, hide, cams, run = h.truth, h.paw, h.hide, h.cams, h.run
 
     def worst(params):
-        guide = SplineGuide(params, load_templates(), coefs, rig.camera_names)
-        kf = KalmanCV(3, 3.0, 1.0); kf.seed(truth.xyz[hide - 1, paw])
-        lateral = LateralPrior(10.0, 0.05, enabled=True)
-        lateral.seed(paw, truth.xyz[:hide, paw, 1], truth.xyz[hide - 1, paw, 1])
+        guide, kf, lateral = h.predictors(params)
         err = []
         for k in range(1, 7):
             centre = {(c, paw): truth.uv[hide - 1, c, paw] for c in cams}
