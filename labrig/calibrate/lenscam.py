@@ -33,21 +33,28 @@ def _rms(pred: np.ndarray, uv: np.ndarray) -> float:
     return float(np.sqrt(np.nanmean(d)))
 
 
+def _lens_camera(obj: np.ndarray, uv: np.ndarray, L: np.ndarray):
+    """(xyz -> px with the DLT + k1, its RMS residual on uv) when LENS_FROM markers are known and
+    k1 fits them better than the plain DLT L (by LENS_GAIN), else None."""
+    if int(np.all(np.isfinite(uv), axis=1).sum()) < LENS_FROM:
+        return None
+    try:
+        Ld, d = fit_distorted(obj, uv, L, K1)
+    except CalibrationError:
+        return None
+    rms_lens = _rms(project_distorted(Ld, d, obj), uv)
+    if not rms_lens < LENS_GAIN * _rms(project(L, obj), uv):
+        return None
+    return (lambda xyz: project_distorted(Ld, d, xyz)), rms_lens
+
+
 def projector(obj: np.ndarray, uv: np.ndarray, L: np.ndarray | None = None) -> Callable[[np.ndarray], np.ndarray]:
     """xyz (..., 3) -> px (..., 2): the camera of the known markers uv (NaN rows unknown): the DLT L
     (fitted when None), with k1 when LENS_FROM markers are known and k1 fits them better."""
     obj = np.asarray(obj, float)
     L = fit_dlt(obj, uv, refine=True) if L is None else L
-    plain = lambda xyz: project(L, xyz)
-    if int(np.all(np.isfinite(uv), axis=1).sum()) < LENS_FROM:
-        return plain
-    try:
-        Ld, d = fit_distorted(obj, uv, L, K1)
-    except CalibrationError:
-        return plain
-    if not _rms(project_distorted(Ld, d, obj), uv) < LENS_GAIN * _rms(project(L, obj), uv):
-        return plain
-    return lambda xyz: project_distorted(Ld, d, xyz)
+    lens = _lens_camera(obj, uv, L)
+    return (lambda xyz: project(L, xyz)) if lens is None else lens[0]
 
 
 def lens_supports(obj: np.ndarray, uv: np.ndarray, m: int, min_px: float = 1.0, k: float = 4.5) -> bool:
@@ -60,12 +67,10 @@ def lens_supports(obj: np.ndarray, uv: np.ndarray, m: int, min_px: float = 1.0, 
     if int(np.all(np.isfinite(others), axis=1).sum()) < LENS_FROM:
         return False
     try:
-        L = fit_dlt(obj, others, refine=True)
-        Ld, d = fit_distorted(obj, others, L, K1)
+        lens = _lens_camera(obj, others, fit_dlt(obj, others, refine=True))
     except CalibrationError:
         return False
-    rms_lens = _rms(project_distorted(Ld, d, obj), others)
-    if not rms_lens < LENS_GAIN * _rms(project(L, obj), others):
+    if lens is None:
         return False
-    e = float(np.linalg.norm(project_distorted(Ld, d, obj[m]) - uv[m]))
-    return e <= max(min_px, k * rms_lens)
+    proj, rms_lens = lens
+    return float(np.linalg.norm(proj(obj[m]) - uv[m])) <= max(min_px, k * rms_lens)
