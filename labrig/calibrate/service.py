@@ -16,14 +16,16 @@ from labrig.calibrate.io import read_image, read_object_csv
 from labrig.calibrate.markers import detect_balls
 from labrig.calibrate.report import load_caldir, save_caldir
 from labrig.calibrate.rig import calibrate_images, find_markers, prepare_image
+from labrig.calibrate.sources import CalibrationImages, calibration_images
 from labrig.errors import ConfigError
 from labrig.geometry.dlt import project
 from labrig.store.trial import attach_calibration
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["attach_to_trial", "calibrate_images", "detect_balls", "find_markers", "load_caldir",
-           "predict_markers", "prepare_image", "read_image", "read_object_csv", "rig_gates", "save_caldir"]
+__all__ = ["CalibrationImages", "attach_to_trial", "calibrate_images", "calibration_images", "detect_balls",
+           "find_markers", "load_caldir", "predict_markers", "prepare_image", "read_image", "read_object_csv",
+           "rig_gates", "save_caldir"]
 
 
 def predict_markers(obj, seeds, image_size: tuple[int, int]):

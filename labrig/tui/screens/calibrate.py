@@ -23,7 +23,7 @@ from textual.widgets import Button, Input, Static
 
 from labrig.calibrate import service as calibration
 from labrig.config import set_calibration_in_file
-from labrig.errors import ConfigError
+from labrig.tui.naming import MarkerNames, reach
 from labrig.tui.screens.base import AreaScreen
 from labrig.tui.widgets.graphics import image_view
 from labrig.tui.widgets.image import ImageView, Marker
@@ -31,8 +31,6 @@ from labrig.tui.widgets.eta import Wait
 from labrig.tui.widgets.objectmap import object_map
 from labrig.tui.widgets.residuals import ResidualTable
 
-SNAP_CELLS = 1.5      # a click names the detected ball within this many cells of it ...
-SNAP_MIN_PX = 4.0     # ... or this many pixels, whichever is larger
 NEED = 6
 
 
@@ -73,7 +71,7 @@ class CalibrateScreen(AreaScreen):
         self.images: dict[str, np.ndarray] = {}     # prepared RGB per camera
         self.dets: dict[str, np.ndarray] = {}       # (K, 2) detected ball centres per camera
         self.obj: np.ndarray | None = None          # (M, 3) mm
-        self.seeds: np.ndarray | None = None        # (C, M, 2) named by the user, NaN = not named
+        self.names_of: MarkerNames | None = None    # the user's names: seeds (C, M, 2) px, NaN = not named
         self.snapped: dict[str, tuple[np.ndarray, list[str]]] = {}
         self._found: dict[str, tuple] = {}          # name: (seeds, uv, status) of its last snap, reused by the fit
         self.result = None                          # (RigCalibration, [CameraFit], images)
@@ -98,47 +96,18 @@ class CalibrateScreen(AreaScreen):
 
     @work(thread=True, exclusive=True, group="calibrate", exit_on_error=False)
     def load_worker(self, folder: str) -> None:
-        app = self.app
         try:
-            prepare_image = calibration.prepare_image
-            detect_balls = calibration.detect_balls
-            if folder:
-                read_image = calibration.read_image
-                raws = {n: read_image(Path(folder) / f"{n}.png") for n in self.names}
-                obj_path = app.config.calibration_object
-                if obj_path is None and not (Path(folder) / "lego_object.csv").exists():
-                    raise ConfigError(f"no calibration object: set calibration_object in rig.toml "
-                                            f"or put lego_object.csv in {folder}")
-                read_object_csv = calibration.read_object_csv
-                obj = read_object_csv(obj_path or Path(folder) / "lego_object.csv")
-            elif getattr(app.rig, "sim", None) is not None:
-                sim = app.rig.sim          # the simulated Lego object, as the simulator renders it
-                raws = {n: sim.render_calibration(i) for i, n in enumerate(self.names)}
-                obj = sim.lego_points
-            elif app.rig is not None:
-                # a real rig: grab one frame per camera of the object in place, and its measured points
-                if app.config.calibration_object is None:
-                    raise ConfigError("set calibration_object (the Lego object CSV) in rig.toml")
-                raws = dict(zip(self.names, app.rig.grab()))
-                obj = calibration.read_object_csv(
-                    app.config.calibration_object)
-            else:
-                raise ConfigError("the rig is not connected: connect it on the Rig screen (1, c) or give "
-                                  "a folder of calibration images")
-            bayers = {c.name: c.bayer for c in app.config.cameras}
-            images = {n: prepare_image(raw, bayers[n] if raw.ndim == 2 else None, None, name=n)
-                      for n, raw in raws.items()}
-            dets = {n: detect_balls(img).centers for n, img in images.items()}
+            got = calibration.calibration_images(self.app.config, self.app.rig, folder)
         except Exception as exc:
             self.fail(exc, "loading calibration images")
-            app.call_from_thread(self.done, "no calibration images")
+            self.app.call_from_thread(self.done, "no calibration images")
             return
-        app.call_from_thread(self._loaded, images, dets, np.asarray(obj, float))
+        self.app.call_from_thread(self._loaded, got.images, got.dets, got.obj)
 
     def _loaded(self, images, dets, obj) -> None:
         self.wait.stop()
         self.images, self.dets, self.obj = images, dets, obj
-        self.seeds = np.full((len(self.names), len(obj), 2), np.nan)
+        self.names_of = MarkerNames(len(self.names), len(obj))
         self.snapped, self._found, self.result = {}, {}, None
         self.marker = 0
         self.query_one("#calimg", ImageView).set_image(images[self.names[self.cam]], keep_view=False)
@@ -163,51 +132,27 @@ class CalibrateScreen(AreaScreen):
     def action_name(self) -> None:
         """Name the detected ball nearest the cursor (or the cursor itself) as the current marker id."""
         view = self.query_one("#calimg", ImageView)
-        if self.seeds is None or view.cursor is None:
+        if self.names_of is None or view.cursor is None:
             return
-        x, y = view.cursor
         dets = self.dets.get(self.names[self.cam], np.zeros((0, 2)))
-        if len(dets):
-            d = np.hypot(dets[:, 0] - x, dets[:, 1] - y)
-            k = int(np.argmin(d))
-            if d[k] <= max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale):
-                x, y = dets[k]
-        radius = max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale)
-        other = self.named_at(x, y, radius)
-        if other is not None and other != self.marker:       # one id per ball: the ball changes its id
-            self.seeds[self.cam, other] = np.nan
-        self.seeds[self.cam, self.marker] = (x, y)
-        self.snapped.pop(self.names[self.cam], None)
-        self.result = None
-        self.predict()
-        free = [i for i in range(len(self.obj)) if not np.isfinite(self.seeds[self.cam, i, 0])]
-        self.marker = next((i for i in free if i > self.marker), free[0] if free else self.marker)
+        self.marker = self.names_of.name(self.cam, self.marker, *view.cursor, dets, reach(view.viewport.scale))
+        self.changed()
         self.show()
-
-    def named_at(self, x: float, y: float, radius: float) -> int | None:
-        """The id named nearest (x, y) in this camera, if within ``radius`` px."""
-        s = self.seeds[self.cam]
-        d = np.hypot(s[:, 0] - x, s[:, 1] - y)
-        if not np.isfinite(d).any():
-            return None
-        m = int(np.nanargmin(d))
-        return m if d[m] <= radius else None
 
     def action_unname(self) -> None:
         """Unname the ball under the cursor (else the current id)."""
-        if self.seeds is None:
+        if self.names_of is None:
             return
         view = self.query_one("#calimg", ImageView)
-        m = None
-        if view.cursor is not None:
-            m = self.named_at(*view.cursor, max(SNAP_MIN_PX, SNAP_CELLS / view.viewport.scale))
-        m = self.marker if m is None else m
-        self.seeds[self.cam, m] = np.nan
-        self.marker = m
+        self.marker = self.names_of.unname(self.cam, self.marker, view.cursor, reach(view.viewport.scale))
+        self.changed()
+        self.show(f"unnamed marker {self.marker + 1}")
+
+    def changed(self) -> None:
+        """This camera's names changed: its snap and the fit are out of date; predict again."""
         self.snapped.pop(self.names[self.cam], None)
         self.result = None
         self.predict()
-        self.show(f"unnamed marker {m + 1}")
 
     def predict(self) -> None:
         """Once >= 6 are named in this camera: every marker's predicted position (pinhole fit)."""
@@ -223,7 +168,11 @@ class CalibrateScreen(AreaScreen):
             self.set_status(f"{name}: cannot predict from these names yet ({exc})")
 
     def named(self, cam: int) -> int:
-        return 0 if self.seeds is None else int(np.isfinite(self.seeds[cam, :, 0]).sum())
+        return 0 if self.names_of is None else self.names_of.count(cam)
+
+    @property
+    def seeds(self) -> np.ndarray | None:
+        return None if self.names_of is None else self.names_of.seeds
 
     # ---- snap, fit, save ------------------------------------------------------------
     def action_snap(self) -> None:
