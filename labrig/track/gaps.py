@@ -10,6 +10,14 @@ land; the chord's mean velocity there bends the curve the wrong way). At the
 last frame of a trial, or when the frame after is not seen, the chord's
 velocity is used. A prediction made before the paw was seen again is not
 better than a curve that also knows where it reappeared.
+
+At the end of a run (:func:`redraw_emerging`) a filled gap is redrawn to the
+third detection after it: a paw that was hidden behind the body (a front paw
+at swing onset, ~5 frames at a gallop) comes out under the body edge and is
+first seen only partly, its front, so the first two detections after the gap
+lie ahead of the tip along travel (tuning gallops, mean over front paws: +2.1
+to +6.6 px, +1.2 to +4.5 px; the third +0.5 to +1.9, the fourth ~0), and the
+curve that ended at the first one carried that lead into the gap (+2 to +7 px).
 """
 from __future__ import annotations
 
@@ -75,8 +83,54 @@ def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: i
     chord = (p1 - p0) / T
     v1 = after - p1 if after is not None else chord
     v0 = _velocity_before(xy, status, a, c, p, chord)
-    t = (np.arange(1, T) / T)[:, None]
-    h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-    xy[a + 1:e, c, p] = h00 * p0 + h10 * T * v0 + h01 * p1 + h11 * T * v1
+    xy[a + 1:e, c, p] = _hermite(p0, v0, p1, v1, T)
     status[a + 1:e, c, p] = STATUS["interpolated"]
     return list(range(a + 1, e))
+
+
+EMERGE_SKIP = 2           # detections after a filled gap redrawn at the end of a run (the paw partly seen)
+EMERGE_STEPS = 3          # ... the curve's end velocities: the median of this many seen steps at each end
+
+
+def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: int, skip: int = EMERGE_SKIP,
+                    steps: int = EMERGE_STEPS) -> list[int]:
+    """At the end of a run: each filled gap of camera c, paw p from frame ``start`` on, with the first ``skip``
+    detections after it, redrawn (in place) as the cubic Hermite curve from the last seen frame before the gap
+    to the next detection (module docstring); the frames redrawn.
+
+    The end velocities are the median of ``steps`` frame-to-frame steps of seen frames before and after
+    the curve, and a gap is left as it is unless both ends have them. Only detections are redrawn: a
+    corrected frame (the user's click) ends the skipping and is the curve's end as it is.
+    """
+    out: list[int] = []
+    s = status[:, c, p]
+    F = len(s)
+    f = max(start, 1)
+    while f < F:
+        if s[f] != STATUS["interpolated"] or s[f - 1] not in SEEN:
+            f += 1
+            continue
+        g = f
+        while g < F and s[g] == STATUS["interpolated"]:
+            g += 1
+        k = 0
+        while k < skip and g + k < F and s[g + k] == STATUS["detected"]:
+            k += 1
+        a, e = f - 1, g + k                            # the curve's ends: the last seen frame, the next trusted one
+        if k and a - steps >= 0 and e + steps < F and all(s[i] in SEEN for i in range(a - steps, a + 1)) \
+                and all(s[i] in SEEN for i in range(e, e + steps + 1)):
+            p0, p1 = xy[a, c, p].astype(float), xy[e, c, p].astype(float)
+            v0 = np.median(np.diff(xy[a - steps:a + 1, c, p].astype(float), axis=0), axis=0)
+            v1 = np.median(np.diff(xy[e:e + steps + 1, c, p].astype(float), axis=0), axis=0)
+            xy[a + 1:e, c, p] = _hermite(p0, v0, p1, v1, e - a)
+            status[a + 1:e, c, p] = STATUS["interpolated"]
+            out += list(range(a + 1, e))
+        f = e if k else g
+    return out
+
+
+def _hermite(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray, T: int) -> np.ndarray:
+    """(T - 1, 2) points of the cubic Hermite curve from p0 (velocity v0 px/frame) to p1 (v1) over T frames."""
+    t = (np.arange(1, T) / T)[:, None]
+    h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+    return h00 * p0 + h10 * T * v0 + h01 * p1 + h11 * T * v1

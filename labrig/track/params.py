@@ -145,8 +145,16 @@ class TrackParams:
     # (labrig.track.partner: at its last seen frame both swung, their velocities within this many mm per frame; a
     # trot's diagonal paw). None: off (session 10: the template)
     hidden_partner_mm: float | None = 1.0
+    # full: at the end of a run each filled gap is redrawn up to the (n + 1)-th detection after it, the first n
+    # detections included (labrig.track.gaps.redraw_emerging: a paw coming out from behind the body is first seen
+    # partly, ahead of its tip; session 12). Tuning, 300 frames, worst paw bias / minor errors per 300 frames,
+    # 0 -> 2: agouti-green-gallop s1-3 0.80 / 7, 0.96 / 3, 1.59 / 27 -> 0.78 / 9, 0.94 / 2, 1.36 / 20;
+    # brown-grey-gallop s1-3 1.38 / 14, 0.73 / 0, 2.27 / 16 -> 1.27 / 11, 0.72 / 0, 1.59 / 8. 0: off
+    fill_emerging: int = 2
 
     def __post_init__(self) -> None:
+        if self.fill_emerging < 0:
+            raise TrackingError(f"fill_emerging must be >= 0 detections, got {self.fill_emerging}")
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history", "hidden_stride_history"):
             if getattr(self, name) < 1:
                 raise TrackingError(f"tracking parameter {name} must be >= 1")

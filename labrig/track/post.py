@@ -1,7 +1,9 @@
 """After-the-fact work on a run (method full), as functions of the run: gap filling, smoothing, 3D.
 
 Gap filling as frames arrive (labrig.track.gaps, and the 3D of the filled
-frames), and at the end of a run the last gaps and the smoothing of the 2D
+frames), and at the end of a run the last gaps, each filled gap redrawn to
+the third detection after it (the paw emerging partly seen,
+labrig.track.gaps.redraw_emerging), and the smoothing of the 2D
 tracks (labrig.track.smooth) with their 3D, residuals and reprojection errors
 recomputed. Tracking is offline: a curve that knows where the paw reappeared,
 or the frames after a detection, is a better estimate than the prediction.
@@ -15,7 +17,7 @@ import numpy as np
 
 from labrig.geometry.dlt import project
 from labrig.track.collisions import xyz_from_views
-from labrig.track.gaps import fill_gap
+from labrig.track.gaps import fill_gap, redraw_emerging
 from labrig.track.params import TrackParams
 from labrig.track.smooth import smooth_tracks
 from labrig.store.tracks import STATUS as S
@@ -42,12 +44,17 @@ def fill_gaps(run: TrackingRun, coefs: np.ndarray, params: TrackParams, n: int, 
 
 def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: dict[str, tuple[list[int], list[int]]],
                n: int, start: int) -> None:
-    """After the last tracked frame n: the last gaps, then smoothing of frames from ``start`` on.
+    """After the last tracked frame n: the last gaps, the gaps redrawn past the paw's emerging, then
+    smoothing of frames from ``start`` on.
 
     ``sides``: {side: (its two cameras, its two paws)}.
     """
     for cams, paws in sides.values():                  # no frame after n: the gaps n itself ends
         fill_gaps(run, coefs, params, n, cams, paws, last=True)
+    if params.fill_gap_frames > 0 and params.fill_emerging > 0:
+        for cams, paws in sides.values():
+            for paw in paws:
+                redraw_side(run, coefs, cams, paw, start, params.fill_emerging)
     if params.smooth_window >= 3:
         keep = None if params.smooth_keep_px is None else tuple(params.smooth_keep_px)
         changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start, keep=keep)
@@ -57,6 +64,21 @@ def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: 
                 reconstruct_frames(run, coefs, frames, cams, paw)
                 for f in frames:
                     frame_errors(run, coefs, f, cams, paw)
+
+
+def redraw_side(run: TrackingRun, coefs: np.ndarray, cams: list[int], paw: int, start: int, skip: int) -> None:
+    """Each filled gap of the paw in its cameras redrawn to the detection ``skip`` + 1 after it, and the 3D,
+    residual and reprojection errors of the frames redrawn (a redrawn detection is no longer a camera's own)."""
+    frames: set[int] = set()
+    for cam in cams:
+        redrawn = redraw_emerging(run.xy, run.status, cam, paw, start, skip)
+        run.reproj[redrawn, paw, cam] = np.nan
+        frames.update(redrawn)
+    order = sorted(frames)
+    run.residual[order, paw] = np.nan
+    reconstruct_frames(run, coefs, order, cams, paw)
+    for f in order:
+        frame_errors(run, coefs, f, cams, paw)
 
 
 def reconstruct_frames(run: TrackingRun, coefs: np.ndarray, frames: Iterable[int], cams: list[int],

@@ -70,3 +70,50 @@ def test_the_end_velocity_comes_from_the_frame_after_the_gap():
     _fill(fake, 12, last=True)
     err_chord = np.abs(run.xy[3:12, 0, 0, 0] - u[3:12]).max()
     assert err_after < 0.7 * err_chord, (err_after, err_chord)
+
+
+def _emerging_run(after_status):
+    """A paw hidden behind the body for 5 frames (10-14), then seen partly for two frames: its detections at
+    15 and 16 lie 6 and 3 px ahead of the tip along travel (+u), as on the tuning gallops' front paws."""
+    from .synth import SynthRig
+    d, pr = S["detected"], S["predicted"]
+    t = np.arange(30.0)
+    truth = np.column_stack([50.0 + 2.0 * t + 0.05 * t ** 2, np.full(30, 80.0)])
+    status = [d] * 10 + [pr] * 5 + after_status + [d] * 13
+    run = TrackingRun.empty(30, 2, method="full", camera_names=["cam1", "cam2"], labrig_version="test")
+    for cam in (0, 1):
+        run.status[:, cam, 0] = status
+        run.xy[:, cam, 0] = truth
+        run.xy[10:15, cam, 0] = [20.0, 20.0]                          # the predictions behind the body
+        run.xy[15:17, cam, 0, 0] += (6.0, 3.0)                        # only the paw's front showed
+    for n in range(1, 30):
+        for cam in (0, 1):
+            fill_gap(run.xy, run.status, n, cam, 0, 12, (pr, S["remapped"]), last=n == 29)
+    return run, truth, SynthRig(n_frames=2).calibration.coefs[:2]
+
+
+def test_a_gap_is_redrawn_past_the_two_partly_seen_detections_after_it():
+    """Issue 12 point 2 (tuning gallops): a front paw coming out from behind the body is first seen partly,
+    ahead of its tip; the fill that ends at that detection leads too (here > 1.5 px on average). At the end of
+    the run the gap and those two detections are one curve to the third detection."""
+    from labrig.track import post
+    from labrig.track.params import TrackParams
+    run, truth, coefs = _emerging_run([S["detected"]] * 2)
+    assert (run.xy[10:17, 0, 0, 0] - truth[10:17, 0]).mean() > 1.5      # the fill inherits the lead
+    post.finish_run(run, coefs, TrackParams(smooth_window=0), {"right": ([0, 1], [0])}, 29, 1)
+    lead = run.xy[10:17, :, 0, 0] - truth[10:17, None, 0]
+    assert np.abs(lead).max() < 0.5, np.round(lead, 2)
+    assert np.all(run.status[10:17, :, 0] == S["interpolated"])
+    assert np.allclose(run.xy[17:, :, 0], truth[17:, None])              # the detections after are untouched
+    assert np.all(np.isnan(run.reproj[15:17, 0, :])) and np.all(np.isfinite(run.xyz[10:17, 0]))
+
+
+def test_a_corrected_frame_after_a_gap_is_not_redrawn():
+    """A user's click is a fact: a correction right after the gap ends the curve where it is."""
+    from labrig.track import post
+    from labrig.track.params import TrackParams
+    run, truth, coefs = _emerging_run([S["corrected"], S["detected"]])
+    before = run.xy.copy()
+    post.finish_run(run, coefs, TrackParams(smooth_window=0), {"right": ([0, 1], [0])}, 29, 1)
+    assert np.all(run.status[15, :, 0] == S["corrected"]) and np.array_equal(run.xy[15], before[15], equal_nan=True)
+    assert np.array_equal(run.xy[10:17], before[10:17], equal_nan=True)
