@@ -18,6 +18,8 @@ first seen only partly, its front, so the first two detections after the gap
 lie ahead of the tip along travel (tuning gallops, mean over front paws: +2.1
 to +6.6 px, +1.2 to +4.5 px; the third +0.5 to +1.9, the fourth ~0), and the
 curve that ended at the first one carried that lead into the gap (+2 to +7 px).
+A detection that lies behind the new curve was not partly seen: then the gap
+is left as it is.
 """
 from __future__ import annotations
 
@@ -90,6 +92,7 @@ def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: i
 
 EMERGE_SKIP = 2           # detections after a filled gap redrawn at the end of a run (the paw partly seen)
 EMERGE_STEPS = 3          # ... the curve's end velocities: the median of this many seen steps at each end
+EMERGE_BEHIND_PX = 2.0    # ... and kept only if no such detection lies more than this behind it along its chord
 
 
 def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: int, skip: int = EMERGE_SKIP,
@@ -100,7 +103,10 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
 
     The end velocities are the median of ``steps`` frame-to-frame steps of seen frames before and after
     the curve, and a gap is left as it is unless both ends have them. Only detections are redrawn: a
-    corrected frame (the user's click) ends the skipping and is the curve's end as it is.
+    corrected frame (the user's click) ends the skipping and is the curve's end as it is. A partly seen
+    paw shows its front, so its detection leads the curve along the curve's chord (the swing's direction);
+    one more than ``EMERGE_BEHIND_PX`` behind it says the curve is wrong there (tuning black-green-walk
+    seed 1: a hind paw's tip doubling back 30 px within 4 frames, seen right), and the gap is left as it is.
     """
     out: list[int] = []
     s = status[:, c, p]
@@ -122,9 +128,13 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
             p0, p1 = xy[a, c, p].astype(float), xy[e, c, p].astype(float)
             v0 = np.median(np.diff(xy[a - steps:a + 1, c, p].astype(float), axis=0), axis=0)
             v1 = np.median(np.diff(xy[e:e + steps + 1, c, p].astype(float), axis=0), axis=0)
-            xy[a + 1:e, c, p] = _hermite(p0, v0, p1, v1, e - a)
-            status[a + 1:e, c, p] = STATUS["interpolated"]
-            out += list(range(a + 1, e))
+            curve = _hermite(p0, v0, p1, v1, e - a)
+            chord = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-9)
+            lead = (xy[g:e, c, p].astype(float) - curve[g - a - 1:]) @ chord
+            if lead.min() >= -EMERGE_BEHIND_PX:
+                xy[a + 1:e, c, p] = curve
+                status[a + 1:e, c, p] = STATUS["interpolated"]
+                out += list(range(a + 1, e))
         f = e if k else g
     return out
 

@@ -72,7 +72,7 @@ def test_the_end_velocity_comes_from_the_frame_after_the_gap():
     assert err_after < 0.7 * err_chord, (err_after, err_chord)
 
 
-def _emerging_run(after_status):
+def _emerging_run(after_status, offsets=(6.0, 3.0)):
     """A paw hidden behind the body for 5 frames (10-14), then seen partly for two frames: its detections at
     15 and 16 lie 6 and 3 px ahead of the tip along travel (+u), as on the tuning gallops' front paws."""
     from .synth import SynthRig
@@ -85,7 +85,7 @@ def _emerging_run(after_status):
         run.status[:, cam, 0] = status
         run.xy[:, cam, 0] = truth
         run.xy[10:15, cam, 0] = [20.0, 20.0]                          # the predictions behind the body
-        run.xy[15:17, cam, 0, 0] += (6.0, 3.0)                        # only the paw's front showed
+        run.xy[15:17, cam, 0, 0] += offsets                           # only the paw's front showed
     for n in range(1, 30):
         for cam in (0, 1):
             fill_gap(run.xy, run.status, n, cam, 0, 12, (pr, S["remapped"]), last=n == 29)
@@ -117,3 +117,15 @@ def test_a_corrected_frame_after_a_gap_is_not_redrawn():
     post.finish_run(run, coefs, TrackParams(smooth_window=0), {"right": ([0, 1], [0])}, 29, 1)
     assert np.all(run.status[15, :, 0] == S["corrected"]) and np.array_equal(run.xy[15], before[15], equal_nan=True)
     assert np.array_equal(run.xy[10:17], before[10:17], equal_nan=True)
+
+
+def test_detections_behind_the_redrawn_curve_are_kept_and_the_gap_with_them():
+    """A partly seen paw shows its front, ahead of its tip; detections 6 and 3 px behind the curve say the
+    curve is wrong there (tuning black-green-walk seed 1: a hind paw's tip doubling back 30 px in 4 frames)."""
+    from labrig.track import post
+    from labrig.track.params import TrackParams
+    run, truth, coefs = _emerging_run([S["detected"]] * 2, offsets=(-6.0, -3.0))
+    before = run.xy.copy()
+    post.finish_run(run, coefs, TrackParams(smooth_window=0), {"right": ([0, 1], [0])}, 29, 1)
+    assert np.all(run.status[15:17, :, 0] == S["detected"])
+    assert np.array_equal(run.xy, before, equal_nan=True)
