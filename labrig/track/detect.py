@@ -96,13 +96,33 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
         pixels = paw_px if paw_px is not None else \
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
-    uv = np.array([ft.paw_point(labels, st, int(k), x0, y0, hue_tol=params.tip_hue_tol, radius=radius,
-                                kind=params.paw_point,
-                                pixels=_own_pixels(pixels, st, int(k), x0, y0, _near(avoid, st, int(k), radius)),
-                                tip_offset=params.tip_offset_px, member=member, recentre=appearance is not None)
+    kw = dict(hue_tol=params.tip_hue_tol, radius=radius, kind=params.paw_point, tip_offset=params.tip_offset_px,
+              member=member, recentre=appearance is not None)
+    uv = np.array([_split_tip(labels, st, int(k), x0, y0, pixels, _near(avoid, st, int(k), radius), kw)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])
     return Candidates(uv, score[best], colour)
+
+
+FAR_LIFT = 0.3           # a far paw's centre: this many paw lengths above its tip (labrig.track.detect._split_tip)
+
+
+def _split_tip(labels: np.ndarray, st: ft.SuperpixelStats, k: int, x0: int, y0: int, pixels: np.ndarray | None,
+               near: np.ndarray | None, kw: dict) -> tuple[float, float]:
+    """Superpixel k's paw point, its paw pixels split from those of the far paws whose tips are ``near``.
+
+    A paw pixel is the far paw's when it is nearer the far paw's centre than the candidate paw's centre
+    (and not below the far tip). The candidate's centre: that of its pixels nearer its superpixel's
+    centre than the far tip; the far paw's centre: ``FAR_LIFT`` paw lengths above its tip. (Session 11
+    split at the far tip against superpixel k's centre: a superpixel at the paw's front end and a far tip
+    beside the paw's back took the back off a paw that was not merged, and its tip moved forward: tuning
+    brown-grey-gallop seed 1, cam3's front paw, +1.2 px along travel on 99 of 261 detected frames.)
+    """
+    own = _own_pixels(pixels, (float(st.u[k]), float(st.v[k])), x0, y0, near)
+    if own is not pixels and own is not None:
+        centre = ft.paw_point(labels, st, k, x0, y0, pixels=own, **{**kw, "kind": "centre"})
+        own = _own_pixels(pixels, centre, x0, y0, near, lift=FAR_LIFT * float(kw["radius"]))
+    return ft.paw_point(labels, st, k, x0, y0, pixels=own, **kw)
 
 
 def _near(avoid: np.ndarray | None, st: ft.SuperpixelStats, k: int, reach: float) -> np.ndarray | None:
@@ -116,9 +136,11 @@ def _near(avoid: np.ndarray | None, st: ft.SuperpixelStats, k: int, reach: float
     return a[keep] if keep.any() else None
 
 
-def _far_d2(shape: tuple[int, int], x0: int, y0: int, avoid: np.ndarray | None) -> np.ndarray | None:
-    """(H, W) squared px distance of each window pixel to the nearest ``avoid`` point (another paw's tip) that
-    it is not below (a paw's pixels are at or above its tip); inf elsewhere. None: nothing to avoid."""
+def _far_d2(shape: tuple[int, int], x0: int, y0: int, avoid: np.ndarray | None,
+            lift: float = 0.0) -> np.ndarray | None:
+    """(H, W) squared px distance of each window pixel to the nearest ``avoid`` point (another paw's tip),
+    raised by ``lift`` px, that it is not below (a paw's pixels are at or above its tip); inf elsewhere.
+    None: nothing to avoid."""
     if avoid is None or not len(avoid):
         return None
     H, W = shape
@@ -128,22 +150,23 @@ def _far_d2(shape: tuple[int, int], x0: int, y0: int, avoid: np.ndarray | None) 
     for au, av in avoid:
         if not (x0 - W <= au <= x0 + 2 * W and y0 - H <= av <= y0 + 2 * H):
             continue                                         # far from the window: none of its pixels
-        d2 = (xs[None, :] - au) ** 2 + (ys[:, None] - av) ** 2
+        d2 = (xs[None, :] - au) ** 2 + (ys[:, None] - (av - lift)) ** 2
         out = np.minimum(out, np.where(ys[:, None] <= av + 1.0, d2, np.inf))
     return out if np.isfinite(out).any() else None
 
 
-def _own_pixels(pixels: np.ndarray | None, st: ft.SuperpixelStats, k: int, x0: int, y0: int,
-                avoid: np.ndarray | None) -> np.ndarray | None:
-    """``pixels`` without those nearer another paw's tip (``avoid``, not below it) than superpixel k's centre."""
+def _own_pixels(pixels: np.ndarray | None, ref: tuple[float, float], x0: int, y0: int,
+                avoid: np.ndarray | None, lift: float = 0.0) -> np.ndarray | None:
+    """``pixels`` without those nearer another paw's tip (``avoid``, raised by ``lift`` px; not below the
+    tip) than the point ``ref`` (frame px); ``pixels`` itself when nothing is to be avoided."""
     if pixels is None:
         return pixels
-    far_d2 = _far_d2(pixels.shape, x0, y0, avoid)
+    far_d2 = _far_d2(pixels.shape, x0, y0, avoid, lift)
     if far_d2 is None:
         return pixels
     H, W = pixels.shape
-    d_k = (np.arange(W, dtype=np.float32)[None, :] + (x0 - st.u[k])) ** 2 + \
-        (np.arange(H, dtype=np.float32)[:, None] + (y0 - st.v[k])) ** 2
+    d_k = (np.arange(W, dtype=np.float32)[None, :] + (x0 - ref[0])) ** 2 + \
+        (np.arange(H, dtype=np.float32)[:, None] + (y0 - ref[1])) ** 2
     return pixels & ~(far_d2 < d_k)
 
 

@@ -109,3 +109,25 @@ def test_the_demo_trials_hind_paw_is_not_cut_by_a_far_paw_43_px_away():
     run = ses.finish()
     err = np.linalg.norm(run.xy[80:92, 2:, 3] - t.uv[80:92, 2:, 3], axis=-1)
     assert np.all(err <= 15.0), np.round(err, 1)
+
+
+def test_a_far_tip_beside_a_paws_back_takes_less_of_it():
+    """A near paw not merged with the far one, the far tip beside its back (the far paw hidden behind a leg)
+    and its chosen superpixel its front half: split at the far tip against that superpixel's centre, the back
+    lost its pixels and the tip moved 2.6 px forward (tuning brown-grey-gallop seed 1, cam3's front paw, +1.2 px
+    along travel on 99 of 261 frames); against the paw's centre, with the far paw's centre above its tip, 1.4."""
+    from labrig.track import features as ft
+    from labrig.track.detect import _split_tip
+    H, W = 120, 200
+    paw = np.zeros((H, W), np.uint8)
+    cv2.ellipse(paw, (112, 60), (20, 9), 0, 0, 360, 1, -1)
+    paw = paw.astype(bool)
+    cols = np.arange(W)[None, :]
+    labels = np.zeros((H, W), np.int32)
+    labels[paw & (cols >= 118)] = 1; labels[paw & (cols < 118)] = 2          # the front superpixel, the back
+    z = np.zeros((H, W), np.float32)
+    st = ft.superpixel_stats(labels, z, z, z)
+    kw = dict(hue_tol=12.0, radius=40.0, kind="tip", tip_offset=0.0, member=np.array([False, True, True]),
+              recentre=True)
+    u, v = _split_tip(labels, st, 1, 0, 0, paw, np.array([[86.0, 60.0]]), kw)
+    assert abs(u - 112.0) < 1.6 and v == 69.0, (u, v)
