@@ -117,6 +117,11 @@ def _split_tip(labels: np.ndarray, st: ft.SuperpixelStats, k: int, x0: int, y0: 
     split at the far tip against superpixel k's centre: a superpixel at the paw's front end and a far tip
     beside the paw's back took the back off a paw that was not merged, and its tip moved forward: tuning
     brown-grey-gallop seed 1, cam3's front paw, +1.2 px along travel on 99 of 261 detected frames.)
+    Tuning, 300 frames, minor errors / worst paw bias, before -> after (the gap redraw of
+    labrig.track.gaps on in both): agouti-green-gallop s1-3 7 / 0.66, 2 / 0.94, 21 / 1.32 -> 9 / 0.70,
+    4 / 0.97, 4 / 1.21; brown-grey-gallop s1-3 11 / 1.26, 0 / 0.68, 10 / 1.48 -> 5 / 1.08, 1 / 0.69,
+    4 / 1.46; brown-green-trot, white-grey-fast, black-green-walk, brown-dark-trot s1-2 x 200 frames:
+    34 -> 34 minor errors, 2D medians within 0.02 px.
     """
     own = _own_pixels(pixels, (float(st.u[k]), float(st.v[k])), x0, y0, near)
     if own is not pixels and own is not None:

@@ -148,8 +148,10 @@ class TrackParams:
     # full: at the end of a run each filled gap is redrawn up to the (n + 1)-th detection after it, the first n
     # detections included (labrig.track.gaps.redraw_emerging: a paw coming out from behind the body is first seen
     # partly, ahead of its tip; session 12). Tuning, 300 frames, worst paw bias / minor errors per 300 frames,
-    # 0 -> 2: agouti-green-gallop s1-3 0.80 / 7, 0.96 / 3, 1.59 / 27 -> 0.78 / 9, 0.94 / 2, 1.36 / 20;
-    # brown-grey-gallop s1-3 1.38 / 14, 0.73 / 0, 2.27 / 16 -> 1.27 / 11, 0.72 / 0, 1.59 / 8. 0: off
+    # 0 -> 2 (the same tracking): agouti-green-gallop s1-3 0.80 / 7, 0.96 / 3, 1.59 / 27 -> 0.66 / 7, 0.94 / 2,
+    # 1.32 / 21; brown-grey-gallop s1-3 1.38 / 14, 0.73 / 0, 2.27 / 16 -> 1.26 / 11, 0.68 / 0, 1.48 / 10;
+    # brown-green-trot, white-grey-fast, black-green-walk, brown-dark-trot s1-2 x 200 frames: errors the same.
+    # 0: off
     fill_emerging: int = 2
 
     def __post_init__(self) -> None:
