@@ -184,7 +184,6 @@ class ModelBall:
     rms: float              # grey levels per channel, the model's misfit
     contrast: float         # grey levels, the ball's lit part against its background
     ok: bool
-    light: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))   # (3,) unit, image frame
 
 
 def fit_lit_ball(image_f: np.ndarray, guess, radius: float, span: float, grow: float = 1.0,
@@ -228,4 +227,4 @@ def fit_lit_ball(image_f: np.ndarray, guess, radius: float, span: float, grow: f
     contrast = float(np.linalg.norm(coef[0] + 0.5 * coef[1] - coef[2]))
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
     at_edge = bool(np.any(np.abs(qf[:2] - lc) > span - 1e-3))
-    return ModelBall(qf[:2] + [x0, y0], float(qf[2]), float(np.exp(qf[3])), rms, contrast, not at_edge, _light(qf[4], qf[5]))
+    return ModelBall(qf[:2] + [x0, y0], float(qf[2]), float(np.exp(qf[3])), rms, contrast, not at_edge)

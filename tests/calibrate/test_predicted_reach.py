@@ -6,7 +6,9 @@ does. Beside each ball, on the wall, the outline finder also sees a ball-sized c
 (the ball's lit edge on one side, the noise of the flat wall on the others, each ray's edge put at
 the expected radius by its prior). The camera predicted those markers 0.1-0.6 px off, yet seven
 such outlines were taken (the search is 3 px, the fit may end 1.7 px beyond), and they bent the
-camera: 8 used markers 3-4.6 px off, the true markers reprojected 2.5 px RMS."""
+camera: 8 used markers 3-4.6 px off, the true markers reprojected 2.5 px RMS. Either change of
+finding._grow_round alone passes this test (taking a ball only within reach of its prediction, or
+looking for the best-predicted markers first); without both it fails (8 markers off)."""
 import dataclasses
 
 import numpy as np
