@@ -145,6 +145,11 @@ class TrackParams:
     # (labrig.track.partner: at its last seen frame both swung, their velocities within this many mm per frame; a
     # trot's diagonal paw). None: off (session 10: the template)
     hidden_partner_mm: float | None = 1.0
+    # full: one blob for a side's two paws is one paw's (labrig.track.resolve): a paw's pair through its mate's best
+    # candidates (within this many px) in both cameras while the mate has no pair, or two pairs through one point in
+    # a camera, goes to the paw whose lateral reference is nearer the pair's world Y (a hind paw landing in front
+    # of its front paw; tuning white-grey-fast seed 4). None: off
+    shared_blob_px: float | None = 3.0
 
     def __post_init__(self) -> None:
         for name in ("window_x", "window_y", "num_slic", "n_best", "spline_history", "hidden_stride_history"):

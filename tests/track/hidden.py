@@ -49,3 +49,20 @@ def hidden_swing(family: str, seed: int, n_frames: int, paw: int, hide: int, *, 
         run.xyz[:hide] = rig.truth.xyz[:hide]
     run.status[:hide] = STATUS["detected"]
     return HiddenSwing(rig, paw, hide, cams, lens_coefs_of(rig.calibration), run)
+
+
+def replay_start(family: str, seed: int, n_frames: int, params: dict | None = None):
+    """``SimRig(seed, n_frames, family)`` tracked (method full) from exact frame-0 tips, with no correction, as
+    benchmarks/bench_track.py starts a trial: (rig, run)."""
+    from labrig.conventions import PAWS
+    from labrig.sim.rig import SimRig
+    from labrig.track.pipeline import TrackingSession
+    from labrig.track.source import as_source
+    rig = SimRig(seed=seed, n_frames=n_frames, family=family)
+    uv = rig.truth.uv
+    rows = ["camera,paw,frame,x,y"] + [f"{c + 1},{paw},0,{uv[0, c, p, 0]:.2f},{uv[0, c, p, 1]:.2f}"
+                                       for c in range(4) for p, paw in enumerate(PAWS) if paw.endswith(rig.sides[c])]
+    ses = TrackingSession(as_source(rig), "\n".join(rows) + "\n", method="full", params=params)
+    for _ in range(ses.next_frame, n_frames):
+        ses.step({})
+    return rig, ses.run
