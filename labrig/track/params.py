@@ -153,6 +153,11 @@ class TrackParams:
     # brown-green-trot, white-grey-fast, black-green-walk, brown-dark-trot s1-2 x 200 frames: errors the same.
     # 0: off
     fill_emerging: int = 2
+    # full: one blob for a side's two paws is one paw's (labrig.track.resolve): a paw's pair through its mate's best
+    # candidates (within this many px) in both cameras while the mate has no pair, or two pairs through one point in
+    # a camera, goes to the paw whose lateral reference is nearer the pair's world Y (a hind paw landing in front
+    # of its front paw; tuning white-grey-fast seed 4). None: off
+    shared_blob_px: float | None = 3.0
 
     def __post_init__(self) -> None:
         if self.fill_emerging < 0:
