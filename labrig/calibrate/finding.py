@@ -29,10 +29,9 @@ import numpy as np
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
 from labrig.calibrate.lenscam import projector
 from labrig.calibrate.outliers import reject_unsupported
-from labrig.calibrate.predict import prediction_sd, px_per_mm, sphere_offset
 from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import fit_lit_ball, shading_offset
-from labrig.geometry.dlt import project
+from labrig.geometry.dlt import decompose_dlt, project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt
 from labrig.errors import CalibrationError
 
@@ -67,7 +66,7 @@ MODEL_MOVE = 0.12
 centre is 0.2-0.5 radius off the ball's; on evenly lit balls the two agree within ~0.05 radius)."""
 
 
-def _look(img: np.ndarray, p, r: float, search: float, reach: float = np.inf):
+def _look(img: np.ndarray, p, r: float, search: float):
     """The ball of radius about r near p: the outline fit, and where that finds an outline smaller
     than predicted, the model of the lit, blurred ball (labrig.calibrate.shading.fit_lit_ball).
 
@@ -77,12 +76,11 @@ def _look(img: np.ndarray, p, r: float, search: float, reach: float = np.inf):
     the radius check rejected it; at 7 px the size from the seeds was itself 0.83-0.92 of the
     ball and the caps passed, 1.6-2.5 px off. A circle of the known radius through the dim rim
     was still ~1.6 px off at 7 px; the model has the cap and the ball's dim rest, and put the
-    same balls 0.02-0.3 px from their centres. reach: how far (px) the model's centre may be from p
-    (a sure prediction; the model ending on that bound is not used)."""
+    same balls 0.02-0.3 px from their centres."""
     b = find_ball(img, p, r, search, radius_sd=0.12)
     if b.status != "ok" or b.radius >= MODEL_BELOW * r or np.linalg.norm(b.centre - p) > search + 0.5 * r:
         return b
-    f = fit_lit_ball(img, p, r, span=min(max(search, 1.5), reach), grow=MODEL_GROW)
+    f = fit_lit_ball(img, p, r, span=max(search, 1.5), grow=MODEL_GROW)
     if np.linalg.norm(f.centre - b.centre) <= MODEL_MOVE * r:
         return b                                  # the model agrees with the outline
     if f.ok and f.rms <= MODEL_RMS * f.contrast:
@@ -91,6 +89,16 @@ def _look(img: np.ndarray, p, r: float, search: float, reach: float = np.inf):
     # misfit 10-30% of the contrast, the model's centre 1-2.5 px off): the outline, as before; not
     # using them lost 20% of the balls of two cameras
     return b
+
+
+def px_per_mm(L: np.ndarray, xyz: np.ndarray, eps: float = 0.1) -> np.ndarray:
+    """(M,) local image scale (px per mm, geometric mean of the two singular values of the
+    projection's Jacobian): a ball of diameter D mm looks D * scale px across."""
+    xyz = np.asarray(xyz, float)
+    base = project(L, xyz)
+    J = np.stack([(project(L, xyz + eps * e) - base) / eps for e in np.eye(3)], axis=-1)   # (M, 2, 3)
+    s = np.linalg.svd(J, compute_uv=False)
+    return np.sqrt(s[:, 0] * s[:, 1])
 
 
 def _camera(obj, uv, image_size):
@@ -104,6 +112,26 @@ MAX_DOUBT = 3
 SNAP_MIN_PX, SNAP_RADII, SNAP_TOL_PX = 3.0, 0.4, 0.75
 """A seed snaps to a ball centred within max(3 px, 0.4 radius) of the click (a click is on the ball;
 0.8 radius let a click snap to a neighbour or a column edge: tuning scenes 1-5, 5 seeds > 3 px off)."""
+
+
+def sphere_offset(L: np.ndarray, obj: np.ndarray, diameter_mm: np.ndarray) -> np.ndarray:
+    """(M, 2) px from the projected centre of each ball to the centre of its outline.
+
+    A sphere's outline in a perspective image is an ellipse whose centre lies a little farther
+    from the principal point than the projection of the sphere's centre: for the centre at
+    camera coordinates (X, Y, Z) and radius R, at (X, Y) Z / (Z^2 - R^2) instead of (X, Y) / Z
+    (normalised). That is ~0.05 px on the rig's 20 px balls near the image edge: small, but the
+    finder is below 0.1 px and the DLT cannot absorb it. (K, R, t from the fitted DLT.)"""
+    try:
+        K, Rm, t = decompose_dlt(L)
+    except CalibrationError:
+        return np.zeros((len(obj), 2))
+    C = np.asarray(obj, float) @ Rm.T + t
+    z = C[:, 2:]
+    R2 = (0.5 * np.asarray(diameter_mm, float)[:, None]) ** 2
+    ok = np.isfinite(R2[:, 0]) & (z[:, 0] ** 2 > 4 * R2[:, 0])
+    dn = np.where(ok[:, None], C[:, :2] * z / np.where(ok[:, None], z * z - R2, 1.0) - C[:, :2] / z, 0.0)
+    return dn @ K[:2, :2].T
 
 
 SIZE_DRIFT = 0.10
@@ -224,22 +252,15 @@ def search_px(r: float, near: float) -> float:
 
 
 GROW_BATCH = 3
-"""Markers found between two refits of the camera at most. The markers the camera predicts best
-(predict.prediction_sd) are looked for first, and the camera is refitted before one it does not put
-within its search: a camera from 6 clicked seeds predicts its own neighbourhood to ~1 px but the far
-end of the object 5-25 px off (tuning scenes 1 and 5 at 6 px; 7 at 6 px cam 0, seeds at one end:
-10 px), where a 3 px search takes a neighbouring ball. (Session 9 ordered by the distance on the
-object to the known markers.)"""
-AWAY_PX, AWAY_R, AWAY_SD = 1.5, 0.3, 4.0
-"""A ball found farther than max(1.5 px, 0.3 radius, 4 SDs of the prediction) from where the camera of the
-known markers predicts it is not that ball (tuning scene 1284 at 7 px, camera 1: predictions 0.1-0.6 px off, and
-ball-sized circles 3-5 px away on the light wall beside the balls taken for seven markers, which bent the camera)."""
+"""Markers found between two refits of the camera. The markers nearest (on the object) to the known
+ones are looked for first: a camera from 6 clicked seeds predicts its own neighbourhood to ~1 px but
+the far end of the object 5-25 px off (tuning scenes 1 and 5 at 6 px), where a 3 px search takes a
+neighbouring ball."""
 
 
 def _predict(obj, uv, radius, diam, d_seeds, image_size):
-    """(predicted uv (M, 2), predicted radius px (M,), distance px to the nearest other prediction,
-    how far from its prediction a ball may be found (M,) px) from the camera of the known markers;
-    updates diam from the balls found (within SIZE_DRIFT)."""
+    """(predicted uv (M, 2), predicted radius px (M,), distance px to the nearest other prediction)
+    from the camera of the known markers; updates diam from the balls found (within SIZE_DRIFT)."""
     L = _camera(obj, uv, image_size)
     pred = project(L, obj)
     scale = px_per_mm(L, obj)
@@ -251,15 +272,12 @@ def _predict(obj, uv, radius, diam, d_seeds, image_size):
         diam[:] = float(np.clip(d, (1 - SIZE_DRIFT) * d_seeds, (1 + SIZE_DRIFT) * d_seeds))
     others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
     others[np.eye(len(obj), dtype=bool)] = np.inf
-    r_pred = 0.5 * diam * scale
-    pinhole = np.all(np.isfinite(uv), axis=1).sum() < PINHOLE_BELOW
-    reach = np.maximum(np.maximum(AWAY_PX, AWAY_R * r_pred), AWAY_SD * prediction_sd(L, obj, uv, pinhole))
-    return pred, r_pred, others.min(axis=1), reach
+    return pred, 0.5 * diam * scale, others.min(axis=1)
 
 
 def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image_size, by_model) -> int:
-    """One round over every marker not yet known: the best predicted first, the camera refitted
-    after every GROW_BATCH found (GROW_BATCH); once the camera no longer needs them, clicks that did
+    """One round over every marker not yet known: nearest to the known markers first, the camera
+    refitted after every GROW_BATCH found; once the camera no longer needs them, clicks that did
     not snap are looked for at their prediction (a click 4.7 px off bent the camera at the far end
     of the object: tuning scene 8 at 7 px, cam 1). Returns how many were added (and kept)."""
     W, H = image_size
@@ -268,19 +286,19 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
     while todo:
         if "marked" in status and np.all(np.isfinite(uv), axis=1).sum() > PINHOLE_BELOW:
             _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, ("marked",), by_model)
-        pred, r_pred, near, reach = _predict(obj, uv, radius, diam, d_seeds, image_size)
-        todo = [todo[i] for i in np.argsort(reach[todo], kind="stable")]
+        pred, r_pred, near = _predict(obj, uv, radius, diam, d_seeds, image_size)
+        known = np.all(np.isfinite(uv), axis=1)
+        gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
+        todo = [todo[i] for i in np.argsort(gap, kind="stable")]
         new: list[int] = []
         while todo and len(new) < GROW_BATCH:
-            if new and reach[todo[0]] > search_px(r_pred[todo[0]], near[todo[0]]):
-                break                       # refit before a marker the camera does not yet put within its search
             m = todo.pop(0)
             r, p = r_pred[m], pred[m]
             if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
                 status[m] = "outside image"
                 continue
-            b = _look(img, p, r, search_px(r, near[m]), reach[m])
-            if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= reach[m]:
+            b = _look(img, p, r, search_px(r, near[m]))
+            if b.status == "ok" and _size_ok(b.radius, r):
                 uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "found", b.by_model
                 new.append(m)
             else:

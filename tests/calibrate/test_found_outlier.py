@@ -27,9 +27,7 @@ def test_an_off_ball_does_not_drop_the_seeds():
     seeds[ids] = uv[ids] + rng.normal(0, 1.5, (6, 2))
     found, status, _ = find_markers_scaled(img, obj, seeds, shaded=False)
     good = np.arange(25) != bad
-    # not used: dropped by leave-one-out, or (since session 12) not taken at all, 2.7 px from a
-    # sure prediction (finding.AWAY_PX)
-    assert status[bad] in ("rejected by leave-one-out", "no ball found") and not np.isfinite(found[bad]).any()
+    assert status[bad] == "rejected by leave-one-out"
     assert np.all(np.isfinite(found[good])), [(m, status[m]) for m in np.flatnonzero(good) if status[m] not in
                                               ("found", "marked+snapped")]
     assert np.abs(found[good] - uv[good]).max() < 0.5
