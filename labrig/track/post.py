@@ -60,10 +60,7 @@ def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: 
         changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start, keep=keep)
         for cams, paws in sides.values():
             for paw in paws:
-                frames = np.flatnonzero(changed[:, cams, paw].any(axis=1))
-                reconstruct_frames(run, coefs, frames, cams, paw)
-                for f in frames:
-                    frame_errors(run, coefs, f, cams, paw)
+                refresh_frames(run, coefs, np.flatnonzero(changed[:, cams, paw].any(axis=1)), cams, paw)
 
 
 def redraw_side(run: TrackingRun, coefs: np.ndarray, cams: list[int], paw: int, start: int, skip: int) -> None:
@@ -76,8 +73,14 @@ def redraw_side(run: TrackingRun, coefs: np.ndarray, cams: list[int], paw: int, 
         frames.update(redrawn)
     order = sorted(frames)
     run.residual[order, paw] = np.nan
-    reconstruct_frames(run, coefs, order, cams, paw)
-    for f in order:
+    refresh_frames(run, coefs, order, cams, paw)
+
+
+def refresh_frames(run: TrackingRun, coefs: np.ndarray, frames: Iterable[int], cams: list[int], paw: int) -> None:
+    """The paw's 3D at frames whose 2D points changed, then their DLT residual and reprojection errors."""
+    frames = list(frames)
+    reconstruct_frames(run, coefs, frames, cams, paw)
+    for f in frames:
         frame_errors(run, coefs, f, cams, paw)
 
 
