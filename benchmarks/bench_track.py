@@ -192,7 +192,20 @@ def superpixel_speed(reps: int = 30) -> dict:
     return res
 
 
-HELD_OUT_SEEDS = (101, 102)
+def _held_out_seeds() -> tuple[int, ...]:
+    """The held-out seeds: 101, 102 (reported since session 8), or LABRIG_HELD_OUT_SEEDS="103,104"
+    for seeds never run before (a check that the held-out families were not tuned on by repetition)."""
+    import os
+    env = os.environ.get("LABRIG_HELD_OUT_SEEDS", "").strip()
+    if not env:
+        return (101, 102)
+    seeds = tuple(int(s) for s in env.split(",") if s.strip())
+    if not seeds or any(s < 100 for s in seeds):
+        raise ValueError(f"LABRIG_HELD_OUT_SEEDS={env!r}: give held-out seeds >= 100, comma-separated")
+    return seeds
+
+
+HELD_OUT_SEEDS = _held_out_seeds()
 TUNING_SEEDS = (1,)
 
 
