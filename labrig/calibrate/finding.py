@@ -17,7 +17,10 @@ are checked and at the end; through a distorting lens both use the DLT + k1 (len
 Each marker ends with a status: "marked+snapped" (a seed whose ball was
 found), "marked" (a seed kept where it was clicked: no ball there),
 "found", or why not: "outside image", "occluded" (part of the ball hidden:
-its centre cannot be trusted), "no ball found", "rejected by leave-one-out".
+its centre cannot be trusted), "no ball found", "too far from its prediction" (a ball of
+the right size was found, but farther from where the camera of the other markers puts it
+than their fit allows: a neighbouring ball, an outline pulled by the column behind it),
+"rejected by leave-one-out".
 """
 from __future__ import annotations
 
@@ -26,12 +29,13 @@ import logging
 
 import numpy as np
 
+from labrig.calibrate.apparent import px_per_mm, sphere_offset
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
 from labrig.calibrate.lenscam import projector
 from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import fit_lit_ball, shading_offset
-from labrig.geometry.dlt import decompose_dlt, project
+from labrig.geometry.dlt import project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt
 from labrig.errors import CalibrationError
 
@@ -46,7 +50,8 @@ off by > 1 px; 41% of partly hidden ones are rejected; 5% rejects 9% of whole ba
 RADIUS_TOL_PX = 0.8
 """... or within 0.8 px: a 6-8 px ball's blurred outline is measured to +-0.5 px (at 10% tuning scenes
 5 and 13 lost about half their balls, found at 0.8-0.9 of the predicted radius); from 16 px on, 10% rules."""
-UNFOUND = ("outside image", "occluded", "no ball found", "rejected by leave-one-out")
+TOO_FAR = "too far from its prediction"
+UNFOUND = ("outside image", "occluded", "no ball found", TOO_FAR, "rejected by leave-one-out")
 
 
 def _size_ok(found: float, predicted: float) -> bool:
@@ -91,16 +96,6 @@ def _look(img: np.ndarray, p, r: float, search: float):
     return b
 
 
-def px_per_mm(L: np.ndarray, xyz: np.ndarray, eps: float = 0.1) -> np.ndarray:
-    """(M,) local image scale (px per mm, geometric mean of the two singular values of the
-    projection's Jacobian): a ball of diameter D mm looks D * scale px across."""
-    xyz = np.asarray(xyz, float)
-    base = project(L, xyz)
-    J = np.stack([(project(L, xyz + eps * e) - base) / eps for e in np.eye(3)], axis=-1)   # (M, 2, 3)
-    s = np.linalg.svd(J, compute_uv=False)
-    return np.sqrt(s[:, 0] * s[:, 1])
-
-
 def _camera(obj, uv, image_size):
     n = int(np.all(np.isfinite(uv), axis=1).sum())
     if n < PINHOLE_BELOW:
@@ -112,26 +107,6 @@ MAX_DOUBT = 3
 SNAP_MIN_PX, SNAP_RADII, SNAP_TOL_PX = 3.0, 0.4, 0.75
 """A seed snaps to a ball centred within max(3 px, 0.4 radius) of the click (a click is on the ball;
 0.8 radius let a click snap to a neighbour or a column edge: tuning scenes 1-5, 5 seeds > 3 px off)."""
-
-
-def sphere_offset(L: np.ndarray, obj: np.ndarray, diameter_mm: np.ndarray) -> np.ndarray:
-    """(M, 2) px from the projected centre of each ball to the centre of its outline.
-
-    A sphere's outline in a perspective image is an ellipse whose centre lies a little farther
-    from the principal point than the projection of the sphere's centre: for the centre at
-    camera coordinates (X, Y, Z) and radius R, at (X, Y) Z / (Z^2 - R^2) instead of (X, Y) / Z
-    (normalised). That is ~0.05 px on the rig's 20 px balls near the image edge: small, but the
-    finder is below 0.1 px and the DLT cannot absorb it. (K, R, t from the fitted DLT.)"""
-    try:
-        K, Rm, t = decompose_dlt(L)
-    except CalibrationError:
-        return np.zeros((len(obj), 2))
-    C = np.asarray(obj, float) @ Rm.T + t
-    z = C[:, 2:]
-    R2 = (0.5 * np.asarray(diameter_mm, float)[:, None]) ** 2
-    ok = np.isfinite(R2[:, 0]) & (z[:, 0] ** 2 > 4 * R2[:, 0])
-    dn = np.where(ok[:, None], C[:, :2] * z / np.where(ok[:, None], z * z - R2, 1.0) - C[:, :2] / z, 0.0)
-    return dn @ K[:2, :2].T
 
 
 SIZE_DRIFT = 0.10
@@ -215,11 +190,12 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
             continue
         b = _look(img, p, r, max(1.5, 0.3 * r))
-        if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - p) <= tol:
+        ball = b.status == "ok" and _size_ok(b.radius, r)
+        if ball and np.linalg.norm(b.centre - p) <= tol:
             uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
         else:
             uv[m], radius[m] = np.nan, np.nan
-            status[m] = "occluded" if b.status == "occluded" else "no ball found"
+            status[m] = TOO_FAR if ball else "occluded" if b.status == "occluded" else "no ball found"
 
 
 def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) -> int:
@@ -236,7 +212,7 @@ def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) 
         worst = max(new, key=lambda m: res[m] / tol[m])
         if res[worst] <= tol[worst]:
             break
-        uv[worst], radius[worst], status[worst] = np.nan, np.nan, "no ball found"
+        uv[worst], radius[worst], status[worst] = np.nan, np.nan, TOO_FAR
         doubt[worst] += 1
         new.remove(worst)
         dropped += 1

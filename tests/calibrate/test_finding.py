@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from labrig.calibrate.finding import find_markers_scaled
+from labrig.calibrate.finding import UNFOUND, find_markers_scaled
 from labrig.calibrate.markers import detect_balls, match_markers
 from labrig.sim.lego_scenes import white_on_grey
 
@@ -31,8 +31,7 @@ def test_white_balls_on_light_grey_are_found_unbiased(scene):
     assert np.abs(err).max() < 1.5 and np.sqrt(np.mean(err ** 2)) < 0.35
     assert np.all(np.abs(err.mean(axis=0)) < 0.15)                        # no pull to the lit side
     assert abs(info["diameter_mm"][0] - sc.ball_diameter) < 0.25          # estimated from the seeds
-    assert all(s in ("marked+snapped", "found") or s in ("outside image", "occluded", "no ball found",
-                                                          "rejected by leave-one-out") for s in status)
+    assert all(s in ("marked+snapped", "found") or s in UNFOUND for s in status)
 
 
 def test_the_global_detector_misses_them(scene):
@@ -93,8 +92,9 @@ def test_sphere_outline_offset_matches_the_silhouette():
     assert np.abs(off).max() > 0.01                 # not zero on the rig
 
 
-def _synthetic_camera(missing=()):
-    """(image, object, true uv, diameter mm) of one synthetic camera: 25 white balls of ~5 px radius."""
+def _synthetic_camera(missing=(), moved=None):
+    """(image, object, true uv, diameter mm) of one synthetic camera: 25 white balls of ~5 px radius
+    (moved: {marker: px offset} balls drawn off their marker)."""
     from labrig.calibrate.finding import px_per_mm
     from labrig.geometry.dlt import dlt_from_camera_matrix, project
     from tests.calibrate.synth import ball_radii, lego_object, render_balls, rig_matrices
@@ -105,17 +105,19 @@ def _synthetic_camera(missing=()):
     r = ball_radii(L, obj)
     shown = uv.copy()
     shown[list(missing)] = np.nan
+    for m, d in (moved or {}).items():
+        shown[m] += d
     img = render_balls(shown, r, rng=np.random.default_rng(1))
     return img, obj, uv, 2.0 * r / px_per_mm(L, obj)
 
 
-def _check_one_seed(m, seed_status, offset, rng_seed, missing=()):
+def _check_one_seed(m, seed_status, offset, rng_seed, missing=(), moved=None):
     """finding._check_snapped on the synthetic camera, every marker found (0.05 px noise) but
     seed m, of status seed_status, ``offset`` px off its ball: (true uv, uv, status) after it."""
     from labrig.calibrate.balls import as_float_rgb
     from labrig.calibrate.finding import _check_snapped
 
-    img, obj, true, diam = _synthetic_camera(missing=missing)
+    img, obj, true, diam = _synthetic_camera(missing=missing, moved=moved)
     uv = true + np.random.default_rng(rng_seed).normal(0, 0.05, true.shape)
     uv[m] = true[m] + offset
     status = ["found"] * 25
@@ -142,6 +144,20 @@ def test_a_seed_with_no_ball_is_not_used():
     assert status[m] == "no ball found"
     assert np.all(np.isnan(uv[m]))
     assert all(s == "found" for k, s in enumerate(status) if k != m)
+
+
+def test_a_ball_too_far_from_its_prediction_says_so():
+    """Issue 15 point 3: a ball of the right size is there, but 2 px from where the camera of the
+    other markers (0.05 px apart from theirs) puts it: not used, and the report says why ("too far
+    from its prediction", not "no ball found", which would send the user looking for a missing ball)."""
+    from labrig.calibrate.finding import TOO_FAR, UNFOUND
+
+    m, off = 7, np.array([1.6, -1.2])
+    true, uv, status = _check_one_seed(m, "marked+snapped", off, rng_seed=2, moved={m: off})
+    assert status[m] == TOO_FAR == "too far from its prediction" and TOO_FAR in UNFOUND
+    assert np.all(np.isnan(uv[m]))
+    # a ball that is not there at all is still "no ball found"
+    assert _check_one_seed(11, "marked", [0.8, -0.6], rng_seed=3, missing=[11])[2][11] == "no ball found"
 
 
 def test_shading_bias_of_found_centres_is_taken_off():
