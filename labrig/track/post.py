@@ -45,27 +45,31 @@ def fill_gaps(run: TrackingRun, coefs: np.ndarray, params: TrackParams, n: int, 
 def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: dict[str, tuple[list[int], list[int]]],
                n: int, start: int) -> None:
     """After the last tracked frame n: the last gaps, the gaps redrawn past the paw's emerging, then
-    smoothing of frames from ``start`` on.
+    smoothing of frames from ``start`` on, then the 3D, residual and reprojection errors of the frames
+    redrawn or smoothed (once per frame, from its final 2D points).
 
     ``sides``: {side: (its two cameras, its two paws)}.
     """
     for cams, paws in sides.values():                  # no frame after n: the gaps n itself ends
         fill_gaps(run, coefs, params, n, cams, paws, last=True)
+    todo: list[tuple[list[int], int, set[int]]] = [(cams, paw, set()) for cams, paws in sides.values()
+                                                   for paw in paws]      # each paw's frames to refresh
     if params.fill_gap_frames > 0 and params.fill_emerging > 0:
-        for cams, paws in sides.values():
-            for paw in paws:
-                redraw_side(run, coefs, cams, paw, start, params.fill_emerging)
+        for cams, paw, frames in todo:
+            frames.update(redraw_side(run, cams, paw, start, params.fill_emerging))
     if params.smooth_window >= 3:
         keep = None if params.smooth_keep_px is None else tuple(params.smooth_keep_px)
         changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start, keep=keep)
-        for cams, paws in sides.values():
-            for paw in paws:
-                refresh_frames(run, coefs, np.flatnonzero(changed[:, cams, paw].any(axis=1)), cams, paw)
+        for cams, paw, frames in todo:
+            frames.update(np.flatnonzero(changed[:, cams, paw].any(axis=1)).tolist())
+    for cams, paw, frames in todo:                     # each frame's 3D once, from its final 2D points
+        refresh_frames(run, coefs, sorted(frames), cams, paw)
 
 
-def redraw_side(run: TrackingRun, coefs: np.ndarray, cams: list[int], paw: int, start: int, skip: int) -> None:
-    """Each filled gap of the paw in its cameras redrawn to the detection ``skip`` + 1 after it, and the 3D,
-    residual and reprojection errors of the frames redrawn (a redrawn detection is no longer a camera's own)."""
+def redraw_side(run: TrackingRun, cams: list[int], paw: int, start: int, skip: int) -> list[int]:
+    """Each filled gap of the paw in its cameras redrawn to the detection ``skip`` + 1 after it; the frames
+    redrawn, their residual and the redrawn cameras' reprojection errors cleared (a redrawn detection is no
+    longer a camera's own). Their 3D is the caller's to refresh (:func:`finish_run`: once, after smoothing)."""
     frames: set[int] = set()
     for cam in cams:
         redrawn = redraw_emerging(run.xy, run.status, cam, paw, start, skip)
@@ -73,7 +77,7 @@ def redraw_side(run: TrackingRun, coefs: np.ndarray, cams: list[int], paw: int, 
         frames.update(redrawn)
     order = sorted(frames)
     run.residual[order, paw] = np.nan
-    refresh_frames(run, coefs, order, cams, paw)
+    return order
 
 
 def refresh_frames(run: TrackingRun, coefs: np.ndarray, frames: Iterable[int], cams: list[int], paw: int) -> None:

@@ -3,7 +3,7 @@ import types
 
 import numpy as np
 
-from labrig.track.gaps import fill_gap
+from labrig.track.gaps import fill_gap, redraw_emerging
 from labrig.store.tracks import STATUS, TrackingRun
 
 S = STATUS
@@ -129,3 +129,32 @@ def test_detections_behind_the_redrawn_curve_are_kept_and_the_gap_with_them():
     post.finish_run(run, coefs, TrackParams(smooth_window=0), {"right": ([0, 1], [0])}, 29, 1)
     assert np.all(run.status[15:17, :, 0] == S["detected"])
     assert np.array_equal(run.xy, before, equal_nan=True)
+
+
+def test_a_frame_redrawn_and_then_smoothed_has_its_3d_computed_once_from_its_final_points(monkeypatch):
+    """The end of a run redraws the gaps, then smooths: a redrawn frame is smoothed too, and its 3D was computed
+    after each (the first one thrown away). It is computed once now, and comes out as the second one did."""
+    from labrig.track import post
+    from labrig.track.params import TrackParams
+    params = TrackParams(smooth_window=5)
+    sides = {"right": ([0, 1], [0])}
+    ref, _, coefs = _emerging_run([S["detected"]] * 2)
+    redrawn: set[int] = set()                             # the old order: redraw, 3D, smooth, 3D again
+    for cam in (0, 1):
+        frames = redraw_emerging(ref.xy, ref.status, cam, 0, 1, params.fill_emerging)
+        ref.reproj[frames, 0, cam] = np.nan
+        redrawn.update(frames)
+    ref.residual[sorted(redrawn), 0] = np.nan
+    post.refresh_frames(ref, coefs, sorted(redrawn), [0, 1], 0)
+    changed = post.smooth_tracks(ref.xy, ref.status, params.smooth_window, start=1,
+                                 keep=tuple(params.smooth_keep_px) if params.smooth_keep_px is not None else None)
+    post.refresh_frames(ref, coefs, np.flatnonzero(changed[:, [0, 1], 0].any(axis=1)), [0, 1], 0)
+    run, _, coefs = _emerging_run([S["detected"]] * 2)
+    calls: list[tuple] = []
+    real = post.xyz_from_views
+    monkeypatch.setattr(post, "xyz_from_views", lambda *a, **k: calls.append(tuple(a[2][0])) or real(*a, **k))
+    post.finish_run(run, coefs, params, sides, 29, 1)
+    assert np.all(run.status[10:17, :, 0] == S["interpolated"]) and changed[10:17, 0, 0].all()   # both happened
+    assert len(calls) == len(set(calls)) == np.count_nonzero(changed[:, [0, 1], 0].any(axis=1)), len(calls)
+    for a, b in ((run.xyz, ref.xyz), (run.residual, ref.residual), (run.reproj, ref.reproj), (run.xy, ref.xy)):
+        assert np.array_equal(a, b, equal_nan=True)
