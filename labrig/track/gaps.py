@@ -91,7 +91,7 @@ def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: i
 
 
 EMERGE_SKIP = 2           # detections after a filled gap redrawn at the end of a run (the paw partly seen)
-EMERGE_STEPS = 3          # ... the curve's end velocities: the median of this many seen steps at each end
+EMERGE_STEPS = 3          # ... the curve's end velocities: from this many seen steps at each end (_end_velocities)
 EMERGE_BEHIND_PX = 2.0    # ... and kept only if no such detection lies more than this behind it along its chord
 
 
@@ -126,8 +126,7 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
         if k and a - steps >= 0 and e + steps < F and all(s[i] in SEEN for i in range(a - steps, a + 1)) \
                 and all(s[i] in SEEN for i in range(e, e + steps + 1)):
             p0, p1 = xy[a, c, p].astype(float), xy[e, c, p].astype(float)
-            v0 = np.median(np.diff(xy[a - steps:a + 1, c, p].astype(float), axis=0), axis=0)
-            v1 = np.median(np.diff(xy[e:e + steps + 1, c, p].astype(float), axis=0), axis=0)
+            v0, v1 = _end_velocities(xy[:, c, p], a, e, steps)
             curve = _hermite(p0, v0, p1, v1, e - a)
             chord = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-9)
             lead = (xy[g:e, c, p].astype(float) - curve[g - a - 1:]) @ chord
@@ -137,6 +136,26 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
                 out += list(range(a + 1, e))
         f = e if k else g
     return out
+
+
+def _end_velocities(xy: np.ndarray, a: int, e: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The curve's velocities (px/frame) at frames a and e from the seen points a - steps..a and e..e + steps
+    (xy (F, 2)). Along the image rows (u): the median step of each side. Down the image (v): the slope at
+    a and e of one cubic fitted by least squares to both sides' points, the paw's instant vertical velocity
+    at the gap's ends. The median step is the velocity ~steps/2 frames away from its end; in a swing's rise
+    and fall that is ~40% steeper than at the end, and the redrawn curve rose too high mid-gap (tuning
+    agouti-green-gallop s3 x 300 frames, the interpolated frames' mean dy: -3.4 px; with the cubic's slopes
+    -1.0). Along u the instant velocities are worse (the same gaps redrawn from the stored points: +2.3 px
+    ahead of the tip along travel, +2.2 with the true ones, +1.1 with the median steps): the Hermite does
+    not have a swing's forward profile."""
+    t = np.r_[np.arange(a - steps, a + 1), np.arange(e, e + steps + 1)]
+    mid = 0.5 * (a + e)
+    c3, c2, c1, _ = np.polyfit(t - mid, xy[t, 1].astype(float), 3)           # v(t), highest power first
+    x0, x1 = a - mid, e - mid
+    u0 = float(np.median(np.diff(xy[a - steps:a + 1, 0].astype(float))))
+    u1 = float(np.median(np.diff(xy[e:e + steps + 1, 0].astype(float))))
+    return (np.array([u0, 3.0 * c3 * x0 * x0 + 2.0 * c2 * x0 + c1]),
+            np.array([u1, 3.0 * c3 * x1 * x1 + 2.0 * c2 * x1 + c1]))
 
 
 def _hermite(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray, T: int) -> np.ndarray:

@@ -158,3 +158,22 @@ def test_a_frame_redrawn_and_then_smoothed_has_its_3d_computed_once_from_its_fin
     assert len(calls) == len(set(calls)) == np.count_nonzero(changed[:, [0, 1], 0].any(axis=1)), len(calls)
     for a, b in ((run.xyz, ref.xyz), (run.residual, ref.residual), (run.reproj, ref.reproj), (run.xy, ref.xy)):
         assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_a_gap_redrawn_over_a_swings_arc_takes_the_paws_velocities_at_its_ends():
+    """Issue 12 point 2 (tuning agouti-green-gallop s3: the redrawn gaps sat 2-5 px above the tip mid-gap). The
+    median step over the seen frames either side is the velocity ~1.5 frames away from the gap; in a swing's
+    rise and fall it is steeper than at the gap's ends, and the curve overshot the arc (here by 2.5 px). The
+    end velocities are now those of one cubic through the seen frames of both sides: on a parabolic arc the
+    redrawn curve is the arc."""
+    d = S["detected"]
+    t = np.arange(40.0)
+    ph = (t - 4) / 22
+    truth = np.column_stack([100 + 9 * t, 300 - 160 * ph * (1 - ph)])     # a 40 px high arc over 22 frames
+    xy = truth[:, None, None, :].copy()
+    status = np.full((40, 1, 1), d)
+    status[10:17] = S["interpolated"]                                        # filled straight, under the arc
+    xy[10:17, 0, 0] = truth[9] + (truth[17] - truth[9]) * ((t[10:17] - 9) / 8)[:, None]
+    xy[17:19, 0, 0, 0] += (5.0, 2.0)                                         # the paw emerging, partly seen
+    assert redraw_emerging(xy, status, 0, 0, 1) == list(range(10, 19))
+    assert np.abs(xy[10:19, 0, 0] - truth[10:19]).max() < 0.05, np.round(xy[10:19, 0, 0] - truth[10:19], 2)
