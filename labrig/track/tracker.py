@@ -34,8 +34,8 @@ from labrig.conventions import PAWS, paw_is_front, paw_side
 from labrig.errors import TrackingError
 from labrig.store.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
-from labrig.track import features as ft
 from labrig.track import post
+from labrig.track import start
 from labrig.track.appearance import Appearance, learn
 from labrig.track.detect import Candidates, detect, reference_colour
 from labrig.track.fusion import adjust_weights
@@ -106,23 +106,13 @@ class Tracker(StateView):
     def _sides(self) -> dict[str, tuple[list[int], list[int]]]:
         return {side: (cams, self.side_paws[side]) for side, cams in self.pairs.items()}
 
-    # -- initialisation / resume -----------------------------------------------------------------
+    # -- initialisation / resume (labrig.track.start) ----------------------------------------------
     def initialise(self, init: Points, first: int) -> int:
         check_complete(init, first, self.src.camera_sides)
-        params = self.params
-        samples: list = []
-        for f in sorted({k[0] for k in init.rows}):
-            for (cam, paw), xy in init.at(f).items():
-                colour, xy2 = reference_colour(self.crop_fn(cam, f), xy, params=params, size=self.src.size,
-                                               snap=params.snap, cam=cam, samples=samples if f == first else None)
-                if colour is None:
-                    raise TrackingError(f"camera {self.src.camera_names[cam]} has no frame {f}: initialise "
-                                        "on a frame every camera recorded")
-                if f == first:
-                    self.ref_colour[cam, paw] = self.last_colour[cam, paw] = colour
-                self.run.xy[f, cam, paw] = xy2
-                self.run.status[f, cam, paw] = S["corrected"]
-        self._colour_consensus()
+        params, names = self.params, self.src.camera_names
+        samples = start.read_clicks(self.crop_fn, init, first, params, self.src.size, names, self.run,
+                                    self.ref_colour, self.last_colour)
+        start.colour_consensus(self.ref_colour, self.last_colour, params, self.run, names)
         self._init_samples = samples
         if params.appearance_update_at:
             self._update_at = first + params.appearance_update_at
@@ -132,75 +122,19 @@ class Tracker(StateView):
             except ValueError as exc:
                 raise TrackingError(f"frame {first}: {exc}") from exc
         last = max(k[0] for k in init.rows)
-        for side, cams in self.pairs.items():
-            for paw in self.side_paws[side]:
-                self._seed_from_run(paw, cams, last)
-            for cam in cams:
-                xyz = self.run.xyz[first, self.side_paws[side][0]].astype(float)
-                du = project(self.coefs[cam], xyz + [10.0, 0, 0])[0] - project(self.coefs[cam], xyz)[0]
-                self.forward[cam] = 1.0 if du >= 0 else -1.0
+        self._seed_filters(last)
+        self.forward.update(start.forward_directions(self.coefs, self.run, self.pairs, self.side_paws, first))
         for f in range(first, last + 1):
             self._finish_frame(f)
         return last + 1
 
-    def _colour_consensus(self) -> None:
-        """Replace a clicked colour that disagrees with the other paws' by their median.
-
-        The four paws of an animal share one colour; a click on a paw hidden by the
-        body (or the leg) in the first frame gives the occluder's colour, and the
-        tracker would then follow the occluder for ever. With 8 clicks the median is
-        the paws' colour unless most of them are hidden.
-        """
-        if len(self.ref_colour) < 3:
-            return
-        keys = list(self.ref_colour)
-        cols = np.array([self.ref_colour[k] for k in keys], float)
-        ang = cols[:, 1] * (2 * np.pi / 180.0)
-        med_h = (np.arctan2(np.median(np.sin(ang)), np.median(np.cos(ang))) * 180.0 / (2 * np.pi)) % 180.0
-        med = (float(np.median(cols[:, 0])), float(med_h), float(np.median(cols[:, 2])))
-        params = self.params
-        for key, col3 in zip(keys, cols):
-            off = (ft.hue_diff(col3[1], med[1]) > 0.5 * params.hue_tol
-                   or abs(col3[2] - med[2]) > 0.5 * params.red_tol
-                   or abs(col3[0] - med[0]) > 0.5 * params.green_tol)
-            if off:
-                self.ref_colour[key] = self.last_colour[key] = med
-                self.run.events.append(dict(frame=0, camera=self.src.camera_names[key[0]], kind="init_colour",
-                                            paws=[PAWS[key[1]]], detail={"clicked": [float(x) for x in col3],
-                                                                         "used": list(med)}))
-
-    def _seed_from_run(self, paw: int, cams: list[int], n: int) -> None:
-        """Seed the paw's filters from the run's positions at frames n (and n - 1 for the velocity)."""
-        xyz = {}
-        for f in (n - 1, n):
-            if f < 0:
-                continue
-            saved = self.run.xyz[f, paw].astype(float)
-            uv = self.run.xy[f, cams, paw].astype(float)
-            if np.all(np.isfinite(saved)):
-                xyz[f] = saved
-            elif np.all(np.isfinite(uv)):
-                xyz[f] = self.sides.xyz_from(cams, list(uv), None)
-                self.run.xyz[f, paw] = xyz[f]
-        if n not in xyz or not np.all(np.isfinite(xyz[n])):
-            raise TrackingError(f"cannot seed {PAWS[paw]} at frame {n}: it needs a position in both cameras "
-                                f"{', '.join(self.src.camera_names[c] for c in cams)}")
-        vel = xyz[n] - xyz[n - 1] if (n - 1) in xyz and np.all(np.isfinite(xyz[n - 1])) else None
-        self.filter3d[paw].seed(xyz[n], vel)
-        self.lateral.seed(paw, self.run.xyz[max(0, n - 50):n + 1, paw, 1].astype(float), xyz[n][1])
-        for cam in cams:
-            a = self.run.xy[n, cam, paw].astype(float)
-            b = self.run.xy[n - 1, cam, paw].astype(float) if n >= 1 else a
-            self.filter2d[cam, paw].seed(a, a - b if np.all(np.isfinite(b)) else None)
+    def _seed_filters(self, n: int) -> None:
+        for side, cams in self.pairs.items():
+            for paw in self.side_paws[side]:
+                start.seed_paw(self.state, paw, cams, n, self.src.camera_names)
 
     def resume(self, prior: TrackingRun, frame: int, init: Points | None, first: int) -> int:
-        if not 1 <= frame < self.src.n_frames:
-            raise TrackingError(f"--from-frame {frame} must be in 0..{self.src.n_frames - 1}")
-        if prior.xy.shape != self.run.xy.shape:
-            raise TrackingError(f"saved run has shape {prior.xy.shape}, this trial {self.run.xy.shape}")
-        for name in ("xy", "status", "score", "xyz", "residual", "reproj"):
-            getattr(self.run, name)[:frame] = getattr(prior, name)[:frame]
-        self.run.events = [e for e in prior.events if e.get("frame", 0) < frame]
+        start.restore(self.run, prior, frame, self.src.n_frames)
         refs = prior.params.get("reference_colours")
         if refs and prior.params.get("appearance_model"):
             self.appearance = Appearance.from_dict(prior.params["appearance_model"])
@@ -213,9 +147,7 @@ class Tracker(StateView):
             self.initialise(init, first)
         else:
             raise TrackingError("saved run has no reference colours; give the init file to resume")
-        for side, cams in self.pairs.items():
-            for paw in self.side_paws[side]:
-                self._seed_from_run(paw, cams, frame - 1)
+        self._seed_filters(frame - 1)
         return frame
 
     # -- one frame ---------------------------------------------------------------------------------
