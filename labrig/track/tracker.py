@@ -7,7 +7,9 @@ pair of candidates that reconstructs best (type III guard), bridge a paw one
 camera cannot see from the other camera's ray (remapped), coast on the
 prediction when neither sees it (predicted; lost after ``max_coast``).
 Corrections (rows of later frames) replace detections at their frame and
-re-seed the filters. A run can resume from a saved run at ``from_frame``.
+re-seed the filters. A run can resume from a saved run at ``from_frame``. How a run
+starts (the clicks' colours, the filters' seeds, a resumed run's frames) is labrig.track.start;
+where each paw's windows are centred beyond its prediction is labrig.track.windows.
 
 Method ``full`` adds three collaborators, each owning its state:
 labrig.track.spline_guide.SplineGuide (type II collisions: the spline and
@@ -36,6 +38,7 @@ from labrig.store.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track import post
 from labrig.track import start
+from labrig.track import windows as win
 from labrig.track.appearance import Appearance, learn
 from labrig.track.detect import Candidates, detect, reference_colour
 from labrig.track.fusion import adjust_weights
@@ -162,9 +165,10 @@ class Tracker(StateView):
                     centre[cam, paw] = (project(self.coefs[cam], pred3[paw]) if three_d
                                         else self.filter2d[cam, paw].predict())
             seen_before = not (self.coasting[front] or self.coasting[hind])
-            colliding = self._guide_windows(n, cams, front, hind, pred3, centre)
-            self._recovery_windows(cams, (front, hind), pred3, centre)
-            far = self._far_positions(n, (front, hind), pred3) if self.method == "full" else []
+            colliding = win.guide_windows(self.guide, self.state, self.params, self.method, self.templates,
+                                          n, cams, front, hind, pred3, centre)
+            win.recovery_windows(self.sides, cams, (front, hind), pred3, centre)
+            far = win.far_positions(self.run, n, (front, hind), pred3) if self.method == "full" else []
             far_uv = {cam: project(self.coefs[cam], np.array(far)) if far and self.params.far_split else None
                       for cam in cams}                           # each camera's far tips, for both its paws
             cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam], far_uv[cam])
@@ -209,52 +213,6 @@ class Tracker(StateView):
         logger.info("frame %d: paw colours learned again from %d clicks and %d confident detections",
                     n, len(self._init_samples), len(new))
 
-    def _guide_windows(self, n: int, cams: list[int], front: int, hind: int, pred3: dict,
-                       centre: dict) -> dict[int, bool]:
-        """Method full: type II collisions per camera (their splines re-centre windows), hidden paws."""
-        colliding = {cam: False for cam in cams}
-        if self.method != "full":
-            return colliding
-        for cam in cams:
-            colliding[cam] = self.guide.collision(self.run, n, cam, front, hind, centre)
-        if any(colliding.values()) and self.params.collision_direction:
-            self.guide.expected_direction(cams, front, hind, self.filter3d, pred3, centre)
-        if self.templates is not None and self.params.hidden_spline:
-            for paw in (front, hind):
-                self.guide.hidden(self.run, n, cams, paw, self.coasting[paw], self.filter3d[paw], self.lateral,
-                                  pred3, centre, self.coasting)
-        return colliding
-
-    def _recovery_windows(self, cams: list[int], paws: tuple[int, ...], pred3: dict, centre: dict) -> None:
-        """A lost paw is looked for where it can be: at its lateral reference, on the belt, between the
-        other paws' positions along the belt (not where its coasting filter has drifted to)."""
-        if self.params.recover_widen <= 1.0 or pred3[paws[0]] is None:
-            return
-        front, hind = paws
-        for paw in paws:
-            if not self.sides.searching(paw) or not np.all(np.isfinite(pred3[paw])):
-                continue
-            at = np.array(pred3[paw], float)
-            others = [pred3[q] for q in range(4) if q != paw and not self.sides.lost(q) and pred3[q] is not None
-                      and np.all(np.isfinite(pred3[q]))]
-            mate = hind if paw == front else front
-            ahead = self.params.recover_ahead_mm
-            sign = 1.0 if paw == front else -1.0
-            if ahead is not None and not self.coasting[mate] and np.all(np.isfinite(pred3[mate])) and \
-                    sign * (at[0] - pred3[mate][0]) <= 0.0:
-                # the side's order: a front paw is ahead of its hind paw, a hind paw behind its front paw; a lost
-                # paw whose prediction has drifted to the wrong side of its seen mate is searched for there
-                at[0] = float(pred3[mate][0] + sign * ahead)
-            elif others:
-                xs = [o[0] for o in others]
-                at[0] = float(np.clip(at[0], min(xs) - 40.0, max(xs) + 40.0))
-            at[2] = float(np.clip(at[2], 0.0, 4.0))
-            at = self.lateral.anchored(paw, at)
-            for cam in cams:
-                centre[cam, paw] = project(self.coefs[cam], at)
-            if ahead is not None:
-                pred3[paw] = at        # the pairs are judged against where it is searched for, not the drift
-
     def _detect(self, n: int, cam: int, paw: int, centre_uv: np.ndarray, colliding: bool,
                 avoid: np.ndarray | None) -> Candidates | None:
         params = self.params
@@ -282,17 +240,6 @@ class Tracker(StateView):
         if self._shaded[0] is not self.appearance:
             self._shaded = (self.appearance, shade_tolerant(self.appearance))
         return self._shaded[1]
-
-    def _far_positions(self, n: int, paws: tuple[int, ...], pred3: dict) -> list[np.ndarray]:
-        """3D of the other side's paws: this frame's where that side is done already, else the prediction."""
-        pos = []
-        for q in range(4):
-            if q not in paws:
-                x = self.run.xyz[n, q].astype(float)
-                x = x if np.all(np.isfinite(x)) else pred3[q]
-                if np.all(np.isfinite(x)):
-                    pos.append(x)
-        return pos
 
     # -- 2D (slic2d), swaps, end of frame ------------------------------------------------------------
     def _check_swap(self, n: int, cams: list[int], front: int, hind: int, seen_before: bool) -> None:

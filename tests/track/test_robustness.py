@@ -94,6 +94,7 @@ def test_the_lateral_reference_anchors_one_camera_views_and_holds_the_filter(rig
 def test_a_candidate_on_the_far_sides_paw_is_dropped(rig):
     from labrig.track.detect import Candidates
     from labrig.track.priors import drop_far_paws
+    from labrig.track.windows import far_positions
     tr = TrackingSession(rig, rig.init_csv(), method="full", templates=None)._tr
     n = 5
     cams, paws = tr.pairs["right"], tuple(tr.side_paws["right"])
@@ -104,7 +105,7 @@ def test_a_candidate_on_the_far_sides_paw_is_dropped(rig):
     cands = {(c, p): Candidates(np.array([far_uv + 2.0, own + 1.0]), np.array([0.1, 0.4]), np.zeros((2, 3)))
              for c in cams for p in paws}
     assert np.linalg.norm(far_uv - own) > 20.0
-    drop_far_paws(tr.coefs, cams, paws, cands, centre, tr._far_positions(n, paws, pred3), tr.params.far_paw_px)
+    drop_far_paws(tr.coefs, cams, paws, cands, centre, far_positions(tr.run, n, paws, pred3), tr.params.far_paw_px)
     kept = cands[cams[0], paws[0]]
     assert kept.n == 1 and kept.uv[0] == pytest.approx(own + 1.0)
     assert kept.score[0] == pytest.approx(0.4)
