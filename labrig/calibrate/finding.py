@@ -20,7 +20,8 @@ found), "marked" (a seed kept where it was clicked: no ball there),
 its centre cannot be trusted), "no ball found", "too far from its prediction" (a ball of
 the right size was found, but farther from where the camera of the other markers puts it
 than their fit allows: a neighbouring ball, an outline pulled by the column behind it),
-"rejected by leave-one-out".
+"rejected by leave-one-out". The markers' state while they are found (uv, radius, status, whether
+a lit-ball model placed the centre) is one labrig.calibrate.marker_state.Markers.
 """
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ import numpy as np
 from labrig.calibrate.apparent import px_per_mm, sphere_offset
 from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
 from labrig.calibrate.lenscam import projector
+from labrig.calibrate.marker_state import Markers
 from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
 from labrig.calibrate.shading import fit_lit_ball, shading_offset
@@ -144,40 +146,36 @@ its click, is a snap to a neighbour (tuning scene 5 at 6 px, cam 2: a click 3.7 
 the ball 5.9 px away, and the camera from it predicted the rest 5-15 px wrong)."""
 
 
-def _check_seeds(obj, seeds, uv, radius, status, image_size) -> None:
+def _check_seeds(obj, seeds, mk: Markers, image_size) -> None:
     """Worst first, a seed that snapped away from where the other seeds put it goes back to its click."""
     for _ in range(len(obj)):
-        snapped = [m for m in range(len(obj)) if status[m] == "marked+snapped"]
-        if np.all(np.isfinite(uv), axis=1).sum() < MIN_MARKERS or not snapped:
+        snapped = mk.with_status(("marked+snapped",))
+        if mk.n_known() < MIN_MARKERS or not snapped:
             return
         worst, worst_err = -1, SEED_TOL_PX
         for m in snapped:
-            others = uv.copy()
-            others[m] = np.nan
+            others = mk.without(m)
             try:
                 p = project(pinhole_from_seeds(obj, others, image_size), obj[m:m + 1])[0]
             except CalibrationError:
                 continue
-            e_snap, e_click = np.linalg.norm(uv[m] - p), np.linalg.norm(seeds[m] - p)
+            e_snap, e_click = np.linalg.norm(mk.uv[m] - p), np.linalg.norm(seeds[m] - p)
             if e_snap > worst_err and e_snap > e_click:
                 worst, worst_err = m, e_snap
         if worst < 0:
             return
-        uv[worst], radius[worst], status[worst] = seeds[worst], np.nan, "marked"
+        mk.set_clicked(worst, seeds[worst])
 
 
-def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
-                   which=("marked+snapped", "marked"), by_model=None) -> None:
+def _check_snapped(img, obj, mk: Markers, diam, image_size, which=("marked+snapped", "marked")) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
     behind it), is looked for again at that prediction. If no ball fits there, the seed is not
     used (status "occluded" / "no ball found", like any marker): a click is 1-3 px off where a
     found ball is ~0.1 px, and one such click was the worst error of a camera (tuning scene 3).
-    which: the seed statuses checked; by_model (M,) bool: set where the centre is a lit-ball model's."""
-    by_model = np.zeros(len(obj), bool) if by_model is None else by_model
-    for m in [k for k in range(len(obj)) if status[k] in which]:
-        others = uv.copy()
-        others[m] = np.nan
+    which: the seed statuses checked."""
+    for m in mk.with_status(which):
+        others = mk.without(m)
         if np.all(np.isfinite(others), axis=1).sum() < PINHOLE_BELOW:
             return
         L = _camera(obj, others, image_size)
@@ -187,32 +185,31 @@ def _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size,
         res = np.linalg.norm(proj(obj) - others, axis=1)
         spread = 1.4826 * float(np.nanmedian(res))             # how well the others fit (px)
         tol = max(SNAP_TOL_PX, 4.0 * spread)
-        if status[m] == "marked+snapped" and np.linalg.norm(uv[m] - p) <= tol:
+        if mk.status[m] == "marked+snapped" and np.linalg.norm(mk.uv[m] - p) <= tol:
             continue
         b = _look(img, p, r, max(1.5, 0.3 * r))
         ball = b.status == "ok" and _size_ok(b.radius, r)
         if ball and np.linalg.norm(b.centre - p) <= tol:
-            uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
+            mk.set_found(m, b, "marked+snapped")
         else:
-            uv[m], radius[m] = np.nan, np.nan
-            status[m] = TOO_FAR if ball else "occluded" if b.status == "occluded" else "no ball found"
+            mk.drop(m, TOO_FAR if ball else "occluded" if b.status == "occluded" else "no ball found")
 
 
-def _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt) -> int:
+def _drop_inconsistent(obj, mk: Markers, new, r_pred, image_size, doubt) -> int:
     """Set aside, worst first, the markers found this round that the camera refitted with
     everything does not put where they were found (a neighbouring ball found from a poor
     early prediction); they are tried again next round. Returns how many were dropped."""
     dropped = 0
     new = list(new)
     while new:
-        L = _camera(obj, uv, image_size)
-        res = np.linalg.norm(project(L, obj) - uv, axis=1)
-        n = int(np.all(np.isfinite(uv), axis=1).sum())
+        L = _camera(obj, mk.uv, image_size)
+        res = np.linalg.norm(project(L, obj) - mk.uv, axis=1)
+        n = mk.n_known()
         tol = np.maximum(2.0, 0.3 * r_pred) if n < PINHOLE_BELOW else np.maximum(1.2, 0.2 * r_pred)
         worst = max(new, key=lambda m: res[m] / tol[m])
         if res[worst] <= tol[worst]:
             break
-        uv[worst], radius[worst], status[worst] = np.nan, np.nan, TOO_FAR
+        mk.drop(worst, TOO_FAR)
         doubt[worst] += 1
         new.remove(worst)
         dropped += 1
@@ -234,36 +231,36 @@ the far end of the object 5-25 px off (tuning scenes 1 and 5 at 6 px), where a 3
 neighbouring ball."""
 
 
-def _predict(obj, uv, radius, diam, d_seeds, image_size):
+def _predict(obj, mk: Markers, diam, d_seeds, image_size):
     """(predicted uv (M, 2), predicted radius px (M,), distance px to the nearest other prediction)
     from the camera of the known markers; updates diam from the balls found (within SIZE_DRIFT)."""
-    L = _camera(obj, uv, image_size)
+    L = _camera(obj, mk.uv, image_size)
     pred = project(L, obj)
     scale = px_per_mm(L, obj)
-    if d_seeds is not None and np.isfinite(radius).sum() >= MIN_MARKERS:
+    if d_seeds is not None and np.isfinite(mk.radius).sum() >= MIN_MARKERS:
         # the size the finder measures on every ball found so far (shading moves an outline a
         # little), but within SIZE_DRIFT of the seeds': unbounded, the estimate ratcheted round
         # by round onto ever smaller outlines (a lit cap: tuning scene 1735, 0.97 -> 0.70)
-        d = float(np.nanmedian(2.0 * radius / scale))
+        d = float(np.nanmedian(2.0 * mk.radius / scale))
         diam[:] = float(np.clip(d, (1 - SIZE_DRIFT) * d_seeds, (1 + SIZE_DRIFT) * d_seeds))
     others = np.linalg.norm(pred[:, None] - pred[None], axis=-1)
     others[np.eye(len(obj), dtype=bool)] = np.inf
     return pred, 0.5 * diam * scale, others.min(axis=1)
 
 
-def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image_size, by_model) -> int:
+def _grow_round(img, obj, mk: Markers, diam, d_seeds, doubt, image_size) -> int:
     """One round over every marker not yet known: nearest to the known markers first, the camera
     refitted after every GROW_BATCH found; once the camera no longer needs them, clicks that did
     not snap are looked for at their prediction (a click 4.7 px off bent the camera at the far end
     of the object: tuning scene 8 at 7 px, cam 1). Returns how many were added (and kept)."""
     W, H = image_size
-    todo = [m for m in range(len(obj)) if not np.all(np.isfinite(uv[m])) and doubt[m] < MAX_DOUBT]
+    todo = [m for m in range(len(obj)) if not mk.is_known(m) and doubt[m] < MAX_DOUBT]
     added = 0
     while todo:
-        if "marked" in status and np.all(np.isfinite(uv), axis=1).sum() > PINHOLE_BELOW:
-            _check_snapped(img, obj, seeds, uv, radius, status, diam, image_size, ("marked",), by_model)
-        pred, r_pred, near = _predict(obj, uv, radius, diam, d_seeds, image_size)
-        known = np.all(np.isfinite(uv), axis=1)
+        if "marked" in mk.status and mk.n_known() > PINHOLE_BELOW:
+            _check_snapped(img, obj, mk, diam, image_size, ("marked",))
+        pred, r_pred, near = _predict(obj, mk, diam, d_seeds, image_size)
+        known = mk.known()
         gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
         todo = [todo[i] for i in np.argsort(gap, kind="stable")]
         new: list[int] = []
@@ -271,15 +268,15 @@ def _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, image
             m = todo.pop(0)
             r, p = r_pred[m], pred[m]
             if not np.all(np.isfinite(p)) or p[0] < r or p[0] > W - 1 - r or p[1] < r or p[1] > H - 1 - r:
-                status[m] = "outside image"
+                mk.drop(m, "outside image")          # (m is unknown: its uv and radius are NaN)
                 continue
             b = _look(img, p, r, search_px(r, near[m]))
             if b.status == "ok" and _size_ok(b.radius, r):
-                uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "found", b.by_model
+                mk.set_found(m, b, "found")
                 new.append(m)
             else:
-                status[m] = "occluded" if b.status == "occluded" else "no ball found"
-        added += len(new) - _drop_inconsistent(obj, uv, radius, status, new, r_pred, image_size, doubt)
+                mk.drop(m, "occluded" if b.status == "occluded" else "no ball found")
+        added += len(new) - _drop_inconsistent(obj, mk, new, r_pred, image_size, doubt)
     return added
 
 
@@ -307,10 +304,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         ids = ", ".join(str(i + 1) for i in np.flatnonzero(out & marked))
         raise CalibrationError(f"marked points: marker(s) {ids} lie outside the {W}x{H} image")
     img = as_float_rgb(image)
-    uv = np.full((M, 2), np.nan)
-    radius = np.full(M, np.nan)
-    status = ["no ball found"] * M
-    by_model = np.zeros(M, bool)
+    mk = Markers.unknown(M)
     # 1. the seeds: the ball at each click, its size unknown unless the object file gives it
     L0 = _camera(obj, seeds, (W, H))
     scale = px_per_mm(L0, obj)
@@ -331,34 +325,34 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         # the search bounds the outline's start, not where its fit ends: a fit that wandered off
         # the click (tuning scene 7: 11 px, onto a column) is not a snap
         if b.status == "ok" and _size_ok(b.radius, r) and np.linalg.norm(b.centre - seeds[m]) <= snap + 0.5:
-            uv[m], radius[m], status[m], by_model[m] = b.centre, b.radius, "marked+snapped", b.by_model
+            mk.set_found(m, b, "marked+snapped")
         else:
-            uv[m], status[m] = seeds[m], "marked"
-    _check_seeds(obj, seeds, uv, radius, status, (W, H))
+            mk.set_clicked(m, seeds[m])
+    _check_seeds(obj, seeds, mk, (W, H))
     # 2. predict, look, refit until nothing is added
     doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
     rounds = 0
     for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
-        if _grow_round(img, obj, seeds, uv, radius, status, diam, d_seeds, doubt, (W, H), by_model) == 0:
+        if _grow_round(img, obj, mk, diam, d_seeds, doubt, (W, H)) == 0:
             break
     if loo_reject:
         # before the seeds are checked against the camera of the others: a ball found early from
         # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
         # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
-        reject_unsupported(obj, uv, status)
-    _check_snapped(img, obj, seeds, uv, radius, status, diam, (W, H), by_model=by_model)
-    balls = np.array([s in ("found", "marked+snapped") for s in status])
-    outline = balls & ~by_model             # a lit-ball model's centre has no outline bias to take off
+        reject_unsupported(obj, mk.uv, mk.status)
+    _check_snapped(img, obj, mk, diam, (W, H))
+    balls = mk.balls()
+    outline = balls & ~mk.by_model             # a lit-ball model's centre has no outline bias to take off
     if shaded and outline.sum() >= MIN_MARKERS:
         # the bias is the camera's (its balls share the light): the median of the balls' offsets,
         # which keeps one ball's model misfit (a column behind it, a hard-edged render) out
-        fits = [shading_offset(img, uv[m], radius[m]) for m in np.flatnonzero(outline)]
+        fits = [shading_offset(img, mk.uv[m], mk.radius[m]) for m in np.flatnonzero(outline)]
         offsets = np.array([f.offset for f in fits if f.ok])
         if len(offsets) >= MIN_MARKERS:
-            uv[outline] -= np.median(offsets, axis=0)
+            mk.uv[outline] -= np.median(offsets, axis=0)
     if balls.any():
-        uv[balls] -= sphere_offset(_camera(obj, uv, (W, H)), obj, diam)[balls]
+        mk.uv[balls] -= sphere_offset(_camera(obj, mk.uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
     if loo_reject:
-        reject_unsupported(obj, uv, status)
-    return uv, status, {"radius_px": radius, "diameter_mm": diam, "rounds": rounds, "by_model": by_model}
+        reject_unsupported(obj, mk.uv, mk.status)
+    return mk.uv, mk.status, {"radius_px": mk.radius, "diameter_mm": diam, "rounds": rounds, "by_model": mk.by_model}

@@ -116,15 +116,16 @@ def _check_one_seed(m, seed_status, offset, rng_seed, missing=(), moved=None):
     seed m, of status seed_status, ``offset`` px off its ball: (true uv, uv, status) after it."""
     from labrig.calibrate.balls import as_float_rgb
     from labrig.calibrate.finding import _check_snapped
+    from labrig.calibrate.marker_state import Markers
 
     img, obj, true, diam = _synthetic_camera(missing=missing, moved=moved)
     uv = true + np.random.default_rng(rng_seed).normal(0, 0.05, true.shape)
     uv[m] = true[m] + offset
     status = ["found"] * 25
     status[m] = seed_status
-    radius = np.full(25, 5.0)
-    _check_snapped(as_float_rgb(img), obj, uv.copy(), uv, radius, status, diam, (img.shape[1], img.shape[0]))
-    return true, uv, status
+    mk = Markers(uv, np.full(25, 5.0), status, np.zeros(25, bool))
+    _check_snapped(as_float_rgb(img), obj, mk, diam, (img.shape[1], img.shape[0]))
+    return true, mk.uv, mk.status
 
 
 def test_a_seed_snapped_off_its_ball_is_looked_for_again_at_the_prediction():

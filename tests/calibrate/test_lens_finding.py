@@ -8,6 +8,7 @@ import numpy as np
 
 from labrig.calibrate import finding, outliers
 from labrig.calibrate.balls import as_float_rgb
+from labrig.calibrate.marker_state import Markers
 from labrig.geometry.fit import leave_one_out
 from labrig.sim.lego_scenes import random_scene
 
@@ -39,14 +40,13 @@ def test_a_seed_at_the_edge_of_a_distorting_lens_is_kept():
     dropped ("no ball found")."""
     sc = random_scene(1, distortion=True)
     t, uv = _true(sc, 3)
-    obj, seeds = sc.object_points, np.full((25, 2), np.nan)
+    obj = sc.object_points
     ids = [23, 1, 5, 9, 14, 18]
     assert all(t["full"][ids])
-    seeds[ids] = uv[ids]
     status = ["found" if t["full"][m] else "occluded" for m in range(25)]
     for m in ids:
         status[m] = "marked+snapped"
-    radius = 0.5 * t["diameter_px"] * t["full"]
-    finding._check_snapped(as_float_rgb(sc.render(3)), obj, seeds, uv, radius, status,
+    mk = Markers(uv, 0.5 * t["diameter_px"] * t["full"], status, np.zeros(25, bool))
+    finding._check_snapped(as_float_rgb(sc.render(3)), obj, mk,
                            np.full(25, sc.ball_diameter), (sc.width, sc.height), ("marked+snapped",))
     assert status[23] == "marked+snapped" and np.linalg.norm(uv[23] - t["uv"][23]) < 0.3
