@@ -340,6 +340,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
         # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
         # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
         reject_unsupported(obj, mk.uv, mk.status)
+        mk.settle()
     _check_snapped(img, obj, mk, diam, (W, H))
     balls = mk.balls()
     outline = balls & ~mk.by_model             # a lit-ball model's centre has no outline bias to take off
@@ -355,4 +356,5 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)
     if loo_reject:
         reject_unsupported(obj, mk.uv, mk.status)
+        mk.settle()
     return mk.uv, mk.status, {"radius_px": mk.radius, "diameter_mm": diam, "rounds": rounds, "by_model": mk.by_model}

@@ -7,10 +7,10 @@ Kept in one object, the finder's functions take one argument and the rule of wha
 is lives here: a marker is either known (finite uv; a ball's finite radius unless it is a
 seed kept at its click) or unknown (uv and radius NaN) with a status saying why.
 
-Two facts the finder relies on and this object keeps as they were: a seed put back at its
-click keeps its by_model flag (only "found" and "marked+snapped" markers use it), and
-labrig.calibrate.outliers.reject_unsupported, which is given uv and status, leaves the
-rejected markers' radius as measured (info["radius_px"] reports it).
+A marker that is not a ball found (a seed kept at its click, a marker dropped) has no radius
+and no lit-ball model's centre. labrig.calibrate.outliers.reject_unsupported is given uv and
+status only, so :meth:`Markers.settle` clears the radius of the markers it rejects before the
+finder reports them.
 """
 from __future__ import annotations
 
@@ -70,9 +70,16 @@ class Markers:
         self.uv[m], self.radius[m], self.status[m], self.by_model[m] = ball.centre, ball.radius, status, ball.by_model
 
     def set_clicked(self, m: int, click) -> None:
-        """Seed m stays where it was clicked ("marked"): no ball, so no radius (by_model as it was)."""
-        self.uv[m], self.radius[m], self.status[m] = click, np.nan, "marked"
+        """Seed m stays where it was clicked ("marked"): no ball, so no radius and no model's centre."""
+        self.uv[m], self.radius[m], self.status[m], self.by_model[m] = click, np.nan, "marked", False
 
     def drop(self, m: int, status: str) -> None:
         """Marker m is not used, for the reason status: its position and radius are unknown."""
-        self.uv[m], self.radius[m], self.status[m] = np.nan, np.nan, status
+        self.uv[m], self.radius[m], self.status[m], self.by_model[m] = np.nan, np.nan, status, False
+
+    def settle(self) -> None:
+        """After a step that set uv only (leave-one-out's rejection): an unknown marker has no radius
+        and no model's centre."""
+        unknown = ~self.known()
+        self.radius[unknown] = np.nan
+        self.by_model[unknown] = False

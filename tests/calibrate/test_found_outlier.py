@@ -25,9 +25,12 @@ def test_an_off_ball_does_not_drop_the_seeds():
     ids = rng.choice([m for m in range(25) if m != bad], 6, replace=False)
     seeds = np.full((25, 2), np.nan)
     seeds[ids] = uv[ids] + rng.normal(0, 1.5, (6, 2))
-    found, status, _ = find_markers_scaled(img, obj, seeds, shaded=False)
+    found, status, info = find_markers_scaled(img, obj, seeds, shaded=False)
     good = np.arange(25) != bad
     assert status[bad] == "rejected by leave-one-out"
+    # a marker not used has no ball's radius and no model's centre in what the finder reports
+    unknown = ~np.all(np.isfinite(found), axis=1)
+    assert np.all(np.isnan(info["radius_px"][unknown])) and not info["by_model"][unknown].any()
     assert np.all(np.isfinite(found[good])), [(m, status[m]) for m in np.flatnonzero(good) if status[m] not in
                                               ("found", "marked+snapped")]
     assert np.abs(found[good] - uv[good]).max() < 0.5
