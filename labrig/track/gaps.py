@@ -101,8 +101,8 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
     detections after it, redrawn (in place) as the cubic Hermite curve from the last seen frame before the gap
     to the next detection (module docstring); the frames redrawn.
 
-    The end velocities are the median of ``steps`` frame-to-frame steps of seen frames before and after
-    the curve, and a gap is left as it is unless both ends have them. Only detections are redrawn: a
+    The end velocities come from ``steps`` frame-to-frame steps of seen frames before and after the curve
+    (:func:`_end_velocities`), and a gap is left as it is unless both ends have them. Only detections are redrawn: a
     corrected frame (the user's click) ends the skipping and is the curve's end as it is. A partly seen
     paw shows its front, so its detection leads the curve along the curve's chord (the swing's direction);
     one more than ``EMERGE_BEHIND_PX`` behind it says the curve is wrong there (tuning black-green-walk

@@ -154,14 +154,13 @@ class SideResolver(StateView):
             got = choice[paw]
             if got is None:
                 continue
-            pts = [cands[cam, paw].uv[got.i if k == 0 else got.j] for k, cam in enumerate(cams)]
+            pts = _pair_uv(cands, cams, paw, got)
             best = [cands[cam, mate].uv[0] if cands[cam, mate] is not None and cands[cam, mate].n else None
                     for cam in cams]
             on_mate = [b is not None and np.hypot(*(p - b)) <= tol for p, b in zip(pts, best)]
             mine = choice[mate]
             if mine is not None:       # both have pairs: contested where they take one point
-                on_mate = [np.hypot(*(p - cands[cam, mate].uv[mine.i if k == 0 else mine.j])) <= tol
-                           for k, (cam, p) in enumerate(zip(cams, pts))]
+                on_mate = [np.hypot(*(p - q)) <= tol for p, q in zip(pts, _pair_uv(cands, cams, mate, mine))]
                 if not any(on_mate):
                     continue
             elif not all(on_mate):
@@ -344,6 +343,11 @@ class SideResolver(StateView):
         uv = run.xy[n, cams, paw].astype(float)
         if np.all(np.isfinite(uv)):
             run.xyz[n, paw] = self.xyz_from(cams, list(uv), None)
+
+
+def _pair_uv(cands: dict, cams: list[int], paw: int, pair) -> list[np.ndarray]:
+    """The 2D points of a paw's chosen pair (candidate i in the first camera, j in the second)."""
+    return [cands[cams[0], paw].uv[pair.i], cands[cams[1], paw].uv[pair.j]]
 
 
 def _drop_near(cands: dict, cam: int, paw: int, uv: np.ndarray, tol: float) -> None:

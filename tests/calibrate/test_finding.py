@@ -70,7 +70,7 @@ def test_ball_centres_are_not_pulled_to_the_lit_side():
 
 def test_sphere_outline_offset_matches_the_silhouette():
     """finding.sphere_offset against the silhouette of the sphere traced ray by ray."""
-    from labrig.calibrate.finding import sphere_offset
+    from labrig.calibrate.apparent import sphere_offset
     from labrig.sim.lego_scenes import LegoScene
 
     cam = LegoScene().cameras()[0]
@@ -95,7 +95,7 @@ def test_sphere_outline_offset_matches_the_silhouette():
 def _synthetic_camera(missing=(), moved=None):
     """(image, object, true uv, diameter mm) of one synthetic camera: 25 white balls of ~5 px radius
     (moved: {marker: px offset} balls drawn off their marker)."""
-    from labrig.calibrate.finding import px_per_mm
+    from labrig.calibrate.apparent import px_per_mm
     from labrig.geometry.dlt import dlt_from_camera_matrix, project
     from tests.calibrate.synth import ball_radii, lego_object, render_balls, rig_matrices
 
@@ -166,7 +166,7 @@ def test_shading_bias_of_found_centres_is_taken_off():
     towards one side in y (the shaded limb moves the blurred edges), the same for every ball, a bias
     a DLT fit passes on whole. With the shading model's offset taken off they are within 0.03 px."""
     from labrig.calibrate.balls import as_float_rgb, find_ball
-    from labrig.calibrate.finding import sphere_offset
+    from labrig.calibrate.apparent import sphere_offset
     from labrig.calibrate.shading import shading_offset
     from labrig.sim.lego_scenes import random_scene
 
@@ -198,7 +198,8 @@ def test_ball_size_from_the_seeds(seed, cam, why):
     used to win: 1.3-2x too large) nor the lit cap of a ball lit from one side on a dark column
     (0.7x). Tuning scenes; the seeds' camera is the exact one, so the size alone is tested."""
     from labrig.calibrate.balls import as_float_rgb
-    from labrig.calibrate.finding import px_per_mm, seed_diameter
+    from labrig.calibrate.apparent import px_per_mm
+    from labrig.calibrate.finding import seed_diameter
     from labrig.sim.lego_scenes import random_scene
 
     sc = random_scene(seed)
