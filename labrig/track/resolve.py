@@ -5,7 +5,8 @@ windows, detection) and its per-side decision are separate concerns; this is
 the decision. For each paw of the side: the pair of candidates of the two
 cameras that reconstructs best (labrig.track.collisions.choose_pair: the type
 III guard, the lateral gate), the two paws exclusive (both chose one blob:
-the worse fit chooses again without it), then the paw's 2D points, status and
+the worse fit chooses again without it; a blob both take is one paw's:
+labrig.track.shared_blob), then the paw's 2D points, status and
 3D at the frame: a correction as given (the filters re-seeded), the chosen
 pair, one camera's credible view placed on its ray at the lateral prior (the
 other camera remapped), or coasting on the prediction (predicted; lost after
@@ -31,6 +32,7 @@ from labrig.track.detect import EMPTY, Candidates
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior
+from labrig.track.shared_blob import settle_shared_blob
 
 S = STATUS
 Colour = tuple[float, float, float]          # (green, hue, red) means of a paw's superpixel
@@ -113,7 +115,7 @@ class SideResolver(StateView):
         one_blob = self.method == "full" and self.params.shared_blob_px is not None
         if one_blob:
             cands = dict(cands)                      # this frame's candidates, less those a paw yielded
-            self._one_blob(cams, front, hind, cands, ctx, colliding, choice)
+            settle_shared_blob(self, cams, front, hind, cands, ctx, colliding, choice)
         cf, ch = choice[front], choice[hind]
         if cf is not None and ch is not None and np.linalg.norm(cf.xyz - ch.xyz) < self.params.exclusive_mm:
             # both paws chose the same blob: the worse fit yields and chooses again without it; a paw that is
@@ -135,57 +137,6 @@ class SideResolver(StateView):
                     choice[paw] = None
         for paw in (front, hind):
             self._resolve3d(n, cams, paw, cands, centre, ctx[paw], choice[paw], given)
-
-    def _one_blob(self, cams: list[int], front: int, hind: int, cands: dict, ctx: dict,
-                  colliding: dict[int, bool], choice: dict) -> None:
-        """One blob for the side's two paws is one paw's. It is contested when a paw's pair runs through its
-        mate's best candidate in both cameras while the mate found no pair, or when both pairs take one point in a
-        camera. Traced on tuning white-grey-fast seed 4, frame 15: the right hind paw lands just in front of the
-        front paw and both paws' candidates are its blob in both cameras; the hind paw's prediction had drifted
-        across the belt (a pair through the merged blob's tip at frame 14), so its pairs there were "nearer the
-        front paw's prediction" and it found none, the front paw's pair took the blob, and the front track then
-        stayed on the hind paw. A side camera's pair fixes the world Y of a point well: the blob is the paw's
-        whose lateral reference is nearer the pair's Y (a lost paw always yields to its tracked mate). The other
-        loses those candidates and chooses again; the owner, if it had no pair, chooses with its mate's
-        prediction left out of its rivals."""
-        tol = self.params.shared_blob_px
-        assert tol is not None                      # the caller checks that the rule is on
-        for paw, mate in ((front, hind), (hind, front)):
-            got = choice[paw]
-            if got is None:
-                continue
-            pts = _pair_uv(cands, cams, paw, got)
-            best = [cands[cam, mate].uv[0] if cands[cam, mate] is not None and cands[cam, mate].n else None
-                    for cam in cams]
-            on_mate = [b is not None and np.hypot(*(p - b)) <= tol for p, b in zip(pts, best)]
-            mine = choice[mate]
-            if mine is not None:       # both have pairs: contested where they take one point
-                on_mate = [np.hypot(*(p - q)) <= tol for p, q in zip(pts, _pair_uv(cands, cams, mate, mine))]
-                if not any(on_mate):
-                    continue
-            elif not all(on_mate):
-                continue
-            if self.searching(paw) != self.searching(mate):
-                owner = mate if self.searching(paw) else paw
-            else:
-                g_p, g_m = self.lateral.gate(paw), self.lateral.gate(mate)
-                if g_p is None or g_m is None:
-                    continue
-                y = float(got.xyz[1])
-                owner = mate if abs(y - g_m[0]) < abs(y - g_p[0]) else paw
-            if owner == paw:
-                continue
-            for k, cam in enumerate(cams):
-                if on_mate[k]:
-                    _drop_near(cands, cam, paw, pts[k], tol)
-            if mine is None:
-                c = ctx[mate]
-                choice[mate] = self._choose(cams, mate, cands, dataclasses.replace(c, rest=(None, c.rest[1])),
-                                            colliding)
-            mine = choice[mate]
-            choice[paw] = self._choose(cams, paw, cands, ctx[paw], colliding,
-                                       exclude=(mine.xyz,) if mine is not None else ())
-            return
 
     def _accept(self, n: int, cam: int, paw: int, cand: Candidates, k: int, status: int = S["detected"]) -> None:
         self.run.xy[n, cam, paw] = cand.uv[k]
@@ -343,18 +294,3 @@ class SideResolver(StateView):
         uv = run.xy[n, cams, paw].astype(float)
         if np.all(np.isfinite(uv)):
             run.xyz[n, paw] = self.xyz_from(cams, list(uv), None)
-
-
-def _pair_uv(cands: dict, cams: list[int], paw: int, pair) -> list[np.ndarray]:
-    """The 2D points of a paw's chosen pair (candidate i in the first camera, j in the second)."""
-    return [cands[cams[0], paw].uv[pair.i], cands[cams[1], paw].uv[pair.j]]
-
-
-def _drop_near(cands: dict, cam: int, paw: int, uv: np.ndarray, tol: float) -> None:
-    """cands[cam, paw] without its candidates within tol px of uv (a missing frame stays None)."""
-    cd = cands[cam, paw]
-    if cd is None or not cd.n:
-        return
-    keep = np.hypot(cd.uv[:, 0] - uv[0], cd.uv[:, 1] - uv[1]) > tol
-    if not keep.all():
-        cands[cam, paw] = Candidates(cd.uv[keep], cd.score[keep], cd.colour[keep])

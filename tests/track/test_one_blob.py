@@ -1,4 +1,4 @@
-"""One blob in both cameras for a side's two paws is one paw's (labrig.track.resolve, ``shared_blob_px``).
+"""One blob in both cameras for a side's two paws is one paw's (labrig.track.shared_blob, ``shared_blob_px``).
 
 Found on the tuning family white-grey-fast (seed 4): at frames 14-16 the right hind paw lands just in front of
 the right front paw (nearer the right cameras, hiding most of it in camera 1), and both paws' candidates are the
