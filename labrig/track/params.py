@@ -158,6 +158,10 @@ class TrackParams:
     # a camera, goes to the paw whose lateral reference is nearer the pair's world Y (a hind paw landing in front
     # of its front paw; tuning white-grey-fast seed 4). None: off
     shared_blob_px: float | None = 3.0
+    # full: a candidate within far_paw_px of the other side's paw resolved at this frame from a pair is dropped
+    # even when this paw's window centre is nearer (labrig.track.priors.drop_far_paws: a hidden paw's prediction
+    # runs onto the far paw's blob; tuning brown-grey-gallop seed 1, frames 27-33). False: the centre test only
+    far_seen: bool = True
 
     def __post_init__(self) -> None:
         if self.fill_emerging < 0:
