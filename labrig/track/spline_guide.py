@@ -165,6 +165,30 @@ class SplineGuide:
         got = stride_repeat(hist, STRIDE_MIN_FRAMES, self.params.hidden_stride_rms, horizon=self.params.fill_gap_frames)
         return None if got is None else (got, end - 1)
 
+    def _template_fit(self, run: TrackingRun, n: int, cam: int, paw: int, end: int) -> Fitted | None:
+        """The stride template fitted on camera cam's track before frame end, or None when it does not fit, or
+        when the history is shorter than ``spline_history`` frames (the trial's first stride, or after a
+        correction) and the template's step into frame n differs from the track's last step by more than
+        ``hidden_template_px`` px (per frame). Traced on tuning agouti-green-gallop seed 1, frames 21-31 (the
+        first stride): the right front paw hides at lift-off and the template fitted on 20 frames took a
+        26-frame period (the gallop's is longer): its step was 16-19 px per frame against the last seen 3-7
+        (the truth's 4-7), the paw 4.7 mm ahead in the first hidden frame and 12 mm by the sixth; found again
+        5 frames after it showed, while the left front paw's track took its blob (seen under the body in the
+        left cameras). With a full history the template is not checked: checked on every history, labrig
+        demo's trial lost its left hind paw from frame 83 (tests/track/test_merged_paws.py)."""
+        got = self.fit_history(run, cam, paw, end, self.params.hidden_spline_max_rms)
+        tol = self.params.hidden_template_px
+        if got is None or tol is None:
+            return got
+        sf, last = got
+        seen = run.xy[last - 1:last + 1, cam, paw].astype(float)
+        if last < 1 or not np.all(np.isfinite(seen)) or \
+                len(self._history(run, cam, paw, end, self.params.spline_history)) >= self.params.spline_history:
+            return got                   # a full history fixes the template's period
+        k = n - last
+        step = sf.predict(k)[0] - sf.predict(k - 1)[0]
+        return got if float(np.hypot(*(step - (seen[1] - seen[0])))) <= tol else None
+
     def hidden(self, run: TrackingRun, n: int, cams: list[int], paw: int, coasting: int, kf: KalmanCV,
                lateral: LateralPrior, pred3: dict, centre: dict, coasting_all: dict[int, int] | None = None) -> None:
         """A paw hidden in both cameras follows its own stride, the paw it swings with, or its stride template,
@@ -187,7 +211,7 @@ class SplineGuide:
         for cam in cams:
             if (cam, paw) not in self.hidden_fits:
                 self.hidden_fits[cam, paw] = self._own_stride(run, cam, paw, n - coasting) or \
-                    self.fit_history(run, cam, paw, n - coasting, self.params.hidden_spline_max_rms)
+                    self._template_fit(run, n, cam, paw, n - coasting)
         own = all(self.hidden_fits[cam, paw] is not None and isinstance(self.hidden_fits[cam, paw][0], StrideRepeat)
                   for cam in cams)
         if not own and coasting_all is not None and self._follow_partner(run, n, cams, paw, coasting, coasting_all,
