@@ -160,8 +160,7 @@ class TrackParams:
     shared_blob_px: float | None = 3.0
     # full: a candidate within far_paw_px of the other side's paw resolved at this frame from a pair is dropped
     # even when this paw's window centre is nearer (labrig.track.priors.drop_far_paws: a hidden paw's prediction
-    # runs onto the far paw's blob; tuning brown-grey-gallop seed 1, frames 27-33, once the far paw is found).
-    # False: the centre test only
+    # runs onto the far paw's blob; tuning brown-grey-gallop seed 1, frames 27-33). False: the centre test only
     far_seen: bool = True
     # full: a paw hidden in both cameras, its history shorter than spline_history, follows its stride template only
     # where the template's step into the hidden frame is within this many px of the track's last step (labrig.track.

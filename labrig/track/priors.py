@@ -81,11 +81,9 @@ def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], can
     position (``far_xyz``), and nearer to it than to this paw's window centre,
     is not this paw. Where ``seen[i]``, far paw i was resolved at this frame from a pair of its own
     cameras: its projection is where it is, so a candidate within ``far_px`` of it is the far paw
-    whatever this paw's window centre (a hidden paw's prediction that runs onto the far paw's blob makes
-    the nearer-the-centre test keep it: tuning brown-grey-gallop seed 1, camera 2, the left front paw in its
-    swing at frames 27-33, 0.3-1.8 px from the right front paw's tip and 40 px from its own; there the right
-    front paw was itself not found again until frame 34, so this rule needs it found: see
-    labrig.track.spline_guide's template check).
+    whatever this paw's window centre (a hidden paw's prediction runs onto the far paw's blob and the
+    nearer-the-centre test then keeps it: tuning brown-grey-gallop seed 1, camera 2, the left front paw in
+    its swing at frames 27-33, 0.3-1.8 px from the right front paw's tip and 40 px from its own).
     """
     if not far_xyz:
         return
