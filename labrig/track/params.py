@@ -158,14 +158,10 @@ class TrackParams:
     # a camera, goes to the paw whose lateral reference is nearer the pair's world Y (a hind paw landing in front
     # of its front paw; tuning white-grey-fast seed 4). None: off
     shared_blob_px: float | None = 3.0
-    # full: a candidate within far_paw_px of the other side's paw resolved at this frame from a pair is dropped
-    # even when this paw's window centre is nearer (labrig.track.priors.drop_far_paws: a hidden paw's prediction
-    # runs onto the far paw's blob; tuning brown-grey-gallop seed 1, frames 27-33). False: the centre test only
-    far_seen: bool = True
     # full: a paw hidden in both cameras, its history shorter than spline_history, follows its stride template only
-    # where the template's step into the hidden frame is within this many px of the track's last step (labrig.track.
-    # spline_guide; tuning
-    # agouti-green-gallop seed 1, the first stride: 16-19 px per frame against 3-7). None: the template unchecked
+    # where the template's step into the hidden frame is within this many px of the track's last step
+    # (labrig.track.spline_guide; tuning agouti-green-gallop seed 1, the first stride: 16-19 px per frame against
+    # 3-7). None: the template unchecked
     hidden_template_px: float | None = 10.0
 
     def __post_init__(self) -> None:

@@ -70,7 +70,7 @@ class LateralPrior:
 
 
 def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], cands: dict,
-                  centre: dict, far_xyz: list[Vec], far_px: float, seen: list[bool] | None = None) -> None:
+                  centre: dict, far_xyz: list[Vec], far_px: float) -> None:
     """Drop (in ``cands``) candidates that are the other side's paws seen under the body.
 
     A paw hidden behind the chest leaves the far side's paw, visible under the
@@ -79,11 +79,7 @@ def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], can
     the 3D rules do not see it; in the image it sits where the far paw's own
     filter projects. A candidate within ``far_px`` of a far paw's projected
     position (``far_xyz``), and nearer to it than to this paw's window centre,
-    is not this paw. Where ``seen[i]``, far paw i was resolved at this frame from a pair of its own
-    cameras: its projection is where it is, so a candidate within ``far_px`` of it is the far paw
-    whatever this paw's window centre (a hidden paw's prediction runs onto the far paw's blob and the
-    nearer-the-centre test then keeps it: tuning brown-grey-gallop seed 1, camera 2, the left front paw in
-    its swing at frames 27-33, 0.3-1.8 px from the right front paw's tip and 40 px from its own).
+    is not this paw.
     """
     if not far_xyz:
         return
@@ -95,9 +91,6 @@ def drop_far_paws(coefs: np.ndarray, cams: list[int], paws: tuple[int, ...], can
                 continue
             d_far = np.linalg.norm(cd.uv[:, None] - far_uv[None], axis=-1).min(axis=1)
             d_own = np.linalg.norm(cd.uv - centre[cam, paw], axis=1)
-            on_far = np.linalg.norm(cd.uv[:, None] - far_uv[None], axis=-1) < far_px
             keep = ~((d_far < far_px) & (d_far < d_own))
-            if seen is not None:
-                keep &= ~on_far[:, np.asarray(seen, bool)].any(axis=1)
             if not keep.all():
                 cands[cam, paw] = Candidates(cd.uv[keep], cd.score[keep], cd.colour[keep])

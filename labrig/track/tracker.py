@@ -174,8 +174,7 @@ class Tracker(StateView):
             cands = {(cam, paw): self._detect(n, cam, paw, centre[cam, paw], colliding[cam], far_uv[cam])
                      for cam in cams for paw in (front, hind)}
             if self.method == "full" and self.params.far_paw_px is not None:
-                seen = win.far_seen(self.run, n, (front, hind), pred3) if self.params.far_seen else None
-                drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px, seen)
+                drop_far_paws(self.coefs, cams, (front, hind), cands, centre, far, self.params.far_paw_px)
             if three_d:
                 self.sides.choose_and_resolve(n, side, cams, front, hind, cands, centre, pred3, colliding, given)
             else:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from labrig.geometry.dlt import project
-from labrig.store.tracks import STATUS, TrackingRun
+from labrig.store.tracks import TrackingRun
 from labrig.track.params import TrackParams
 from labrig.track.resolve import SideResolver, TrackState
 from labrig.track.spline_guide import SplineGuide
@@ -77,16 +77,3 @@ def far_positions(run: TrackingRun, n: int, paws: tuple[int, ...], pred3: dict) 
             if np.all(np.isfinite(x)):
                 pos.append(x)
     return pos
-
-
-def far_seen(run: TrackingRun, n: int, paws: tuple[int, ...], pred3: dict) -> list[bool]:
-    """For each point of :func:`far_positions`: resolved at frame ``n`` from a pair (detected in two cameras)."""
-    seen = []
-    for q in range(4):
-        if q not in paws:
-            x = run.xyz[n, q].astype(float)
-            if np.all(np.isfinite(x)):
-                seen.append(int((run.status[n, :, q] == STATUS["detected"]).sum()) >= 2)
-            elif np.all(np.isfinite(pred3[q])):
-                seen.append(False)
-    return seen
