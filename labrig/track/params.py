@@ -158,6 +158,11 @@ class TrackParams:
     # a camera, goes to the paw whose lateral reference is nearer the pair's world Y (a hind paw landing in front
     # of its front paw; tuning white-grey-fast seed 4). None: off
     shared_blob_px: float | None = 3.0
+    # full: a paw hidden in both cameras, its history shorter than spline_history, follows its stride template only
+    # where the template's step into the hidden frame is within this many px of the track's last step
+    # (labrig.track.spline_guide; tuning agouti-green-gallop seed 1, the first stride: 16-19 px per frame against
+    # 3-7). None: the template unchecked
+    hidden_template_px: float | None = 10.0
 
     def __post_init__(self) -> None:
         if self.fill_emerging < 0:
