@@ -14,11 +14,20 @@ looked for in a small window scaled to it, by its outline alone:
    strongest colour change near the expected radius, located sub-pixel.
 3. **Disc fit**: a robust (Tukey) geometric circle fit to the edge points,
    repeated with new rays from the new centre. The centre is the outline's,
-   so shading inside the ball (light from one side) does not move it.
+   so shading inside the ball (light from one side) does not move it. Where
+   the ball's dim side merges with a column or background of its own colour,
+   the rays there take the column's edge beyond the rim, a coherent arc that
+   the robust fit keeps (tuning scene 3 at 40-45 px: ~100 degrees 2-7 px out,
+   the centre 2-2.5 px toward the column); so the circle of about the expected
+   size through three edges that most edges lie on (labrig.calibrate.circles)
+   is fitted again with the edges off it set aside, and of the fits (also one
+   from the guess when the outline votes peaked away from it) the one most
+   edges lie on is the ball.
 4. **Judgement**: "ok" when enough rays agree all round; "occluded" when the
    agreeing rays leave a large gap (something in front of part of the ball)
    or too few agree; "none" when no outline of about the expected size is
-   there.
+   there. A gap whose rays have their edge farther out than the circle (a rim
+   merged with what is behind it), not inside it, is no sign of occlusion.
 
 Works on balls from ~5 to ~70 px across (the ray step and the smoothing scale
 with the radius).
@@ -30,14 +39,22 @@ import dataclasses
 import cv2
 import numpy as np
 
+from labrig.calibrate.circles import consensus_circle, fit_circle
+
 MIN_INLIERS = 0.72          # share of rays on the outline for an "ok" ball
 MAX_GAP_DEG = 75.0
+MERGED_MIN = 0.6            # ... or this share of rays on it, gaps of at most MERGED_GAP_DEG, and no gap over
+MERGED_GAP_DEG = 120.0      # MAX_GAP_DEG of rays whose edge is inside the circle (something in front of the ball)
 SMOOTH_MAX_PX = 0.5         # the rays' image smoothing at most (ray_smoothing)
 CLIMB_PX = 0.6             # how far (px) an edge is climbed to its peak at most
 FIT_ROUNDS = 6              # rays re-cast from the new centre at most this often
 ROUND_TOL = 0.12            # ball_size_at: a ray is on the circle within max(0.5 px, 12%)
 ROUND_MIN = 0.75            # ball_size_at: share of rays on the circle (a stud seen from the side: 0.2-0.7)
 OUTER_EDGE = 0.3            # ball_size_at: a ray's edge is its outermost peak of >= 0.3 of its strongest
+CONSENSUS_TOL = 0.04        # find_ball: a ray's edge is on a candidate circle within max(0.5 px, 4% radius)
+RADIUS_BAND = 0.15          # find_ball: candidate circles within 15% of the expected radius
+TIGHT_CUT = 2.5             # find_ball: the refit from a consensus circle ignores edges 2.5 tolerances off it
+RESTART_AT = 0.15           # find_ball: a Hough start this share of the radius from the guess: fitted from both
 SIZE_SUPPORT = 0.3          # ball_size_at: support of the chosen outline relative to the best (a ball's
                             # dim rim behind its lit cap: 0.38-0.6 of the cap's)
 
@@ -152,30 +169,105 @@ def _ray_edges(sm: np.ndarray, c, r: float, n_rays: int, radius_sd: float = 0.3,
     return ang, dist, strength
 
 
-def _fit_circle(p: np.ndarray, w: np.ndarray, c0, r0: float):
-    """Weighted geometric circle fit (Gauss-Newton from c0, r0): (centre, radius)."""
-    c, r = np.array(c0, float), float(r0)
-    for _ in range(6):
-        d = p - c
-        rho = np.linalg.norm(d, axis=1)
-        rho = np.where(rho < 1e-9, 1e-9, rho)
-        res = rho - r
-        J = np.c_[-d / rho[:, None], -np.ones(len(p))]
-        A = J.T @ (J * w[:, None])
-        if abs(np.linalg.det(A)) < 1e-9 * max(1.0, float(np.trace(A))) ** 3:
-            break
-        delta = np.linalg.solve(A, -J.T @ (w * res))
-        c, r = c + delta[:2], r + delta[2]
-        if np.abs(delta).max() < 1e-4:
-            break
-    return c, r
-
-
 def ray_smoothing(r: float) -> float:
     """Gaussian sigma (px) of the image the rays read. Smoothing moves an outline whose inside is
     shaded (brighter towards the lit rim): the wider the blur, the farther the edge's peak moves
     off the rim (r / 10 put the lit side 0.3 px out on 15 px balls, tuning scenes 7-9)."""
     return float(np.clip(r / 25.0, 0.5, SMOOTH_MAX_PX))
+
+
+@dataclasses.dataclass
+class _Fit:
+    c: np.ndarray             # (2,) window px
+    rr: float
+    ang: np.ndarray           # (n,) ray angles
+    p: np.ndarray             # (n, 2) ray edges (window px; rows of ~ok are junk)
+    ok: np.ndarray            # (n,) ray has an edge
+    res: np.ndarray           # (n,) edge distance to the circle (inf where ~ok)
+    inl: np.ndarray           # (n,) ray on the outline (the robust fit's own tolerance)
+    strength: np.ndarray      # (n,)
+
+
+def _fit_rounds(sm, c, rr, r, n_rays, radius_sd, outer, g, reach) -> _Fit | None:
+    """Rays from c, a robust (Tukey) circle fit to their edges, rays again from its centre, until
+    it stays (FIT_ROUNDS at most); None when it leaves 0.5-1.6 r or ``reach`` of g, or too few edges."""
+    fit = None
+    for it in range(FIT_ROUNDS):
+        ang, dist, strength = _ray_edges(sm, c, rr if it == 0 else 0.5 * (rr + r), n_rays, radius_sd, outer)
+        ok = np.isfinite(dist)
+        if ok.sum() < 6:
+            return None
+        p = c + np.c_[np.cos(ang), np.sin(ang)] * np.where(ok, dist, 0.0)[:, None]
+        res = np.where(ok, dist - np.nanmedian(dist), np.inf)
+        w = ok.astype(float)
+        cn, rn = c, rr
+        for _ in range(3):                                  # Tukey IRLS
+            scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
+            u = res / (4.685 * scale)
+            w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0) * ok
+            if w.sum() < 3:
+                return None
+            cn, rn = fit_circle(p[ok], w[ok], cn, rn)
+            res = np.where(ok, np.linalg.norm(p - cn, axis=1) - rn, np.inf)
+        scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
+        inl = ok & (np.abs(res) < max(0.5, 2.5 * scale, 0.08 * rn))
+        if not (0.5 * r < rn < 1.6 * r) or np.linalg.norm(cn - g) > reach:
+            return None
+        moved = float(np.linalg.norm(cn - c))
+        c, rr = cn, rn
+        fit = _Fit(c, float(rr), ang, p, ok, res, inl, strength)
+        if moved < 0.01 and it >= 1:
+            break
+    return fit
+
+
+def _fit_tight(sm, c, rr, r, n_rays, radius_sd, outer, g, reach) -> _Fit | None:
+    """Like _fit_rounds from the circle (c, rr), but an edge farther than TIGHT_CUT consensus
+    tolerances from the current circle has no weight (Tukey with that fixed cut-off): a pulled arc
+    3-7 px out on a 25 px ball is inside the robust fit's own cut-off (4.7 MADs of a scatter that
+    the arc itself widens) and pulls the fit back onto it."""
+    cut = TIGHT_CUT * _tol(r)
+    fit = None
+    for _ in range(FIT_ROUNDS):
+        ang, dist, strength = _ray_edges(sm, c, rr, n_rays, radius_sd, outer)
+        ok = np.isfinite(dist)
+        if ok.sum() < 6:
+            return None
+        p = c + np.c_[np.cos(ang), np.sin(ang)] * np.where(ok, dist, 0.0)[:, None]
+        cn, rn = c, rr
+        for _ in range(3):
+            res = np.where(ok, np.linalg.norm(p - cn, axis=1) - rn, np.inf)
+            u = res / cut
+            w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0) * ok
+            if (w > 0).sum() < 6:
+                return None
+            cn, rn = fit_circle(p[ok], w[ok], cn, rn)
+        res = np.where(ok, np.linalg.norm(p - cn, axis=1) - rn, np.inf)
+        scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
+        inl = ok & (np.abs(res) < max(0.5, 2.5 * scale, 0.08 * rn))
+        if not (0.5 * r < rn < 1.6 * r) or np.linalg.norm(cn - g) > reach:
+            return None
+        moved = float(np.linalg.norm(cn - c))
+        c, rr = cn, rn
+        fit = _Fit(c, float(rr), ang, p, ok, res, inl, strength)
+        if moved < 0.01:
+            break
+    return fit
+
+
+def _tol(r: float) -> float:
+    return max(0.5, CONSENSUS_TOL * r)
+
+
+def _on_circle(fit: _Fit, r: float) -> np.ndarray:
+    """(n,) bool: the fit's rays whose edge lies on its circle within the consensus tolerance."""
+    return fit.ok & (np.abs(fit.res) < _tol(r))
+
+
+def _consensus(fit: _Fit, r: float, g, reach: float):
+    """(centre, radius) of the circle of about the expected radius r (within RADIUS_BAND) that more of
+    the fit's ray edges lie on (within the consensus tolerance) than its own circle, else None."""
+    return consensus_circle(fit.p, fit.ok, r, RADIUS_BAND, g, reach, _tol(r), int(_on_circle(fit, r).sum()))
 
 
 def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_sd: float = 0.3,
@@ -196,43 +288,47 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     c = _hough(win, r, g, max(search, 1.0))
     sm = cv2.GaussianBlur(win, (0, 0), ray_smoothing(r) if smooth is None else smooth)
     n_rays = int(np.clip(round(2 * np.pi * r / 1.5), 24, 96))
-    rr = r
-    inl = np.zeros(n_rays, bool)
-    for it in range(FIT_ROUNDS):
-        ang, dist, strength = _ray_edges(sm, c, rr if it == 0 else 0.5 * (rr + r), n_rays, radius_sd, outer)
-        ok = np.isfinite(dist)
-        if ok.sum() < 6:
-            return none
-        p = c + np.c_[np.cos(ang), np.sin(ang)] * np.where(ok, dist, 0.0)[:, None]
-        res = np.where(ok, dist - np.nanmedian(dist), np.inf)
-        w = ok.astype(float)
-        cn, rn = c, rr
-        for _ in range(3):                                  # Tukey IRLS
-            scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
-            u = res / (4.685 * scale)
-            w = np.where(np.abs(u) < 1, (1 - u * u) ** 2, 0.0) * ok
-            if w.sum() < 3:
-                return none
-            cn, rn = _fit_circle(p[ok], w[ok], cn, rn)
-            res = np.where(ok, np.linalg.norm(p - cn, axis=1) - rn, np.inf)
-        scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
-        inl = ok & (np.abs(res) < max(0.5, 2.5 * scale, 0.08 * rn))
-        if not (0.5 * r < rn < 1.6 * r) or np.linalg.norm(cn - g) > search + 0.5 * r:
-            return none
-        moved = float(np.linalg.norm(cn - c))
-        c, rr = cn, rn
-        if moved < 0.01 and it >= 1:
-            break
+    reach = search + 0.5 * r
+    fits = [_fit_rounds(sm, c, r, r, n_rays, radius_sd, outer, g, reach)]
+    if np.linalg.norm(c - g) > max(1.5, RESTART_AT * r):
+        # the outline votes peaked away from the guess (a neighbour, a round stud): also fitted from the guess
+        fits.append(_fit_rounds(sm, g, r, r, n_rays, radius_sd, outer, g, reach))
+    for f in list(fits):
+        alt = None if f is None else _consensus(f, r, g, reach)
+        if alt is not None:
+            # a circle of about the expected size that more ray edges lie on than on the fit's: the fit
+            # took a pulled arc (the ball's dim side merging with a dark column, the outline then runs
+            # along the column's edge); fitted again from there with edges off it set aside
+            fits.append(_fit_tight(sm, alt[0], alt[1], r, n_rays, radius_sd, outer, g, reach))
+    found = [f for f in fits if f is not None]
+    if not found:
+        return none
+    fit = max(found, key=lambda f: int(_on_circle(f, r).sum()))    # the first of equals
+    c, rr, ang, ok, res, inl, strength = fit.c, fit.rr, fit.ang, fit.ok, fit.res, fit.inl, fit.strength
     frac = float(inl.mean())
     tight = float((ok & (np.abs(res) < max(0.5, ROUND_TOL * rr))).mean())
-    a = np.sort(ang[inl])
-    gap = float(np.degrees(np.max(np.diff(np.r_[a, a[0] + 2 * np.pi])))) if len(a) else 360.0
+    gap = _largest_gap(ang[inl])
     strength_med = float(np.median(strength[inl])) if inl.any() else 0.0
     noise = float(np.median(_edges(win, max(0.6, r / 6.0))[0]))
     if frac < 0.35 or strength_med < max(3.0, 2.0 * noise):
         return Ball(c + [x0, y0], rr, "none", frac, gap, strength_med, tight)
     status = "ok" if frac >= MIN_INLIERS and gap <= MAX_GAP_DEG else "occluded"
+    if status == "occluded" and frac >= MERGED_MIN and gap <= MERGED_GAP_DEG:
+        # the rays off the outline may be a rim merged with a background of its own colour (their edge
+        # farther out than the circle, or none), not something in front of the ball (an edge inside it)
+        scale = max(0.25, 1.4826 * float(np.median(np.abs(res[ok]))))
+        beyond = ok & (res > max(0.5, 2.5 * scale, 0.08 * rr))
+        if _largest_gap(ang[inl | beyond]) <= MAX_GAP_DEG:
+            status = "ok"
     return Ball(c + np.array([x0, y0], float), float(rr), status, frac, gap, strength_med, tight)
+
+
+def _largest_gap(a: np.ndarray) -> float:
+    """The largest angular gap (degrees) between the given ray angles (360 when none)."""
+    if not len(a):
+        return 360.0
+    a = np.sort(a)
+    return float(np.degrees(np.max(np.diff(np.r_[a, a[0] + 2 * np.pi]))))
 
 
 def _refined(image_f: np.ndarray, b: Ball) -> Ball:
