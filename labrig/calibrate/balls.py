@@ -54,6 +54,7 @@ OUTER_EDGE = 0.3            # ball_size_at: a ray's edge is its outermost peak o
 CONSENSUS_TOL = 0.04        # find_ball: a ray's edge is on a candidate circle within max(0.5 px, 4% radius)
 RADIUS_BAND = 0.15          # find_ball: candidate circles within 15% of the expected radius
 TIGHT_CUT = 2.5             # find_ball: the refit from a consensus circle ignores edges 2.5 tolerances off it
+WIN_MARGIN = 0.05           # find_ball: another fit replaces the first when 5% more rays (at least 3) lie on it
 RESTART_AT = 0.15           # find_ball: a Hough start this share of the radius from the guess: fitted from both
 SIZE_SUPPORT = 0.3          # ball_size_at: support of the chosen outline relative to the best (a ball's
                             # dim rim behind its lit cap: 0.38-0.6 of the cap's)
@@ -303,7 +304,11 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     found = [f for f in fits if f is not None]
     if not found:
         return none
-    fit = max(found, key=lambda f: int(_on_circle(f, r).sum()))    # the first of equals
+    # the first fit unless another has clearly more edges on its circle (near-ties on a partly hidden
+    # ball went to a circle along the edge of what hides it: tuning scene 4 at 50 px, cam 0)
+    on = [int(_on_circle(f, r).sum()) for f in found]
+    k = int(np.argmax(on))
+    fit = found[k] if on[k] > on[0] + max(2, WIN_MARGIN * len(found[0].ok)) else found[0]
     c, rr, ang, ok, res, inl, strength = fit.c, fit.rr, fit.ang, fit.ok, fit.res, fit.inl, fit.strength
     frac = float(inl.mean())
     tight = float((ok & (np.abs(res) < max(0.5, ROUND_TOL * rr))).mean())
