@@ -111,7 +111,7 @@ class SideResolver(StateView):
                 if q not in (front, hind) and not self.coasting[q] and np.all(np.isfinite(x)):
                     known[q] = x
         ctx = {paw: self._context(side, paw, front, hind, known) for paw in (front, hind)}
-        choice = {paw: self._choose(cams, paw, cands, ctx[paw], colliding) for paw in (front, hind)}
+        choice = {paw: self.choose(cams, paw, cands, ctx[paw], colliding) for paw in (front, hind)}
         one_blob = self.method == "full" and self.params.shared_blob_px is not None
         if one_blob:
             cands = dict(cands)                      # this frame's candidates, less those a paw yielded
@@ -124,7 +124,7 @@ class SideResolver(StateView):
                 loser, won = (front, ch) if self.searching(front) else (hind, cf)
             else:
                 loser, won = (front, ch) if cf.cost > ch.cost else (hind, cf)
-            choice[loser] = self._choose(cams, loser, cands, ctx[loser], colliding, exclude=(won.xyz,))
+            choice[loser] = self.choose(cams, loser, cands, ctx[loser], colliding, exclude=(won.xyz,))
         margin = self.params.order_margin_mm
         if margin is not None:
             # the side's order: a hind paw is not ahead of its front paw (along world X) by more than the
@@ -144,8 +144,8 @@ class SideResolver(StateView):
         self.run.status[n, cam, paw] = status
         self.last_colour[cam, paw] = tuple(cand.colour[k])
 
-    def _choose(self, cams: list[int], paw: int, cands: dict, ctx: PawContext, colliding: dict[int, bool],
-                exclude: tuple = ()) -> col.PairChoice | None:
+    def choose(self, cams: list[int], paw: int, cands: dict, ctx: PawContext, colliding: dict[int, bool],
+               exclude: tuple = ()) -> col.PairChoice | None:
         a, b = cams
         ca = cands[a, paw] if cands[a, paw] is not None else EMPTY
         cb = cands[b, paw] if cands[b, paw] is not None else EMPTY

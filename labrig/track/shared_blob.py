@@ -59,10 +59,10 @@ def settle_shared_blob(res: SideResolver, cams: list[int], front: int, hind: int
                 _drop_near(cands, cam, paw, pts[k], tol)
         if mine is None:
             c = ctx[mate]
-            choice[mate] = res._choose(cams, mate, cands, dataclasses.replace(c, rest=(None, c.rest[1])),
+            choice[mate] = res.choose(cams, mate, cands, dataclasses.replace(c, rest=(None, c.rest[1])),
                                        colliding)
         mine = choice[mate]
-        choice[paw] = res._choose(cams, paw, cands, ctx[paw], colliding,
+        choice[paw] = res.choose(cams, paw, cands, ctx[paw], colliding,
                                   exclude=(mine.xyz,) if mine is not None else ())
         return
 

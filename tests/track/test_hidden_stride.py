@@ -59,7 +59,7 @@ def _rivals_seen(monkeypatch, params):
     tr.run.xyz[n, 0] = far_at                          # front right, resolved at frame n in the right cameras
     tr.coasting[0] = 0
     seen = []
-    monkeypatch.setattr(tr.sides, "_choose", lambda cams, paw, cands, ctx, colliding, exclude=(): seen.append(ctx))
+    monkeypatch.setattr(tr.sides, "choose", lambda cams, paw, cands, ctx, colliding, exclude=(): seen.append(ctx))
     monkeypatch.setattr(tr.sides, "_resolve3d", lambda *a: None)
     pred3 = {q: np.full(3, 100.0 + q) for q in range(4)}          # the filters' predictions
     cams = tr.pairs["left"]
