@@ -1,6 +1,6 @@
 """Circles through edge points: a weighted least-squares fit, and the circle most points agree on.
 
-Why this module exists: the ball finder (labrig.calibrate.balls) fits a circle to one edge per
+Why this module exists: the ball finder (labrig.calibrate.ball_finder) fits a circle to one edge per
 ray about a ball. Where part of the ball's rim merges with a column of its own colour, the edges
 on those rays lie on the column's edge, farther out, in a coherent arc that a robust fit of all
 the points keeps; the circle through three edges spread round the ball that most edges lie on,

@@ -7,7 +7,7 @@ names them finds none of those (issue 15). Here the camera model does the
 finding: the seed markers (clicked, >= 6) fit a camera; it predicts every
 other marker's position and apparent size (ball diameter from the object
 file, else estimated from the seeds); each prediction is searched for in a
-window scaled to it (labrig.calibrate.balls.find_ball: outline fit, not an
+window scaled to it (labrig.calibrate.ball_finder.find_ball: outline fit, not an
 intensity centroid; where the outline is smaller than predicted, a lit cap, the
 model of the lit ball of labrig.calibrate.shading); the camera is refitted with what was found and the
 rest is predicted again, until nothing more is added. Leave-one-out rejects found
@@ -31,7 +31,7 @@ import logging
 import numpy as np
 
 from labrig.calibrate.apparent import px_per_mm, sphere_offset
-from labrig.calibrate.balls import as_float_rgb, ball_sizes_at, find_ball
+from labrig.calibrate.ball_finder import as_float_rgb, ball_sizes_at, find_ball
 from labrig.calibrate.lenscam import projector
 from labrig.calibrate.marker_state import Markers
 from labrig.calibrate.outliers import reject_unsupported
@@ -120,7 +120,7 @@ SIZE_AGREE = 0.12
 def seed_diameter(img: np.ndarray, seeds: np.ndarray, scale: np.ndarray) -> float:
     """The ball diameter (mm) the seeds agree on, NaN when no seed shows a ball.
 
-    Each seed offers its round outlines (labrig.calibrate.balls.ball_sizes_at), in mm by the
+    Each seed offers its round outlines (labrig.calibrate.ball_finder.ball_sizes_at), in mm by the
     seeds' camera's local scale, and votes for the largest of them: a lit cap is offered inside
     its ball, never larger (the stud under a small ball is not round and seldom offered). The
     size most seeds vote for is the ball's, the largest on a tie; the median of those votes is

@@ -66,7 +66,7 @@ class Markers:
         return others
 
     def set_found(self, m: int, ball, status: str) -> None:
-        """Marker m is the ball found (a labrig.calibrate.balls result: centre, radius, by_model)."""
+        """Marker m is the ball found (a labrig.calibrate.ball_finder result: centre, radius, by_model)."""
         self.uv[m], self.radius[m], self.status[m], self.by_model[m] = ball.centre, ball.radius, status, ball.by_model
 
     def set_clicked(self, m: int, click) -> None:

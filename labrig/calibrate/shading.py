@@ -1,6 +1,6 @@
 """A ball's centre from a model of the whole shaded ball: the last sub-pixel step.
 
-Why this module exists: an outline fit (labrig.calibrate.balls) puts each
+Why this module exists: an outline fit (labrig.calibrate.ball_finder) puts each
 edge where the image changes fastest across it. On a ball lit from one side
 that is not the rim: inside the rim a Lambertian sphere's brightness changes
 steeply (it goes as the cosine between the surface normal and the light, and
@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
-from labrig.calibrate.balls import find_ball
+from labrig.calibrate.ball_finder import find_ball
 
 BG_ORDER = 4        # the background around the ball: a Fourier series in angle of this order
 MIN_SHADING = 0.25  # share of the ball's contrast the shading must have for an offset (flat balls: none)

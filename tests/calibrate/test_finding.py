@@ -49,7 +49,7 @@ def test_ball_centres_are_not_pulled_to_the_lit_side():
     on edge x radius prior, which pulls it to the expected radius about the current centre, and the
     rays' smoothing moved the shaded rim). A tuning scene lit from above: per-camera mean error
     (the bias a DLT fit passes on whole) and spread of every whole ball's centre."""
-    from labrig.calibrate.balls import as_float_rgb, find_ball
+    from labrig.calibrate.ball_finder import as_float_rgb, find_ball
     from labrig.sim.lego_scenes import random_scene
 
     sc = random_scene(7)                                  # 6.5 mm balls, ~19 px radius, tuning seed
@@ -114,7 +114,7 @@ def _synthetic_camera(missing=(), moved=None):
 def _check_one_seed(m, seed_status, offset, rng_seed, missing=(), moved=None):
     """finding._check_snapped on the synthetic camera, every marker found (0.05 px noise) but
     seed m, of status seed_status, ``offset`` px off its ball: (true uv, uv, status) after it."""
-    from labrig.calibrate.balls import as_float_rgb
+    from labrig.calibrate.ball_finder import as_float_rgb
     from labrig.calibrate.finding import _check_snapped
     from labrig.calibrate.marker_state import Markers
 
@@ -165,7 +165,7 @@ def test_shading_bias_of_found_centres_is_taken_off():
     """labrig.calibrate.shading: balls lit from one side; the outline finder's centres sit ~0.09 px
     towards one side in y (the shaded limb moves the blurred edges), the same for every ball, a bias
     a DLT fit passes on whole. With the shading model's offset taken off they are within 0.03 px."""
-    from labrig.calibrate.balls import as_float_rgb, find_ball
+    from labrig.calibrate.ball_finder import as_float_rgb, find_ball
     from labrig.calibrate.apparent import sphere_offset
     from labrig.calibrate.shading import shading_offset
     from labrig.sim.lego_scenes import random_scene
@@ -197,7 +197,7 @@ def test_ball_size_from_the_seeds(seed, cam, why):
     """finding.seed_diameter: the ball, neither the stud under a small ball (the largest outline
     used to win: 1.3-2x too large) nor the lit cap of a ball lit from one side on a dark column
     (0.7x). Tuning scenes; the seeds' camera is the exact one, so the size alone is tested."""
-    from labrig.calibrate.balls import as_float_rgb
+    from labrig.calibrate.ball_finder import as_float_rgb
     from labrig.calibrate.apparent import px_per_mm
     from labrig.calibrate.finding import seed_diameter
     from labrig.sim.lego_scenes import random_scene

@@ -7,7 +7,7 @@ final seed check (0.75 px). labrig.calibrate.lenscam gives both checks the DLT +
 import numpy as np
 
 from labrig.calibrate import finding, outliers
-from labrig.calibrate.balls import as_float_rgb
+from labrig.calibrate.ball_finder import as_float_rgb
 from labrig.calibrate.marker_state import Markers
 from labrig.geometry.fit import leave_one_out
 from labrig.sim.lego_scenes import random_scene

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 
 from labrig.calibrate import finding
-from labrig.calibrate.balls import as_float_rgb, find_ball
+from labrig.calibrate.ball_finder import as_float_rgb, find_ball
 from labrig.sim.lego_scenes import random_scene
 
 
