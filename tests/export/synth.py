@@ -63,7 +63,6 @@ def tracking_run(n_frames: int = 60, rng=None, calib: RigCalibration | None = No
     xyz_true, _ = gait(n_frames)
     uv = project(calib.coefs, xyz_true).transpose(0, 2, 1, 3)  # (F, C, P, 2)
     uv = uv + rng.normal(0, 0.3, uv.shape)
-    C = uv.shape[1]
     status = np.full(uv.shape[:3], STATUS["detected"], np.uint8)
     for c, side in enumerate(DEFAULT_CAMERA_SIDES):
         for p, paw in enumerate(PAWS):

@@ -78,8 +78,6 @@ def test_a_trial_left_by_a_killed_recorder_is_finished_before_the_next(cfg, tmp_
     import subprocess
     import sys
 
-    import numpy as np
-
     from tests.acquire.test_nothing_lost import ROOT, STUCK_DISK, _config, _wait_for
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-c", STUCK_DISK, "record", "-c", str(_config(tmp_path)), "-s", "m",
