@@ -58,6 +58,8 @@ HEAD_REPROJ_PX = 10.0    # ... and their tips pair this well (not corresponding 
 MAX_OUT_MM = 20.0        # a paw is at most this far out from the body's midline (world Y)
 LATERAL_TOL_MM = 5.0     # a side's front and hind paws lie about as far out (world Y) ...
 LATERAL_COST = 0.3       # ... each mm of lateral offset beyond the tolerance costs this
+MAX_SHAPE_RATIO = 1.3    # a pair's blobs differ at most this much in size between its two cameras (shape_ratio)
+CUT_MARGIN_PX = 0.4      # a merged blob's end is the paw when it reprojects this much better than the other end
 
 
 @dataclasses.dataclass
@@ -67,13 +69,15 @@ class FoundPaws:
     unsure: list[str]                             # "front_right" ...: the paws to click
     reproj_px: dict[int, float]                   # paw index -> worst reprojection error of its pair
     why: dict[str, str] = dataclasses.field(default_factory=dict)   # unsure paw -> the reason
+    guess: dict[tuple[int, int], np.ndarray] = dataclasses.field(default_factory=dict)  # best pick, unsure paws too
 
     def as_points(self) -> Points:
         return Points({(self.frame, c, p): (float(xy[0]), float(xy[1])) for (c, p), xy in self.points.items()})
 
 
-def blobs(rgb: np.ndarray, median_ksize: int = 3, prior: Appearance | None = None) -> list[tuple[float, float, int]]:
-    """(u, v, area) of the tips of paw-coloured blobs in a full frame (prior: a learned paw colour model)."""
+def blobs(rgb: np.ndarray, median_ksize: int = 3, prior: Appearance | None = None) -> list[tuple]:
+    """(u, v, area, width, height, xs, ys) of paw-coloured blobs in a full frame: (u, v) their tips, (xs, ys)
+    their pixels (prior: a learned paw colour model)."""
     g, h, r, b = ft.channels_b(rgb, median_ksize)
     if prior is not None:
         mask = prior.pixels(r, g, b).astype(np.uint8)
@@ -91,7 +95,7 @@ def blobs(rgb: np.ndarray, median_ksize: int = 3, prior: Appearance | None = Non
             continue
         ys, xs = np.nonzero(lab[y:y + hh, x:x + w] == k)
         u, v = ft.outline_bottom(xs + x, ys + y, 1.0)
-        out.append((u, v, area))
+        out.append((u, v, area, w, hh, xs + x, ys + y))
     return out
 
 
@@ -129,9 +133,72 @@ def head_point(coefs: np.ndarray, cams: list[int], side_blobs: list[list]) -> np
     return xyz if err <= HEAD_REPROJ_PX else None
 
 
+def shape_ratio(coefs: np.ndarray, cams: list[int], xyz: np.ndarray, ua, ub) -> float:
+    """How much the two cameras' blobs of a pair differ in size (>= 1; each camera's px per mm at ``xyz``
+    taken out): the largest ratio of their widths (along the belt, world X), heights (world Z) and areas.
+
+    One paw looks about as large in both cameras of a side (ratio <= 1.23 on the tuning families' right
+    pairs). A blob that is two paws run together (the far side's paw seen under the body touching this
+    one) is 1.3-1.9 times as wide or as large; its tip (the centroid column's bottom) lies between the
+    two paws, 5-14 px off, yet along the epipolar line (the cameras of a side are side by side), so the
+    pair's reprojection error stays at 1-3.5 px and does not show it."""
+    base = project(coefs[cams], xyz)
+    sx = np.linalg.norm(project(coefs[cams], xyz + [1.0, 0.0, 0.0]) - base, axis=-1)
+    sz = np.linalg.norm(project(coefs[cams], xyz + [0.0, 0.0, 1.0]) - base, axis=-1)
+    rw = (ua[3] / sx[0]) / (ub[3] / sx[1])
+    rh = (ua[4] / sz[0]) / (ub[4] / sz[1])
+    ra = (ua[2] / (sx[0] * sz[0])) / (ub[2] / (sx[1] * sz[1]))
+    return float(max(max(r, 1.0 / r) for r in (rw, rh, ra)))
+
+
+def _pair(coefs: np.ndarray, cams: list[int], ua, ub) -> tuple[float, np.ndarray, float]:
+    """(reprojection error px, 3D, shape_ratio) of two blobs' tips as one paw."""
+    uv = np.array([[ua[:2], ub[:2]]], float)
+    xyz = reconstruct(coefs[cams], uv)[0][0]
+    if not np.all(np.isfinite(xyz)):
+        return np.inf, xyz, np.inf
+    err = float(np.linalg.norm(project(coefs[cams], xyz) - uv[0], axis=-1).max())
+    return err, xyz, shape_ratio(coefs, cams, xyz, ua, ub)
+
+
+def _cut_merged(coefs: np.ndarray, cams: list[int], ua, ub, xyz: np.ndarray, max_reproj_px: float,
+                max_ratio: float):
+    """A pair whose larger blob is two paws run together, with that blob cut to the paw's end:
+    (ua, ub, err, xyz, ratio), or None when no end is clearly the paw.
+
+    Each end of the larger blob, as wide as the other camera's blob (scaled by the cameras' px per mm),
+    is paired with the other blob; an end is the paw when it pairs within ``max_reproj_px``, its size
+    agrees (``max_ratio``) and it reprojects ``CUT_MARGIN_PX`` better than the other end (the two ends
+    lie near one epipolar line, so the margin is small but, on the tuning families, on the right side)."""
+    base = project(coefs[cams], xyz)
+    sx = np.linalg.norm(project(coefs[cams], xyz + [1.0, 0.0, 0.0]) - base, axis=-1)
+    big = 0 if ua[2] / sx[0] ** 2 >= ub[2] / sx[1] ** 2 else 1
+    blob, other = (ua, ub) if big == 0 else (ub, ua)
+    xs, ys = blob[5], blob[6]
+    width = other[3] * sx[big] / sx[1 - big]
+    ends = []
+    for keep in (xs < xs.min() + width, xs > xs.max() - width):
+        if keep.sum() < MIN_AREA or keep.all():
+            continue
+        kx, ky = xs[keep], ys[keep]
+        mid = 0.5 * (kx.min() + kx.max())           # its middle column (the other paw's pixels pull a centroid)
+        tip = ft.outline_bottom(kx[np.abs(kx - mid) <= 1.0], ky[np.abs(kx - mid) <= 1.0], 1.0)
+        cut = (*tip, int(keep.sum()), int(np.ptp(kx)) + 1, int(np.ptp(ky)) + 1, kx, ky)
+        a, b = (cut, other) if big == 0 else (other, cut)
+        err, p3, ratio = _pair(coefs, cams, a, b)
+        if np.all(np.isfinite(p3)):
+            ends.append((err, a, b, p3, ratio))
+    ends.sort(key=lambda t: t[0])
+    if not ends or ends[0][0] > max_reproj_px or ends[0][4] > max_ratio \
+            or (len(ends) > 1 and ends[1][0] - ends[0][0] < CUT_MARGIN_PX):
+        return None
+    err, a, b, p3, ratio = ends[0]
+    return a, b, err, p3, ratio
+
+
 def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs: list[list], max_reproj_px: float,
                   z_range, front_hind_mm, lateral_cost: float = LATERAL_COST, midline: float | None = None,
-                  max_out_mm: float = MAX_OUT_MM):
+                  max_out_mm: float = MAX_OUT_MM, max_shape_ratio: float = MAX_SHAPE_RATIO):
     """[(cost, front (x, y, z, pair), hind (x, y, z, pair))] of a side, best first.
 
     ``midline``: the body's world Y (:func:`head_point`); a pair on the other side of it is the other
@@ -143,16 +210,20 @@ def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs
         for ub in bb:
             if max(ua[2], ub[2]) > 2.5 * min(ua[2], ub[2]):
                 continue                            # one paw is about the same size in both cameras of a side
-            uv = np.array([[ua[:2], ub[:2]]], float)
-            xyz, _, _ = reconstruct(coefs[cams], uv)
-            xyz = xyz[0]
-            if not np.all(np.isfinite(xyz)) or not z_range[0] <= xyz[2] <= z_range[1]:
+            err, xyz, ratio = _pair(coefs, cams, ua, ub)
+            if not np.all(np.isfinite(xyz)):
+                continue
+            if ratio > max_shape_ratio:             # two paws run together in one camera: the paw is one end of it
+                pa, pb, err, xyz, ratio = _cut_merged(coefs, cams, ua, ub, xyz, max_reproj_px, max_shape_ratio) \
+                    or (ua, ub, err, xyz, ratio)
+            else:
+                pa, pb = ua, ub
+            if not z_range[0] <= xyz[2] <= z_range[1]:
                 continue
             if midline is not None and not 0.0 < sign * (xyz[1] - midline) <= max_out_mm:
                 continue                            # beyond the body's midline: the other side's paw; too far out: no paw
-            err = float(np.linalg.norm(project(coefs[cams], xyz) - uv[0], axis=-1).max())
             if err <= 2.0 * max_reproj_px:
-                cands.append((err, xyz, np.array(ua[:2]), np.array(ub[:2])))
+                cands.append((err, xyz, np.array(pa[:2]), np.array(pb[:2]), ratio))
     logger.info("automatic start, %s side: %d blobs in %s, %d in %s, %d pairs", side, len(ba),
                 src.camera_names[cams[0]], len(bb), src.camera_names[cams[1]], len(cands))
     out = []
@@ -175,7 +246,8 @@ def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs
 
 def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11.0),
               front_hind_mm=(15.0, 90.0), prior: Appearance | None = None,
-              lateral_cost: float = LATERAL_COST, use_midline: bool = True, max_out_mm: float = MAX_OUT_MM) -> FoundPaws:
+              lateral_cost: float = LATERAL_COST, use_midline: bool = True, max_out_mm: float = MAX_OUT_MM,
+              max_shape_ratio: float = MAX_SHAPE_RATIO) -> FoundPaws:
     """The paws of every side at ``frame`` (see module docstring; prior: the subject's learned colours)."""
     if src.calibration is None:
         raise TrackingError("automatic start needs a calibration: attach one (labrig calibrate)")
@@ -190,7 +262,8 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
     logger.info("automatic start: the body's midline at world Y %s", "unknown" if midline is None else f"{midline:.1f} mm")
     for side in ("right", "left"):
         options[side], pairs[side] = _side_options(src, coefs, side, *seen[side], max_reproj_px, z_range,
-                                                   front_hind_mm, lateral_cost, midline, max_out_mm)
+                                                   front_hind_mm, lateral_cost, midline, max_out_mm,
+                                                   max_shape_ratio)
     # the four paws together: the front paws of both sides, and the hind paws, are near each other in X
     # (a pink thing far behind, the tail's end on the belt, is not a paw)
     # a side may find nothing (both its paws hidden): its option is None, at a cost NOTHING
@@ -210,6 +283,7 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
     unsure: list[str] = []
     reproj: dict[int, float] = {}
     why: dict[str, str] = {}
+    guess: dict[tuple[int, int], np.ndarray] = {}
     best = joint[0]
     close = [j for j in joint[1:] if j[0] <= best[0] + 1.0]
     picks = {}
@@ -228,20 +302,23 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
         sure = other is None
         taken = [opt[1][3], opt[2][3]]
         for paw in paws:
-            err, xyz, ua, ub = opt[1 + (0 if paw_is_front(PAWS[paw]) else 1)][3]
+            err, xyz, ua, ub, ratio = opt[1 + (0 if paw_is_front(PAWS[paw]) else 1)][3]
             reproj[paw] = err
+            guess[cams[0], paw], guess[cams[1], paw] = ua, ub
             # one of its blobs pairs almost as well with another blob: which one is the paw is unsure
             alike = [c for c in pairs[side] if not any(c is t for t in taken) and c[0] <= err + 1.5
                      and ((np.allclose(c[2], ua) and not np.allclose(c[3], ub))
                           or (np.allclose(c[3], ub) and not np.allclose(c[2], ua)))]
-            if not sure or err > max_reproj_px or alike:
+            if not sure or err > max_reproj_px or alike or ratio > max_shape_ratio:
                 unsure.append(PAWS[paw])
                 why[PAWS[paw]] = ("another choice of the side is almost as good" if not sure else
                                   f"reprojection {err:.1f} px" if err > max_reproj_px else
-                                  "one of its blobs pairs almost as well with another")
+                                  "one of its blobs pairs almost as well with another" if alike else
+                                  f"its blobs differ {ratio:.2f} times in size between {src.camera_names[cams[0]]} "
+                                  f"and {src.camera_names[cams[1]]} (two paws run together in one?)")
                 continue
             points[cams[0], paw] = ua
             points[cams[1], paw] = ub
     if why:
         logger.info("automatic start: unsure %s", "; ".join(f"{k}: {v}" for k, v in why.items()))
-    return FoundPaws(frame, points, unsure, reproj, why)
+    return FoundPaws(frame, points, unsure, reproj, why, guess)
