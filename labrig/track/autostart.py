@@ -5,7 +5,8 @@ blobs (the rig's colour model: a paw is pink or pale, redder than green, unlike
 fur, legs and belts), pairs the blobs of the two cameras of each side by the
 DLT (reprojection error), keeps the 3D points at a paw's height above the
 belt and on that side of the animal, and names the foremost (world X, the
-running direction) front and the other hind. The side comes from the body
+running direction) front and the other hind (closer than ``HIND_LARGER_BELOW_MM``: the larger
+one hind, :func:`hind_told_apart`). The side comes from the body
 as the camera pairs see it (:func:`head_point`): the largest paw-coloured
 blob of each camera (the snout and ears), paired, is the head; when both
 sides' pairs put it at the same place its world Y is the body's midline, and
@@ -59,6 +60,8 @@ MAX_OUT_MM = 20.0        # a paw is at most this far out from the body's midline
 LATERAL_TOL_MM = 5.0     # a side's front and hind paws lie about as far out (world Y) ...
 LATERAL_COST = 0.3       # ... each mm of lateral offset beyond the tolerance costs this
 MAX_SHAPE_RATIO = 1.3    # a pair's blobs differ at most this much in size between its two cameras (shape_ratio)
+HIND_LARGER_BELOW_MM = 15.0  # a side's front and hind paws closer than this along the belt (a trot's hind paw
+HIND_AREA = 1.3          # landing near the front one) are named by size: the hind's blobs this much larger in both
 CUT_MARGIN_PX = 0.4      # a merged blob's end is the paw when it reprojects this much better than the other end
 
 
@@ -196,6 +199,18 @@ def _cut_merged(coefs: np.ndarray, cams: list[int], ua, ub, xyz: np.ndarray, max
     return a, b, err, p3, ratio
 
 
+def hind_told_apart(dx_mm: float, front_areas, hind_areas) -> bool:
+    """Whether a side's two pairs, the front one ``dx_mm`` ahead along the belt, are plausibly its front and
+    hind paws by their order alone, or, closer than ``HIND_LARGER_BELOW_MM``, by size: the hind's blobs
+    ``HIND_AREA`` times as large as the front's in both cameras (front_areas, hind_areas: px per camera).
+
+    Traced on tuning brown-green-trot seed 1, frame 0: the right hind paw 11.8 mm behind the front one, its
+    blobs about twice as large (628/620 px against 315/285 px); with front and hind at least 15 mm apart the
+    side had no pair of paws. Closer than that, which is foremost does not name them (a hind paw lands near,
+    on white-grey-fast up to 6 mm ahead of, the front one): the sole's size does (the hind paw is longer)."""
+    return dx_mm >= HIND_LARGER_BELOW_MM or all(h >= HIND_AREA * f for f, h in zip(front_areas, hind_areas))
+
+
 def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs: list[list], max_reproj_px: float,
                   z_range, front_hind_mm, lateral_cost: float = LATERAL_COST, midline: float | None = None,
                   max_out_mm: float = MAX_OUT_MM, max_shape_ratio: float = MAX_SHAPE_RATIO):
@@ -205,7 +220,7 @@ def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs
     side's paw seen under the body, not one of this side's."""
     ba, bb = side_blobs
     sign = -1.0 if side == "right" else 1.0
-    cands = []                                      # (reproj px, xyz, uv_a, uv_b)
+    cands = []                                      # (reproj px, xyz, uv_a, uv_b, shape_ratio, areas)
     for ua in ba:
         for ub in bb:
             if max(ua[2], ub[2]) > 2.5 * min(ua[2], ub[2]):
@@ -223,7 +238,7 @@ def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs
             if midline is not None and not 0.0 < sign * (xyz[1] - midline) <= max_out_mm:
                 continue                            # beyond the body's midline: the other side's paw; too far out: no paw
             if err <= 2.0 * max_reproj_px:
-                cands.append((err, xyz, np.array(pa[:2]), np.array(pb[:2]), ratio))
+                cands.append((err, xyz, np.array(pa[:2]), np.array(pb[:2]), ratio, (pa[2], pb[2])))
     logger.info("automatic start, %s side: %d blobs in %s, %d in %s, %d pairs", side, len(ba),
                 src.camera_names[cams[0]], len(bb), src.camera_names[cams[1]], len(cands))
     out = []
@@ -232,6 +247,8 @@ def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs
             dx = float(a[1][0] - b[1][0])
             if i == j or not front_hind_mm[0] <= dx <= front_hind_mm[1]:
                 continue
+            if not hind_told_apart(dx, a[5], b[5]):
+                continue                            # paws this close: the hind one is told by its larger sole
             if np.linalg.norm(a[2] - b[2]) <= 3 or np.linalg.norm(a[3] - b[3]) <= 3:
                 continue                            # one blob is one paw
             # this side's paws lie farthest to this side (the other side's, seen under the body, ~20 mm across)
@@ -245,7 +262,7 @@ def _side_options(src, coefs: np.ndarray, side: str, cams: list[int], side_blobs
 
 
 def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11.0),
-              front_hind_mm=(15.0, 90.0), prior: Appearance | None = None,
+              front_hind_mm=(3.0, 90.0), prior: Appearance | None = None,
               lateral_cost: float = LATERAL_COST, use_midline: bool = True, max_out_mm: float = MAX_OUT_MM,
               max_shape_ratio: float = MAX_SHAPE_RATIO) -> FoundPaws:
     """The paws of every side at ``frame`` (see module docstring; prior: the subject's learned colours)."""
@@ -302,7 +319,7 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
         sure = other is None
         taken = [opt[1][3], opt[2][3]]
         for paw in paws:
-            err, xyz, ua, ub, ratio = opt[1 + (0 if paw_is_front(PAWS[paw]) else 1)][3]
+            err, xyz, ua, ub, ratio, _ = opt[1 + (0 if paw_is_front(PAWS[paw]) else 1)][3]
             reproj[paw] = err
             guess[cams[0], paw], guess[cams[1], paw] = ua, ub
             # one of its blobs pairs almost as well with another blob: which one is the paw is unsure
