@@ -19,7 +19,6 @@ import bench_track as bt
 from labrig.conventions import PAWS, paw_is_front
 from labrig.sim.rig import SimRig
 from labrig.track import detect as dm
-from labrig.track import features as ft
 from labrig.track.pipeline import TrackingSession
 from labrig.track.source import as_source
 
@@ -29,33 +28,19 @@ START = 12          # frames tracked first: the colour model learned, the detect
 def _blob_tip(tr, src, f: int, c: int, p: int, t: np.ndarray) -> tuple[np.ndarray, dict] | None:
     """(error, {row: (first, last column)}) of the candidate nearest the truth ``t``, or None."""
     P = tr.params
-    seen: list = []
-    real = ft.outline_bottom
-
-    def spy(xs, ys, off):
-        seen.append((xs.copy(), ys.copy()))
-        return real(xs, ys, off)
-    corner: list = []
-
-    def crop(x0, y0, x1, y1):
-        corner.append((x0, y0))
-        return src.crop(c, f, x0, y0, x1, y1)
-    ft.outline_bottom = spy
-    try:
-        w = P.weights_front if paw_is_front(PAWS[p]) else P.weights_hind
-        nseg = P.n_segments(2 * P.window_x + 1, 2 * P.window_y + 1, *src.size)
-        cd = dm.detect(crop, t, tr.ref_colour[c, p], tr.ref_colour[c, p], w, params=P, superpixels=tr.superpixels,
-                       size=src.size, forward=tr.forward[c], n_segments=nseg, appearance=tr._detect_appearance(),
-                       cam=c)
-    finally:
-        ft.outline_bottom = real
+    seen: list = []                     # each candidate's tip pixels (detect's outlines)
+    w = P.weights_front if paw_is_front(PAWS[p]) else P.weights_hind
+    nseg = P.n_segments(2 * P.window_x + 1, 2 * P.window_y + 1, *src.size)
+    cd = dm.detect(lambda x0, y0, x1, y1: src.crop(c, f, x0, y0, x1, y1), t, tr.ref_colour[c, p],
+                   tr.ref_colour[c, p], w, params=P, superpixels=tr.superpixels, size=src.size, forward=tr.forward[c],
+                   n_segments=nseg, appearance=tr._detect_appearance(), cam=c, outlines=seen)
     if cd is None or len(cd.uv) == 0 or len(seen) != len(cd.uv):
         return None
     e = cd.uv - t
     i = int(np.argmin(np.hypot(*e.T)))
     if np.hypot(*e[i]) > bt.WRONG_PX:
         return None
-    xs, ys = seen[i][0] + corner[0][0], seen[i][1] + corner[0][1]
+    xs, ys = seen[i]
     return e[i], {int(y): (int(xs[ys == y].min()), int(xs[ys == y].max())) for y in np.unique(ys)}
 
 

@@ -49,7 +49,7 @@ EMPTY = Candidates(np.zeros((0, 2)), np.zeros(0), np.zeros((0, 3)))
 def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequence[float],
            weights: Sequence[float], *, params: TrackParams, superpixels: Superpixels, size: tuple[int, int],
            forward: float, n_segments: int, widen: float = 1.0, appearance: Appearance | None = None,
-           cam: int = 0, avoid: np.ndarray | None = None) -> Candidates | None:
+           cam: int = 0, avoid: np.ndarray | None = None, outlines: list | None = None) -> Candidates | None:
     """Candidates for one paw in one camera, or None when the frame is missing / window off-image.
 
     crop_fn(x0, y0, x1, y1) -> RGB crop or None; center: predicted (u, v);
@@ -59,6 +59,7 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     appearance: the trial's learned colour model (None: the fixed tolerances); cam: this camera's index.
     avoid: (m, 2) frame px of other paws' tips (the far side's, seen under the body): a candidate's paw pixels
     nearer one of them than the candidate superpixel's centre are not its own (two touching paws' merged blob).
+    outlines: each candidate's tip pixels (xs, ys), frame px, are appended to it (features.paw_point's outline).
     """
     win = ft.crop_window(center, (int(params.window_x * widen), int(params.window_y * widen)), size)
     if win is None:
@@ -97,7 +98,7 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
             ft.paw_pixels(g, h, r, ref0, params.tip_hue_tol, params.tip_min_red)
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
     kw = dict(hue_tol=params.tip_hue_tol, radius=radius, kind=params.paw_point, tip_offset=params.tip_offset_px,
-              member=member, recentre=appearance is not None)
+              member=member, recentre=appearance is not None, outline=outlines)
     uv = np.array([_split_tip(labels, st, int(k), x0, y0, pixels, _near(avoid, st, int(k), radius), kw)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])

@@ -152,7 +152,7 @@ RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False) -> tuple[float, float]:
+              recentre: bool = False, outline: list | None = None) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -172,6 +172,9 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     length around the paw's centre found by a mean shift from k
     (:func:`_centred`: k may be at one end of the paw, and a cut around k alone
     would drop the other end and pull the tip toward k).
+
+    ``outline`` (a diagnostic, benchmarks/blur_tip.py): with kind 'tip', the
+    blob's pixels the tip was taken from, (xs, ys) in frame px, are appended.
     """
     if member is None:
         member = (hue_diff(st.h, st.h[k]) <= hue_tol) & (np.abs(st.r - st.r[k]) <= red_tol)
@@ -204,6 +207,8 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     ys = ys + by0; xs = xs + bx0
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
+    if outline is not None:
+        outline.append((xs + x0, ys + y0))
     u, v = outline_bottom(xs, ys, tip_offset)
     return u + x0, v + y0
 

@@ -53,6 +53,9 @@ def test_paw_point_centre_and_tip_of_a_disc():
     assert abs(u - 40) <= 1.5 and abs(v - 38) <= 1.0
     u, v = ft.paw_point(labels, st, k, 0, 0, kind="centre")
     assert abs(u - 40) <= 1.0 and abs(v - 30) <= 1.0
+    seen: list = []                                   # the diagnostic: the pixels the tip was taken from, frame px
+    tip = ft.paw_point(labels, st, k, 5, 7, kind="tip", outline=seen)
+    assert len(seen) == 1 and ft.outline_bottom(*seen[0], 0.5) == pytest.approx(tip)
 
 
 def test_crop_window_clips_and_rejects():
