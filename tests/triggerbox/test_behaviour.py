@@ -343,12 +343,16 @@ def test_clock_model_converges(realtime_backend):
     box = backend.box
     box.set_rate(250)
     box.synchronize()
-    for _ in range(50):                    # ~2.5 s of samples every 0.05 s
+    taken = 0
+    # ~2.5 s of samples every 0.05 s; on a loaded machine more (up to 20 s): the model rightly drops samples
+    # whose round trip was slow (a CI run at load 10 kept 9 of 50), so it is given more, not trusted on fewer
+    while taken < 50 or (taken < 400 and not (box.clock.valid and box.clock.n_samples >= 10)):
         time.sleep(0.05)
         box.sample_clock()
+        taken += 1
     clock = box.clock
     assert clock.valid and clock.n_samples >= 10
-    assert clock.samples.shape == (50, 4)
+    assert clock.samples.shape == (taken, 4)
     assert clock.time_to_pulse(clock.pulse_to_time(100.0)) == pytest.approx(100.0)
     if not backend.observable:
         assert clock.gain == pytest.approx(1 / 250, rel=1e-3) and clock.residual < 2e-3

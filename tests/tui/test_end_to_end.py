@@ -107,7 +107,7 @@ async def _record_calibrate_track_correct_retrack(cfg, size=(100, 32), shoot=Non
                 assert np.hypot(*(scr.seeds[c, m] - expect)) < 1.0
             assert scr.named(c) == len(chosen)
             await pilot.press("s")
-            await wait_for(pilot, lambda: scr.names[c] in scr.snapped, 30, "snapping")
+            await wait_for(pilot, lambda: scr.names[c] in scr.snapped, 120, "snapping")  # 30 s ran out at load 10
             no_error(app)
             await pilot.press("right_square_bracket")
         await pilot.press("f")
