@@ -93,10 +93,11 @@ def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: i
 EMERGE_SKIP = 2           # detections after a filled gap redrawn at the end of a run (the paw partly seen)
 EMERGE_STEPS = 3          # ... the curve's end velocities: from this many seen steps at each end (_end_velocities)
 EMERGE_BEHIND_PX = 2.0    # ... and kept only if no such detection lies more than this behind it along its chord
+EMERGE_ACROSS_PX = 3.0    # ... nor farther off it across the chord than this and than it lies ahead
 
 
 def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: int, skip: int = EMERGE_SKIP,
-                    steps: int = EMERGE_STEPS) -> list[int]:
+                    steps: int = EMERGE_STEPS, max_across: float | None = EMERGE_ACROSS_PX) -> list[int]:
     """At the end of a run: each filled gap of camera c, paw p from frame ``start`` on, with the first ``skip``
     detections after it, redrawn (in place) as the cubic Hermite curve from the last seen frame before the gap
     to the next detection (module docstring); the frames redrawn.
@@ -107,6 +108,11 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
     paw shows its front, so its detection leads the curve along the curve's chord (the swing's direction);
     one more than ``EMERGE_BEHIND_PX`` behind it says the curve is wrong there (tuning black-green-walk
     seed 1: a hind paw's tip doubling back 30 px within 4 frames, seen right), and the gap is left as it is.
+    So it is when a detection lies off the curve across the chord by more than ``max_across`` px and more than
+    it lies ahead (None: not checked): the part of a paw that shows is its front, ahead along travel, and a
+    detection off to the side was seen whole, where the paw is (tuning white-grey-fast seed 1, left front paw,
+    camera 2, frames 144-149: two detections 6.7 px across the chord and ~0 ahead; redrawn, 2 frames went over
+    15 px, a minor error; 9 tuning families x seeds 1-2: minor errors 49 -> 48, none more on any trial).
     """
     out: list[int] = []
     s = status[:, c, p]
@@ -129,8 +135,10 @@ def redraw_emerging(xy: np.ndarray, status: np.ndarray, c: int, p: int, start: i
             v0, v1 = _end_velocities(xy[:, c, p], a, e, steps)
             curve = _hermite(p0, v0, p1, v1, e - a)
             chord = (p1 - p0) / max(float(np.hypot(*(p1 - p0))), 1e-9)
-            lead = (xy[g:e, c, p].astype(float) - curve[g - a - 1:]) @ chord
-            if lead.min() >= -EMERGE_BEHIND_PX:
+            off = xy[g:e, c, p].astype(float) - curve[g - a - 1:]
+            lead, across = off @ chord, np.abs(off @ np.array([-chord[1], chord[0]]))
+            sideways = max_across is not None and bool(np.any(across > np.maximum(max_across, lead)))
+            if lead.min() >= -EMERGE_BEHIND_PX and not sideways:
                 xy[a + 1:e, c, p] = curve
                 status[a + 1:e, c, p] = STATUS["interpolated"]
                 out += list(range(a + 1, e))

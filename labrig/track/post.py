@@ -15,6 +15,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from labrig.conventions import PAWS, paw_is_front
 from labrig.geometry.dlt import project
 from labrig.track.collisions import xyz_from_views
 from labrig.track.gaps import fill_gap, redraw_emerging
@@ -56,7 +57,8 @@ def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: 
                                                    for paw in paws]      # each paw's frames to refresh
     if params.fill_gap_frames > 0 and params.fill_emerging > 0:
         for cams, paw, frames in todo:
-            frames.update(redraw_side(run, cams, paw, start, params.fill_emerging))
+            if paw_is_front(PAWS[paw]):                # only a front paw comes out partly seen (redraw_side)
+                frames.update(redraw_side(run, cams, paw, start, params.fill_emerging))
     if params.smooth_window >= 3:
         keep = None if params.smooth_keep_px is None else tuple(params.smooth_keep_px)
         changed = smooth_tracks(run.xy, run.status, params.smooth_window, start=start, keep=keep)
@@ -69,7 +71,14 @@ def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: 
 def redraw_side(run: TrackingRun, cams: list[int], paw: int, start: int, skip: int) -> list[int]:
     """Each filled gap of the paw in its cameras redrawn to the detection ``skip`` + 1 after it; the frames
     redrawn, their residual and the redrawn cameras' reprojection errors cleared (a redrawn detection is no
-    longer a camera's own). Their 3D is the caller's to refresh (:func:`finish_run`: once, after smoothing)."""
+    longer a camera's own). Their 3D is the caller's to refresh (:func:`finish_run`: once, after smoothing).
+
+    :func:`finish_run` redraws the front paws only: a front paw hides behind the chest at swing onset and
+    comes out from under the body edge partly seen (labrig.track.gaps); a hind paw, not tucked under the
+    body, reappears whole. Traced on the 9 tuning families x seeds 1-2 (200 frames): all 8 hind-paw gaps
+    redrawn got worse (their frames' error, clipped at 50 px, 463 -> 751 px in sum), e.g.
+    agouti-green-gallop s1, left hind paw, cameras 2-3, frames 81-86 (a flick while hidden in both
+    cameras): detections at 85-86 0.1-7 px off the tip moved 18-20 px, the fill from 34-47 to 50-71 px off."""
     frames: set[int] = set()
     for cam in cams:
         redrawn = redraw_emerging(run.xy, run.status, cam, paw, start, skip)

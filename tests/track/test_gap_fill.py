@@ -72,7 +72,7 @@ def test_the_end_velocity_comes_from_the_frame_after_the_gap():
     assert err_after < 0.7 * err_chord, (err_after, err_chord)
 
 
-def _emerging_run(after_status, offsets=(6.0, 3.0)):
+def _emerging_run(after_status, offsets=(6.0, 3.0), paw=0):
     """A paw hidden behind the body for 5 frames (10-14), then seen partly for two frames: its detections at
     15 and 16 lie 6 and 3 px ahead of the tip along travel (+u), as on the tuning gallops' front paws."""
     from .synth import SynthRig
@@ -82,13 +82,13 @@ def _emerging_run(after_status, offsets=(6.0, 3.0)):
     status = [d] * 10 + [pr] * 5 + after_status + [d] * 13
     run = TrackingRun.empty(30, 2, method="full", camera_names=["cam1", "cam2"], labrig_version="test")
     for cam in (0, 1):
-        run.status[:, cam, 0] = status
-        run.xy[:, cam, 0] = truth
-        run.xy[10:15, cam, 0] = [20.0, 20.0]                          # the predictions behind the body
-        run.xy[15:17, cam, 0, 0] += offsets                           # only the paw's front showed
+        run.status[:, cam, paw] = status
+        run.xy[:, cam, paw] = truth
+        run.xy[10:15, cam, paw] = [20.0, 20.0]                        # the predictions behind the body
+        run.xy[15:17, cam, paw, 0] += offsets                         # only the paw's front showed
     for n in range(1, 30):
         for cam in (0, 1):
-            fill_gap(run.xy, run.status, n, cam, 0, 12, (pr, S["remapped"]), last=n == 29)
+            fill_gap(run.xy, run.status, n, cam, paw, 12, (pr, S["remapped"]), last=n == 29)
     return run, truth, SynthRig(n_frames=2).calibration.coefs[:2]
 
 
@@ -177,3 +177,35 @@ def test_a_gap_redrawn_over_a_swings_arc_takes_the_paws_velocities_at_its_ends()
     xy[17:19, 0, 0, 0] += (5.0, 2.0)                                         # the paw emerging, partly seen
     assert redraw_emerging(xy, status, 0, 0, 1) == list(range(10, 19))
     assert np.abs(xy[10:19, 0, 0] - truth[10:19]).max() < 0.05, np.round(xy[10:19, 0, 0] - truth[10:19], 2)
+
+
+
+def test_a_hind_paws_gap_is_not_redrawn():
+    """Only a front paw comes out from behind the body partly seen; a hind paw reappears whole (tuning 9 families
+    x seeds 1-2: all 8 hind-paw gaps redrawn got worse; agouti-green-gallop s1, left hind paw, frames 81-86: the
+    detections at 85-86, 0.1-7 px off the tip, moved 18-20 px). The same gap as a front paw's is redrawn."""
+    from labrig.track import post
+    from labrig.track.params import TrackParams
+    run, truth, coefs = _emerging_run([S["detected"]] * 2, paw=1)
+    before = run.xy.copy()
+    post.finish_run(run, coefs, TrackParams(smooth_window=0), {"right": ([0, 1], [0, 1])}, 29, 1)
+    assert np.all(run.status[15:17, :, 1] == S["detected"])
+    assert np.array_equal(run.xy, before, equal_nan=True)
+
+
+def test_detections_off_the_curve_across_its_chord_are_kept_and_the_gap_with_them():
+    """A partly seen paw shows its front, ahead of its tip along travel; detections 7 and 6 px off the curve
+    across its chord and not ahead were seen whole (tuning white-grey-fast s1, left front paw, camera 2, frames
+    144-149: redrawn, two frames went over 15 px, a minor error). Left as they are."""
+    d = S["detected"]
+    t = np.arange(40.0)
+    truth = np.column_stack([100 - 9 * t, np.full(40, 400.0)])
+    truth[17:19, 1] += (7.0, 6.0)                        # the paw off the line, seen whole
+    xy = truth[:, None, None, :].copy()
+    status = np.full((40, 1, 1), d)
+    status[10:17] = S["interpolated"]
+    xy[10:17, 0, 0] = truth[9] + (truth[17] - truth[9]) * ((t[10:17] - 9) / 8)[:, None]
+    before = xy.copy()
+    assert redraw_emerging(xy, status, 0, 0, 1) == []
+    assert np.array_equal(xy, before) and np.all(status[17:19] == d)
+    assert redraw_emerging(xy.copy(), status.copy(), 0, 0, 1, max_across=None) == list(range(10, 19))  # the old rule
