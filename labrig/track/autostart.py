@@ -72,7 +72,6 @@ class FoundPaws:
     unsure: list[str]                             # "front_right" ...: the paws to click
     reproj_px: dict[int, float]                   # paw index -> worst reprojection error of its pair
     why: dict[str, str] = dataclasses.field(default_factory=dict)   # unsure paw -> the reason
-    guess: dict[tuple[int, int], np.ndarray] = dataclasses.field(default_factory=dict)  # best pick, unsure paws too
 
     def as_points(self) -> Points:
         return Points({(self.frame, c, p): (float(xy[0]), float(xy[1])) for (c, p), xy in self.points.items()})
@@ -136,6 +135,13 @@ def head_point(coefs: np.ndarray, cams: list[int], side_blobs: list[list]) -> np
     return xyz if err <= HEAD_REPROJ_PX else None
 
 
+def _px_per_mm(coefs: np.ndarray, cams: list[int], xyz: np.ndarray, axis: int) -> np.ndarray:
+    """Each camera's image px per mm along world ``axis`` (0: X, along the belt; 2: Z, up) at ``xyz``."""
+    step = np.zeros(3)
+    step[axis] = 1.0
+    return np.linalg.norm(project(coefs[cams], xyz + step) - project(coefs[cams], xyz), axis=-1)
+
+
 def shape_ratio(coefs: np.ndarray, cams: list[int], xyz: np.ndarray, ua, ub) -> float:
     """How much the two cameras' blobs of a pair differ in size (>= 1; each camera's px per mm at ``xyz``
     taken out): the largest ratio of their widths (along the belt, world X), heights (world Z) and areas.
@@ -145,9 +151,7 @@ def shape_ratio(coefs: np.ndarray, cams: list[int], xyz: np.ndarray, ua, ub) -> 
     one) is 1.3-1.9 times as wide or as large; its tip (the centroid column's bottom) lies between the
     two paws, 5-14 px off, yet along the epipolar line (the cameras of a side are side by side), so the
     pair's reprojection error stays at 1-3.5 px and does not show it."""
-    base = project(coefs[cams], xyz)
-    sx = np.linalg.norm(project(coefs[cams], xyz + [1.0, 0.0, 0.0]) - base, axis=-1)
-    sz = np.linalg.norm(project(coefs[cams], xyz + [0.0, 0.0, 1.0]) - base, axis=-1)
+    sx, sz = _px_per_mm(coefs, cams, xyz, 0), _px_per_mm(coefs, cams, xyz, 2)
     rw = (ua[3] / sx[0]) / (ub[3] / sx[1])
     rh = (ua[4] / sz[0]) / (ub[4] / sz[1])
     ra = (ua[2] / (sx[0] * sz[0])) / (ub[2] / (sx[1] * sz[1]))
@@ -173,8 +177,7 @@ def _cut_merged(coefs: np.ndarray, cams: list[int], ua, ub, xyz: np.ndarray, max
     is paired with the other blob; an end is the paw when it pairs within ``max_reproj_px``, its size
     agrees (``max_ratio``) and it reprojects ``CUT_MARGIN_PX`` better than the other end (the two ends
     lie near one epipolar line, so the margin is small but, on the tuning families, on the right side)."""
-    base = project(coefs[cams], xyz)
-    sx = np.linalg.norm(project(coefs[cams], xyz + [1.0, 0.0, 0.0]) - base, axis=-1)
+    sx = _px_per_mm(coefs, cams, xyz, 0)
     big = 0 if ua[2] / sx[0] ** 2 >= ub[2] / sx[1] ** 2 else 1
     blob, other = (ua, ub) if big == 0 else (ub, ua)
     xs, ys = blob[5], blob[6]
@@ -300,7 +303,6 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
     unsure: list[str] = []
     reproj: dict[int, float] = {}
     why: dict[str, str] = {}
-    guess: dict[tuple[int, int], np.ndarray] = {}
     best = joint[0]
     close = [j for j in joint[1:] if j[0] <= best[0] + 1.0]
     picks = {}
@@ -321,7 +323,6 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
         for paw in paws:
             err, xyz, ua, ub, ratio, _ = opt[1 + (0 if paw_is_front(PAWS[paw]) else 1)][3]
             reproj[paw] = err
-            guess[cams[0], paw], guess[cams[1], paw] = ua, ub
             # one of its blobs pairs almost as well with another blob: which one is the paw is unsure
             alike = [c for c in pairs[side] if not any(c is t for t in taken) and c[0] <= err + 1.5
                      and ((np.allclose(c[2], ua) and not np.allclose(c[3], ub))
@@ -338,4 +339,4 @@ def find_paws(src, frame: int = 0, max_reproj_px: float = 4.5, z_range=(-3.0, 11
             points[cams[1], paw] = ub
     if why:
         logger.info("automatic start: unsure %s", "; ".join(f"{k}: {v}" for k, v in why.items()))
-    return FoundPaws(frame, points, unsure, reproj, why, guess)
+    return FoundPaws(frame, points, unsure, reproj, why)
