@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 from numba import njit
 
 from labrig.errors import TrackingError
+from labrig.track.paw_region import recentred
 
 HUE_PERIOD = 180.0
 _COS = np.cos(np.arange(180) * (2 * np.pi / 180.0))
@@ -167,11 +168,10 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     ``member`` ((K,) bool): the superpixels coloured like the paw (the learned
     appearance; else hue and red near k's). ``recentre`` (the learned
     appearance): ``radius`` is the paw's length; the paw's pixels are then the
-    pixel-level region of ``pixels`` holding the blob's (:func:`_paw_region`),
-    looked for within ``RECENTRE_REACH`` lengths of k, and cut to 0.6 of the
-    length around the paw's centre found by a mean shift from k
-    (:func:`_centred`: k may be at one end of the paw, and a cut around k alone
-    would drop the other end and pull the tip toward k).
+    pixel-level region of ``pixels`` holding the blob's, looked for within
+    ``RECENTRE_REACH`` lengths of k, and cut to 0.6 of the length around the
+    paw's centre found by a mean shift from k (compiled:
+    :func:`labrig.track.paw_region.recentred`, which says why).
 
     ``outline`` (a diagnostic, benchmarks/blur_tip.py): with kind 'tip', the
     blob's pixels the tip was taken from, (xs, ys) in frame px, are appended.
@@ -186,6 +186,12 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     bx0, bx1 = max(0, int(cu - reach)), min(W, int(cu + reach) + 1)
     by0, by1 = max(0, int(cv - reach)), min(H, int(cv + reach) + 1)
     sub = labels[by0:by1, bx0:bx1]
+    if recentre:                         # the same steps compiled (labrig.track.paw_region)
+        ys, xs, found = recentred(sub, member, k, pixels[by0:by1, bx0:bx1] if pixels is not None else sub == k,
+                                  pixels is not None, cu - bx0, cv - by0, float(radius), RECENTRE_STEPS)
+        if not found:
+            return st.point(k)
+        return _point_of(xs + bx0, ys + by0, x0, y0, kind, tip_offset, outline)
     mask = member[sub].astype(np.uint8)
     _, comp = cv2.connectedComponents(mask, connectivity=4)
     own = comp[sub == k]
@@ -193,60 +199,25 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     if own.size == 0:
         return st.point(k)
     blob = comp == np.bincount(own).argmax()
-    if pixels is not None and recentre:
-        blob = _paw_region(blob, pixels[by0:by1, bx0:bx1], sub == k)
-    elif pixels is not None:
+    if pixels is not None:
         cut = blob & pixels[by0:by1, bx0:bx1]
         if cut.sum() >= 4:
             _, parts = cv2.connectedComponents(cut.astype(np.uint8), connectivity=4)
             sizes = np.bincount(parts[cut])
             blob = parts == int(np.argmax(sizes[1:]) + 1) if len(sizes) > 1 else cut
     ys, xs = np.nonzero(blob)
-    if recentre and ys.size:
-        ys, xs = _centred(xs, ys, (cu - bx0, cv - by0), radius)
-    ys = ys + by0; xs = xs + bx0
+    return _point_of(xs + bx0, ys + by0, x0, y0, kind, tip_offset, outline)
+
+
+def _point_of(xs: np.ndarray, ys: np.ndarray, x0: int, y0: int, kind: str, tip_offset: float,
+              outline: list | None) -> tuple[float, float]:
+    """The paw point (frame px) of the paw's pixels (xs, ys, crop px): their centroid or their tip."""
     if kind == "centre":
         return float(xs.mean() + x0), float(ys.mean() + y0)
     if outline is not None:
         outline.append((xs + x0, ys + y0))
     u, v = outline_bottom(xs, ys, tip_offset)
     return u + x0, v + y0
-
-
-def _paw_region(blob: np.ndarray, pixels: np.ndarray, on_k: np.ndarray) -> np.ndarray:
-    """The paw's own pixels: the 4-connected region of paw-coloured ``pixels`` that holds most of the
-    superpixel blob's paw-coloured pixels (most of k's first). Pixel by pixel, not superpixel by superpixel:
-    a superpixel of the paw's shaded end, whose mean is too dark to be a candidate, still holds paw
-    pixels, and a blob cut to candidate superpixels lost that end (the tip pulled toward the light)."""
-    cut = blob & pixels
-    if cut.sum() < 4:
-        return blob
-    _, parts = cv2.connectedComponents(pixels.astype(np.uint8), connectivity=4)
-    n = int(parts.max()) + 1
-    score = np.bincount(parts[cut & on_k], minlength=n) * (int(cut.sum()) + 1) + np.bincount(parts[cut], minlength=n)
-    score[0] = 0
-    return parts == int(np.argmax(score))
-
-
-def _centred(xs: np.ndarray, ys: np.ndarray, start: tuple[float, float], radius: float
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """The blob's pixels (ys, xs) within 0.6 ``radius`` of the paw's centre, found from ``start`` (the chosen
-    superpixel, maybe at one end of the paw) by moving a disc of ``radius`` to the centroid of the pixels
-    inside it (mean shift, a few steps): the pixels of the paw alone, centred on it, however far from its
-    centre the superpixel lay and however short the learned length (the disc holds the whole paw when the
-    length is at least half the paw's; a cut around the superpixel alone dropped the paw's far end)."""
-    c = np.asarray(start, float)
-    for _ in range(RECENTRE_STEPS):
-        inside = np.hypot(xs - c[0], ys - c[1]) <= radius
-        if not inside.any():
-            break
-        nc = np.array([xs[inside].mean(), ys[inside].mean()])
-        done = np.hypot(*(nc - c)) < 0.25
-        c = nc
-        if done:
-            break
-    near = np.hypot(xs - c[0], ys - c[1]) <= 0.6 * radius
-    return (ys[near], xs[near]) if near.sum() >= 4 else (ys, xs)
 
 
 def outline_bottom(xs: np.ndarray, ys: np.ndarray, tip_offset: float) -> tuple[float, float]:
