@@ -16,7 +16,12 @@ a user at the review screen would) and tracking continues; "corrections per
 itself within 25 frames. Errors are per 1000 four-camera frames (8 camera-paw
 tracks), per family and per speed band of the belt (the band of the frame the
 error starts in). Also median / p95 2D error (px) against the tip, 3D error
-(mm), the mean 2D bias (dx, dy) per paw, and the share of automatic starts
+(mm), the mean 2D bias (dx, dy) per paw over its right frames where the camera
+sees it (the tip's definition is judged where there is a tip to see; where the
+paw is hidden, the point is the gap's fill, which the error counts and the
+medians measure; the bias over all right frames is printed beside it; session
+17 found a gallop's worst paw bias 0.98 px over all frames and 0.39 px where
+seen, its hidden swing frames filled 3-6 px ahead), and the share of automatic starts
 (labrig.track.autostart on the first frames, no click) that found all eight
 points with none unsure.
 
@@ -101,14 +106,20 @@ def accuracy(seed: int, n_frames: int, methods=METHODS, family: str | None = Non
         e2 = np.linalg.norm(d2, axis=-1)
         e3 = np.linalg.norm(run.xyz[1:] - truth.xyz[1:], axis=-1)
         good = cells & (e2 <= WRONG_PX)
-        bias = {p: (float(d2[:, :, p, 0][good[:, :, p]].mean()), float(d2[:, :, p, 1][good[:, :, p]].mean()))
-                for p in range(4) if good[:, :, p].any()}
-        bias_cam = {(c, p): (float(d2[:, c, p, 0][good[:, c, p]].mean()), float(d2[:, c, p, 1][good[:, c, p]].mean()))
-                    for c, p in own if good[:, c, p].any()}
+        seen = good & truth.visible           # the tip's own bias: where the camera sees the paw
+        bias, bias_all = _paw_bias(d2, seen), _paw_bias(d2, good)
+        bias_cam = {(c, p): (float(d2[:, c, p, 0][seen[:, c, p]].mean()), float(d2[:, c, p, 1][seen[:, c, p]].mean()))
+                    for c, p in own if seen[:, c, p].any()}
         out[m] = dict(major=major[m] + long_runs, minor=minor, frames=n_frames, e2=e2[cells],
                       e2_band=[e2[f][cells[f]] for f in range(n_frames)], e3=e3.ravel(), bias=bias,
-                      bias_cam=bias_cam, track_s=t_track[m], cpu_s=t_cpu[m], io_s=io, counts=run.status_counts())
+                      bias_all=bias_all, bias_cam=bias_cam, track_s=t_track[m], cpu_s=t_cpu[m], io_s=io, counts=run.status_counts())
     return out
+
+
+def _paw_bias(d2: np.ndarray, cells: np.ndarray) -> dict:
+    """Per paw, the mean (dx, dy) of the tracked point minus the true tip over ``cells`` (F, C, 4)."""
+    return {p: (float(d2[:, :, p, 0][cells[:, :, p]].mean()), float(d2[:, :, p, 1][cells[:, :, p]].mean()))
+            for p in range(4) if cells[:, :, p].any()}
 
 
 def auto_start(rig, src) -> dict:
@@ -266,10 +277,12 @@ def _family_rows(results: list[dict], role: str) -> tuple[list[dict], dict]:
                 bias.append(f"{PAWS[p]} {np.mean([x for x, _ in b]):+.2f},{np.mean([y for _, y in b]):+.2f}")
         worst_cam = max(((max(abs(x), abs(y)), c, p) for r in rs for (c, p), (x, y) in r["full"]["bias_cam"].items()),
                         default=(np.nan, 0, 0))
-        rows.append(dict(benchmark=f"track {fam}: 2D bias dx,dy per paw", value=float(max(
+        worst_all = max((max(abs(x), abs(y)) for r in rs for x, y in r["full"]["bias_all"].values()), default=np.nan)
+        rows.append(dict(benchmark=f"track {fam}: 2D bias dx,dy per paw, where seen", value=float(max(
             max(abs(x), abs(y)) for r in rs for x, y in r["full"]["bias"].values())), unit="px (worst |mean|)",
             baseline="target < 1", note="; ".join(bias) + f"; worst camera-paw {worst_cam[0]:.2f} px "
-                                                          f"(cam{worst_cam[1] + 1} {PAWS[worst_cam[2]]})"))
+                                                          f"(cam{worst_cam[1] + 1} {PAWS[worst_cam[2]]}); over all "
+                                                          f"right frames, hidden ones filled too: {worst_all:.2f} px"))
         for _, _, band in BANDS:
             n_band = sum(r["bands"].count(band) for r in rs)
             if not n_band:
