@@ -64,7 +64,8 @@ def choose_pair(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, score_a: A
                 other_min_mm: float = 8.0, w_res: float = 1.0, w_dir: float = 0.5,
                 pred_tol_mm: float = 10.0, w_pred: float = 1.0, exclude: Sequence = (),
                 exclude_mm: float = 0.0, z_range: tuple[float, float] = (-np.inf, np.inf),
-                lateral: tuple[float, float] | None = None) -> PairChoice | None:
+                lateral: tuple[float, float] | None = None,
+                lateral_other: float | None = None) -> PairChoice | None:
     """Best (i, j) among the top candidates of the two cameras of one side.
 
     L2: (2, 11) DLT of the pair; cand_a/b: (n, 2) candidate points; score_a/b:
@@ -77,6 +78,8 @@ def choose_pair(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, score_a: A
     above it is the nose, an ear or the body seen at the wrong depth, below it a ghost.
     ``lateral``: (y_ref, tol) mm; a pair whose world Y is farther than tol from y_ref is
     not this paw (a wrong match at the wrong depth, or the other side's paw).
+    ``lateral_other``: the world Y reference (mm) of the other side's paw of the same girdle; a pair
+    nearer it than ``lateral``'s reference is that paw's, not this one's (see :func:`nearer_other_side`).
     """
     na, nb = len(cand_a), len(cand_b)
     if na == 0 or nb == 0:
@@ -102,6 +105,8 @@ def choose_pair(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, score_a: A
     taken |= (xyz[..., 2] < z_range[0]) | (xyz[..., 2] > z_range[1])
     if lateral is not None:
         taken |= ~(np.abs(xyz[..., 1] - lateral[0]) <= lateral[1])
+        if lateral_other is not None:
+            taken |= nearer_other_side(xyz[..., 1], lateral[0], lateral_other)
     for x in exclude:
         if x is not None and np.all(np.isfinite(x)):
             taken |= np.linalg.norm(xyz - x, axis=-1) < exclude_mm
@@ -120,6 +125,23 @@ def choose_pair(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, score_a: A
     if not np.isfinite(cost[i, j]) or res[i, j] > res_max:
         return None
     return PairChoice(i, j, xyz[i, j], float(res[i, j]), float(cost[i, j]), bool(type3.any()))
+
+
+def nearer_other_side(y: ArrayLike, y_own: float, y_other: float) -> np.ndarray:
+    """True where a world Y (mm) is nearer the other side's paw's lateral reference than the paw's own.
+
+    The two front paws of a gallop are only 10-12 mm apart laterally (their references, tuning
+    agouti-green-gallop seeds 1, 2 and brown-grey-gallop seed 1), less than twice the lateral tolerance, and
+    in the swing both move to within 2-3 mm of each other: a camera pair of one side sees the far front paw
+    next to the near one and its two blobs reconstruct consistently (residual 0.03-0.1 px) at the far paw's
+    own point, inside the near paw's tolerance. Traced on agouti-green-gallop seed 1, frames 180-181: the
+    left front paw took the right front paw's tip, 7 mm from its own reference and 5 mm from the right's;
+    seed 2, frame 98: the right front pair at Y -15.1 (reference -23.5, left's -10.9). In those trials the
+    true front paws stayed on their own side of the midline between the references (by 0.4-1.0 mm at the
+    closest), and no correct front pair was nearer the other reference (closest: 0.5 mm inside its own).
+    """
+    y = np.asarray(y, float)
+    return np.abs(y - y_other) < np.abs(y - y_own)
 
 
 def placed_elsewhere(L2: np.ndarray, cand_a: ArrayLike, cand_b: ArrayLike, z_range: tuple[float, float],

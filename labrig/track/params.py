@@ -110,6 +110,12 @@ class TrackParams:
     # the 3D filter run away along the ray, or take the other side's paw. None: off.
     lateral_tol_mm: float | None = 10.0
     lateral_alpha: float = 0.05
+    # full: a pair nearer the lateral reference of the other side's paw of the same girdle than its own is that
+    # paw's, not taken (labrig.track.collisions.nearer_other_side: a gallop's front paws are 10-12 mm apart).
+    # Tuning, 9 families, seeds 1, 2, 200 frames, minor errors off -> on: 48 -> 34 (brown-green-trot 9 -> 5,
+    # white-grey-fast 12 -> 9, black-grey-blur 4 -> 1, brown-blue-blur 6 -> 3, brown-dark-trot 3 -> 2,
+    # agouti-green-gallop 8 -> 8 (seed 1 5 -> 4, seed 2 3 -> 4), the others unchanged); corrections 2 -> 2
+    lateral_sides: bool = True
     exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
     order_margin_mm: float | None = 15.0   # a hind paw is never more than this ahead of its front paw (nor a front

@@ -158,7 +158,19 @@ class SideResolver(StateView):
                                res_tol=params.res_tol, res_max=params.res_max,
                                other_min_mm=params.type3_other_mm, pred_tol_mm=params.pred_tol_mm,
                                exclude=exclude, exclude_mm=params.exclusive_mm,
-                               z_range=params.z_range, lateral=self.lateral.gate(paw))
+                               z_range=params.z_range, lateral=self.lateral.gate(paw),
+                               lateral_other=self._other_reference(paw))
+
+    def _other_reference(self, paw: int) -> float | None:
+        """The lateral reference of the other side's paw of ``paw``'s girdle, for the pair gate (params.lateral_sides;
+        None when off or unknown)."""
+        if not self.params.lateral_sides or self.lateral.gate(paw) is None:
+            return None
+        name = PAWS[paw]
+        other = next(q for q in range(4) if paw_is_front(PAWS[q]) == paw_is_front(name)
+                     and paw_side(PAWS[q]) != paw_side(name))
+        g = self.lateral.gate(other)
+        return None if g is None else g[0]
 
     # -- resolving one paw of a side (3D) ------------------------------------------------------------
     def _resolve3d(self, n: int, cams: list[int], paw: int, cands: dict, centre: dict, ctx: PawContext,
