@@ -49,6 +49,8 @@ WIN_MARGIN = 0.05           # find_ball: another fit replaces the first when 5% 
 RESTART_AT = 0.15           # find_ball: a Hough start this share of the radius from the guess: fitted from both
 SIZE_SUPPORT = 0.3          # ball_size_at: support of the chosen outline relative to the best (a ball's
                             # dim rim behind its lit cap: 0.38-0.6 of the cap's)
+ALL_ROUND_INLIERS = 0.95    # Ball.all_round: share of rays on the outline ...
+ALL_ROUND_GAP_DEG = 12.0    # ... and its largest gap between them (two rays missing at >= 23 px radius)
 
 
 @dataclasses.dataclass
@@ -61,6 +63,13 @@ class Ball:
     strength: float           # median edge strength on the outline (grey levels per px)
     roundness: float = 1.0    # share of rays whose edge is within max(0.5 px, outline_verdict.ROUND_TOL) of it
     by_model: bool = False    # the centre is a lit-ball model's of known radius (finding._look), not the outline's
+
+    @property
+    def all_round(self) -> bool:
+        """The outline's rays agree all round: at least ALL_ROUND_INLIERS of them on it and no gap
+        over ALL_ROUND_GAP_DEG (nothing hides or merges with any part of the rim). A ball under
+        ~6 px radius (24 rays, 15 degrees apart) never is."""
+        return self.status == "ok" and self.inliers >= ALL_ROUND_INLIERS and self.gap_deg <= ALL_ROUND_GAP_DEG
 
 
 def as_float_rgb(image: np.ndarray) -> np.ndarray:

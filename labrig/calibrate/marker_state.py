@@ -26,17 +26,20 @@ BALL_STATUSES = ("found", "marked+snapped")
 class Markers:
     """The per-marker state of one camera: uv (M, 2) px, NaN = unknown; radius (M,) px of the
     ball found, NaN where none; status (M,) the finder's word for each; by_model (M,) bool, set
-    where the centre is the lit-ball model's (labrig.calibrate.shading), not the outline's."""
+    where the centre is the lit-ball model's (labrig.calibrate.shading), not the outline's;
+    all_round (M,) bool, set where the ball's outline was found all round
+    (labrig.calibrate.ball_finder.Ball.all_round)."""
 
     uv: np.ndarray
     radius: np.ndarray
     status: list[str]
     by_model: np.ndarray
+    all_round: np.ndarray
 
     @classmethod
     def unknown(cls, n: int, status: str = "no ball found") -> Markers:
         """n markers, none known yet."""
-        return cls(np.full((n, 2), np.nan), np.full(n, np.nan), [status] * n, np.zeros(n, bool))
+        return cls(np.full((n, 2), np.nan), np.full(n, np.nan), [status] * n, np.zeros(n, bool), np.zeros(n, bool))
 
     def __len__(self) -> int:
         return len(self.status)
@@ -66,16 +69,19 @@ class Markers:
         return others
 
     def set_found(self, m: int, ball, status: str) -> None:
-        """Marker m is the ball found (a labrig.calibrate.ball_finder result: centre, radius, by_model)."""
+        """Marker m is the ball found (a labrig.calibrate.ball_finder result: centre, radius, by_model, all_round)."""
         self.uv[m], self.radius[m], self.status[m], self.by_model[m] = ball.centre, ball.radius, status, ball.by_model
+        self.all_round[m] = ball.all_round
 
     def set_clicked(self, m: int, click) -> None:
         """Seed m stays where it was clicked ("marked"): no ball, so no radius and no model's centre."""
         self.uv[m], self.radius[m], self.status[m], self.by_model[m] = click, np.nan, "marked", False
+        self.all_round[m] = False
 
     def drop(self, m: int, status: str) -> None:
         """Marker m is not used, for the reason status: its position and radius are unknown."""
         self.uv[m], self.radius[m], self.status[m], self.by_model[m] = np.nan, np.nan, status, False
+        self.all_round[m] = False
 
     def settle(self) -> None:
         """After a step that set uv only (leave-one-out's rejection): an unknown marker has no radius
@@ -83,3 +89,4 @@ class Markers:
         unknown = ~self.known()
         self.radius[unknown] = np.nan
         self.by_model[unknown] = False
+        self.all_round[unknown] = False

@@ -23,8 +23,10 @@ the model's centre is the finder's bias for this ball's light, blur and size, an
 off the found centre. The model's own centre is not used: the background around a real ball
 (columns, studs) moves it more than the bias it corrects (tuning scenes 1, 4, 8), while the
 bias it predicts depends on the shading and blur, which the ball's inside pins down.
-labrig.calibrate.finding takes the median offset of a camera's balls off all of them (the
-bias is the camera's: its balls share the light; one ball's misfit stays out). A ball with
+labrig.calibrate.finding takes the median offset of a camera's balls off them (the bias is
+mostly the camera's: its balls share the light; one ball's misfit stays out), and a ball's own
+offset off a ball whose outline was found all round and whose model fits it (the background
+behind a ball changes its bias: finding._take_off_shading). A ball with
 little shading gets none (MIN_SHADING). Tuning scenes 1, 2, 4, 6-8: centre bias 0.03-0.09 px
 -> <= 0.02 px; reprojection of the true markers 0.051 -> 0.040 px median (ratio to the fit on
 the true 2D positions + the same noise 1.27 -> 1.04).
@@ -52,6 +54,7 @@ class ShadedFit:
     light: np.ndarray       # (3,) unit, image frame (x right, y down, z away from the camera)
     rms: float              # grey levels, weighted
     ok: bool
+    contrast: float = float("nan")   # grey levels: the model's ball (half shaded) against its background
 
 
 def _light(theta: float, phi: float) -> np.ndarray:
@@ -167,13 +170,15 @@ def shading_offset(image_f: np.ndarray, centre, radius: float, blur0: float = 0.
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
     coef = mod.coef(q)
     shade, flat = np.linalg.norm(coef[1]), np.linalg.norm(coef[0] - coef[2])
+    contrast = float(np.linalg.norm(coef[0] + 0.5 * coef[1] - coef[2]))
     if shade < MIN_SHADING * (shade + flat):         # an evenly lit (or flat-coloured) ball: no bias to take off
-        return ShadedFit(np.zeros(2), float(q[2]), float(np.exp(q[3])), _light(q[4], q[5]), rms, False)
+        return ShadedFit(np.zeros(2), float(q[2]), float(np.exp(q[3])), _light(q[4], q[5]), rms, False, contrast)
     model = mod.render(q, coef)
     b = find_ball(model, lc, r0, max(1.5, 0.3 * r0), radius_sd=0.12)
     offset = b.centre - q[:2]
     ok = bool(b.status == "ok" and np.linalg.norm(offset) <= MAX_OFFSET * max(1.0, 0.1 * r0))
-    return ShadedFit(offset if ok else np.zeros(2), float(q[2]), float(np.exp(q[3])), _light(q[4], q[5]), rms, ok)
+    return ShadedFit(offset if ok else np.zeros(2), float(q[2]), float(np.exp(q[3])), _light(q[4], q[5]), rms, ok,
+                     contrast)
 
 
 @dataclasses.dataclass

@@ -123,7 +123,7 @@ def _check_one_seed(m, seed_status, offset, rng_seed, missing=(), moved=None):
     uv[m] = true[m] + offset
     status = ["found"] * 25
     status[m] = seed_status
-    mk = Markers(uv, np.full(25, 5.0), status, np.zeros(25, bool))
+    mk = Markers(uv, np.full(25, 5.0), status, np.zeros(25, bool), np.zeros(25, bool))
     _check_snapped(as_float_rgb(img), obj, mk, diam, (img.shape[1], img.shape[0]))
     return true, mk.uv, mk.status
 

@@ -46,7 +46,7 @@ def test_a_seed_at_the_edge_of_a_distorting_lens_is_kept():
     status = ["found" if t["full"][m] else "occluded" for m in range(25)]
     for m in ids:
         status[m] = "marked+snapped"
-    mk = Markers(uv, 0.5 * t["diameter_px"] * t["full"], status, np.zeros(25, bool))
+    mk = Markers(uv, 0.5 * t["diameter_px"] * t["full"], status, np.zeros(25, bool), np.zeros(25, bool))
     finding._check_snapped(as_float_rgb(sc.render(3)), obj, mk,
                            np.full(25, sc.ball_diameter), (sc.width, sc.height), ("marked+snapped",))
     assert status[23] == "marked+snapped" and np.linalg.norm(uv[23] - t["uv"][23]) < 0.3
