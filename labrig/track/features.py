@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from numba import njit
 
 from labrig.errors import TrackingError
-from labrig.track.paw_region import recentred
+from labrig.track.paw_region import edge_centre_u, recentred
 
 HUE_PERIOD = 180.0
 _COS = np.cos(np.arange(180) * (2 * np.pi / 180.0))
@@ -148,12 +148,19 @@ def eq3_features(st: SuperpixelStats, ref0: ArrayLike, prev: ArrayLike, corner: 
 
 RECENTRE_REACH = 1.6      # recentre: the blob is looked at this many paw lengths around the chosen superpixel
 RECENTRE_STEPS = 6        # ... and the disc moved at most this many times
+EDGE_REACH = 3            # edge_centre_u: the paw's and the background's colours from this many px past the band
+EDGE_CONTRAST = 30.0      # ... and a blend weighed only where they differ by at least this (RGB distance)
+EDGE_MAX_SHIFT = 1.0      # ... and the weighted column taken only within this many px of the plain one: a 1-px band's
+                          # blends move a paw's centroid by well under that; a larger shift is a region whose colours
+                          # are not a paw and its background (the demo's trial, agouti-grey-walk seed 1, frame 82: cam2's
+                          # hidden hind paw's candidate moved 5 px and the paw was lost, tests/track/test_merged_paws.py)
 
 
 def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int, *, hue_tol: float = 12.0,
               radius: float = 30.0, kind: str = "tip", red_tol: float = 40.0, pixels: np.ndarray | None = None,
               tip_offset: float = 0.5, member: np.ndarray | None = None,
-              recentre: bool = False, outline: list | None = None) -> tuple[float, float]:
+              recentre: bool = False, outline: list | None = None, rgb: np.ndarray | None = None,
+              edge_band: int = 0) -> tuple[float, float]:
     """The paw's point (u, v) from the blob around superpixel k.
 
     The blob is the 4-connected region, containing superpixel k, of superpixels
@@ -173,6 +180,10 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
     paw's centre found by a mean shift from k (compiled:
     :func:`labrig.track.paw_region.recentred`, which says why).
 
+    ``rgb`` (the crop) and ``edge_band`` > 0, with ``recentre`` and kind 'tip': the tip's column is the
+    paw's centroid column with the pixels within ``edge_band`` px of its outline weighted by how much of
+    them is paw (:func:`labrig.track.paw_region.edge_centre_u`, which says why).
+
     ``outline`` (a diagnostic, benchmarks/blur_tip.py): with kind 'tip', the
     blob's pixels the tip was taken from, (xs, ys) in frame px, are appended.
     """
@@ -191,7 +202,13 @@ def paw_point(labels: np.ndarray, st: SuperpixelStats, k: int, x0: int, y0: int,
                                   pixels is not None, cu - bx0, cv - by0, float(radius), RECENTRE_STEPS)
         if not found:
             return st.point(k)
-        return _point_of(xs + bx0, ys + by0, x0, y0, kind, tip_offset, outline)
+        u, v = _point_of(xs + bx0, ys + by0, x0, y0, kind, tip_offset, outline)
+        if rgb is not None and edge_band > 0 and kind == "tip":
+            ue = edge_centre_u(np.ascontiguousarray(rgb[by0:by1, bx0:bx1], dtype=np.float64), ys, xs, edge_band,
+                               EDGE_REACH, EDGE_CONTRAST)
+            if ue >= 0 and abs(ue + bx0 + x0 - u) <= EDGE_MAX_SHIFT:
+                u = ue + bx0 + x0
+        return u, v
     mask = member[sub].astype(np.uint8)
     _, comp = cv2.connectedComponents(mask, connectivity=4)
     own = comp[sub == k]

@@ -77,6 +77,8 @@ class TrackParams:
     tip_hue_tol: float = 12.0
     tip_radius: float = 30.0
     tip_offset_px: float = 1.4         # the tip lies this far below the lowest paw-coloured pixel centre (README)
+    edge_band_px: int = 1              # learned: the tip's column weighs the paw's outline pixels within this many px
+    #                                    by their paw share (features.paw_point, paw_region.edge_centre_u; 0: off)
     tip_min_red: float = 0.3           # paw pixels: the paw's hue and at least this share of its red (shading)
     single_gate_px: float = 60.0       # one-camera detection (the other is remapped) must be this close
     coast_damping: float = 0.9         # velocity factor per frame while a paw is hidden in both cameras

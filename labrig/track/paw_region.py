@@ -136,3 +136,92 @@ def recentred(sub: np.ndarray, member: np.ndarray, k: int, pixels: np.ndarray, u
     if near.sum() >= 4:
         return ys[near].astype(np.int64), xs[near].astype(np.int64), True
     return ys.astype(np.int64), xs.astype(np.int64), True
+
+
+@njit(cache=True)
+def _border_distance(inr: np.ndarray) -> np.ndarray:
+    """(H, W) city-block distance of each pixel to the nearest pixel on the other side of the region's
+    border (1 on the border itself, either side); two chamfer passes."""
+    H, W = inr.shape
+    big = H + W + 1
+    d = np.full((H, W), big, np.int64)
+    for y in range(H):
+        for x in range(W):
+            for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                yy, xx = y + dy, x + dx
+                if 0 <= yy < H and 0 <= xx < W and inr[yy, xx] != inr[y, x]:
+                    d[y, x] = 1
+    for y in range(H):
+        for x in range(W):
+            if y > 0 and inr[y - 1, x] == inr[y, x]:
+                d[y, x] = min(d[y, x], d[y - 1, x] + 1)
+            if x > 0 and inr[y, x - 1] == inr[y, x]:
+                d[y, x] = min(d[y, x], d[y, x - 1] + 1)
+    for y in range(H - 1, -1, -1):
+        for x in range(W - 1, -1, -1):
+            if y + 1 < H and inr[y + 1, x] == inr[y, x]:
+                d[y, x] = min(d[y, x], d[y + 1, x] + 1)
+            if x + 1 < W and inr[y, x + 1] == inr[y, x]:
+                d[y, x] = min(d[y, x], d[y, x + 1] + 1)
+    return d
+
+
+@njit(cache=True)
+def edge_centre_u(rgb: np.ndarray, ys: np.ndarray, xs: np.ndarray, band: int, reach: int,
+                  min_contrast: float) -> float:
+    """The paw's centroid column with the pixels near its outline weighted by how much of them is paw.
+
+    A pixel near the paw's outline is a blend of paw and what lies beside it (over several px when the
+    paw is blurred). The colour test takes a blend with something dark (fur, a leg) as shaded paw, and a
+    blend with a bright belt as not paw, so the outline ends farther out on a dark side than on a light
+    one and the centroid moves toward the dark side (tuning brown-blue-blur s1: front paws 0.6-1.0 px
+    behind the tip in every camera, the leg behind them). Here each pixel within ``band`` px of the
+    region's border, inside or out, gets its paw share alpha = (x - bg).(p - bg) / |p - bg|^2, p and bg
+    the mean colours of the region's pixels and of the outside pixels beyond the band, within ``reach`` px
+    past it; where p and bg differ by less than ``min_contrast`` (RGB) the pixel is counted as the colour
+    test had it. Returns -1 for an empty region.
+
+    Tuning families, seeds 1-2 x 200 frames (session 17), band 0 -> 1 -> 2: minor errors 34 -> 33 -> 34,
+    corrections 2 -> 2 -> 0; brown-blue-blur s1's worst paw bias where seen 0.94 -> 0.83 -> 0.75 px and 2D
+    median 0.74 -> 0.63 -> 0.58; band 1 lowered or kept the 2D median of 17 of 18 trials (white-grey-fast s2
+    1.06 -> 1.09), band 2 raised black-grey-blur s2's 0.63 -> 0.88 (bias 0.68 -> 0.78): band 1 is the
+    default. It costs ~7% of the tracker's speed."""
+    H, W = rgb.shape[:2]
+    inr = np.zeros((H, W), np.bool_)
+    for i in range(ys.size):
+        inr[ys[i], xs[i]] = True
+    d = _border_distance(inr)
+    w = band + reach
+    sw, su = 0.0, 0.0
+    for y in range(H):
+        for x in range(W):
+            if d[y, x] > band:
+                if inr[y, x]:
+                    sw += 1.0
+                    su += x
+                continue
+            p = np.zeros(3); bg = np.zeros(3); n_p, n_b = 0, 0
+            for yy in range(max(0, y - w), min(H, y + w + 1)):
+                for xx in range(max(0, x - w), min(W, x + w + 1)):
+                    if d[yy, xx] <= band or d[yy, xx] > w:
+                        continue
+                    if inr[yy, xx]:
+                        for j in range(3):
+                            p[j] += rgb[yy, xx, j]
+                        n_p += 1
+                    else:
+                        for j in range(3):
+                            bg[j] += rgb[yy, xx, j]
+                        n_b += 1
+            a = 1.0 if inr[y, x] else 0.0
+            if n_p > 0 and n_b > 0:
+                num, den = 0.0, 0.0
+                for j in range(3):
+                    pj, bj = p[j] / n_p, bg[j] / n_b
+                    num += (rgb[y, x, j] - bj) * (pj - bj)
+                    den += (pj - bj) * (pj - bj)
+                if den >= min_contrast * min_contrast:
+                    a = min(1.0, max(0.0, num / den))
+            sw += a
+            su += a * x
+    return su / sw if sw > 0 else -1.0
