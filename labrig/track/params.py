@@ -116,8 +116,11 @@ class TrackParams:
     # paw's, not taken (labrig.track.collisions.nearer_other_side: a gallop's front paws are 10-12 mm apart).
     # Tuning, 9 families, seeds 1, 2, 200 frames, minor errors off -> on: 48 -> 34 (brown-green-trot 9 -> 5,
     # white-grey-fast 12 -> 9, black-grey-blur 4 -> 1, brown-blue-blur 6 -> 3, brown-dark-trot 3 -> 2,
-    # agouti-green-gallop 8 -> 8 (seed 1 5 -> 4, seed 2 3 -> 4), the others unchanged); corrections 2 -> 2
-    lateral_sides: bool = True
+    # agouti-green-gallop 8 -> 8 (seed 1 5 -> 4, seed 2 3 -> 4), the others unchanged); corrections 2 -> 2. Off
+    # since session 18: on the tuning gallops' seeds 3-6 it raised the minor errors 18 -> 35 (brown-grey-gallop s3
+    # 1 -> 10, agouti-green-gallop s3 0 -> 4), and the held-out benchmark's gallop had shown it first
+    # (black-dark-gallop seeds 107-110 minor 29 -> 55 with session 17's two changes; README)
+    lateral_sides: bool = False
     exclusive_mm: float = 5.0          # two paws' chosen 3D points closer than this: the worse fit yields
     swap_margin_mm: float = 15.0
     order_margin_mm: float | None = 15.0   # a hind paw is never more than this ahead of its front paw (nor a front
