@@ -25,8 +25,19 @@ def sim_factory(n_frames: int = 40, prerender: int | None = None):
     from labrig.sim.rig import SimRig
 
     def factory(config):
-        return open_rig(config, sim_source=SimRig(seed=0, n_frames=n_frames, width=W, height=H), prerender=prerender)
+        rig = open_rig(config, sim_source=SimRig(seed=0, n_frames=n_frames, width=W, height=H), prerender=prerender)
+        plain = rig.recorder
+        rig.recorder = lambda **kw: plain(**{"stall_timeout_s": SIM_STALL_S, **kw})   # type: ignore[method-assign]
+        return rig
     return factory
+
+
+SIM_STALL_S = 5.0
+"""The TUI tests' recorder stall timeout. The simulated cameras' threads share the test process's GIL with
+the TUI and the pilot; a camera silent for 0.5 s (the 250 Hz default) is a fault at a rig, but in a CI run
+it was the test process: a 3000-frame trial of test_record_safety ended "camera cam1 stopped delivering
+frames: none for 0.5 s after pulse 213" on an idle machine, in the full suite only (session 18). No TUI test
+judges a stall; tests/acquire judge the stall detection with their own timeouts."""
 
 
 async def wait_for(pilot, cond, timeout: float = 60.0, what: str = "condition"):
