@@ -99,7 +99,7 @@ def detect(crop_fn: CropFn, center: ArrayLike, ref0: Sequence[float], prev: Sequ
     radius = appearance.length(cam) if appearance is not None else params.tip_radius
     kw = dict(hue_tol=params.tip_hue_tol, radius=radius, kind=params.paw_point, tip_offset=params.tip_offset_px,
               member=member, recentre=appearance is not None, outline=outlines,
-              rgb=rgb if appearance is not None else None, edge_band=params.edge_band_px)
+              rgb=rgb, edge_band=params.edge_band_px)
     uv = np.array([_split_tip(labels, st, int(k), x0, y0, pixels, _near(avoid, st, int(k), radius), kw)
                    for k in best])
     colour = np.column_stack([st.g[best], st.h[best], st.r[best]])

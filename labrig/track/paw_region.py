@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 from numba import njit
 
@@ -138,35 +139,6 @@ def recentred(sub: np.ndarray, member: np.ndarray, k: int, pixels: np.ndarray, u
     return ys.astype(np.int64), xs.astype(np.int64), True
 
 
-@njit(cache=True)
-def _border_distance(inr: np.ndarray) -> np.ndarray:
-    """(H, W) city-block distance of each pixel to the nearest pixel on the other side of the region's
-    border (1 on the border itself, either side); two chamfer passes."""
-    H, W = inr.shape
-    big = H + W + 1
-    d = np.full((H, W), big, np.int64)
-    for y in range(H):
-        for x in range(W):
-            for dy, dx in ((-1, 0), (1, 0), (0, -1), (0, 1)):
-                yy, xx = y + dy, x + dx
-                if 0 <= yy < H and 0 <= xx < W and inr[yy, xx] != inr[y, x]:
-                    d[y, x] = 1
-    for y in range(H):
-        for x in range(W):
-            if y > 0 and inr[y - 1, x] == inr[y, x]:
-                d[y, x] = min(d[y, x], d[y - 1, x] + 1)
-            if x > 0 and inr[y, x - 1] == inr[y, x]:
-                d[y, x] = min(d[y, x], d[y, x - 1] + 1)
-    for y in range(H - 1, -1, -1):
-        for x in range(W - 1, -1, -1):
-            if y + 1 < H and inr[y + 1, x] == inr[y, x]:
-                d[y, x] = min(d[y, x], d[y + 1, x] + 1)
-            if x + 1 < W and inr[y, x + 1] == inr[y, x]:
-                d[y, x] = min(d[y, x], d[y, x + 1] + 1)
-    return d
-
-
-@njit(cache=True)
 def edge_centre_u(rgb: np.ndarray, ys: np.ndarray, xs: np.ndarray, band: int, reach: int,
                   min_contrast: float) -> float:
     """The paw's centroid column with the pixels near its outline weighted by how much of them is paw.
@@ -186,11 +158,19 @@ def edge_centre_u(rgb: np.ndarray, ys: np.ndarray, xs: np.ndarray, band: int, re
     median 0.74 -> 0.63 -> 0.58; band 1 lowered or kept the 2D median of 17 of 18 trials (white-grey-fast s2
     1.06 -> 1.09), band 2 raised black-grey-blur s2's 0.63 -> 0.88 (bias 0.68 -> 0.78): band 1 is the
     default. It costs ~7% of the tracker's speed."""
+    inr = np.zeros(rgb.shape[:2], np.uint8)
+    inr[ys, xs] = 1
+    # each pixel's city-block distance to the other side of the region's border (1 on the border, either side)
+    d = np.where(inr > 0, cv2.distanceTransform(inr, cv2.DIST_L1, 3),
+                 cv2.distanceTransform(1 - inr, cv2.DIST_L1, 3)).astype(np.int64)
+    return _edge_centre(rgb, inr > 0, d, band, reach, min_contrast)
+
+
+@njit(cache=True)
+def _edge_centre(rgb: np.ndarray, inr: np.ndarray, d: np.ndarray, band: int, reach: int,
+                 min_contrast: float) -> float:
+    """edge_centre_u's weighted centroid column, given the region ``inr`` and the border distance ``d``."""
     H, W = rgb.shape[:2]
-    inr = np.zeros((H, W), np.bool_)
-    for i in range(ys.size):
-        inr[ys[i], xs[i]] = True
-    d = _border_distance(inr)
     w = band + reach
     sw, su = 0.0, 0.0
     for y in range(H):
