@@ -51,15 +51,27 @@ def report(box, port: str, n_pulses: int, clock_samples: int = 3) -> tuple[int |
             box.sample_clock()
     except DeviceError:
         pass
+    hs = getattr(box, "host_stop", None)
+    at_bottom = bool(hs is not None and hs.final_count is not None and hs.at_bottom)
     settings = {"port": str(port), "version": getattr(box, "version", None),
                 "extensions": getattr(box, "extensions", None), "rate_hz": float(box.rate_hz),
                 "prescaler": getattr(box, "prescaler", None), "icr1": getattr(box, "icr1", None),
                 "first_pulse_count": getattr(box, "first_pulse_count", None), "n_pulses": n_pulses,
                 "pulses_emitted": emitted, "pulses_emitted_total": total,
                 "extra_pulses": None if total is None else max(0, total - n_pulses),
+                # the host's S2 read TCNT1 = 0: D9 may have been high (a pulse the box never counts)
+                "uncounted_pulse_possible": at_bottom,
                 "stop": "firmware (exactly N)" if getattr(box, "extensions", 0) else "host (S2 at pulse N)",
                 "emulated": getattr(box, "emulator", None) is not None}
     return emitted, settings
+
+
+def emitted_at_most(settings: dict) -> int | None:
+    """The most electrical pulses the box can have sent: its count, plus the one it may not count."""
+    total = settings.get("pulses_emitted_total")
+    if total is None:
+        return None
+    return int(total) + (1 if settings.get("uncounted_pulse_possible") else 0)
 
 
 def extra_pulse_warnings(settings: dict) -> list[str]:

@@ -306,7 +306,11 @@ class Recorder:
                 store_rgb, store_raw, disk, times) -> TrialSummary:
         emitted, settings = boxcheck.report(self.box, self.config.triggerbox.port, n_frames)
         cams, warnings = [], list(state.warnings) + boxcheck.extra_pulse_warnings(settings)
-        if not settings.get("extra_pulses"):
+        if settings.get("uncounted_pulse_possible") and state.after_last:
+            warnings.append(f"the triggerbox was stopped as pulse {n_frames} rose (TCNT1 read 0): that pulse, which "
+                            f"the box does not count, reached the cameras; pulses 0..{n_frames - 1} are kept in "
+                            f"every camera, its frames are not stored")
+        elif not settings.get("extra_pulses"):
             warnings += state.after_last
         for i, (c, b, m) in enumerate(zip(self.cameras, buffers, mappers)):
             try:
@@ -316,7 +320,7 @@ class Recorder:
             got = np.flatnonzero(b.written)        # what is on disk is what the trial has
             # a trial ended by a fault loses frames in flight: its counts are not compared with the box's
             timing, checks, mismatch = cross_check(c.name, m, b, counters,
-                                                   None if state.reason else settings.get("pulses_emitted_total"))
+                                                   None if state.reason else boxcheck.emitted_at_most(settings))
             warnings += checks
             cams.append(CameraSummary(c.name, n_frames, int(b.written.sum()), [int(k) for k in b.missing()],
                                       counters, [e.to_dict() for e in m.events] + [timing],

@@ -33,6 +33,9 @@ class HostStop:
         self.box, self.target = box, int(target)
         self.final_count: int | None = None
         self.restarts = 0                      # S2 that came too early (then S1 again)
+        # the final stop read TCNT1 = 0: either in the low gap (simavr reads 0 from a stopped timer) or
+        # exactly at BOTTOM, where D9 has just risen and one more pulse reached the cameras uncounted
+        self.at_bottom = False
         self._first: tuple[float, float] | None = None    # (pulse phase, host time) of the first reply
         self.error: BaseException | None = None
         self._cancel = threading.Event()
@@ -92,6 +95,7 @@ class HostStop:
                 # stopped in the low gap: done. (TCNT1 = 0 is read as low: simavr reads 0 from a stopped
                 # timer; on silicon stopping exactly at BOTTOM is 1 tick in ICR1 + 1.)
                 if count >= stop_at and (tcnt > p.OCR1A or tcnt == 0):
+                    self.at_bottom = tcnt == 0
                     self.final_count = count
                     if count > self.target:
                         logger.info("host stop: %d extra pulse(s) after pulse count %d", count - self.target,

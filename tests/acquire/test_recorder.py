@@ -317,6 +317,36 @@ def test_straw_lab_box_records_with_host_stop(make_rig):
     assert box.emulator.count >= N + 1 and not box.emulator.running
 
 
+def test_straw_lab_box_stopped_exactly_at_bottom(make_rig):
+    """S2 landing on the tick where TCNT1 wraps to 0: D9 has just risen, so one more pulse reached the
+    cameras than the box counts. The host stop reads TCNT1 = 0 (which simavr also reads in the low gap);
+    the trial is complete, every camera keeps pulses 0..N-1, and the uncounted pulse is said, not called
+    a stray edge (a CI run met this by chance: camera counted N + 1, box N)."""
+    from labrig.triggerbox.client import TriggerBox
+    box = TriggerBox.open("sim", flavor="strawlab", boot_delay=0.0, clock_interval=None)
+    em = box.emulator
+    plain_stop = em._stop
+
+    def stop_at_bottom():            # the trial's S2: run the timer on to its next BOTTOM, then stop there
+        if em.running and em.count >= N + box.first_pulse_count:
+            wrap, cmp_ = em._next_events(em._seg_done)
+            if cmp_ is None or wrap < cmp_:
+                em.advance(em._seg_t + wrap / em._f_tick())
+        plain_stop()
+    em._stop = stop_at_bottom
+    rig = make_rig(box=box)
+    s = rig.recorder().record(meta(), N)
+    assert em.level == 1 and em.tcnt == 0, (em.level, em.tcnt)
+    assert s.complete, s.reason
+    assert [c.received for c in s.cameras] == [N, N] and all(c.error == "" for c in s.cameras), \
+        [c.error for c in s.cameras]
+    assert any("does not count, reached the cameras" in w for w in s.warnings), s.warnings
+    assert not any("stray" in w for w in s.warnings), s.warnings
+    with open_trial(s.path) as r:
+        assert np.array_equal(frame_values(r, 0), expected(0, range(N)))
+        assert r.triggerbox_settings["uncounted_pulse_possible"] is True
+
+
 def test_straw_lab_box_extra_pulses_are_recorded_not_stored(make_rig, monkeypatch):
     """A late host S2 (here forced 6 ms late: > one period at 250 Hz) lets extra pulses out: every camera
     keeps exactly pulses 0..N-1, the extra ones are in the summary, and nothing is called a stray edge."""
