@@ -147,6 +147,18 @@ class TrackParams:
     # full: a side's choice is judged against the other side's paws where they were resolved at this frame (seen
     # in a camera), not their predictions (labrig.track.resolve; session 10)
     rivals_resolved: bool = True
+    # full: a paw in stance whose point slips off the belt's line (a mate's blob run into it) is held where the
+    # belt carried it, for at most this many frames in a row (labrig.track.stance; resolve.SideResolver._stance_hold;
+    # session 19). Tuning 9 families x seeds 1-2 x 200 frames, off -> on: minor errors 47 -> 29, corrections 2 -> 2,
+    # no trial worse; 6 fast or blurred families x seeds 3-4 x 300: minor 253 -> 206, corrections 78 -> 93 (three
+    # trials that cascade: brown-blue-blur s4 4 -> 14, white-grey-fast s3 33 -> 46, s4 17 -> 12). 0: off
+    stance_hold_frames: int = 8
+    stance_frames: int = 4             # ... stance: this many frames seen, lateral and height within 1 mm
+    stance_slip_mm: float = 2.0        # ... a point farther than this off the line (any axis) slips
+    stance_lift_mm: float = 1.5        # ... unless it rose this much above it (a lift-off)
+    stance_rise_mm: float = 0.3        # ... or this much while ahead of the line (a lift-off stops going back)
+    stance_mate_mm: float = 20.0       # ... and only with its mate this near (a blob that can run into it)
+    stance_agree_px: float = 3.0       # ... a camera whose point projects this near the held position keeps it
     # full: a paw hidden in both cameras is predicted, in each camera, where it was one stride before (plus the
     # drift) when that camera's track of it over the last hidden_stride_history frames repeats with a period
     # within this many px (labrig.track.stride), else by the stride template; None: the template only (session 10)

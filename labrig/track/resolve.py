@@ -33,6 +33,7 @@ from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior
 from labrig.track.shared_blob import settle_shared_blob
+from labrig.track.stance import slips, stance_line
 
 S = STATUS
 Colour = tuple[float, float, float]          # (green, hue, red) means of a paw's superpixel
@@ -61,6 +62,7 @@ class TrackState:
     coasting: dict[int, int]             # frames a paw has been seen in neither camera
     last_colour: dict[Key, Colour]       # a paw's colour at its latest detection
     lateral: LateralPrior
+    held: dict[int, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(range(4), 0))  # stance holds
 
 
 class StateView:
@@ -184,6 +186,10 @@ class SideResolver(StateView):
             xyz = self._take_pair(n, cams, paw, cands, choice) if choice is not None else \
                 self._take_one_view(n, cams, paw, cands, centre, ctx)
             if xyz is not None:
+                held = self._stance_hold(n, cams, paw, xyz, ctx.rest[0])
+                if held is not None:
+                    xyz, choice = held, None
+            if xyz is not None:
                 if self.searching(paw) and self.params.recover_widen > 1.0:   # found again: restart its filter
                     self.filter3d[paw].seed(xyz)
                     self.run.events.append(dict(frame=n, camera="", kind="recovered", paws=[PAWS[paw]],
@@ -201,6 +207,39 @@ class SideResolver(StateView):
             if cands[cam, paw] is None and (cam, paw) not in fixed:
                 self.run.status[n, cam, paw] = S["missing_frame"]
                 self.run.xy[n, cam, paw] = np.nan
+
+    def _stance_hold(self, n: int, cams: list[int], paw: int, xyz: np.ndarray, mate: np.ndarray) -> np.ndarray | None:
+        """Where the belt carried a paw in stance, when frame n's point slipped off that line with its mate
+        near (another blob run into it: labrig.track.stance); None: the point stands. The cameras whose
+        point does not project within ``stance_agree_px`` of the held position take that position (status
+        predicted; gaps are filled later by labrig.track.gaps), for at most ``stance_hold_frames`` in a row."""
+        params = self.params
+        k = params.stance_frames
+        if not params.stance_hold_frames or self.method != "full" or n < k:
+            return None
+        if self.state.held[paw] >= params.stance_hold_frames:
+            self.state.held[paw] = 0
+            return None
+        seen = np.isin(self.run.status[n - k:n][:, cams, paw], (S["detected"], S["corrected"])).any(axis=1)
+        line = stance_line(self.run.xyz[n - k:n, paw]) if seen.all() else None
+        near_mate = line is not None and mate is not None and bool(np.all(np.isfinite(mate))) and \
+            float(np.linalg.norm(np.asarray(mate, float) - line)) <= params.stance_mate_mm
+        d = np.asarray(xyz, float) - line if line is not None else None
+        if line is None or d is None or not near_mate or \
+                not slips(d, params.stance_slip_mm, params.stance_lift_mm, params.stance_rise_mm):
+            self.state.held[paw] = 0
+            return None
+        self.state.held[paw] += 1
+        for cam in cams:
+            uv = project(self.coefs[cam], line)
+            if self.run.status[n, cam, paw] == S["detected"] and \
+                    float(np.hypot(*(self.run.xy[n, cam, paw] - uv))) <= params.stance_agree_px:
+                continue
+            self.run.xy[n, cam, paw] = uv
+            self.run.status[n, cam, paw] = S["predicted"]
+        self.run.events.append(dict(frame=n, camera="", kind="stance_hold", paws=[PAWS[paw]],
+                                    detail={"slip_mm": [round(float(v), 2) for v in d]}))
+        return line
 
     def _take_given(self, n: int, cams: list[int], paw: int, cands: dict, fixed: dict,
                     pred: np.ndarray) -> np.ndarray:
