@@ -9,7 +9,8 @@ other marker's position and apparent size (ball diameter from the object
 file, else estimated from the seeds); each prediction is searched for in a
 window scaled to it (labrig.calibrate.ball_finder.find_ball: outline fit, not an
 intensity centroid; where the outline is smaller than predicted, a lit cap, the
-model of the lit ball of labrig.calibrate.shading); the camera is refitted with what was found and the
+model of the lit ball of labrig.calibrate.shading; labrig.calibrate.shading_bias takes the outline's
+shading bias off); the camera is refitted with what was found and the
 rest is predicted again, until nothing more is added. Leave-one-out rejects found
 markers the others do not support (a ball taken for its neighbour), before the seeds
 are checked and at the end; through a distorting lens both use the DLT + k1 (lenscam).
@@ -36,7 +37,8 @@ from labrig.calibrate.lenscam import projector
 from labrig.calibrate.marker_state import Markers
 from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
-from labrig.calibrate.shading import fit_lit_ball, shading_offset
+from labrig.calibrate.shading import fit_lit_ball
+from labrig.calibrate.shading_bias import take_off_shading
 from labrig.geometry.dlt import project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt
 from labrig.errors import CalibrationError
@@ -280,46 +282,6 @@ def _grow_round(img, obj, mk: Markers, diam, d_seeds, doubt, image_size) -> int:
     return added
 
 
-OWN_MISFIT = 0.5
-"""A ball's own shading offset needs its model to fit within this share of the ball's contrast (grey
-levels RMS): a ball the model does not explain (tuning scene 4 cam 1: partly hidden but its outline all
-round, misfit 0.85 of the contrast, its own offset 0.7 px wrong) gets the camera's."""
-
-
-OWN_APART = 0.15
-"""... and to lie this far (px) from the camera's median: closer, it is the models' own scatter (all-round
-balls of tuning scenes 1, 2, 4, 6, 7 and 8-9 at 40-45 px: 0.02-0.04 px median, 90% within 0.09 px; taken
-as it was, it cost 3 of scene 8's 4 cameras at 40 px ~0.003 px and scene 1 cam 0 0.025 -> 0.033 px)."""
-
-
-def _take_off_shading(img: np.ndarray, mk: Markers, outline: np.ndarray) -> None:
-    """Each outline centre less the outline finder's shading bias (labrig.calibrate.shading.shading_offset).
-
-    The bias is mostly the camera's (its balls share the light), so a ball gets the median of the
-    balls' offsets, which keeps one ball's model misfit (a column behind it, a hard-edged render,
-    a part hidden) out. But it is also the ball's background's: tuning scene 3 (blue balls lit from
-    behind, 23-30 px), cams 0 and 3: a thin lit crescent on one rim; where the ball stands in front of
-    the blue background the crescent's outer edge is faint and the outline takes its inner edge, the
-    centre 0.5-1 px toward the dark side; in front of a black column the rim is clear and there is no
-    bias. The camera's median (0.04 px) missed 9 whole balls by 0.5-1 px; each ball's own model
-    predicted its offset to 0.05-0.2 px. So a ball whose outline was found all round (Ball.all_round:
-    nothing hides or merges with its rim, where the model has the whole ball) and whose model fits it
-    (OWN_MISFIT) gets its own offset (tuning scenes 1-4, 6-7, 8-9 at 40-45 px and 3, 6 with the lens:
-    whole balls > 0.4 px off 51 -> 42, true-marker RMS of scene 3's cams 0.38/0.19/0.10/0.20 ->
-    0.25/0.16/0.10/0.14 px; at 6-8 px, where balls never qualify, own offsets were worse as often as
-    better)."""
-    idx = np.flatnonzero(outline)
-    fits = [shading_offset(img, mk.uv[m], mk.radius[m]) for m in idx]
-    offsets = np.array([f.offset for f in fits if f.ok])
-    if len(offsets) < MIN_MARKERS:
-        return
-    camera = np.median(offsets, axis=0)
-    for m, f in zip(idx, fits):
-        own = (f.ok and mk.all_round[m] and f.rms <= OWN_MISFIT * f.contrast
-               and np.linalg.norm(f.offset - camera) > OWN_APART)
-        mk.uv[m] -= f.offset if own else camera
-
-
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
                         ball_diameter: np.ndarray | float | None = None, max_rounds: int = 12,
                         loo_reject: bool = True, shaded: bool = True):
@@ -385,7 +347,7 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
     balls = mk.balls()
     outline = balls & ~mk.by_model             # a lit-ball model's centre has no outline bias to take off
     if shaded and outline.sum() >= MIN_MARKERS:
-        _take_off_shading(img, mk, outline)
+        take_off_shading(img, mk, outline)
     if balls.any():
         mk.uv[balls] -= sphere_offset(_camera(obj, mk.uv, (W, H)), obj, diam)[balls]
     # 3. leave-one-out: a found ball the others do not support is dropped (seeds stay, flagged)

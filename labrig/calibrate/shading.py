@@ -26,7 +26,7 @@ bias it predicts depends on the shading and blur, which the ball's inside pins d
 labrig.calibrate.finding takes the median offset of a camera's balls off them (the bias is
 mostly the camera's: its balls share the light; one ball's misfit stays out), and a ball's own
 offset off a ball whose outline was found all round and whose model fits it (the background
-behind a ball changes its bias: finding._take_off_shading). A ball with
+behind a ball changes its bias: shading_bias.take_off_shading). A ball with
 little shading gets none (MIN_SHADING). Tuning scenes 1, 2, 4, 6-8: centre bias 0.03-0.09 px
 -> <= 0.02 px; reprojection of the true markers 0.051 -> 0.040 px median (ratio to the fit on
 the true 2D positions + the same noise 1.27 -> 1.04).

@@ -1,10 +1,10 @@
 """The shading bias taken off found centres: the camera's, or a ball's own where its background makes it.
 
-labrig.calibrate.finding._take_off_shading: a ball whose outline was found all round and whose
+labrig.calibrate.shading_bias.take_off_shading: a ball whose outline was found all round and whose
 shading model fits it gets its own model's offset; every other ball the median of the camera's."""
 import numpy as np
 
-from labrig.calibrate import finding
+from labrig.calibrate import shading_bias
 from labrig.calibrate.ball_finder import Ball
 from labrig.calibrate.marker_state import Markers
 from labrig.calibrate.shading import ShadedFit
@@ -28,14 +28,14 @@ def test_all_round_balls_whose_model_fits_get_their_own_offset(monkeypatch):
         off, rms = own.get(m, (np.array([0.05, 0.0]), 2.0))
         return ShadedFit(off, r, 0.8, np.array([0.0, 0.0, -1.0]), rms, True, 50.0)
 
-    monkeypatch.setattr(finding, "shading_offset", fake)
+    monkeypatch.setattr(shading_bias, "shading_offset", fake)
     mk = Markers.unknown(n)
     for m in range(n):
         b = _ball(all_round=m != 1)
         b.centre = np.array([float(m), 100.0])
         mk.set_found(m, b, "found")
     assert mk.all_round.tolist() == [m != 1 for m in range(n)]
-    finding._take_off_shading(np.zeros((4, 4, 3), np.float32), mk, mk.balls())
+    shading_bias.take_off_shading(np.zeros((4, 4, 3), np.float32), mk, mk.balls())
     shift = np.c_[np.arange(n), np.full(n, 100.0)] - mk.uv
     np.testing.assert_allclose(shift[0], [0.8, -0.2])
     np.testing.assert_allclose(shift[1:], np.tile([0.05, 0.0], (n - 1, 1)))

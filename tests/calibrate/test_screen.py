@@ -66,7 +66,7 @@ def test_guidance_map_predictions_one_id_per_ball_unname_under_cursor(cfg):  # n
 def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path, monkeypatch):  # noqa: F811
     import functools
 
-    from labrig.calibrate import finding, service
+    from labrig.calibrate import service, shading_bias
     from labrig.calibrate.shading import ShadedFit
     from labrig.sim.lego import BALL_RADIUS
     # the screen's gates, not the lens model, the ball-size estimate or the shading correction:
@@ -74,7 +74,7 @@ def test_gates_before_accepting_override_stored_and_rig_toml(cfg, tmp_path, monk
     # test's 17 s; their own tests are in test_distortion.py and test_finding.py)
     monkeypatch.setattr(service, "calibrate_images", functools.partial(
         service.calibrate_images, distortion=False, ball_diameter=2 * BALL_RADIUS))
-    monkeypatch.setattr(finding, "shading_offset", lambda img, c, r: ShadedFit(
+    monkeypatch.setattr(shading_bias, "shading_offset", lambda img, c, r: ShadedFit(
         np.zeros(2), r, 0.0, np.array([0.0, 0.0, -1.0]), 0.0, False))
     toml = tmp_path / "rig.toml"
     toml.write_text('data_dir = "%s"\n' % cfg.data_dir)
