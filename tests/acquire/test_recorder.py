@@ -330,8 +330,8 @@ def test_straw_lab_box_stopped_exactly_at_bottom(make_rig):
     def stop_at_bottom():            # the trial's S2: run the timer on to its next BOTTOM, then stop there
         if em.running and em.count >= N + box.first_pulse_count:
             wrap, cmp_ = em._next_events(em._seg_done)
-            if cmp_ is None or wrap < cmp_:
-                em.advance(em._seg_t + wrap / em._f_tick())
+            if cmp_ is None or wrap < cmp_:      # half a tick past BOTTOM: the float time lands on its tick
+                em.advance(em._seg_t + (wrap + 0.5) / em._f_tick())
         plain_stop()
     em._stop = stop_at_bottom
     rig = make_rig(box=box)
