@@ -51,8 +51,7 @@ def report(box, port: str, n_pulses: int, clock_samples: int = 3) -> tuple[int |
             box.sample_clock()
     except DeviceError:
         pass
-    hs = getattr(box, "host_stop", None)
-    at_bottom = bool(hs is not None and hs.final_count is not None and hs.at_bottom)
+    at_bottom = bool(getattr(getattr(box, "host_stop", None), "at_bottom", False))   # set by a finished stop only
     settings = {"port": str(port), "version": getattr(box, "version", None),
                 "extensions": getattr(box, "extensions", None), "rate_hz": float(box.rate_hz),
                 "prescaler": getattr(box, "prescaler", None), "icr1": getattr(box, "icr1", None),

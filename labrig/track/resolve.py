@@ -29,6 +29,7 @@ from labrig.geometry.dlt import project
 from labrig.store.tracks import STATUS, TrackingRun
 from labrig.track import collisions as col
 from labrig.track.detect import EMPTY, Candidates
+from labrig.track.gaps import SEEN
 from labrig.track.kalman import KalmanCV
 from labrig.track.params import TrackParams
 from labrig.track.priors import LateralPrior
@@ -220,13 +221,13 @@ class SideResolver(StateView):
         if self.state.held[paw] >= params.stance_hold_frames:
             self.state.held[paw] = 0
             return None
-        seen = np.isin(self.run.status[n - k:n][:, cams, paw], (S["detected"], S["corrected"])).any(axis=1)
+        seen = np.isin(self.run.status[n - k:n][:, cams, paw], SEEN).any(axis=1)
         line = stance_line(self.run.xyz[n - k:n, paw]) if seen.all() else None
-        near_mate = line is not None and mate is not None and bool(np.all(np.isfinite(mate))) and \
-            float(np.linalg.norm(np.asarray(mate, float) - line)) <= params.stance_mate_mm
-        d = np.asarray(xyz, float) - line if line is not None else None
-        if line is None or d is None or not near_mate or \
-                not slips(d, params.stance_slip_mm, params.stance_lift_mm, params.stance_rise_mm):
+        d = None if line is None else np.asarray(xyz, float) - line
+        mate_near = line is not None and mate is not None and bool(np.all(np.isfinite(mate))) \
+            and float(np.linalg.norm(np.asarray(mate, float) - line)) <= params.stance_mate_mm
+        if line is None or d is None or not mate_near \
+                or not slips(d, params.stance_slip_mm, params.stance_lift_mm, params.stance_rise_mm):
             self.state.held[paw] = 0
             return None
         self.state.held[paw] += 1
