@@ -62,7 +62,7 @@ class Ball:
     gap_deg: float            # largest angular gap between outline rays
     strength: float           # median edge strength on the outline (grey levels per px)
     roundness: float = 1.0    # share of rays whose edge is within max(0.5 px, outline_verdict.ROUND_TOL) of it
-    by_model: bool = False    # the centre is a lit-ball model's of known radius (finding._look), not the outline's
+    by_model: bool = False    # the centre is a lit-ball model's (labrig.calibrate.look.look), not the outline's
 
     @property
     def all_round(self) -> bool:

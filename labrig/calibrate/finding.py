@@ -7,11 +7,12 @@ names them finds none of those (issue 15). Here the camera model does the
 finding: the seed markers (clicked, >= 6) fit a camera; it predicts every
 other marker's position and apparent size (ball diameter from the object
 file, else estimated from the seeds); each prediction is searched for in a
-window scaled to it (labrig.calibrate.ball_finder.find_ball: outline fit, not an
+window scaled to it (labrig.calibrate.look; labrig.calibrate.ball_finder.find_ball: outline fit, not an
 intensity centroid; where the outline is smaller than predicted, a lit cap, the
 model of the lit ball of labrig.calibrate.shading; labrig.calibrate.shading_bias takes the outline's
 shading bias off); the camera is refitted with what was found and the
-rest is predicted again, until nothing more is added. Leave-one-out rejects found
+rest is predicted again, until nothing more is added (where the markers found then fit their camera
+badly, the search is made again with the unsnapped clicks left out of it). Leave-one-out rejects found
 markers the others do not support (a ball taken for its neighbour), before the seeds
 are checked and at the end; through a distorting lens both use the DLT + k1 (lenscam).
 
@@ -26,18 +27,19 @@ a lit-ball model placed the centre) is one labrig.calibrate.marker_state.Markers
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
 
 import numpy as np
 
 from labrig.calibrate.apparent import px_per_mm, sphere_offset
-from labrig.calibrate.ball_finder import as_float_rgb, ball_sizes_at, find_ball
+from labrig.calibrate.ball_finder import as_float_rgb
 from labrig.calibrate.lenscam import projector
+from labrig.calibrate.look import look as _look
+from labrig.calibrate.look import size_ok as _size_ok
 from labrig.calibrate.marker_state import Markers
 from labrig.calibrate.outliers import reject_unsupported
 from labrig.calibrate.seedcam import pinhole_from_seeds
-from labrig.calibrate.shading import fit_lit_ball
+from labrig.calibrate.seeds import check_seeds, seed_diameter
 from labrig.calibrate.shading_bias import take_off_shading
 from labrig.geometry.dlt import project
 from labrig.geometry.fit import MIN_MARKERS, fit_dlt
@@ -47,57 +49,8 @@ logger = logging.getLogger(__name__)
 
 PINHOLE_BELOW = 12
 """Below this many known markers predictions come from a 7-parameter pinhole fit."""
-RADIUS_TOL = 0.10
-"""A found outline must be within 10% of the predicted radius: a partly hidden ball's
-outline fit is smaller or larger (tuning scenes 10-15: at 8% 94% of whole balls pass, 2% of them
-off by > 1 px; 41% of partly hidden ones are rejected; 5% rejects 9% of whole balls)."""
-RADIUS_TOL_PX = 0.8
-"""... or within 0.8 px: a 6-8 px ball's blurred outline is measured to +-0.5 px (at 10% tuning scenes
-5 and 13 lost about half their balls, found at 0.8-0.9 of the predicted radius); from 16 px on, 10% rules."""
 TOO_FAR = "too far from its prediction"
 UNFOUND = ("outside image", "occluded", "no ball found", TOO_FAR, "rejected by leave-one-out")
-
-
-def _size_ok(found: float, predicted: float) -> bool:
-    """A found outline's radius agrees with the predicted one (RADIUS_TOL, RADIUS_TOL_PX)."""
-    return abs(found - predicted) <= max(RADIUS_TOL * predicted, RADIUS_TOL_PX)
-
-
-MODEL_RMS = 0.08
-"""A lit-ball model fit is a ball when its misfit (grey levels RMS) is below 8% of the ball's contrast."""
-MODEL_BELOW = 0.92
-"""The model is tried where the outline found is smaller than 0.92 of the predicted radius (lit caps:
-0.7-0.87 of it; half of all balls are a little smaller than predicted, and the model costs ~0.2 s)."""
-MODEL_GROW = 1.3
-"""The lit-ball model's radius may be up to 1.3x the predicted one (the prediction itself rests on outlines)."""
-MODEL_MOVE = 0.12
-"""The model's centre replaces the outline's when they are more than 0.12 (predicted) radius apart (a lit cap's
-centre is 0.2-0.5 radius off the ball's; on evenly lit balls the two agree within ~0.05 radius)."""
-
-
-def _look(img: np.ndarray, p, r: float, search: float):
-    """The ball of radius about r near p: the outline fit, and where that finds an outline smaller
-    than predicted, the model of the lit, blurred ball (labrig.calibrate.shading.fit_lit_ball).
-
-    A ball lit from one side in dim light on a dark column shows a lit cap: a round outline
-    smaller than the ball, with a strong edge at the terminator, off the ball's centre toward
-    the light (tuning scene 1735: 0.7-0.86 of the radius, 1-2.5 px off at 7 and 12 px). At 12 px
-    the radius check rejected it; at 7 px the size from the seeds was itself 0.83-0.92 of the
-    ball and the caps passed, 1.6-2.5 px off. A circle of the known radius through the dim rim
-    was still ~1.6 px off at 7 px; the model has the cap and the ball's dim rest, and put the
-    same balls 0.02-0.3 px from their centres."""
-    b = find_ball(img, p, r, search, radius_sd=0.12)
-    if b.status != "ok" or b.radius >= MODEL_BELOW * r or np.linalg.norm(b.centre - p) > search + 0.5 * r:
-        return b
-    f = fit_lit_ball(img, p, r, span=max(search, 1.5), grow=MODEL_GROW)
-    if np.linalg.norm(f.centre - b.centre) <= MODEL_MOVE * r:
-        return b                                  # the model agrees with the outline
-    if f.ok and f.rms <= MODEL_RMS * f.contrast:
-        return dataclasses.replace(b, centre=f.centre, radius=f.radius, by_model=True)
-    # a small outline the model does not explain either (low-contrast balls: tuning scene 3 at 7 px,
-    # misfit 10-30% of the contrast, the model's centre 1-2.5 px off): the outline, as before; not
-    # using them lost 20% of the balls of two cameras
-    return b
 
 
 def _camera(obj, uv, image_size):
@@ -115,60 +68,6 @@ SNAP_MIN_PX, SNAP_RADII, SNAP_TOL_PX = 3.0, 0.4, 0.75
 
 SIZE_DRIFT = 0.10
 """The size from the balls found may differ from the seeds' by this share at most."""
-SIZE_AGREE = 0.12
-"""Two seeds' outlines are the same size when their diameters (mm) are within 12%."""
-
-
-def seed_diameter(img: np.ndarray, seeds: np.ndarray, scale: np.ndarray) -> float:
-    """The ball diameter (mm) the seeds agree on, NaN when no seed shows a ball.
-
-    Each seed offers its round outlines (labrig.calibrate.ball_finder.ball_sizes_at), in mm by the
-    seeds' camera's local scale, and votes for the largest of them: a lit cap is offered inside
-    its ball, never larger (the stud under a small ball is not round and seldom offered). The
-    size most seeds vote for is the ball's, the largest on a tie; the median of those votes is
-    the estimate. (Counting every offer instead, the caps won wherever some seeds saw only the
-    cap: tuning scene 1735 at 12 and 7 px, 0.57-0.64 of the diameter; 1717 and 13 at 7 px.)"""
-    votes = []
-    for m in np.flatnonzero(np.all(np.isfinite(seeds), axis=1)):
-        offers = [2.0 * b.radius / scale[m] for _, b in ball_sizes_at(img, seeds[m])]
-        if offers:
-            votes.append(max(offers))
-    if not votes:
-        return float("nan")
-    d = np.array(votes)
-    near = np.abs(np.log(d[:, None] / d[None])) <= np.log1p(SIZE_AGREE)          # (n, n)
-    support = near.sum(axis=1)
-    best = max(np.flatnonzero(support == support.max()), key=lambda i: d[i])
-    return float(np.median(d[near[best]]))
-
-
-SEED_TOL_PX = 2.0
-"""A snapped seed more than this far from where the other seeds' camera puts it, and farther than
-its click, is a snap to a neighbour (tuning scene 5 at 6 px, cam 2: a click 3.7 px off snapped to
-the ball 5.9 px away, and the camera from it predicted the rest 5-15 px wrong)."""
-
-
-def _check_seeds(obj, seeds, mk: Markers, image_size) -> None:
-    """Worst first, a seed that snapped away from where the other seeds put it goes back to its click."""
-    for _ in range(len(obj)):
-        snapped = mk.with_status(("marked+snapped",))
-        if mk.n_known() < MIN_MARKERS or not snapped:
-            return
-        worst, worst_err = -1, SEED_TOL_PX
-        for m in snapped:
-            others = mk.without(m)
-            try:
-                p = project(pinhole_from_seeds(obj, others, image_size), obj[m:m + 1])[0]
-            except CalibrationError:
-                continue
-            e_snap, e_click = np.linalg.norm(mk.uv[m] - p), np.linalg.norm(seeds[m] - p)
-            if e_snap > worst_err and e_snap > e_click:
-                worst, worst_err = m, e_snap
-        if worst < 0:
-            return
-        mk.set_clicked(worst, seeds[worst])
-
-
 def _check_snapped(img, obj, mk: Markers, diam, image_size, which=("marked+snapped", "marked")) -> None:
     """A seed whose ball was not found at the click, or that the camera fitted on every other
     marker does not put where it snapped (a neighbouring ball, an outline pulled by the column
@@ -197,16 +96,38 @@ def _check_snapped(img, obj, mk: Markers, diam, image_size, which=("marked+snapp
             mk.drop(m, TOO_FAR if ball else "occluded" if b.status == "occluded" else "no ball found")
 
 
-def _drop_inconsistent(obj, mk: Markers, new, r_pred, image_size, doubt) -> int:
+CLICKS_OUT_FROM = 5
+"""In the second search (RETRY_RMS_PX), once this many balls are found (seeds snapped included), the
+seeds kept at their clicks (not snapped: 1-5 px off, where a ball found is 0.1-0.3 px) are left out of
+the camera that predicts and judges the markers being found; they are looked for again once the DLT
+predicts (_grow_round). Kept in, one click 3-5 px off bent the seeds' pinhole camera at the far end of
+the object, where 3-at-a-time growth then took the neighbouring balls, each consistent with the last
+(tuning scenes at 6-7 px: 9 cam 1, 10 cams 2 and 3, 1 cam 3: markers found 3-40 px off). Not the first
+search: a camera on a few balls next to each other extrapolates worse than with the clicks around them
+(scene 2 at 6 px cam 3: 2 seeds snapped, 4 clicks, then 6 markers 5-9 px off)."""
+
+
+def _fit_uv(mk: Markers, clicks_out: bool) -> np.ndarray:
+    """The markers' positions the camera is fitted to while markers are found (CLICKS_OUT_FROM)."""
+    balls = mk.balls()
+    if not clicks_out or balls.sum() < CLICKS_OUT_FROM:
+        return mk.uv
+    uv = mk.uv.copy()
+    uv[~balls] = np.nan
+    return uv
+
+
+def _drop_inconsistent(obj, mk: Markers, new, r_pred, image_size, doubt, clicks_out: bool = False) -> int:
     """Set aside, worst first, the markers found this round that the camera refitted with
     everything does not put where they were found (a neighbouring ball found from a poor
     early prediction); they are tried again next round. Returns how many were dropped."""
     dropped = 0
     new = list(new)
     while new:
-        L = _camera(obj, mk.uv, image_size)
+        fit = _fit_uv(mk, clicks_out)
+        L = _camera(obj, fit, image_size)
         res = np.linalg.norm(project(L, obj) - mk.uv, axis=1)
-        n = mk.n_known()
+        n = int(np.all(np.isfinite(fit), axis=1).sum())
         tol = np.maximum(2.0, 0.3 * r_pred) if n < PINHOLE_BELOW else np.maximum(1.2, 0.2 * r_pred)
         worst = max(new, key=lambda m: res[m] / tol[m])
         if res[worst] <= tol[worst]:
@@ -233,10 +154,10 @@ the far end of the object 5-25 px off (tuning scenes 1 and 5 at 6 px), where a 3
 neighbouring ball."""
 
 
-def _predict(obj, mk: Markers, diam, d_seeds, image_size):
+def _predict(obj, mk: Markers, diam, d_seeds, image_size, clicks_out: bool = False):
     """(predicted uv (M, 2), predicted radius px (M,), distance px to the nearest other prediction)
     from the camera of the known markers; updates diam from the balls found (within SIZE_DRIFT)."""
-    L = _camera(obj, mk.uv, image_size)
+    L = _camera(obj, _fit_uv(mk, clicks_out), image_size)
     pred = project(L, obj)
     scale = px_per_mm(L, obj)
     if d_seeds is not None and np.isfinite(mk.radius).sum() >= MIN_MARKERS:
@@ -250,7 +171,7 @@ def _predict(obj, mk: Markers, diam, d_seeds, image_size):
     return pred, 0.5 * diam * scale, others.min(axis=1)
 
 
-def _grow_round(img, obj, mk: Markers, diam, d_seeds, doubt, image_size) -> int:
+def _grow_round(img, obj, mk: Markers, diam, d_seeds, doubt, image_size, clicks_out: bool = False) -> int:
     """One round over every marker not yet known: nearest to the known markers first, the camera
     refitted after every GROW_BATCH found; once the camera no longer needs them, clicks that did
     not snap are looked for at their prediction (a click 4.7 px off bent the camera at the far end
@@ -261,7 +182,7 @@ def _grow_round(img, obj, mk: Markers, diam, d_seeds, doubt, image_size) -> int:
     while todo:
         if "marked" in mk.status and mk.n_known() > PINHOLE_BELOW:
             _check_snapped(img, obj, mk, diam, image_size, ("marked",))
-        pred, r_pred, near = _predict(obj, mk, diam, d_seeds, image_size)
+        pred, r_pred, near = _predict(obj, mk, diam, d_seeds, image_size, clicks_out)
         known = mk.known()
         gap = np.linalg.norm(obj[todo][:, None] - obj[known][None], axis=-1).min(axis=1)
         todo = [todo[i] for i in np.argsort(gap, kind="stable")]
@@ -278,8 +199,45 @@ def _grow_round(img, obj, mk: Markers, diam, d_seeds, doubt, image_size) -> int:
                 new.append(m)
             else:
                 mk.drop(m, "occluded" if b.status == "occluded" else "no ball found")
-        added += len(new) - _drop_inconsistent(obj, mk, new, r_pred, image_size, doubt)
+        added += len(new) - _drop_inconsistent(obj, mk, new, r_pred, image_size, doubt, clicks_out)
     return added
+
+
+def _search(img, obj, mk: Markers, diam, d_seeds, image_size, max_rounds: int, loo_reject: bool,
+            clicks_out: bool) -> int:
+    """From the seeds in mk: predict, look, refit until nothing is added, then the found balls the
+    others do not support are dropped and the seeds checked again. Returns the rounds."""
+    doubt = np.zeros(len(obj), int)          # times a ball found for m did not fit the others
+    rounds = 0
+    for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
+        if _grow_round(img, obj, mk, diam, d_seeds, doubt, image_size, clicks_out) == 0:
+            break
+    if loo_reject:
+        # before the seeds are checked against the camera of the others: a ball found early from
+        # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
+        # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
+        reject_unsupported(obj, mk.uv, mk.status)
+        mk.settle()
+    _check_snapped(img, obj, mk, diam, image_size)
+    return rounds
+
+
+RETRY_RMS_PX = 0.4
+"""A search whose markers its camera fits worse than this (RMS px, _fit_rms) is searched again from the
+same seeds with the clicks left out once balls carry the camera (CLICKS_OUT_FROM), and the search its
+camera fits better (by 20%, with at most one marker fewer) is kept. Tuning scenes 1-12 at 6-8 px and 1,
+3, 4, 13, 1284, 1735 at their size: the cameras whose markers ended 3-40 px off (labels taken from
+neighbouring balls) fitted at 0.47-1.1 px; the others at 0.17 px median, 90% below 0.32 px."""
+
+
+def _fit_rms(obj, mk: Markers) -> float:
+    """RMS (px) of the camera fitted to the known markers (the DLT, with the lens's k1 where it fits
+    better: labrig.calibrate.lenscam.projector); inf when too few are known."""
+    known = mk.known()
+    if known.sum() < PINHOLE_BELOW:
+        return float("inf")
+    proj = projector(obj, mk.uv)
+    return float(np.sqrt(np.mean(np.sum((proj(obj[known]) - mk.uv[known]) ** 2, axis=1))))
 
 
 def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.ndarray,
@@ -330,20 +288,18 @@ def find_markers_scaled(image: np.ndarray, object_points: np.ndarray, seeds: np.
             mk.set_found(m, b, "marked+snapped")
         else:
             mk.set_clicked(m, seeds[m])
-    _check_seeds(obj, seeds, mk, (W, H))
-    # 2. predict, look, refit until nothing is added
-    doubt = np.zeros(M, int)          # times a ball found for m did not fit the others
-    rounds = 0
-    for rounds in range(1, max_rounds + 1):  # noqa: B007 (the count is returned)
-        if _grow_round(img, obj, mk, diam, d_seeds, doubt, (W, H)) == 0:
-            break
-    if loo_reject:
-        # before the seeds are checked against the camera of the others: a ball found early from
-        # the seeds' pinhole camera (a 7 px tolerance at 47 px) but 3.4 px off, half hidden, bent
-        # that camera and 4 of 11 well-snapped seeds were dropped (tuning scene 4 at 47 px, cam 1)
-        reject_unsupported(obj, mk.uv, mk.status)
-        mk.settle()
-    _check_snapped(img, obj, mk, diam, (W, H))
+    check_seeds(obj, seeds, mk, (W, H))
+    # 2. predict, look, refit until nothing is added; again without the clicks where that fitted badly
+    start, diam0 = mk.copy(), diam.copy()
+    rounds = _search(img, obj, mk, diam, d_seeds, (W, H), max_rounds, loo_reject, clicks_out=False)
+    rms = _fit_rms(obj, mk)
+    if RETRY_RMS_PX < rms < np.inf:          # (too few found for a DLT: the seeds' own failure, reported as it is)
+        mk2, diam2 = start, diam0
+        rounds2 = _search(img, obj, mk2, diam2, d_seeds, (W, H), max_rounds, loo_reject, clicks_out=True)
+        rms2 = _fit_rms(obj, mk2)
+        logger.info("markers fitted at %.2f px RMS; searched again without the clicks: %.2f px", rms, rms2)
+        if rms2 < 0.8 * rms and mk2.n_known() >= mk.n_known() - 1:
+            mk, diam, rounds = mk2, diam2, rounds2
     balls = mk.balls()
     outline = balls & ~mk.by_model             # a lit-ball model's centre has no outline bias to take off
     if shaded and outline.sum() >= MIN_MARKERS:

@@ -44,6 +44,10 @@ class Markers:
     def __len__(self) -> int:
         return len(self.status)
 
+    def copy(self) -> Markers:
+        """An independent copy (a second search from the same seeds)."""
+        return Markers(self.uv.copy(), self.radius.copy(), list(self.status), self.by_model.copy(), self.all_round.copy())
+
     def known(self) -> np.ndarray:
         """(M,) bool: the markers with a position (a ball found, or a seed kept at its click)."""
         return np.all(np.isfinite(self.uv), axis=1)
