@@ -32,21 +32,23 @@ TRACKED = SEEN + (STATUS["interpolated"],)
 
 
 def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap: int, gap_kinds: tuple[int, ...],
-             last: bool = False) -> list[int]:
+             last: bool = False, kept: np.ndarray | None = None) -> list[int]:
     """Fill the gaps of camera c, paw p that frame n's arrival completes (in place); the frames filled.
 
     Frame n is the one just tracked: the gap a detection at n - 1 ends is filled
     (with frame n's detection for the end velocity), and with ``last`` (the final
     frame) also the gap a detection at n ends. xy (F, C, P, 2) and status (F, C, P)
     of a run; gap_kinds: the status codes a gap may consist of (predicted, and
-    remapped if it is to be replaced too).
+    remapped if it is to be replaced too). kept (F, C, P) bool or None: frames whose point is an estimate
+    to keep (a stance hold, labrig.track.stance): never filled, and a curve starts at the last of them.
     """
     out = []
+    keep = kept[:, c, p] if kept is not None else np.zeros(len(status), bool)
     if n >= 1:
         after = xy[n, c, p].astype(float) if status[n, c, p] in SEEN else None
-        out += _fill(xy, status, n - 1, c, p, max_gap, gap_kinds, after)
+        out += _fill(xy, status, n - 1, c, p, max_gap, gap_kinds, after, keep)
     if last:
-        out += _fill(xy, status, n, c, p, max_gap, gap_kinds, None)
+        out += _fill(xy, status, n, c, p, max_gap, gap_kinds, None, keep)
     return out
 
 
@@ -68,17 +70,18 @@ def _velocity_before(xy: np.ndarray, status: np.ndarray, a: int, c: int, p: int,
 
 
 def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: int, gap_kinds: tuple[int, ...],
-          after: np.ndarray | None) -> list[int]:
-    """Fill the gap that the detection at frame e ends; ``after``: the seen point at e + 1 or None."""
+          after: np.ndarray | None, keep: np.ndarray) -> list[int]:
+    """Fill the gap that the detection at frame e ends; ``after``: the seen point at e + 1 or None; ``keep``
+    (F,) bool: the frames kept as they are (the curve starts at the last of them before e)."""
     if status[e, c, p] not in SEEN:
         return []
     k = 0
-    while k < e and status[e - 1 - k, c, p] in gap_kinds:
+    while k < e and status[e - 1 - k, c, p] in gap_kinds and not keep[e - 1 - k]:
         k += 1
         if k > max_gap:
             return []
     a = e - k - 1
-    if k == 0 or a < 0 or status[a, c, p] not in SEEN:
+    if k == 0 or a < 0 or not (status[a, c, p] in SEEN or keep[a]):
         return []
     p0, p1 = xy[a, c, p].astype(float), xy[e, c, p].astype(float)
     T = k + 1                                     # frames from one detection to the next

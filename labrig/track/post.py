@@ -31,28 +31,31 @@ def gap_kinds(params: TrackParams) -> tuple[int, ...]:
 
 
 def fill_gaps(run: TrackingRun, coefs: np.ndarray, params: TrackParams, n: int, cams: list[int],
-              paws: Iterable[int], last: bool = False) -> None:
-    """The gaps that frame n completes (``last``: also those it ends itself), for one side, and their 3D."""
+              paws: Iterable[int], last: bool = False, kept: np.ndarray | None = None) -> None:
+    """The gaps that frame n completes (``last``: also those it ends itself), for one side, and their 3D;
+    ``kept`` (F, C, P) bool: points not to fill (labrig.track.gaps.fill_gap)."""
     if params.fill_gap_frames <= 0:
         return
     kinds = gap_kinds(params)
     for paw in paws:
         filled: set[int] = set()
         for cam in cams:
-            filled.update(fill_gap(run.xy, run.status, n, cam, paw, params.fill_gap_frames, kinds, last=last))
+            filled.update(fill_gap(run.xy, run.status, n, cam, paw, params.fill_gap_frames, kinds, last=last,
+                                    kept=kept))
         reconstruct_frames(run, coefs, sorted(filled), cams, paw)
 
 
 def finish_run(run: TrackingRun, coefs: np.ndarray, params: TrackParams, sides: dict[str, tuple[list[int], list[int]]],
-               n: int, start: int) -> None:
+               n: int, start: int, kept: np.ndarray | None = None) -> None:
     """After the last tracked frame n: the last gaps, the gaps redrawn past the paw's emerging, then
     smoothing of frames from ``start`` on, then the 3D, residual and reprojection errors of the frames
     redrawn or smoothed (once per frame, from its final 2D points).
 
-    ``sides``: {side: (its two cameras, its two paws)}.
+    ``sides``: {side: (its two cameras, its two paws)}; ``kept``: points the gaps leave as they are
+    (:func:`fill_gaps`).
     """
     for cams, paws in sides.values():                  # no frame after n: the gaps n itself ends
-        fill_gaps(run, coefs, params, n, cams, paws, last=True)
+        fill_gaps(run, coefs, params, n, cams, paws, last=True, kept=kept)
     todo: list[tuple[list[int], int, set[int]]] = [(cams, paw, set()) for cams, paws in sides.values()
                                                    for paw in paws]      # each paw's frames to refresh
     if params.fill_gap_frames > 0 and params.fill_emerging > 0:

@@ -63,6 +63,7 @@ class TrackState:
     coasting: dict[int, int]             # frames a paw has been seen in neither camera
     last_colour: dict[Key, Colour]       # a paw's colour at its latest detection
     lateral: LateralPrior
+    kept: np.ndarray                     # (F, C, P) bool: points the gap filling keeps (a stance hold's)
     held: dict[int, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(range(4), 0))  # stance holds
 
 
@@ -213,7 +214,7 @@ class SideResolver(StateView):
         """Where the belt carried a paw in stance, when frame n's point slipped off that line with its mate
         near (another blob run into it: labrig.track.stance); None: the point stands. The cameras whose
         point does not project within ``stance_agree_px`` of the held position take that position (status
-        predicted; gaps are filled later by labrig.track.gaps), for at most ``stance_hold_frames`` in a row."""
+        predicted, kept as they are by the gap filling of labrig.track.gaps), for at most ``stance_hold_frames`` in a row."""
         params = self.params
         k = params.stance_frames
         if not params.stance_hold_frames or self.method != "full" or n < k:
@@ -238,6 +239,7 @@ class SideResolver(StateView):
                 continue
             self.run.xy[n, cam, paw] = uv
             self.run.status[n, cam, paw] = S["predicted"]
+            self.state.kept[n, cam, paw] = True
         self.run.events.append(dict(frame=n, camera="", kind="stance_hold", paws=[PAWS[paw]],
                                     detail={"slip_mm": [round(float(v), 2) for v in d]}))
         return line

@@ -82,7 +82,7 @@ class Tracker(StateView):
             filter3d={paw: KalmanCV(3, params.kf_process_mm, params.kf_measurement_mm) for paw in range(4)},
             filter2d={(cam, paw): KalmanCV(2, params.kf2d_process_px, params.kf2d_measurement_px)
                       for s, cams in self.pairs.items() for cam in cams for paw in self.side_paws[s]},
-            coasting=dict.fromkeys(range(4), 0), last_colour={},
+            coasting=dict.fromkeys(range(4), 0), last_colour={}, kept=np.zeros((n_frames, n_cams, 4), bool),
             lateral=LateralPrior(params.lateral_tol_mm, params.lateral_alpha, enabled=full))
         self.sides = SideResolver(params, method, self.state)   # a side's choice and resolution at a frame
         self.ref_colour: dict[Key, Colour] = {}        # the paw's colour at init
@@ -183,7 +183,7 @@ class Tracker(StateView):
             self._check_swap(n, cams, front, hind, seen_before)
             if self.method == "full":                                    # the ablations stay the paper's
                 self.guide.follow(self.run, n, cams, front, hind)
-                post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind))
+                post.fill_gaps(self.run, self.coefs, self.params, n, cams, (front, hind), kept=self.state.kept)
         self._finish_frame(n)
         if n == self._update_at and self.appearance is not None:
             self._update_appearance(n)
@@ -275,4 +275,4 @@ class Tracker(StateView):
             return
         start = max(start, self._smoothed_to)              # a second finish does not smooth twice
         self._smoothed_to = n + 1
-        post.finish_run(self.run, self.coefs, self.params, self._sides, n, start)
+        post.finish_run(self.run, self.coefs, self.params, self._sides, n, start, kept=self.state.kept)

@@ -57,7 +57,7 @@ def _resolver(rig, params):
     state = TrackState(run=TrackingRun.empty(2, 4, method="full", camera_names=rig.camera_names, labrig_version="t"),
                        coefs=rig.calibration.coefs, filter3d={p: KalmanCV(3, 3.0, 1.0) for p in range(4)},
                        filter2d={}, coasting=dict.fromkeys(range(4), 0), last_colour={},
-                       lateral=LateralPrior(10.0, 0.05, enabled=True))
+                       lateral=LateralPrior(10.0, 0.05, enabled=True), kept=np.zeros((2, 4, 4), bool))
     for paw, y in ((0, REF_FAR), (1, -24.0), (2, REF_OWN), (3, -6.0)):
         state.lateral.seed(paw, np.array([y]), y)
     return SideResolver(params, "full", state)

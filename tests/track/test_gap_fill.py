@@ -209,3 +209,21 @@ def test_detections_off_the_curve_across_its_chord_are_kept_and_the_gap_with_the
     assert redraw_emerging(xy, status, 0, 0, 1) == []
     assert np.array_equal(xy, before) and np.all(status[17:19] == d)
     assert redraw_emerging(xy.copy(), status.copy(), 0, 0, 1, max_across=None) == list(range(10, 19))  # the old rule
+
+
+def test_a_kept_point_in_a_gap_is_left_as_it_is_and_the_curve_starts_there():
+    """A stance hold's point (labrig.track.resolve.SideResolver._stance_hold) is an estimate better than the
+    gap's curve: the fill keeps it and interpolates only the frames after it."""
+    d, pr = S["detected"], S["predicted"]
+    truth = np.column_stack([10.0 * np.arange(9), np.full(9, 50.0)])
+    xy = truth.copy(); xy[4:7] = 99.0
+    xy[3] = truth[3] + [0.0, 4.0]                                            # the held point, off the chord
+    fake, run = _tracker([d, d, d, pr, pr, pr, pr, d, d], xy)
+    kept = np.zeros((9, 1, 1), bool); kept[3] = True
+    assert fill_gap(run.xy, run.status, 8, 0, 0, fake.max_gap, fake.kinds, kept=kept) == [4, 5, 6]
+    assert np.allclose(run.xy[3, 0, 0], truth[3] + [0.0, 4.0])              # kept
+    assert run.status[3, 0, 0] == pr
+    assert np.all(np.isfinite(run.xy[4:7, 0, 0])) and np.all(run.xy[4:7, 0, 0, 1] < 54.0)
+    fake, run = _tracker([d, d, d, pr, pr, pr, pr, d, d], xy)                  # without the mark: all refilled
+    assert _fill(fake, 8) == [3, 4, 5, 6]
+    assert np.allclose(run.xy[3, 0, 0], truth[3], atol=1e-6)
