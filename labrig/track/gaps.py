@@ -40,12 +40,13 @@ def fill_gap(xy: np.ndarray, status: np.ndarray, n: int, c: int, p: int, max_gap
     frame) also the gap a detection at n ends. xy (F, C, P, 2) and status (F, C, P)
     of a run; gap_kinds: the status codes a gap may consist of (predicted, and
     remapped if it is to be replaced too). kept (F, C, P) bool or None: frames whose point is an estimate
-    to keep (a stance hold, labrig.track.stance): never filled, and a curve starts at the last of them.
+    to keep (a hind paw's point remapped from a one-camera view, labrig.track.resolve): never filled, and a curve
+    may start or end at them as at a detection.
     """
     out = []
     keep = kept[:, c, p] if kept is not None else np.zeros(len(status), bool)
     if n >= 1:
-        after = xy[n, c, p].astype(float) if status[n, c, p] in SEEN else None
+        after = xy[n, c, p].astype(float) if status[n, c, p] in SEEN or keep[n] else None
         out += _fill(xy, status, n - 1, c, p, max_gap, gap_kinds, after, keep)
     if last:
         out += _fill(xy, status, n, c, p, max_gap, gap_kinds, None, keep)
@@ -71,9 +72,9 @@ def _velocity_before(xy: np.ndarray, status: np.ndarray, a: int, c: int, p: int,
 
 def _fill(xy: np.ndarray, status: np.ndarray, e: int, c: int, p: int, max_gap: int, gap_kinds: tuple[int, ...],
           after: np.ndarray | None, keep: np.ndarray) -> list[int]:
-    """Fill the gap that the detection at frame e ends; ``after``: the seen point at e + 1 or None; ``keep``
-    (F,) bool: the frames kept as they are (the curve starts at the last of them before e)."""
-    if status[e, c, p] not in SEEN:
+    """Fill the gap that the detection (or kept point) at frame e ends; ``after``: the seen point at e + 1 or
+    None; ``keep`` (F,) bool: the frames kept as they are, a curve's possible ends."""
+    if not (status[e, c, p] in SEEN or keep[e]):
         return []
     k = 0
     while k < e and status[e - 1 - k, c, p] in gap_kinds and not keep[e - 1 - k]:

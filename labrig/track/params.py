@@ -87,10 +87,24 @@ class TrackParams:
     gate_px: float = 70.0              # a detection farther than this from the prediction is not credible
     fill_gap_frames: int = 12          # a paw predicted for at most this many frames, then seen: interpolate
     fill_remapped: bool = True         # ... also the frames remapped from the pair camera (0: no filling)
+    # full: ... but a hind paw's point remapped from a one-camera view is kept (a curve's end, labrig.track.gaps):
+    # a hind paw is seen whole, and its flick hidden in one camera is where the other camera's ray puts it
+    # (tuning black-green-walk s1, frames 82-84: 5-12 px, the curve 19-36 px). Tuning 9 families x seeds 1-2 x
+    # 200, off -> on: minor errors 29 -> 27, corrections 2 -> 2 (black-green-walk and white-green-walk s1 1 -> 0).
+    # Seeds 3-4 x 300 of white-grey-fast, black-grey-blur, brown-blue-blur, brown-green-trot: corrections 95 -> 84,
+    # minor 192 -> 214, the four trials that do not cascade 26 -> 28 (session 20). For the front paws too: minor
+    # 29 -> 64 on seeds 1-2 (the gallops: a front paw's one view is often of the paw partly seen under the chest)
+    keep_remapped_hind: bool = True
     smooth_window: int = 5             # full: frames of the local quadratic over finished 2D tracks (0: off)
     max_coast: int = 25                # frames without any detection before a paw is 'lost'
     recover_after: int | None = None   # ... and before the recovery search starts (None: max_coast; 8 on
     #                                    white-grey-fast seed 1: corrections 4 -> 2, minor 21 -> 25: not adopted)
+    # ... for a hind paw (None: recover_after). 3 fixed the demo's trial (held-out agouti-grey-walk seed 1, not a
+    # benchmark seed: a hidden flick's prediction flew on and the paw coasted 25 frames; 2 major / 1 minor -> 0 / 0)
+    # and left tuning 9 families x seeds 1-2 x 200 as they were, but the fast tuning trials that cascade (seeds
+    # 3-4 x 300) took more corrections: white-grey-fast s4 27 -> 34, brown-blue-blur s4 14 -> 28, brown-green-trot
+    # s3 10 -> 22 (session 20). Off
+    recover_after_hind: int | None = None
     recover_widen: float = 2.0         # a lost paw's window (and gate) is this much wider, centred at its
     #                                    lateral reference at belt height (1: no recovery search)
     recover_ahead_mm: float | None = 30.0   # ... and, when its prediction has drifted to the wrong side of its

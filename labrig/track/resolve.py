@@ -63,7 +63,7 @@ class TrackState:
     coasting: dict[int, int]             # frames a paw has been seen in neither camera
     last_colour: dict[Key, Colour]       # a paw's colour at its latest detection
     lateral: LateralPrior
-    kept: np.ndarray                     # (F, C, P) bool: points the gap filling keeps (a stance hold's)
+    kept: np.ndarray                     # (F, C, P) bool: points the gap filling keeps (a hind paw's remapped one-camera view)
     held: dict[int, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(range(4), 0))  # stance holds
 
 
@@ -94,7 +94,10 @@ class SideResolver(StateView):
 
     def searching(self, paw: int) -> bool:
         """The paw is searched for more widely (recovery): coasting longer than recover_after."""
-        after = self.params.max_coast if self.params.recover_after is None else self.params.recover_after
+        params = self.params
+        after = params.max_coast if params.recover_after is None else params.recover_after
+        if params.recover_after_hind is not None and not paw_is_front(PAWS[paw]):
+            after = min(after, params.recover_after_hind)
         return self.coasting[paw] > after
 
     def _context(self, side: str, paw: int, front: int, hind: int, pred3: dict) -> PawContext:
@@ -214,7 +217,7 @@ class SideResolver(StateView):
         """Where the belt carried a paw in stance, when frame n's point slipped off that line with its mate
         near (another blob run into it: labrig.track.stance); None: the point stands. The cameras whose
         point does not project within ``stance_agree_px`` of the held position take that position (status
-        predicted, kept as they are by the gap filling of labrig.track.gaps), for at most ``stance_hold_frames`` in a row."""
+        predicted; gaps are filled later by labrig.track.gaps), for at most ``stance_hold_frames`` in a row."""
         params = self.params
         k = params.stance_frames
         if not params.stance_hold_frames or self.method != "full" or n < k:
@@ -239,7 +242,6 @@ class SideResolver(StateView):
                 continue
             self.run.xy[n, cam, paw] = uv
             self.run.status[n, cam, paw] = S["predicted"]
-            self.state.kept[n, cam, paw] = True
         self.run.events.append(dict(frame=n, camera="", kind="stance_hold", paws=[PAWS[paw]],
                                     detail={"slip_mm": [round(float(v), 2) for v in d]}))
         return line
@@ -292,6 +294,9 @@ class SideResolver(StateView):
         if cands[other, paw] is not None:
             self.run.xy[n, other, paw] = project(self.coefs[other], xyz)
             self.run.status[n, other, paw] = S["remapped"]
+            # a hind paw's one view is of the whole paw (it is not tucked under the body: post.redraw_side)
+            self.state.kept[n, other, paw] = self.params.keep_remapped_hind and self.method == "full" \
+                and not paw_is_front(PAWS[paw])
         return xyz
 
     def _credible_view(self, cam: int, paw: int, uv: np.ndarray, centre: dict, ctx: PawContext,

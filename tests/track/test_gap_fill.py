@@ -212,12 +212,12 @@ def test_detections_off_the_curve_across_its_chord_are_kept_and_the_gap_with_the
 
 
 def test_a_kept_point_in_a_gap_is_left_as_it_is_and_the_curve_starts_there():
-    """A stance hold's point (labrig.track.resolve.SideResolver._stance_hold) is an estimate better than the
-    gap's curve: the fill keeps it and interpolates only the frames after it."""
+    """A kept point (a hind paw's point remapped from its one-camera view, labrig.track.resolve) is an estimate
+    better than the gap's curve: the fill keeps it and interpolates only the frames after it."""
     d, pr = S["detected"], S["predicted"]
     truth = np.column_stack([10.0 * np.arange(9), np.full(9, 50.0)])
     xy = truth.copy(); xy[4:7] = 99.0
-    xy[3] = truth[3] + [0.0, 4.0]                                            # the held point, off the chord
+    xy[3] = truth[3] + [0.0, 4.0]                                            # the kept point, off the chord
     fake, run = _tracker([d, d, d, pr, pr, pr, pr, d, d], xy)
     kept = np.zeros((9, 1, 1), bool); kept[3] = True
     assert fill_gap(run.xy, run.status, 8, 0, 0, fake.max_gap, fake.kinds, kept=kept) == [4, 5, 6]
