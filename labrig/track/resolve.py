@@ -63,6 +63,7 @@ class TrackState:
     coasting: dict[int, int]             # frames a paw has been seen in neither camera
     last_colour: dict[Key, Colour]       # a paw's colour at its latest detection
     lateral: LateralPrior
+    kept: np.ndarray                     # (F, C, P) bool: points the gap filling keeps (a hind paw's remapped one-camera view)
     held: dict[int, int] = dataclasses.field(default_factory=lambda: dict.fromkeys(range(4), 0))  # stance holds
 
 
@@ -93,7 +94,10 @@ class SideResolver(StateView):
 
     def searching(self, paw: int) -> bool:
         """The paw is searched for more widely (recovery): coasting longer than recover_after."""
-        after = self.params.max_coast if self.params.recover_after is None else self.params.recover_after
+        params = self.params
+        after = params.max_coast if params.recover_after is None else params.recover_after
+        if params.recover_after_hind is not None and not paw_is_front(PAWS[paw]):
+            after = min(after, params.recover_after_hind)
         return self.coasting[paw] > after
 
     def _context(self, side: str, paw: int, front: int, hind: int, pred3: dict) -> PawContext:
@@ -290,6 +294,9 @@ class SideResolver(StateView):
         if cands[other, paw] is not None:
             self.run.xy[n, other, paw] = project(self.coefs[other], xyz)
             self.run.status[n, other, paw] = S["remapped"]
+            # a hind paw's one view is of the whole paw (it is not tucked under the body: post.redraw_side)
+            self.state.kept[n, other, paw] = self.params.keep_remapped_hind and self.method == "full" \
+                and not paw_is_front(PAWS[paw])
         return xyz
 
     def _credible_view(self, cam: int, paw: int, uv: np.ndarray, centre: dict, ctx: PawContext,
