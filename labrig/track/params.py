@@ -90,7 +90,8 @@ class TrackParams:
     # full: ... but a hind paw's point remapped from a one-camera view is kept (a curve's end, labrig.track.gaps):
     # a hind paw is seen whole, and its flick hidden in one camera is where the other camera's ray puts it
     # (tuning black-green-walk s1, frames 82-84: 5-12 px, the curve 19-36 px). Tuning 9 families x seeds 1-2 x
-    # 200, off -> on: minor errors 29 -> 27, corrections 2 -> 2 (black-green-walk and white-green-walk s1 1 -> 0).
+    # 200, off -> on: minor errors 29 -> 27, corrections 2 -> 2 (black-green-walk and white-green-walk s1 1 -> 0;
+    # measured with the stance hold's frames also kept, not merged: docs/tracking-history.md, session 20).
     # Seeds 3-4 x 300 of white-grey-fast, black-grey-blur, brown-blue-blur, brown-green-trot: corrections 95 -> 84,
     # minor 192 -> 214, the four trials that do not cascade 26 -> 28 (session 20). For the front paws too: minor
     # 29 -> 64 on seeds 1-2 (the gallops: a front paw's one view is often of the paw partly seen under the chest)

@@ -1,10 +1,11 @@
 """A hind paw that flicks while hidden in one camera keeps the other camera's view of it (issue 12, minor errors).
 
 Tuning black-green-walk seed 1, frames 81-85: the left hind paw flicks forward and up behind the body edge.
-Camera 2 loses its tip for three frames; camera 3 sees it at frames 82 and 84. The one-camera view places the
-paw on camera 3's ray and camera 2's point is remapped from it (3-12 px off the hidden tip). The gap filling
-used to replace those remapped points by the curve between camera 2's detections at 81 and 85, which knows
-nothing of the flick: 19-36 px off, a minor error. A hind paw is not tucked under the body, so its one view
+Camera 2 loses its tip for three frames; camera 3 sees it at frames 82 and 84 (the view at 82 is refused: it
+lies nearer the far front paw's projection than the paw's own prediction). At 84 the one-camera view places
+the paw on camera 3's ray and camera 2's point is remapped from it (7.5 px off the hidden tip). The gap
+filling used to replace that point by the curve between camera 2's detections at 81 and 85, which knows
+nothing of the flick: 19-36 px off, a minor error; the kept point bends the curve over 82-83 (13, 9 px). A hind paw is not tucked under the body, so its one view
 is of the whole paw, and its remapped points are now kept (params.keep_remapped_hind; the front paws' are
 not: one of theirs is often a paw partly seen, and keeping those doubled the tuning gallops' minor errors).
 """
