@@ -125,9 +125,9 @@ def test_interrupted_batch_resumes_without_half_runs(tmp_path):
     first = proc.stdout.readline()                   # one trial done, others in flight or queued
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    for _ in range(200):                             # until the killed workers are gone too
-        try:
-            os.killpg(proc.pid, 0)
+    for _ in range(500):                             # until the killed workers are gone too: killed again, as a
+        try:                                         # worker forked while the first kill landed escapes it and
+            os.killpg(proc.pid, signal.SIGKILL)      # would hold its trial's lock (a live batch, rightly skipped)
         except ProcessLookupError:
             break
         time.sleep(0.02)
