@@ -10,24 +10,13 @@ import pytest
 from labrig.calibrate.finding import find_markers_scaled
 from labrig.sim.lego_scenes import random_scene
 
+from .scenes import benchmark_seeds
+
 
 def _small(seed: int, px: float):
     sc = random_scene(seed)
     px_per_mm = float(np.median(sc.truth(0)["diameter_px"])) / sc.ball_diameter
     return dataclasses.replace(sc, ball_diameter=px / px_per_mm)
-
-
-def _benchmark_seeds(sc, cam: int, rng_seed: int):
-    """(truth, seeds (25, 2)) of camera cam as the benchmark draws them (6 whole balls, 1.5 px off)."""
-    rng = np.random.default_rng(rng_seed)
-    for c in range(cam + 1):
-        t = sc.truth(c)
-        ids = rng.choice(np.flatnonzero(t["full"]), 6, replace=False)
-        noise = rng.normal(0, 1.5, (6, 2))
-        rng.normal(0, 1, (25, 2))                       # the benchmark's baseline noise
-    seeds = np.full((25, 2), np.nan)
-    seeds[ids] = t["uv"][ids] + noise
-    return t, seeds
 
 
 def test_the_seed_camera_is_not_a_local_minimum():
@@ -39,7 +28,7 @@ def test_the_seed_camera_is_not_a_local_minimum():
     from labrig.geometry.fit import fit_pinhole_dlt
 
     sc = _small(1, 6.0)
-    t, seeds = _benchmark_seeds(sc, 2, 1)
+    t, seeds = benchmark_seeds(sc, 2, 1)
     obj, seen = sc.object_points, np.all(np.isfinite(seeds), axis=1)
 
     def off(L):
@@ -57,7 +46,7 @@ def test_the_seed_camera_is_not_a_local_minimum():
 def test_small_balls_are_found_from_poor_clicks(seed, px, cam, why):
     """The camera finds >= 95% of its whole 6-7 px balls, none more than 1.5 px off."""
     sc = _small(seed, px)
-    t, seeds = _benchmark_seeds(sc, cam, seed)
+    t, seeds = benchmark_seeds(sc, cam, seed)
     uv, _, _ = find_markers_scaled(sc.render(cam), sc.object_points, seeds, shaded=False)
     used = np.all(np.isfinite(uv), axis=1)
     err = np.linalg.norm(uv - t["uv"], axis=1)

@@ -16,22 +16,13 @@ from labrig.calibrate import finding
 from labrig.calibrate.ball_finder import Ball
 from labrig.sim.lego_scenes import random_scene
 
+from .scenes import benchmark_seeds
+
 
 def _small(seed: int, px: float):
     sc = random_scene(seed)
     px_per_mm = float(np.median(sc.truth(0)["diameter_px"])) / sc.ball_diameter
     return dataclasses.replace(sc, ball_diameter=px / px_per_mm)
-
-
-def _seeds(sc, cam: int, rng):
-    for c in range(cam + 1):
-        t = sc.truth(c)
-        ids = rng.choice(np.flatnonzero(t["full"]), 6, replace=False)
-        noise = rng.normal(0, 1.5, (6, 2))
-        rng.normal(0, 1, (25, 2))                       # the evaluation's baseline noise
-    seeds = np.full((25, 2), np.nan)
-    seeds[ids] = t["uv"][ids] + noise
-    return t, seeds
 
 
 @pytest.mark.parametrize("seed, px, cam, why", [
@@ -40,7 +31,7 @@ def _seeds(sc, cam: int, rng):
 def test_an_unsnapped_click_does_not_bend_the_search(seed, px, cam, why):
     """The camera finds >= 95% of its whole balls and none more than 1.5 px off."""
     sc = _small(seed, px)
-    t, seeds = _seeds(sc, cam, np.random.default_rng([seed, px]))
+    t, seeds = benchmark_seeds(sc, cam, [seed, px])
     uv, _, _ = finding.find_markers_scaled(sc.render(cam), sc.object_points, seeds)
     used = np.all(np.isfinite(uv), axis=1)
     err = np.linalg.norm(uv - t["uv"], axis=1)

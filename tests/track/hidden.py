@@ -51,9 +51,10 @@ def hidden_swing(family: str, seed: int, n_frames: int, paw: int, hide: int, *, 
     return HiddenSwing(rig, paw, hide, cams, lens_coefs_of(rig.calibration), run)
 
 
-def replay_start(family: str, seed: int, n_frames: int, params: dict | None = None):
+def replay_start(family: str, seed: int, n_frames: int, params: dict | None = None, finish: bool = False):
     """``SimRig(seed, n_frames, family)`` tracked (method full) from exact frame-0 tips, with no correction, as
-    benchmarks/bench_track.py starts a trial: (rig, run)."""
+    benchmarks/bench_track.py starts a trial: (rig, run); ``finish``: the run as stored (its end-of-run gap
+    filling and smoothing done)."""
     from labrig.conventions import PAWS
     from labrig.sim.rig import SimRig
     from labrig.track.pipeline import TrackingSession
@@ -65,4 +66,4 @@ def replay_start(family: str, seed: int, n_frames: int, params: dict | None = No
     ses = TrackingSession(as_source(rig), "\n".join(rows) + "\n", method="full", params=params)
     for _ in range(ses.next_frame, n_frames):
         ses.step({})
-    return rig, ses.run
+    return rig, ses.finish() if finish else ses.run

@@ -15,21 +15,12 @@ import numpy as np
 
 from labrig.store.tracks import STATUS
 
+from .hidden import replay_start
+
 
 def _track(params):
-    from labrig.conventions import PAWS
-    from labrig.sim.rig import SimRig
-    from labrig.track.pipeline import TrackingSession
-    from labrig.track.source import as_source
-    rig = SimRig(seed=1, n_frames=90, family="black-green-walk")
-    t = rig.truth
-    rows = ["camera,paw,frame,x,y"] + [f"{c + 1},{paw},0,{t.uv[0, c, p, 0]:.2f},{t.uv[0, c, p, 1]:.2f}"
-                                       for c in range(4) for p, paw in enumerate(PAWS) if paw.endswith(rig.sides[c])]
-    ses = TrackingSession(as_source(rig), "\n".join(rows) + "\n", method="full", params=params)
-    for _ in range(ses.next_frame, 90):
-        ses.step({})
-    run = ses.finish()
-    return run, np.linalg.norm(run.xy[81:86, 2, 3] - t.uv[81:86, 2, 3], axis=-1)
+    rig, run = replay_start("black-green-walk", 1, 90, params, finish=True)
+    return run, np.linalg.norm(run.xy[81:86, 2, 3] - rig.truth.uv[81:86, 2, 3], axis=-1)
 
 
 def test_a_hidden_hind_paw_flick_keeps_the_remapped_points():

@@ -14,6 +14,8 @@ import pytest
 from labrig.track.params import TrackParams
 from labrig.track.stance import slips, stance_line
 
+from .hidden import replay_start
+
 P = TrackParams()
 
 
@@ -46,19 +48,8 @@ def test_a_point_slips_off_the_line_unless_it_lifts_off(d, slipped):
 
 
 def _track_brown_green_trot_s1(params):
-    from labrig.conventions import PAWS
-    from labrig.sim.rig import SimRig
-    from labrig.track.pipeline import TrackingSession
-    from labrig.track.source import as_source
-    rig = SimRig(seed=1, n_frames=41, family="brown-green-trot")
-    t = rig.truth
-    rows = ["camera,paw,frame,x,y"] + [f"{c + 1},{paw},0,{t.uv[0, c, p, 0]:.2f},{t.uv[0, c, p, 1]:.2f}"
-                                       for c in range(4) for p, paw in enumerate(PAWS) if paw.endswith(rig.sides[c])]
-    ses = TrackingSession(as_source(rig), "\n".join(rows) + "\n", method="full", params=params)
-    for _ in range(ses.next_frame, 41):
-        ses.step({})
-    run = ses.finish()
-    return run, np.linalg.norm(run.xy[33:40, 1, 0] - t.uv[33:40, 1, 0], axis=-1)
+    rig, run = replay_start("brown-green-trot", 1, 41, params, finish=True)
+    return run, np.linalg.norm(run.xy[33:40, 1, 0] - rig.truth.uv[33:40, 1, 0], axis=-1)
 
 
 def test_the_front_paw_in_stance_keeps_its_tip_while_the_hind_paw_touches_it():
