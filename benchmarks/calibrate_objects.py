@@ -1,8 +1,9 @@
 """Calibration on objects it was not tuned on: marker finding, reprojection, paw-volume error.
 
 Held-out scenes only (labrig.sim.lego_scenes.random_scene seeds >= HELD_OUT_FROM; the
-finder's thresholds were set on seeds 1-21). Per camera: 6 seeds clicked at random
-visible markers with 1.5 px error, then labrig.calibrate.rig.find_markers.
+finder's thresholds were set on seeds below it: 1-49, 1284, 1735, also resized). Scenes
+2000-2002 by default; LABRIG_HELD_OUT_SCENES="2006-2011" (or "2000,2003") others. Per camera:
+6 seeds clicked at random visible markers with 1.5 px error, then labrig.calibrate.rig.find_markers.
 
 * found: markers used / markers wholly visible (target >= 95%); wrong = used but > 1.5 px off.
 * true RMS: the fitted camera's reprojection of the true marker positions against
@@ -18,6 +19,7 @@ visible markers with 1.5 px error, then labrig.calibrate.rig.find_markers.
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections import Counter
 
 import numpy as np
@@ -30,6 +32,10 @@ from labrig.sim.lego_scenes import HELD_OUT_FROM, random_scene
 
 GRID = np.stack(np.meshgrid(np.linspace(-90, 90, 10), np.linspace(-30, 30, 5), np.linspace(0, 40, 5)),
                 -1).reshape(-1, 3)
+
+
+def _names(ids: list[int]) -> str:
+    return f"{ids[0]}..{ids[-1]}" if ids == list(range(ids[0], ids[-1] + 1)) else ",".join(map(str, ids))
 
 
 def _rms(a, b):
@@ -93,8 +99,24 @@ def sized(scene, diameter_px: float, max_mm: float = 9.0):
     return dataclasses.replace(scene, ball_diameter=min(max_mm, diameter_px / px_per_mm))
 
 
+def scenes(quick: bool) -> list[int]:
+    """The held-out scenes: HELD_OUT_FROM.. +2 (1 with quick), or LABRIG_HELD_OUT_SCENES="2006-2011" or
+    "2000,2003" (scenes >= HELD_OUT_FROM only)."""
+    env = os.environ.get("LABRIG_HELD_OUT_SCENES", "").strip()
+    if not env:
+        return list(range(HELD_OUT_FROM, HELD_OUT_FROM + (1 if quick else 3)))
+    out: list[int] = []
+    for part in env.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    if not out or min(out) < HELD_OUT_FROM:
+        raise ValueError(f"LABRIG_HELD_OUT_SCENES={env!r}: give held-out scenes >= {HELD_OUT_FROM}")
+    return out
+
+
 def run(quick: bool) -> list[dict]:
-    n = 1 if quick else 3
+    ids = scenes(quick)
+    n = len(ids)
     rows = []
     for label, dist, models in (("distortion off", False, (True,)),
                                 ("distortion on", True, (True, False))):
@@ -102,25 +124,25 @@ def run(quick: bool) -> list[dict]:
             figs = []
             n_sc = n if not dist else max(1, n // 2 + 1)
             for k in range(n_sc):
-                sc = random_scene(HELD_OUT_FROM + k, distortion=dist)
-                rng = np.random.default_rng(k)
+                sc = random_scene(ids[k], distortion=dist)
+                rng = np.random.default_rng(ids[k] - HELD_OUT_FROM)
                 for c in range(4):
                     figs.append(_camera_figures(sc, c, rng, model))
             name = f"calibrate objects ({label}, {'model offered' if model else 'plain DLT'})"
-            rows += _rows(name, figs=figs, src=f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + n_sc - 1}, 4 cams")
+            rows += _rows(name, figs=figs, src=f"held-out scenes {_names(ids[:n_sc])}, 4 cams")
     # the same held-out scenes with the balls forced small (6-8 px) and large (~45 px): the
     # finder's claimed range; plain DLT (distortion off), 6 seeds as above
     for label, size_px in (("small balls ~7 px", lambda k: 6.0 + k), ("large balls ~45 px", lambda k: 40.0 + 5 * k)):
         figs = []
         for k in range(n):
-            sc = sized(random_scene(HELD_OUT_FROM + k), size_px(k))
-            rng = np.random.default_rng(k)
+            sc = sized(random_scene(ids[k]), size_px(k % 3))
+            rng = np.random.default_rng(ids[k] - HELD_OUT_FROM)
             for c in range(4):
                 figs.append(_camera_figures(sc, c, rng, False))
-        sizes = ", ".join(f"{np.median(sized(random_scene(HELD_OUT_FROM + k), size_px(k)).truth(0)['diameter_px']):.1f}"
+        sizes = ", ".join(f"{np.median(sized(random_scene(ids[k]), size_px(k % 3)).truth(0)['diameter_px']):.1f}"
                           for k in range(n))
         rows += _rows(f"calibrate objects ({label}, plain DLT)", figs=figs,
-                      src=f"held-out scenes {HELD_OUT_FROM}..{HELD_OUT_FROM + n - 1} resized to {sizes} px, 4 cams")
+                      src=f"held-out scenes {_names(ids)} resized to {sizes} px, 4 cams")
     return rows
 
 

@@ -47,6 +47,10 @@ OUTER_EDGE = 0.3            # ball_size_at: a ray's edge is its outermost peak o
 TIGHT_CUT = 2.5             # find_ball: the refit from a consensus circle ignores edges 2.5 tolerances off it
 WIN_MARGIN = 0.05           # find_ball: another fit replaces the first when 5% more rays (at least 3) lie on it
 RESTART_AT = 0.15           # find_ball: a Hough start this share of the radius from the guess: fitted from both
+SIZED = 0.10                # find_ball: with the radius known (radius_sd <= KNOWN_SD), a fit within 10% of it ...
+KNOWN_SD = 0.15             # ... replaces a first fit off it (also fitted from the guess then) that has ...
+SIZED_SUPPORT = 0.8         # ... at most 1.25x its edges on its circle (a round highlight, a lit cap, a
+                            # ball's dim half against a dark stud: tuning scenes 46 and 2001-like 0.75-0.86)
 SIZE_SUPPORT = 0.3          # ball_size_at: support of the chosen outline relative to the best (a ball's
                             # dim rim behind its lit cap: 0.38-0.6 of the cap's)
 ALL_ROUND_INLIERS = 0.95    # Ball.all_round: share of rays on the outline ...
@@ -142,7 +146,8 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     n_rays = int(np.clip(round(2 * np.pi * r / 1.5), 24, 96))
     s = Search(sm, r, n_rays, radius_sd, outer, g, search + 0.5 * r)
     fits = [fit_outline(s, c, r)]
-    if np.linalg.norm(c - g) > max(1.5, RESTART_AT * r):
+    off_size = radius_sd <= KNOWN_SD and fits[0] is not None and abs(fits[0].rr / r - 1.0) > SIZED
+    if np.linalg.norm(c - g) > max(1.5, RESTART_AT * r) or off_size:
         # the outline votes peaked away from the guess (a neighbour, a round stud): also fitted from the guess
         fits.append(fit_outline(s, g, r))
     for f in list(fits):
@@ -159,7 +164,14 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     # ball went to a circle along the edge of what hides it: tuning scene 4 at 50 px, cam 0)
     on = [int(on_circle(f, r).sum()) for f in found]
     k = int(np.argmax(on))
-    fit = found[k] if on[k] > on[0] + max(2, WIN_MARGIN * len(found[0].ok)) else found[0]
+    k = k if on[k] > on[0] + max(2, WIN_MARGIN * len(found[0].ok)) else 0
+    if radius_sd <= KNOWN_SD and abs(found[k].rr / r - 1.0) > SIZED:
+        sized = [i for i, f in enumerate(found) if abs(f.rr / r - 1.0) <= SIZED and on[i] >= SIZED_SUPPORT * on[k]]
+        if sized:
+            # a circle inside the ball (a round highlight, its dim half against a dark stud, a lit cap)
+            # with at most 1.25x the edges of the circle of the predicted size: the predicted size decides
+            k = max(sized, key=lambda i: on[i])
+    fit = found[k]
     noise = float(np.median(_edges(win, max(0.6, r / 6.0))[0]))
     v = judge(fit.ang, fit.ok, fit.res, fit.inl, fit.strength, fit.rr, noise)
     return Ball(fit.c + np.array([x0, y0], float), fit.rr, v.status, v.inliers, v.gap_deg, v.strength, v.roundness)

@@ -48,14 +48,23 @@ from labrig.errors import CalibrationError
 logger = logging.getLogger(__name__)
 
 PINHOLE_BELOW = 12
-"""Below this many known markers predictions come from a 7-parameter pinhole fit."""
+"""Below this many known markers the camera is the 7-parameter pinhole fit of labrig.calibrate.seedcam
+(and the found balls are judged with its looser tolerance, the seeds not checked against it)."""
+PREDICT_PINHOLE_BELOW = 16
+"""... and the markers still to be found are predicted by that pinhole until this many are known: it
+cannot bend toward a few wrong balls the way the 11-parameter DLT can. With the DLT from 12, the markers
+found near six seeds at one end of the object extrapolated the far end 5-6 px off, where growth took
+circles on the studs' edges, each bending the camera toward the next (tuning scene 28 cam 3 and scene 12
+at 8 px cam 1: true-marker RMS 3.6 and 6.3 px); from 16 both are found whole. (PINHOLE_BELOW itself at 16,
+which also keeps the looser tolerance that long, grew a camera around two swapped seeds to 19 markers at
+0.86 px RMS that passed the gates: tests/calibrate/test_screen.py.)"""
 TOO_FAR = "too far from its prediction"
 UNFOUND = ("outside image", "occluded", "no ball found", TOO_FAR, "rejected by leave-one-out")
 
 
-def _camera(obj, uv, image_size):
+def _camera(obj, uv, image_size, pinhole_below: int = PINHOLE_BELOW):
     n = int(np.all(np.isfinite(uv), axis=1).sum())
-    if n < PINHOLE_BELOW:
+    if n < pinhole_below:
         return pinhole_from_seeds(obj, uv, image_size)
     return fit_dlt(obj, uv, refine=True)
 
@@ -157,7 +166,7 @@ neighbouring ball."""
 def _predict(obj, mk: Markers, diam, d_seeds, image_size, clicks_out: bool = False):
     """(predicted uv (M, 2), predicted radius px (M,), distance px to the nearest other prediction)
     from the camera of the known markers; updates diam from the balls found (within SIZE_DRIFT)."""
-    L = _camera(obj, _fit_uv(mk, clicks_out), image_size)
+    L = _camera(obj, _fit_uv(mk, clicks_out), image_size, PREDICT_PINHOLE_BELOW)
     pred = project(L, obj)
     scale = px_per_mm(L, obj)
     if d_seeds is not None and np.isfinite(mk.radius).sum() >= MIN_MARKERS:

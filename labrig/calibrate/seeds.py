@@ -26,20 +26,27 @@ def seed_diameter(img: np.ndarray, seeds: np.ndarray, scale: np.ndarray) -> floa
     Each seed offers its round outlines (labrig.calibrate.ball_finder.ball_sizes_at), in mm by the
     seeds' camera's local scale, and votes for the largest of them: a lit cap is offered inside
     its ball, never larger (the stud under a small ball is not round and seldom offered). The
-    size most seeds vote for is the ball's, the largest on a tie; the median of those votes is
-    the estimate. (Counting every offer instead, the caps won wherever some seeds saw only the
-    cap: tuning scene 1735 at 12 and 7 px, 0.57-0.64 of the diameter; 1717 and 13 at 7 px.)"""
-    votes = []
+    size most seeds vote for is the ball's; the median of those votes is the estimate. (Counting
+    every offer instead, the caps won wherever some seeds saw only the cap: tuning scene 1735 at 12
+    and 7 px, 0.57-0.64 of the diameter; 1717 and 13 at 7 px.) On a tie, the size whose outlines are
+    the better supported (ball_sizes_at's support: edge strength x share of rays on it), then the
+    larger: at 6 px, two seeds offered only an outline 1.45x the ball, 2 px off it (the ball with its
+    stud), with a third of the support of the two seeds that voted for the ball, and the largest-wins
+    tie made every ball searched for 1.3x too large (tuning scene 3 at 6 px cam 0)."""
+    votes, strength = [], []
     for m in np.flatnonzero(np.all(np.isfinite(seeds), axis=1)):
-        offers = [2.0 * b.radius / scale[m] for _, b in ball_sizes_at(img, seeds[m])]
+        offers = [(2.0 * b.radius / scale[m], sc) for sc, b in ball_sizes_at(img, seeds[m])]
         if offers:
-            votes.append(max(offers))
+            d_m, sc_m = max(offers)
+            votes.append(d_m)
+            strength.append(sc_m)
     if not votes:
         return float("nan")
-    d = np.array(votes)
+    d, w = np.array(votes), np.array(strength)
     near = np.abs(np.log(d[:, None] / d[None])) <= np.log1p(SIZE_AGREE)          # (n, n)
     support = near.sum(axis=1)
-    best = max(np.flatnonzero(support == support.max()), key=lambda i: d[i])
+    tied = np.flatnonzero(support == support.max())
+    best = max(tied, key=lambda i: (float(w[near[i]].sum()), d[i]))
     return float(np.median(d[near[best]]))
 
 
