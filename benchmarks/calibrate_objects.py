@@ -108,7 +108,10 @@ def scenes(quick: bool) -> list[int]:
     out: list[int] = []
     for part in env.split(","):
         a, _, b = part.partition("-")
-        out += list(range(int(a), int(b or a) + 1))
+        try:
+            out += list(range(int(a), int(b or a) + 1))
+        except ValueError:
+            raise ValueError(f"LABRIG_HELD_OUT_SCENES={env!r}: {part!r} is not a scene or a range A-B") from None
     if not out or min(out) < HELD_OUT_FROM:
         raise ValueError(f"LABRIG_HELD_OUT_SCENES={env!r}: give held-out scenes >= {HELD_OUT_FROM}")
     return out

@@ -145,9 +145,13 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     sm = cv2.GaussianBlur(win, (0, 0), ray_smoothing(r) if smooth is None else smooth)
     n_rays = int(np.clip(round(2 * np.pi * r / 1.5), 24, 96))
     s = Search(sm, r, n_rays, radius_sd, outer, g, search + 0.5 * r)
+    known = radius_sd <= KNOWN_SD                  # the search's prediction: its size decides (SIZED)
+
+    def sized(f) -> bool:
+        return abs(f.rr / r - 1.0) <= SIZED
+
     fits = [fit_outline(s, c, r)]
-    off_size = radius_sd <= KNOWN_SD and fits[0] is not None and abs(fits[0].rr / r - 1.0) > SIZED
-    if np.linalg.norm(c - g) > max(1.5, RESTART_AT * r) or off_size:
+    if np.linalg.norm(c - g) > max(1.5, RESTART_AT * r) or (known and fits[0] is not None and not sized(fits[0])):
         # the outline votes peaked away from the guess (a neighbour, a round stud): also fitted from the guess
         fits.append(fit_outline(s, g, r))
     for f in list(fits):
@@ -165,12 +169,12 @@ def find_ball(image_f: np.ndarray, guess, radius: float, search: float, radius_s
     on = [int(on_circle(f, r).sum()) for f in found]
     k = int(np.argmax(on))
     k = k if on[k] > on[0] + max(2, WIN_MARGIN * len(found[0].ok)) else 0
-    if radius_sd <= KNOWN_SD and abs(found[k].rr / r - 1.0) > SIZED:
-        sized = [i for i, f in enumerate(found) if abs(f.rr / r - 1.0) <= SIZED and on[i] >= SIZED_SUPPORT * on[k]]
-        if sized:
-            # a circle inside the ball (a round highlight, its dim half against a dark stud, a lit cap)
-            # with at most 1.25x the edges of the circle of the predicted size: the predicted size decides
-            k = max(sized, key=lambda i: on[i])
+    if known and not sized(found[k]):
+        # a circle inside the ball (a round highlight, its dim half against a dark stud, a lit cap)
+        # with at most 1.25x the edges of the circle of the predicted size: the predicted size decides
+        of_size = [i for i, f in enumerate(found) if sized(f) and on[i] >= SIZED_SUPPORT * on[k]]
+        if of_size:
+            k = max(of_size, key=lambda i: on[i])
     fit = found[k]
     noise = float(np.median(_edges(win, max(0.6, r / 6.0))[0]))
     v = judge(fit.ang, fit.ok, fit.res, fit.inl, fit.strength, fit.rr, noise)

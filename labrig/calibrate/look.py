@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from labrig.calibrate.ball_finder import Ball, find_ball
+from labrig.calibrate.ball_finder import SIZED, Ball, find_ball
 from labrig.calibrate.shading import fit_lit_ball
 
 RADIUS_TOL = 0.10
@@ -30,10 +30,10 @@ def size_ok(found: float, predicted: float) -> bool:
 
 MODEL_RMS = 0.08
 """A lit-ball model fit is a ball when its misfit (grey levels RMS) is below 8% of the ball's contrast."""
-MODEL_BELOW = 0.90
+MODEL_BELOW = 1.0 - SIZED
 """The model is tried where the outline found is smaller than 0.9 of the predicted radius (lit caps:
-0.7-0.87 of it; half of all balls are a little smaller than predicted, and the model costs ~0.2 s). 0.9 is
-where ball_finder.SIZED calls an outline the predicted size: at 0.92 the model replaced outlines of white
+0.7-0.87 of it; half of all balls are a little smaller than predicted, and the model costs ~0.2 s): where
+ball_finder.SIZED stops calling an outline the predicted size; at 0.92 the model replaced outlines of white
 balls at 0.915 of it, 0.02 px from their centres, with fits 2 px off (tuning scene 46 cam 0)."""
 MODEL_GROW = 1.3
 """The lit-ball model's radius may be up to 1.3x the predicted one (the prediction itself rests on outlines)."""

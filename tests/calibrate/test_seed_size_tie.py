@@ -6,23 +6,17 @@ ball, 2 px off it (the ball with its stud, a third of the support). Largest-wins
 search at 1.44x its size (labrig.calibrate.seeds.seed_diameter). The tie arises since each offer's
 refinement keeps an outline of its start size (labrig.calibrate.ball_finder.SIZED); main, without that,
 had no tie here."""
-import dataclasses
-
-import numpy as np
 
 from labrig.calibrate.apparent import px_per_mm
 from labrig.calibrate.ball_finder import as_float_rgb
 from labrig.calibrate.finding import _camera
 from labrig.calibrate.seeds import seed_diameter
-from labrig.sim.lego_scenes import random_scene
 
-from .scenes import benchmark_seeds
+from .scenes import benchmark_seeds, resized
 
 
 def test_a_tied_size_vote_goes_to_the_ball_not_the_ball_with_its_stud():
-    sc = random_scene(3)
-    px_per_mm0 = float(np.median(sc.truth(0)["diameter_px"])) / sc.ball_diameter
-    sc = dataclasses.replace(sc, ball_diameter=6.0 / px_per_mm0)
+    sc = resized(3, 6.0)
     t, seeds = benchmark_seeds(sc, 0, [3, 6])
     obj = sc.object_points
     scale = px_per_mm(_camera(obj, seeds, (sc.width, sc.height)), obj)

@@ -13,7 +13,7 @@ from labrig.calibrate.ball_finder import as_float_rgb
 from labrig.calibrate.look import look
 from labrig.sim.lego_scenes import random_scene
 
-from .scenes import benchmark_seeds
+from .scenes import search_camera
 
 
 @pytest.fixture(scope="module")
@@ -34,11 +34,6 @@ def test_the_ball_of_the_predicted_size_is_taken_not_its_highlight(scene46, m):
 
 def test_the_camera_finds_its_balls():
     """The whole search (6 seeds clicked 1.5 px off, drawn as the tuning evaluation draws them)."""
-    from labrig.calibrate.finding import find_markers_scaled
-    sc = random_scene(46)
-    t, seeds = benchmark_seeds(sc, 0, [46, 0])
-    uv, _, _ = find_markers_scaled(sc.render(0), sc.object_points, seeds)
-    used = np.all(np.isfinite(uv), axis=1)
-    err = np.linalg.norm(uv - t["uv"], axis=1)
-    assert used[t["full"]].mean() >= 0.95
-    assert not np.any(used & (err > 1.5))
+    share, off = search_camera(random_scene(46), 0, [46, 0])
+    assert share >= 0.95
+    assert not len(off)

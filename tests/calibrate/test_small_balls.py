@@ -2,21 +2,11 @@
 
 Tuning scenes (labrig.sim.lego_scenes.random_scene seeds < 2000) resized to 6 px balls as
 benchmarks/calibrate_objects.py does, with the benchmark's own seed draws."""
-import dataclasses
-
 import numpy as np
 import pytest
 
-from labrig.calibrate.finding import find_markers_scaled
-from labrig.sim.lego_scenes import random_scene
 
-from .scenes import benchmark_seeds
-
-
-def _small(seed: int, px: float):
-    sc = random_scene(seed)
-    px_per_mm = float(np.median(sc.truth(0)["diameter_px"])) / sc.ball_diameter
-    return dataclasses.replace(sc, ball_diameter=px / px_per_mm)
+from .scenes import benchmark_seeds, resized, search_camera
 
 
 def test_the_seed_camera_is_not_a_local_minimum():
@@ -27,7 +17,7 @@ def test_the_seed_camera_is_not_a_local_minimum():
     from labrig.geometry.dlt import project
     from labrig.geometry.fit import fit_pinhole_dlt
 
-    sc = _small(1, 6.0)
+    sc = resized(1, 6.0)
     t, seeds = benchmark_seeds(sc, 2, 1)
     obj, seen = sc.object_points, np.all(np.isfinite(seeds), axis=1)
 
@@ -45,10 +35,6 @@ def test_the_seed_camera_is_not_a_local_minimum():
     (8, 7.0, 1, "a click 4.7 px off did not snap and bent the camera at the far end until the end")])
 def test_small_balls_are_found_from_poor_clicks(seed, px, cam, why):
     """The camera finds >= 95% of its whole 6-7 px balls, none more than 1.5 px off."""
-    sc = _small(seed, px)
-    t, seeds = benchmark_seeds(sc, cam, seed)
-    uv, _, _ = find_markers_scaled(sc.render(cam), sc.object_points, seeds, shaded=False)
-    used = np.all(np.isfinite(uv), axis=1)
-    err = np.linalg.norm(uv - t["uv"], axis=1)
-    assert used[t["full"]].mean() >= 0.95, (why, used[t["full"]].mean())
-    assert not np.any(used & (err > 1.5)), (why, err[used & (err > 1.5)])
+    share, off = search_camera(resized(seed, px), cam, seed, shaded=False)
+    assert share >= 0.95, (why, share)
+    assert not len(off), (why, off)

@@ -7,22 +7,13 @@ out of the camera once balls carry it (finding.RETRY_RMS_PX, finding.CLICKS_OUT_
 (labrig.sim.lego_scenes.random_scene, seeds < 2000) resized as benchmarks/calibrate_objects.py does;
 the seeds are drawn as the tuning evaluation draws them (numpy rng [scene, size]: per camera 6 whole
 balls, clicked 1.5 px off)."""
-import dataclasses
-
 import numpy as np
 import pytest
 
 from labrig.calibrate import finding
 from labrig.calibrate.ball_finder import Ball
-from labrig.sim.lego_scenes import random_scene
 
-from .scenes import benchmark_seeds
-
-
-def _small(seed: int, px: float):
-    sc = random_scene(seed)
-    px_per_mm = float(np.median(sc.truth(0)["diameter_px"])) / sc.ball_diameter
-    return dataclasses.replace(sc, ball_diameter=px / px_per_mm)
+from .scenes import resized, search_camera
 
 
 @pytest.mark.parametrize("seed, px, cam, why", [
@@ -30,13 +21,9 @@ def _small(seed: int, px: float):
     (1, 7, 3, "clicks 3.3 and 1.6 px off, not snapped: 7 markers found 4-8 px off")])
 def test_an_unsnapped_click_does_not_bend_the_search(seed, px, cam, why):
     """The camera finds >= 95% of its whole balls and none more than 1.5 px off."""
-    sc = _small(seed, px)
-    t, seeds = benchmark_seeds(sc, cam, [seed, px])
-    uv, _, _ = finding.find_markers_scaled(sc.render(cam), sc.object_points, seeds)
-    used = np.all(np.isfinite(uv), axis=1)
-    err = np.linalg.norm(uv - t["uv"], axis=1)
-    assert used[t["full"]].mean() >= 0.95, (why, used[t["full"]].mean())
-    assert not np.any(used & (err > 1.5)), (why, np.round(err[used & (err > 1.5)], 1))
+    share, off = search_camera(resized(seed, px), cam, [seed, px])
+    assert share >= 0.95, (why, share)
+    assert not len(off), (why, np.round(off, 1))
 
 
 def test_the_camera_leaves_clicks_out_once_enough_balls_are_found():
